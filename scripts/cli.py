@@ -1,0 +1,68 @@
+"""The `hideseek` command line: parses arguments and hands them to the packages.
+
+Each command lives in its own module under `scripts/` with a `register(add)` function; `add(group,
+name, help)` returns an argparse parser for `hideseek [group] name`. Modules import heavy packages
+(ManiSkill, torch) inside their run functions so that `hideseek --help` stays fast.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+from typing import Callable
+
+# One entry per command module; each adds its own sub-commands.
+COMMAND_MODULES = [
+    "scripts.cmd_scene",
+    "scripts.cmd_bench_sim",
+]
+
+GROUP_HELP = {
+    "bench": "measure speed and accuracy, print JSON",
+    "eval": "evaluate search policies",
+    "dataset": "generate datasets of views",
+    "train": "train models",
+}
+
+
+class CommandError(Exception):
+    """An error the user can fix (bad flag, missing file): printed as one line, exit status 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="hideseek", description=__doc__.splitlines()[0])
+    top = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    groups: dict[str, argparse._SubParsersAction] = {}
+
+    def add(group: str | None, name: str, help: str) -> argparse.ArgumentParser:
+        if group is None:
+            return top.add_parser(name, help=help, description=help)
+        if group not in groups:
+            g = top.add_parser(group, help=GROUP_HELP.get(group, group))
+            groups[group] = g.add_subparsers(dest="subcommand", required=True, metavar="SUBCOMMAND")
+        return groups[group].add_parser(name, help=help, description=help)
+
+    for module in COMMAND_MODULES:
+        importlib.import_module(module).register(add)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    run: Callable[[argparse.Namespace], int | None] = args.func
+    try:
+        return int(run(args) or 0)
+    except (CommandError, ValueError, FileNotFoundError, KeyError) as exc:
+        if os.environ.get("HIDESEEK_DEBUG"):
+            raise
+        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"hideseek: error: {msg}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("hideseek: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,45 @@
+"""Small helpers the command modules share: JSON output and run directories."""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def _default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def dumps(obj: Any) -> str:
+    return json.dumps(obj, indent=2, default=_default)
+
+
+def write_json(obj: Any, path: str | Path | None) -> None:
+    """Print `obj` as JSON and, if `path` is given, also write it there."""
+    text = dumps(obj)
+    print(text)
+    if path:
+        p = Path(path)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(text + "\n")
+
+
+def new_run_dir(kind: str, root: str | Path = "runs") -> Path:
+    """A fresh `runs/<kind>-<timestamp>/` directory for what a run writes."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    d = Path(root) / f"{kind}-{stamp}"
+    n = 1
+    while d.exists():
+        n += 1
+        d = Path(root) / f"{kind}-{stamp}-{n}"
+    d.mkdir(parents=True)
+    return d
