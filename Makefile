@@ -1,0 +1,46 @@
+# One command each for the demo and the tests, from a fresh machine:
+#   make demo    make test
+# Each installs what is missing (Mesa's Vulkan driver on a CPU-only machine, .venv with the
+# project and its dev extras) and skips what is already there.
+SHELL := /bin/bash
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.hideseek-installed
+# On these machines torch 2.13.0 is a CPU build on local disk; an unpinned torch pulls CUDA (GBs).
+TORCH_SPEC ?= torch==2.13.0
+PYTEST_ARGS ?=
+
+.PHONY: all setup system venv demo test test-fast test-sim clean help
+all: help
+help:
+	@echo "make demo | make test | make test-fast (no simulator) | make test-sim | make setup | make clean"
+
+setup: system venv
+
+system:
+	@bash tools/install-vulkan.sh
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@py=$$(bash tools/find-python.sh) || exit 1; \
+	  [ -x $(PY) ] || { echo "creating $(VENV) with $$py"; $$py -m venv $(VENV); }
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install -q "$(TORCH_SPEC)"
+	$(PY) -m pip install -q -e ".[dev]"
+	@touch $(STAMP)
+
+demo: setup
+	$(VENV)/bin/hideseek demo
+
+test: setup
+	$(PY) -m pytest -q $(PYTEST_ARGS)
+
+test-fast: venv
+	$(PY) -m pytest -q -m "not sim" $(PYTEST_ARGS)
+
+test-sim: setup
+	$(PY) -m pytest -q -m sim $(PYTEST_ARGS)
+
+clean:
+	rm -rf $(VENV) *.egg-info .pytest_cache
