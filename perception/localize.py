@@ -1,0 +1,152 @@
+"""From fused relevancy to a detection: where the object is, how sure, and which receptacle holds it.
+
+The position is robust: the relevancy-weighted centre of the strongest cluster (DBSCAN) among the
+top-relevancy voxels, so a few stray bright voxels elsewhere neither move it nor win. Receptacles
+arrive as plain boxes (anything with .id, .center, .half_extents, .rotation); perception never
+imports the memory package that defines them.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any, Iterable, Protocol, Sequence, runtime_checkable
+
+import numpy as np
+
+from perception.fusion import VoxelGrid
+
+
+@runtime_checkable
+class BoxLike(Protocol):
+    """A named oriented box: centre (3,), half extents (3,), rotation 3x3 world-from-box."""
+
+    id: str
+    center: Any
+    half_extents: Any
+    rotation: Any
+
+
+@dataclass(frozen=True)
+class Box:
+    """A minimal BoxLike, for tests and tools."""
+
+    id: str
+    center: tuple[float, float, float]
+    half_extents: tuple[float, float, float]
+    rotation: Any = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+
+
+def points_in_box(points: np.ndarray, box: BoxLike, margin: float = 0.0) -> np.ndarray:
+    """(N,) bool: which points lie inside `box` grown by `margin` metres on every side."""
+    P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    R = np.asarray(box.rotation, dtype=np.float64).reshape(3, 3)
+    local = (P - np.asarray(box.center, dtype=np.float64)) @ R  # R^T (p - c), row-wise
+    h = np.asarray(box.half_extents, dtype=np.float64) + margin
+    return np.all(np.abs(local) <= h, axis=1)
+
+
+def _volume(box: BoxLike) -> float:
+    return float(np.prod(2.0 * np.asarray(box.half_extents, dtype=np.float64)))
+
+
+def containing_receptacle(
+    position: np.ndarray, receptacles: Iterable[BoxLike], margin: float = 0.02,
+    support: np.ndarray | None = None,
+) -> str | None:
+    """Id of the smallest box containing `position` (within `margin`); if none does, the box
+    holding most of the `support` points (e.g. the winning cluster); None if still nothing."""
+    boxes = list(receptacles)
+    if not boxes:
+        return None
+    inside = [b for b in boxes if points_in_box(position, b, margin)[0]]
+    if inside:
+        return min(inside, key=_volume).id
+    if support is not None and len(support):
+        counts = [int(points_in_box(support, b, margin).sum()) for b in boxes]
+        best = int(np.argmax(counts))
+        if counts[best] > 0:
+            return boxes[best].id
+    return None
+
+
+@dataclass
+class Detection:
+    """Where `label` was found. found=False (and position None) when relevancy stayed below
+    the threshold everywhere. score: mean relevancy of the winning cluster; peak: its maximum."""
+
+    label: str
+    found: bool
+    position: np.ndarray | None = None
+    score: float = 0.0
+    peak: float = 0.0
+    receptacle: str | None = None
+    n_voxels: int = 0
+    extent_m: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["position"] = None if self.position is None else [float(x) for x in self.position]
+        return d
+
+
+def _clusters(xyz: np.ndarray, eps: float, min_samples: int) -> np.ndarray:
+    """DBSCAN labels (-1 = noise); a single cluster when there are too few points to bother."""
+    if len(xyz) < max(min_samples, 2):
+        return np.zeros(len(xyz), dtype=np.int64)
+    from sklearn.cluster import DBSCAN
+
+    return DBSCAN(eps=eps, min_samples=min_samples).fit(xyz).labels_
+
+
+def localize(
+    grid: VoxelGrid,
+    label: str | int = 0,
+    receptacles: Sequence[BoxLike] = (),
+    threshold: float = 0.5,
+    relative: float = 0.75,
+    max_voxels: int = 20000,
+    eps_voxels: float = 1.8,
+    min_samples: int = 3,
+    min_points: int = 1,
+    margin: float = 0.02,
+) -> Detection:
+    """Detect `label` in a fused grid.
+
+    Candidates are voxels whose mean relevancy is at least max(threshold, relative * peak)
+    (at most `max_voxels` of the highest) and that were hit by at least `min_points` points.
+    They are clustered with DBSCAN (eps = eps_voxels voxel sizes, so 26-neighbours join); the
+    cluster with the largest relevancy mass wins and its relevancy-weighted mean position is the
+    answer. The threshold is in the backend's units: 0.5 suits `groundtruth` (0..1).
+    """
+    name = grid.labels[grid._label_index(label)]
+    if len(grid) == 0:
+        return Detection(label=name, found=False)
+    values = grid.relevancy(label)
+    ok = grid.count_ >= min_points
+    peak = float(values[ok].max()) if ok.any() else 0.0
+    if peak < threshold:
+        return Detection(label=name, found=False, peak=peak)
+    cut = max(threshold, relative * peak)
+    cand = np.flatnonzero(ok & (values >= cut))
+    if cand.size > max_voxels:
+        cand = cand[np.argsort(values[cand])[-max_voxels:]]
+    xyz = grid.positions()[cand]
+    w = values[cand]
+    labels = _clusters(xyz, eps_voxels * grid.voxel_size, min_samples)
+    if np.all(labels < 0):  # all "noise": every candidate its own cluster
+        labels = np.arange(len(cand))
+    ids = np.unique(labels[labels >= 0])
+    mass = np.array([w[labels == i].sum() for i in ids])
+    best = ids[int(np.argmax(mass))]
+    sel = labels == best
+    pos = (xyz[sel] * w[sel, None]).sum(axis=0) / w[sel].sum()
+    extent = float(np.linalg.norm(xyz[sel].max(axis=0) - xyz[sel].min(axis=0))) if sel.sum() > 1 else 0.0
+    return Detection(
+        label=name,
+        found=True,
+        position=pos,
+        score=float(w[sel].mean()),
+        peak=float(w[sel].max()),
+        receptacle=containing_receptacle(pos, receptacles, margin=margin, support=xyz[sel]),
+        n_voxels=int(sel.sum()),
+        extent_m=extent,
+    )

@@ -1,0 +1,86 @@
+"""Localisation: robust position, receptacle by box, not found below threshold."""
+import numpy as np
+import pytest
+
+from perception.camera import intrinsics_from_fov, look_at
+from perception.fusion import VoxelGrid, fuse_views
+from perception.localize import Box, BoxLike, containing_receptacle, localize, points_in_box
+from perception.relevancy import get_backend
+from perception.synthetic import cabinet_scene, render_boxes
+
+APPLE = np.array([1.45, -0.1, 0.45])
+
+
+def _receptacles():
+    _, rec = cabinet_scene()
+    return [Box(k, c, h) for k, (c, h) in rec.items()]
+
+
+def _grid(noise=None, seed=0, decoy=None):
+    boxes, _ = cabinet_scene(apple_center=tuple(APPLE), decoy_color=decoy)
+    W, H = 200, 150
+    K = intrinsics_from_fov(W, H, np.deg2rad(55))
+    views = [render_boxes(boxes, K, look_at(eye, APPLE), W, H)
+             for eye in ([0.2, 0.5, 1.1], [0.3, -0.6, 0.9])]
+    gt = get_backend("groundtruth", noise=noise, seed=seed)
+    rels = [gt.relevancy(v.rgb, ["apple", "banana"], view=v) for v in views]
+    return fuse_views(views, rels, ["apple", "banana"])
+
+
+def test_points_in_rotated_box():
+    c = np.cos(np.pi / 4)
+    R = np.array([[c, -c, 0], [c, c, 0], [0, 0, 1]])  # 45 degrees about z
+    b = Box("b", (1, 1, 0), (0.5, 0.1, 0.1), R)
+    assert isinstance(b, BoxLike)
+    pts = np.array([[1 + 0.3 * c, 1 + 0.3 * c, 0], [1.3, 1.0, 0.0], [1, 1, 0.15]])
+    np.testing.assert_array_equal(points_in_box(pts, b), [True, False, False])
+    assert points_in_box(pts[2:], b, margin=0.06)[0]
+
+
+def test_containing_receptacle_prefers_smallest_and_falls_back_to_support():
+    big = Box("room", (0, 0, 1), (5, 5, 1))
+    small = Box("drawer_0", (1, 0, 0.5), (0.2, 0.2, 0.1))
+    assert containing_receptacle(np.array([1.0, 0.0, 0.5]), [big, small]) == "drawer_0"
+    assert containing_receptacle(np.array([9.0, 0.0, 0.5]), [big, small]) is None
+    support = np.array([[1.0, 0.1, 0.5], [1.1, 0.1, 0.55]])
+    assert containing_receptacle(np.array([1.0, 0.5, 0.5]), [small], support=support) == "drawer_0"
+
+
+def test_localize_exact_groundtruth():
+    det = localize(_grid(), "apple", receptacles=_receptacles())
+    assert det.found and det.label == "apple"
+    assert np.linalg.norm(det.position - APPLE) < 0.05
+    assert det.receptacle == "cabinet_0_upper"
+    assert det.score > 0.9 and det.n_voxels > 5
+    d = det.to_dict()
+    assert isinstance(d["position"], list) and d["receptacle"] == "cabinet_0_upper"
+
+
+def test_not_found_below_threshold():
+    det = localize(_grid(), "banana", receptacles=_receptacles())
+    assert not det.found and det.position is None and det.receptacle is None
+    assert localize(VoxelGrid(["apple"]), "apple").found is False
+
+
+def test_robust_to_a_stray_bright_voxel():
+    g = _grid()
+    # one stray voxel brighter than the apple, far away: argmax would pick it, the cluster mode not
+    g.integrate(np.array([[0.2, 1.5, 0.3]]), np.array([[5.0, 0.0]]))
+    det = localize(g, "apple", receptacles=_receptacles(), relative=0.15)
+    assert np.linalg.norm(det.position - APPLE) < 0.05
+
+
+def test_localize_with_default_noise_and_lookalike():
+    errs = []
+    for seed in range(3):
+        det = localize(_grid(noise="default", seed=seed, decoy=(205, 35, 30)), "apple",
+                       receptacles=_receptacles())
+        assert det.found
+        errs.append(np.linalg.norm(det.position - APPLE))
+        assert det.receptacle == "cabinet_0_upper"
+    assert np.median(errs) < 0.05
+
+
+def test_unknown_label():
+    with pytest.raises(KeyError):
+        localize(_grid(), "pear")
