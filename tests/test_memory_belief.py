@@ -1,0 +1,66 @@
+"""Belief over receptacles: GMM mass per box, prior, negative evidence by hand."""
+import time
+
+import numpy as np
+import pytest
+
+from memory.belief import Belief, as_belief, gmm_mass
+from memory.boxes import Box, as_box, contains
+from memory.gmm import LocationGMM
+
+
+def test_box_contains_rotated_and_volume():
+    c, s = np.cos(np.pi / 4), np.sin(np.pi / 4)
+    R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    b = Box("drawer_0", (1, 0, 0), (0.5, 0.1, 0.1), R)
+    pts = np.array([[1 + 0.3 * c, 0.3 * s, 0], [1.3, 0, 0], [1, 0, 0.2]])
+    assert contains(b, pts).tolist() == [True, False, False]
+    assert np.isclose(b.volume, 0.04)
+
+    class Record:  # what the simulator hands over: only the attributes
+        id, center, half_extents, rotation = "cab_0", np.zeros(3), np.ones(3), np.eye(3)
+
+    assert as_box(Record()).contains([[0.5, 0.5, 0.5]]).tolist() == [True]
+    with pytest.raises(ValueError):
+        Box("x", (0, 0), (1, 1, 1))
+
+
+def test_miss_update_matches_hand_computation():
+    b = Belief(["a", "b", "c"], [0.5, 0.3, 0.2])
+    b.update_miss("a", q=0.8)
+    # a: 0.5 * 0.2 = 0.1; total 0.1 + 0.3 + 0.2 = 0.6
+    assert np.allclose(b.p, [0.1 / 0.6, 0.3 / 0.6, 0.2 / 0.6])
+    b.update_miss("b", q=1.0)
+    assert np.allclose(b.p, [1 / 3, 0, 2 / 3])
+    b.update_miss("a", 1.0).update_miss("c", 1.0)
+    assert np.allclose(b.p, 1 / 3)  # everything ruled out: back to uniform
+    with pytest.raises(ValueError):
+        b.update_miss("a", 1.5)
+    with pytest.raises(KeyError, match="unknown receptacle"):
+        b.update_miss("zzz")
+
+
+def test_update_under_a_millisecond():
+    b = Belief([f"r{i}" for i in range(30)], np.arange(1, 31))
+    n = 2000
+    t = time.perf_counter()
+    for i in range(n):
+        b.update_miss(f"r{i % 30}", 0.7)
+    assert (time.perf_counter() - t) / n < 1e-3
+
+
+def test_from_gmm_mass_and_prior():
+    boxes = [Box("drawer_0", (0, 0, 0), (0.2, 0.2, 0.2)), Box("drawer_1", (1, 0, 0), (0.2, 0.2, 0.2)),
+             Box("fridge_0", (3, 0, 0), (0.3, 0.3, 0.5))]
+    rng = np.random.default_rng(0)
+    X = np.concatenate([0.03 * rng.standard_normal((75, 3)), [1, 0, 0] + 0.03 * rng.standard_normal((25, 3))])
+    g = LocationGMM().fit(X)
+    m = gmm_mass(g, boxes, n_samples=40000, rng=1)
+    assert np.allclose(m, [0.75, 0.25, 0.0], atol=0.02)
+    b = Belief.from_gmm(g, boxes, prior_weight=0.03, n_samples=40000, rng=1)
+    assert np.isclose(b.p.sum(), 1)
+    assert b["fridge_0"] == pytest.approx(0.01, abs=1e-3)  # never seen there: prior only
+    assert b.most_likely() == "drawer_0"
+    empty = Belief.from_gmm(LocationGMM().fit(np.zeros((0, 3))), boxes, prior={"fridge_0": 3, "drawer_0": 1})
+    assert np.allclose(empty.p, [0.25, 0, 0.75])
+    assert as_belief({"a": 1, "b": 3})["b"] == 0.75
