@@ -1,0 +1,65 @@
+"""The floor as an occupancy grid: where the robot's base may stand, from the layout alone.
+
+Obstacles are the furniture footprints and the walls, inflated by the robot's radius, so a free
+cell is a place the base centre can be. Planners (policies/) search this grid; the environment
+uses it to start the robot at a free spot.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from tasks.layout import KitchenLayout
+
+ROBOT_RADIUS = 0.36  # Fetch's base is about 0.56 m across; a margin for the tucked arm and control error
+
+
+@dataclass
+class FloorPlan:
+    origin: np.ndarray  # world xy of cell (0, 0)'s centre
+    resolution: float  # metres per cell
+    free: np.ndarray  # bool (H, W), indexed [iy, ix]
+
+    @classmethod
+    def from_layout(cls, layout: KitchenLayout, resolution: float = 0.05, radius: float = ROBOT_RADIUS) -> "FloorPlan":
+        lx, ly = layout.room
+        w, h = int(np.ceil(lx / resolution)), int(np.ceil(ly / resolution))
+        origin = np.array([-lx / 2 + resolution / 2, -ly / 2 + resolution / 2])
+        occ = np.zeros((h, w), np.uint8)
+        for corners, _ in layout.footprints():
+            pix = np.round((corners - origin) / resolution).astype(np.int32)
+            cv2.fillConvexPoly(occ, pix, 1)
+        # Inflate by the robot radius (a disc), and keep the same distance from the walls.
+        r = int(np.ceil(radius / resolution))
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+        occ = cv2.dilate(occ, kernel)
+        occ[:r, :] = occ[-r:, :] = 1
+        occ[:, :r] = occ[:, -r:] = 1
+        return cls(origin, resolution, occ == 0)
+
+    def to_cell(self, xy) -> tuple[int, int]:
+        ix, iy = np.round((np.asarray(xy, float)[:2] - self.origin) / self.resolution).astype(int)
+        return int(iy), int(ix)
+
+    def to_world(self, cell) -> np.ndarray:
+        iy, ix = cell
+        return self.origin + np.array([ix, iy]) * self.resolution
+
+    def is_free(self, xy) -> bool:
+        iy, ix = self.to_cell(xy)
+        h, w = self.free.shape
+        return 0 <= iy < h and 0 <= ix < w and bool(self.free[iy, ix])
+
+    def sample_free(self, rng: np.random.Generator) -> np.ndarray:
+        """A uniformly random free position (x, y)."""
+        cells = np.argwhere(self.free)
+        if len(cells) == 0:
+            raise RuntimeError("the floor plan has no free cell")
+        return self.to_world(cells[rng.integers(len(cells))])
+
+    def nearest_free(self, xy) -> np.ndarray:
+        cells = np.argwhere(self.free)
+        world = self.origin + cells[:, ::-1] * self.resolution
+        return world[np.argmin(np.linalg.norm(world - np.asarray(xy)[:2], axis=1))]

@@ -1,0 +1,230 @@
+"""Builds the kitchen's bodies in a ManiSkill scene from a layout: walls, floor, articulated
+cabinets, drawer stacks and the fridge, and the static surfaces.
+
+Geometry is boxes (panels): the physics stays cheap and exact, and every receptacle closes without
+gaps, so a closed receptacle hides what is inside. Joint friction and damping are set after
+`build()`, because an articulation builder's joint friction is silently dropped (DESIGN.md).
+"""
+from __future__ import annotations
+
+import numpy as np
+import sapien
+from transforms3d.euler import euler2quat
+
+from tasks.layout import (
+    BASE_HEIGHT,
+    COUNTER_THICKNESS,
+    DRAWER_FRONT_H,
+    HANDLE_OFFSET,
+    HANDLE_RADIUS,
+    PANEL,
+    WALL_HEIGHT,
+    KitchenLayout,
+    Surface,
+    Unit,
+)
+from tasks.receptacles import DRAWER_GAP, FRIDGE_DOOR, FRIDGE_WALL, TOE_KICK, Receptacle, fridge_geometry
+
+# Joint dynamics: drawers slide on runners, doors turn on hinges (N, N*s/m; N*m, N*m*s/rad).
+DRAWER_FRICTION, DRAWER_DAMPING = 0.5, 4.0
+DOOR_FRICTION, DOOR_DAMPING = 0.05, 0.5
+WOOD_DENSITY = 500.0
+
+
+def _pose(x: float, y: float, yaw: float, z: float = 0.0) -> sapien.Pose:
+    return sapien.Pose(p=[x, y, z], q=euler2quat(0, 0, yaw))
+
+
+def _mat(color, roughness: float = 0.6, metallic: float = 0.0) -> sapien.render.RenderMaterial:
+    return sapien.render.RenderMaterial(base_color=[*color, 1.0], roughness=roughness, metallic=metallic)
+
+
+HANDLE_MAT = dict(color=(0.75, 0.75, 0.78), roughness=0.25, metallic=0.9)
+
+
+def _box(b, center, half, color, phys=None, collide: bool = True, density: float = WOOD_DENSITY,
+         roughness: float = 0.6, metallic: float = 0.0) -> None:
+    pose = sapien.Pose(p=list(map(float, center)))
+    if collide:
+        b.add_box_collision(pose=pose, half_size=list(map(float, half)), material=phys, density=density)
+    b.add_box_visual(pose=pose, half_size=list(map(float, half)), material=_mat(color, roughness, metallic))
+
+
+def _bar_handle(b, center: np.ndarray, axis: str, length: float, phys) -> None:
+    """A bar handle standing off the front (+x) by HANDLE_OFFSET: a bar and two posts."""
+    c = np.asarray(center, dtype=float)
+    r = HANDLE_RADIUS
+    half = [r, length / 2, r] if axis == "horizontal" else [r, r, length / 2]
+    _box(b, c, half, HANDLE_MAT["color"], phys, roughness=0.25, metallic=0.9, density=2000)
+    for s in (-1, 1):
+        off = np.array([0, s * (length / 2 - r), 0]) if axis == "horizontal" else np.array([0, 0, s * (length / 2 - r)])
+        post_c = c + off - np.array([HANDLE_OFFSET / 2, 0, 0])
+        _box(b, post_c, [HANDLE_OFFSET / 2 - 0.001, r * 0.8, r * 0.8], HANDLE_MAT["color"], phys,
+             roughness=0.25, metallic=0.9, density=2000)
+
+
+def _carcass(b, u: Unit, phys, front_closed_below: float | None = None) -> None:
+    """Base-unit carcass in the unit frame: bottom, top, sides, back, toe kick; open at the front."""
+    d, w, h, p = u.depth, u.width, BASE_HEIGHT, PANEL
+    col = u.color
+    _box(b, [0, 0, TOE_KICK + p / 2], [d / 2, w / 2, p / 2], col, phys)  # bottom
+    _box(b, [0, 0, h - p / 2], [d / 2, w / 2, p / 2], col, phys)  # top
+    for s in (-1, 1):
+        _box(b, [0, s * (w / 2 - p / 2), h / 2], [d / 2, p / 2, h / 2], col, phys)  # sides
+    _box(b, [-d / 2 + p / 2, 0, h / 2], [p / 2, w / 2, h / 2], col, phys)  # back
+    _box(b, [d / 2 - 0.05, 0, TOE_KICK / 2], [p / 2, w / 2 - p, TOE_KICK / 2], tuple(c * 0.5 for c in col), phys)
+    if front_closed_below is not None:  # fixed front panel under the drawers
+        z0, z1 = TOE_KICK, front_closed_below
+        _box(b, [d / 2 + p / 2, 0, (z0 + z1) / 2], [p / 2, w / 2, (z1 - z0) / 2], col, phys)
+
+
+def build_cabinet(scene, u: Unit, rec: Receptacle, phys):
+    """A base cabinet with one revolute door (hinged on `u.hinge`), as a fixed-root articulation."""
+    b = scene.create_articulation_builder()
+    b.initial_pose = _pose(u.x, u.y, u.yaw)
+    body = b.create_link_builder()
+    body.set_name(f"{u.id}_body")
+    _carcass(b=body, u=u, phys=phys)
+    door = b.create_link_builder(body)
+    door.set_name(f"{u.id}_door_link")
+    door.set_joint_name(rec.joint)
+    _door_joint(door, rec, axis_pose_z=0.0)
+    d, w, p = u.depth, u.width, PANEL
+    z0, z1 = TOE_KICK + 0.005, BASE_HEIGHT - 0.003
+    _box(door, [d / 2 + p / 2, 0, (z0 + z1) / 2], [p / 2, w / 2 - 0.002, (z1 - z0) / 2], u.color, phys)
+    _bar_handle(door, rec.handle_local, "vertical", 0.14, phys)
+    art = b.build(name=u.id, fix_root_link=True)
+    _set_dynamics(art, DOOR_FRICTION, DOOR_DAMPING)
+    return art
+
+
+def _door_joint(link, rec: Receptacle, axis_pose_z: float) -> None:
+    # A revolute joint turns about its frame's x axis: point x up (+z) for a right hinge and down
+    # for a left hinge, so that positive q always swings the free edge out of the front.
+    q_axis = euler2quat(0, -np.pi / 2, 0) if rec.hinge == "right" else euler2quat(0, np.pi / 2, 0)
+    hinge = [float(rec.hinge_local[0]), float(rec.hinge_local[1]), axis_pose_z]
+    frame = sapien.Pose(p=hinge, q=q_axis)
+    link.set_joint_properties("revolute", limits=[list(rec.joint_range)], pose_in_parent=frame, pose_in_child=frame)
+
+
+def build_drawer_stack(scene, u: Unit, recs: list[Receptacle], phys):
+    """A base unit with `len(recs)` drawers (prismatic, pulling out along the unit's +x)."""
+    b = scene.create_articulation_builder()
+    b.initial_pose = _pose(u.x, u.y, u.yaw)
+    body = b.create_link_builder()
+    body.set_name(f"{u.id}_body")
+    lowest = BASE_HEIGHT - len(recs) * DRAWER_FRONT_H
+    _carcass(body, u, phys, front_closed_below=lowest)
+    d, w, p = u.depth, u.width, PANEL
+    # Dividers: each drawer slides in its own closed slot.
+    for j in range(1, len(recs) + 1):
+        z = BASE_HEIGHT - j * DRAWER_FRONT_H
+        _box(body, [0, 0, z + p / 2], [d / 2 - p, w / 2 - p, p / 2], u.color, phys)
+    for j, rec in enumerate(recs):
+        top = BASE_HEIGHT - j * DRAWER_FRONT_H
+        bottom = top - DRAWER_FRONT_H
+        lb = b.create_link_builder(body)
+        lb.set_name(f"{rec.id}_link")
+        lb.set_joint_name(rec.joint)
+        lb.set_joint_properties("prismatic", limits=[list(rec.joint_range)], pose_in_parent=sapien.Pose(),
+                                pose_in_child=sapien.Pose())
+        # front panel
+        _box(lb, [d / 2 + p / 2, 0, (top + bottom) / 2], [p / 2, w / 2 - DRAWER_GAP, DRAWER_FRONT_H / 2 - DRAWER_GAP],
+             u.color, phys)
+        # tray: bottom, two sides, back, inner front (inside the slot, clear of the carcass)
+        c, hx = rec.local_center, rec.local_half
+        tray_bottom = c[2] - hx[2] - 0.008
+        side_h = 2 * hx[2] + 0.008
+        tw = hx[1] + 0.008
+        inner = tuple(min(1.0, x * 1.15) for x in u.color)
+        _box(lb, [c[0], 0, tray_bottom + 0.004], [hx[0] + 0.008, tw, 0.004], inner, phys)
+        for s in (-1, 1):
+            _box(lb, [c[0], s * (hx[1] + 0.004), tray_bottom + side_h / 2], [hx[0] + 0.008, 0.004, side_h / 2], inner, phys)
+        _box(lb, [c[0] - hx[0] - 0.004, 0, tray_bottom + side_h / 2], [0.004, tw, side_h / 2], inner, phys)
+        _box(lb, [c[0] + hx[0] + 0.004, 0, tray_bottom + side_h / 2], [0.004, tw, side_h / 2], inner, phys)
+        _bar_handle(lb, rec.handle_local, "horizontal", 0.16, phys)
+    art = b.build(name=u.id, fix_root_link=True)
+    _set_dynamics(art, DRAWER_FRICTION, DRAWER_DAMPING)
+    return art
+
+
+def build_fridge(scene, u: Unit, recs: list[Receptacle], phys):
+    """A fridge: insulated box with shelves (fixed) and one revolute door with a vertical handle."""
+    b = scene.create_articulation_builder()
+    b.initial_pose = _pose(u.x, u.y, u.yaw)
+    body = b.create_link_builder()
+    body.set_name("fridge_body")
+    d, w, h, t = u.depth, u.width, u.height, FRIDGE_WALL
+    col = u.color
+    inner_col = (0.97, 0.97, 0.97)
+    _box(body, [0, 0, TOE_KICK / 2 + 0.02], [d / 2 - 0.05, w / 2 - 0.02, TOE_KICK / 2 + 0.02], (0.2, 0.2, 0.2), phys)
+    _box(body, [0, 0, TOE_KICK + t / 2], [d / 2, w / 2, t / 2], inner_col, phys)  # floor
+    _box(body, [0, 0, h - t / 2], [d / 2, w / 2, t / 2], col, phys)  # top
+    for s in (-1, 1):
+        _box(body, [0, s * (w / 2 - t / 2), (TOE_KICK + h) / 2], [d / 2, t / 2, (h - TOE_KICK) / 2], col, phys)
+    _box(body, [-d / 2 + t / 2, 0, (TOE_KICK + h) / 2], [t / 2, w / 2, (h - TOE_KICK) / 2], col, phys)
+    g = fridge_geometry(u)
+    for z in g["boards"][1:-1]:
+        _box(body, [(g["x0"] + g["x1"]) / 2, 0, z + PANEL / 2], [(g["x1"] - g["x0"]) / 2, g["y"], PANEL / 2],
+             (0.85, 0.92, 0.95), phys, roughness=0.1)
+    door = b.create_link_builder(body)
+    door.set_name("fridge_door_link")
+    door.set_joint_name("fridge_door")
+    _door_joint(door, recs[0], axis_pose_z=0.0)
+    _box(door, [d / 2 + FRIDGE_DOOR / 2, 0, (TOE_KICK + h) / 2], [FRIDGE_DOOR / 2, w / 2 - 0.002, (h - TOE_KICK) / 2 - 0.002],
+         col, phys, density=300)
+    _bar_handle(door, recs[0].handle_local, "vertical", 0.3, phys)
+    art = b.build(name="fridge", fix_root_link=True)
+    _set_dynamics(art, DOOR_FRICTION, DOOR_DAMPING * 2)
+    return art
+
+
+def _set_dynamics(art, friction: float, damping: float) -> None:
+    for j in art.active_joints:
+        j.set_friction(friction)
+        j.set_drive_properties(stiffness=0.0, damping=damping)
+
+
+def build_surface_bodies(scene, layout: KitchenLayout, phys) -> list:
+    """Countertops, the wall shelf (board and brackets) and the table, as static bodies."""
+    out = []
+    for s in layout.surfaces:
+        b = scene.create_actor_builder()
+        b.initial_pose = _pose(s.x, s.y, s.yaw)
+        if s.id.startswith("countertop"):
+            _box(b, [0, 0, s.top - COUNTER_THICKNESS / 2], [s.depth / 2, s.width / 2, COUNTER_THICKNESS / 2], s.color, phys,
+                 roughness=0.3)
+        elif s.id.startswith("shelf"):
+            _box(b, [0, 0, s.top - PANEL / 2], [s.depth / 2, s.width / 2, PANEL / 2], s.color, phys)
+            for k in (-1, 1):
+                _box(b, [s.depth / 2 - 0.12, k * (s.width / 2 - 0.05), s.top - PANEL - 0.06], [0.12, 0.01, 0.06],
+                     (0.3, 0.3, 0.3), phys)
+        else:  # table
+            _box(b, [0, 0, s.top - 0.02], [s.depth / 2, s.width / 2, 0.02], s.color, phys)
+            for kx in (-1, 1):
+                for ky in (-1, 1):
+                    _box(b, [kx * (s.depth / 2 - 0.05), ky * (s.width / 2 - 0.05), (s.top - 0.04) / 2],
+                         [0.025, 0.025, (s.top - 0.04) / 2], tuple(c * 0.7 for c in s.color), phys)
+        out.append(b.build_static(name=s.id))
+    return out
+
+
+def build_room(scene, layout: KitchenLayout, phys) -> list:
+    """Floor and four walls, static; the room is centred on the origin."""
+    lx, ly = layout.room
+    t = 0.1
+    b = scene.create_actor_builder()
+    b.add_plane_collision(sapien.Pose(p=[0, 0, 0], q=[0.7071068, 0, -0.7071068, 0]), material=phys)
+    b.add_box_visual(sapien.Pose(p=[0, 0, -0.01]), half_size=[lx / 2 + t, ly / 2 + t, 0.01], material=_mat(layout.floor_color, 0.8))
+    b.initial_pose = sapien.Pose()
+    floor = b.build_static(name="floor")
+    w = scene.create_actor_builder()
+    for cx, cy, hx, hy in [(lx / 2 + t / 2, 0, t / 2, ly / 2 + t), (-lx / 2 - t / 2, 0, t / 2, ly / 2 + t),
+                           (0, ly / 2 + t / 2, lx / 2, t / 2), (0, -ly / 2 - t / 2, lx / 2, t / 2)]:
+        _box(w, [cx, cy, WALL_HEIGHT / 2], [hx, hy, WALL_HEIGHT / 2], layout.wall_color, phys, roughness=0.9)
+    # a ceiling to look at, visual only (the lights hang below it)
+    w.add_box_visual(sapien.Pose(p=[0, 0, WALL_HEIGHT + 0.01]), half_size=[lx / 2 + t, ly / 2 + t, 0.01],
+                     material=_mat(layout.wall_color, 0.9))
+    w.initial_pose = sapien.Pose()
+    walls = w.build_static(name="walls")
+    return [floor, walls]

@@ -1,0 +1,262 @@
+"""KitchenSearch-v1: a procedurally built articulated kitchen with a Fetch robot and household objects.
+
+The layout (room, cabinets, drawers, fridge, surfaces) comes from `layout_seed`; the objects'
+placement and the robot's start come from the episode seed and the habit. Changing the layout
+seed at reset (`options={"layout_seed": s}`) rebuilds the scene.
+
+Ground truth for the rest of the system: `env.receptacles` (stable ids, interior boxes, joints,
+handles, standoff poses), `env.ground_truth()` (object poses and the receptacle each is in, also in
+`info["ground_truth"]`), `env.joint_positions()` and `env.segmentation_labels()`.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import sapien
+import torch
+from mani_skill.agents.base_agent import Keyframe
+from mani_skill.agents.registration import register_agent
+from mani_skill.agents.robots.fetch import FETCH_WHEELS_COLLISION_BIT, FETCH_BASE_COLLISION_BIT, Fetch
+from mani_skill.envs.sapien_env import BaseEnv
+from mani_skill.sensors.camera import CameraConfig
+from mani_skill.utils import sapien_utils
+from mani_skill.utils.registration import register_env
+from mani_skill.utils.structs.pose import Pose
+from mani_skill.utils.structs.types import SimConfig
+from transforms3d.euler import euler2quat
+
+from tasks.floorplan import FloorPlan
+from tasks.furniture import build_cabinet, build_drawer_stack, build_fridge, build_room, build_surface_bodies
+from tasks.habits import DEFAULT_HABIT, Habit, Placement, place_objects
+from tasks.layout import KitchenLayout, generate_layout
+from tasks.objects import OBJECT_NAMES, get_spec, mesh_file
+from tasks.receptacles import Receptacle, layout_receptacles, locate
+
+HEAD_FOVY = 0.785  # 45 degrees vertical, about 58 horizontal at 4:3, like Fetch's Primesense head camera
+
+
+@register_agent()
+class KitchenFetch(Fetch):
+    """ManiSkill's Fetch with a realistic head RGB-D camera (and no hand camera to render)."""
+
+    uid = "kitchen_fetch"
+    # Fetch's own "tuck": the arm folded beside the torso, clear of the head camera's view.
+    keyframes = dict(
+        Fetch.keyframes,
+        tuck=Keyframe(pose=sapien.Pose(), qpos=np.array(
+            [0, 0, 0, 0.3, 0, 1.32, 0.45, 1.40, -0.2, 1.72, 0.0, 1.66, 0.0, 0.04, 0.04])),  # fmt: skip
+    )
+
+    @property
+    def _sensor_configs(self):
+        return [CameraConfig(uid="fetch_head", pose=Pose.create_from_pq([0, 0, 0], [1, 0, 0, 0]), width=640, height=480,
+                             fov=HEAD_FOVY, near=0.05, far=8.0, entity_uid="head_camera_link")]
+
+
+@register_env("KitchenSearch-v1", max_episode_steps=100000)
+class KitchenSearchEnv(BaseEnv):
+    """An articulated kitchen to search for hidden objects in.
+
+    Args beyond BaseEnv's: `layout_seed` (the kitchen), `objects` (names, default all 13),
+    `habit` (a Habit, a dict in the JSON form or a path; default DEFAULT_HABIT),
+    `camera_width` / `camera_height` of the head camera (default 640x480).
+    """
+
+    SUPPORTED_ROBOTS = ["kitchen_fetch", "fetch"]
+    agent: Fetch
+
+    def __init__(self, *args, robot_uids: str = "kitchen_fetch", layout_seed: int = 0,
+                 objects: list[str] | tuple[str, ...] | None = None, habit: Habit | dict | str | Path | None = None,
+                 camera_width: int = 640, camera_height: int = 480, obs_mode: str = "rgb+depth+segmentation",
+                 **kwargs):
+        self.layout_seed = int(layout_seed)
+        self.object_names: tuple[str, ...] = tuple(objects) if objects is not None else OBJECT_NAMES
+        for n in self.object_names:
+            get_spec(n)
+        self.habit = _as_habit(habit) or DEFAULT_HABIT
+        if camera_width < 16 or camera_height < 16:
+            raise ValueError("camera_width and camera_height must be at least 16 pixels")
+        sensor_configs = dict(kwargs.pop("sensor_configs", {}) or {})
+        sensor_configs.setdefault("fetch_head", dict(width=int(camera_width), height=int(camera_height)))
+        self.layout: KitchenLayout = generate_layout(self.layout_seed)
+        self.receptacles: list[Receptacle] = layout_receptacles(self.layout)
+        self.floorplan = FloorPlan.from_layout(self.layout)
+        self.placements: list[Placement] = []
+        super().__init__(*args, robot_uids=robot_uids, obs_mode=obs_mode, sensor_configs=sensor_configs, **kwargs)
+
+    # ------------------------------------------------------------------ configuration
+    @property
+    def _default_sim_config(self):
+        return SimConfig(sim_freq=100, control_freq=20)
+
+    @property
+    def _default_sensor_configs(self):
+        return []
+
+    @property
+    def _default_human_render_camera_configs(self):
+        lx, ly = self.layout.room
+        eye = [-lx / 2 + 0.25, -ly / 2 + 0.25, 2.25]
+        pose = sapien_utils.look_at(eye, [lx / 4, ly / 8, 0.55])
+        return [CameraConfig("render_camera", pose, 640, 480, 1.2, 0.05, 20)]
+
+    # ------------------------------------------------------------------ scene
+    def _load_agent(self, options: dict):
+        super()._load_agent(options, sapien.Pose(p=[0, 0, 0]))
+
+    def _load_lighting(self, options: dict):
+        lx, ly = self.layout.room
+        self.scene.set_ambient_light([0.45, 0.45, 0.45])
+        self.scene.add_directional_light([0.3, 0.4, -1.0], [0.6, 0.6, 0.58], shadow=False)
+        for x in (-lx / 4, lx / 4):
+            for y in (-ly / 4, ly / 4):
+                self.scene.add_point_light([x, y, 2.3], [1.2, 1.2, 1.1], shadow=False)
+
+    def _load_scene(self, options: dict):
+        scene = self.scene
+        wood = sapien.physx.PhysxMaterial(static_friction=0.6, dynamic_friction=0.5, restitution=0.0)
+        room = build_room(scene, self.layout, wood)
+        # The base moves on planar joints: its wheels must not touch the floor.
+        room[0].set_collision_group_bit(group=2, bit_idx=FETCH_WHEELS_COLLISION_BIT, bit=1)
+        room[0].set_collision_group_bit(group=2, bit_idx=FETCH_BASE_COLLISION_BIT, bit=1)
+        self.articulations: dict[str, Any] = {}
+        by_unit: dict[str, list[Receptacle]] = {}
+        for r in self.receptacles:
+            by_unit.setdefault(r.unit_id, []).append(r)
+        for u in self.layout.units:
+            if u.kind == "cabinet":
+                self.articulations[u.id] = build_cabinet(scene, u, by_unit[u.id][0], wood)
+            elif u.kind == "drawers":
+                self.articulations[u.id] = build_drawer_stack(scene, u, by_unit[u.id], wood)
+            elif u.kind == "fridge":
+                self.articulations[u.id] = build_fridge(scene, u, by_unit[u.id], wood)
+        self.static_bodies = build_surface_bodies(scene, self.layout, wood)
+        self.joints: dict[str, Any] = {}
+        for art in self.articulations.values():
+            for j in art.active_joints:
+                self.joints[_strip_scene_prefix(j.name, art.name)] = j
+        self.objects: dict[str, Any] = {}
+        for i, name in enumerate(self.object_names):
+            self.objects[name] = _build_object(scene, name, i)
+
+    # ------------------------------------------------------------------ episodes
+    def reset(self, seed=None, options=None):
+        options = dict(options or {})
+        if "layout_seed" in options and int(options["layout_seed"]) != self.layout_seed:
+            self.layout_seed = int(options["layout_seed"])
+            self.layout = generate_layout(self.layout_seed)
+            self.receptacles = layout_receptacles(self.layout)
+            self.floorplan = FloorPlan.from_layout(self.layout)
+            options["reconfigure"] = True
+        return super().reset(seed=seed, options=options)
+
+    def _initialize_episode(self, env_idx: torch.Tensor, options: dict):
+        rng = np.random.default_rng(int(self._episode_seed[0]))
+        habit = _as_habit(options.get("habit")) or self.habit
+        self.placements = place_objects(list(self.object_names), self.receptacles, rng, habit=habit,
+                                        explicit=options.get("placement"))
+        for art in self.articulations.values():
+            art.set_qpos(torch.zeros_like(art.get_qpos()))
+            art.set_qvel(torch.zeros_like(art.get_qvel()))
+        for p in self.placements:
+            obj = self.objects[p.name]
+            obj.set_pose(Pose.create_from_pq(p.position.astype(np.float32), euler2quat(0, 0, p.yaw)))
+            obj.set_linear_velocity(torch.zeros(3))
+            obj.set_angular_velocity(torch.zeros(3))
+        if "robot_pose" in options:
+            x, y, yaw = map(float, options["robot_pose"])
+            if not self.floorplan.is_free((x, y)):
+                raise ValueError(f"robot_pose ({x:.2f}, {y:.2f}) is not on free floor")
+        else:
+            x, y = self.floorplan.sample_free(rng)
+            yaw = float(rng.uniform(-np.pi, np.pi))
+        self.agent.reset(self.agent.keyframes["tuck" if "tuck" in self.agent.keyframes else "rest"].qpos)
+        self.agent.robot.set_pose(sapien.Pose(p=[x, y, 0.0], q=euler2quat(0, 0, yaw)))
+
+    # ------------------------------------------------------------------ ground truth
+    def joint_positions(self) -> dict[str, float]:
+        """Current position of every receptacle joint, by joint name (metres or radians)."""
+        return {n: float(j.qpos.reshape(-1)[0]) for n, j in self.joints.items()}
+
+    def receptacle(self, rid: str) -> Receptacle:
+        for r in self.receptacles:
+            if r.id == rid:
+                return r
+        raise KeyError(f"no receptacle {rid!r} in layout {self.layout_seed}; have: "
+                       f"{', '.join(r.id for r in self.receptacles)}")
+
+    def ground_truth(self) -> dict[str, dict]:
+        """Per object: world position, quaternion (wxyz) and the receptacle that contains it (or None)."""
+        names = list(self.objects)
+        poses = [self.objects[n].pose for n in names]
+        p = np.stack([pose.p.reshape(-1).cpu().numpy() for pose in poses]).astype(float)
+        where = locate(self.receptacles, p, self.joint_positions())
+        return {n: {"position": p[i], "quaternion": poses[i].q.reshape(-1).cpu().numpy().astype(float),
+                    "receptacle": where[i]} for i, n in enumerate(names)}
+
+    def robot_pose(self) -> tuple[float, float, float]:
+        """The base's world (x, y, yaw)."""
+        pose = self.agent.base_link.pose
+        p = pose.p.reshape(-1).cpu().numpy()
+        w, x, y, z = pose.q.reshape(-1).cpu().numpy()
+        return float(p[0]), float(p[1]), float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+    def segmentation_labels(self) -> dict[int, str]:
+        """Segmentation id -> name: objects by their label, links and bodies by their names."""
+        out = {}
+        name_of = {obj: name for name, obj in self.objects.items()}
+        for sid, entity in self.segmentation_id_map.items():
+            out[int(sid)] = name_of.get(entity, _strip_scene_prefix(entity.name, ""))
+        return out
+
+    def evaluate(self) -> dict:
+        return {"ground_truth": self.ground_truth()}
+
+    def compute_dense_reward(self, obs: Any, action: torch.Tensor, info: dict):
+        return torch.zeros(self.num_envs, device=self.device)
+
+    def compute_normalized_dense_reward(self, obs: Any, action: torch.Tensor, info: dict):
+        return self.compute_dense_reward(obs, action, info)
+
+
+def _strip_scene_prefix(name: str, art_name: str) -> str:
+    # ManiSkill names sub-scene entities "scene-0-<articulation>_<part>"
+    if name.startswith("scene-"):
+        name = name.split("-", 2)[2]
+    if art_name and name.startswith(art_name + "_"):
+        name = name[len(art_name) + 1:]
+    return name
+
+
+def _as_habit(habit) -> Habit | None:
+    if habit is None or isinstance(habit, Habit):
+        return habit
+    if isinstance(habit, dict):
+        return Habit.from_dict(habit)
+    return Habit.load(habit)
+
+
+def _build_object(scene, name: str, index: int):
+    spec = get_spec(name)
+    b = scene.create_actor_builder()
+    phys = sapien.physx.PhysxMaterial(static_friction=spec.friction, dynamic_friction=spec.friction * 0.8, restitution=0.0)
+    parts = spec.parts()
+    for part in parts:
+        mat = sapien.render.RenderMaterial(base_color=list(part.color), roughness=part.roughness, metallic=part.metallic)
+        if part.transmission:
+            mat.transmission = part.transmission
+        b.add_visual_from_file(mesh_file(part.mesh), material=mat)
+    if spec.boxes:
+        vol = sum(8 * np.prod(bx[1]) for bx in spec.boxes)
+        for bx in spec.boxes:
+            yaw = bx[2] if len(bx) > 2 else 0.0
+            b.add_box_collision(sapien.Pose(p=list(bx[0]), q=euler2quat(0, 0, yaw)), half_size=list(bx[1]), material=phys,
+                                density=spec.mass / vol)
+    else:
+        import trimesh
+        hull = trimesh.util.concatenate([p.mesh for p in parts]).convex_hull
+        b.add_convex_collision_from_file(mesh_file(hull), material=phys, density=spec.mass / hull.volume)
+    b.initial_pose = sapien.Pose(p=[0.0, 0.0, -5.0 - index])
+    return b.build(name=name)

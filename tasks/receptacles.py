@@ -1,0 +1,219 @@
+"""Receptacles of a layout: stable ids, interior boxes, handles, joints and standoff poses.
+
+All of it is derived from the layout's numbers (no simulator), so planners, perception and memory
+can share one description. A receptacle's interior is an oriented box; for a drawer it rides on
+the drawer, so its world box depends on the joint position (`Receptacle.box_at`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tasks.layout import (
+    BASE_HEIGHT,
+    COUNTER_THICKNESS,
+    DRAWER_FRONT_H,
+    HANDLE_OFFSET,
+    PANEL,
+    KitchenLayout,
+    Unit,
+)
+
+TOE_KICK = 0.1
+FRIDGE_WALL = 0.04
+FRIDGE_DOOR = 0.05
+DRAWER_GAP = 0.004
+STANDOFF = 0.75  # default distance of the robot's base centre from a front
+
+
+@dataclass(frozen=True)
+class Box:
+    """An oriented box in world coordinates: centre, half extents, world-from-box rotation."""
+
+    id: str
+    center: np.ndarray
+    half_extents: np.ndarray
+    rotation: np.ndarray
+    kind: str = ""
+
+    def contains(self, points: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """Boolean mask of the points (N, 3) inside the box grown by `margin` metres."""
+        local = (np.atleast_2d(points) - self.center) @ self.rotation
+        return np.all(np.abs(local) <= self.half_extents + margin, axis=1)
+
+    def corners(self) -> np.ndarray:
+        signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1], indexing="ij")).reshape(3, -1).T
+        return self.center + (signs * self.half_extents) @ self.rotation.T
+
+    def to_json(self) -> dict:
+        return {"center": self.center.tolist(), "half_extents": self.half_extents.tolist(),
+                "rotation": self.rotation.tolist()}
+
+
+@dataclass(frozen=True)
+class Receptacle:
+    """A place objects can be in. `joint` names the articulated part that must be opened first."""
+
+    id: str
+    kind: str  # "drawer", "cabinet", "fridge", "surface"
+    unit_id: str
+    # interior in the unit frame, at the joint's zero (closed) position
+    local_center: np.ndarray
+    local_half: np.ndarray
+    unit_pose: tuple[float, float, float]  # x, y, yaw of the unit (surfaces: of the surface)
+    joint: str | None = None  # articulation joint name, e.g. "drawer_0", "cabinet_0_door", "fridge_door"
+    joint_type: str | None = None  # "prismatic" or "revolute"
+    joint_range: tuple[float, float] | None = None
+    hinge: str = ""  # revolute: "left" / "right" seen from the front
+    hinge_local: np.ndarray | None = None  # revolute: hinge axis point in the unit frame
+    handle_local: np.ndarray | None = None  # handle bar centre in the unit frame, closed
+    handle_axis: str = ""  # "horizontal" or "vertical" bar
+    front_x: float = 0.0  # local x of the closed front face
+
+    @property
+    def articulated(self) -> bool:
+        return self.joint is not None
+
+    def _rotation(self) -> np.ndarray:
+        c, s = np.cos(self.unit_pose[2]), np.sin(self.unit_pose[2])
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+    def _to_world(self, p: np.ndarray) -> np.ndarray:
+        return self._rotation() @ p + np.array([self.unit_pose[0], self.unit_pose[1], 0.0])
+
+    def box_at(self, q: float = 0.0) -> Box:
+        """World interior box with the joint at `q` (a drawer's interior moves with it)."""
+        c = self.local_center.copy()
+        if self.joint_type == "prismatic":
+            c[0] += q
+        return Box(self.id, self._to_world(c), self.local_half.copy(), self._rotation(), self.kind)
+
+    @property
+    def box(self) -> Box:
+        """The closed-state interior box."""
+        return self.box_at(0.0)
+
+    def handle_world(self, q: float = 0.0) -> np.ndarray:
+        """World position of the handle bar's centre with the joint at `q`."""
+        assert self.handle_local is not None
+        h = self.handle_local.copy()
+        if self.joint_type == "prismatic":
+            h[0] += q
+        elif self.joint_type == "revolute":
+            assert self.hinge_local is not None
+            sign = 1.0 if self.hinge == "right" else -1.0  # opening direction about +z
+            a = sign * q
+            r = h[:2] - self.hinge_local[:2]
+            h[:2] = self.hinge_local[:2] + np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]) @ r
+        return self._to_world(h)
+
+    def standoff(self, distance: float = STANDOFF, lateral: float = 0.0) -> tuple[float, float, float]:
+        """A base pose (x, y, yaw) facing the front, `distance` from it, shifted `lateral` along it."""
+        x, y, yaw = self.unit_pose
+        anchor = self.handle_local if self.handle_local is not None else self.local_center
+        p = self._to_world(np.array([self.front_x + distance, anchor[1] + lateral, 0.0]))
+        return float(p[0]), float(p[1]), float(np.arctan2(np.sin(yaw + np.pi), np.cos(yaw + np.pi)))
+
+    def to_json(self) -> dict:
+        return {"id": self.id, "kind": self.kind, "unit": self.unit_id, "joint": self.joint,
+                "joint_type": self.joint_type, "joint_range": self.joint_range, "hinge": self.hinge or None,
+                "interior": self.box.to_json(), "standoff": self.standoff()}
+
+
+def _base_unit_receptacles(u: Unit, drawer_counter: list[int]) -> list[Receptacle]:
+    d, w = u.depth, u.width
+    pose = (u.x, u.y, u.yaw)
+    front = d / 2 + PANEL
+    out = []
+    if u.kind == "cabinet":
+        inner_d = d - 2 * PANEL
+        z0, z1 = TOE_KICK + PANEL, BASE_HEIGHT - PANEL
+        hinge_y = -w / 2 if u.hinge == "left" else w / 2
+        free_sign = 1.0 if u.hinge == "left" else -1.0
+        out.append(Receptacle(
+            id=u.id, kind="cabinet", unit_id=u.id,
+            local_center=np.array([0.0, 0.0, (z0 + z1) / 2]),
+            local_half=np.array([inner_d / 2, w / 2 - PANEL, (z1 - z0) / 2]),
+            unit_pose=pose, joint=f"{u.id}_door", joint_type="revolute", joint_range=(0.0, 1.75),
+            hinge=u.hinge, hinge_local=np.array([front, hinge_y, 0.0]),
+            handle_local=np.array([front + HANDLE_OFFSET, hinge_y + free_sign * (w - 0.06), BASE_HEIGHT - 0.16]),
+            handle_axis="vertical", front_x=front))
+    elif u.kind == "drawers":
+        for j in range(u.n_drawers):
+            i = drawer_counter[0]
+            drawer_counter[0] += 1
+            top = BASE_HEIGHT - j * DRAWER_FRONT_H
+            bottom = top - DRAWER_FRONT_H
+            tray_bottom = bottom + PANEL + 0.01
+            inner_h = DRAWER_FRONT_H - 0.06
+            inner_d = d - 0.08
+            out.append(Receptacle(
+                id=f"drawer_{i}", kind="drawer", unit_id=u.id,
+                local_center=np.array([d / 2 - 0.012 - inner_d / 2, 0.0, tray_bottom + 0.008 + inner_h / 2]),
+                local_half=np.array([inner_d / 2, w / 2 - PANEL - 0.02, inner_h / 2]),
+                unit_pose=pose, joint=f"drawer_{i}", joint_type="prismatic", joint_range=(0.0, round(d - 0.14, 3)),
+                handle_local=np.array([front + HANDLE_OFFSET, 0.0, (top + bottom) / 2]),
+                handle_axis="horizontal", front_x=front))
+    return out
+
+
+def fridge_geometry(u: Unit) -> dict:
+    """Shelf heights and interior extents of a fridge unit, in its frame."""
+    d, w, h = u.depth, u.width, u.height
+    z0, z1 = TOE_KICK + FRIDGE_WALL, h - FRIDGE_WALL
+    n = u.fridge_shelves
+    boards = [z0 + (z1 - z0) * k / n for k in range(n + 1)]  # boards[0] is the floor, boards[n] the ceiling
+    return {"x0": -d / 2 + FRIDGE_WALL, "x1": d / 2, "y": w / 2 - FRIDGE_WALL, "boards": boards}
+
+
+def _fridge_receptacles(u: Unit) -> list[Receptacle]:
+    g = fridge_geometry(u)
+    front = u.depth / 2 + FRIDGE_DOOR
+    hinge_y = -u.width / 2 if u.hinge == "left" else u.width / 2
+    free_sign = 1.0 if u.hinge == "left" else -1.0
+    handle = np.array([front + HANDLE_OFFSET, hinge_y + free_sign * (u.width - 0.07), 1.05])
+    out = []
+    for k in range(u.fridge_shelves):
+        lo = g["boards"][k] + (PANEL if k > 0 else 0.0)
+        hi = g["boards"][k + 1]
+        out.append(Receptacle(
+            id=f"fridge_shelf_{k}", kind="fridge", unit_id=u.id,
+            local_center=np.array([(g["x0"] + g["x1"]) / 2, 0.0, (lo + hi) / 2]),
+            local_half=np.array([(g["x1"] - g["x0"]) / 2, g["y"], (hi - lo) / 2]),
+            unit_pose=(u.x, u.y, u.yaw), joint="fridge_door", joint_type="revolute", joint_range=(0.0, 1.6),
+            hinge=u.hinge, hinge_local=np.array([front, hinge_y, 0.0]), handle_local=handle,
+            handle_axis="vertical", front_x=front))
+    return out
+
+
+def layout_receptacles(layout: KitchenLayout) -> list[Receptacle]:
+    """Every receptacle of the layout, in a stable order with stable ids."""
+    out: list[Receptacle] = []
+    counter = [0]
+    for u in layout.units:
+        if u.kind in ("cabinet", "drawers"):
+            out.extend(_base_unit_receptacles(u, counter))
+        elif u.kind == "fridge":
+            out.extend(_fridge_receptacles(u))
+    for s in layout.surfaces:
+        out.append(Receptacle(
+            id=s.id, kind="surface", unit_id=s.id,
+            local_center=np.array([0.0, 0.0, s.top + s.clearance / 2]),
+            local_half=np.array([s.depth / 2 - 0.02, s.width / 2 - 0.02, s.clearance / 2]),
+            unit_pose=(s.x, s.y, s.yaw), front_x=s.depth / 2))
+    return out
+
+
+def locate(receptacles: list[Receptacle], points: np.ndarray, q: dict[str, float] | None = None,
+           margin: float = 0.01) -> list[str | None]:
+    """For each point (N, 3), the id of the receptacle whose interior (joints at `q`) contains it, else None."""
+    q = q or {}
+    points = np.atleast_2d(np.asarray(points, float))
+    out: list[str | None] = [None] * len(points)
+    for r in receptacles:
+        inside = r.box_at(q.get(r.joint, 0.0) if r.joint else 0.0).contains(points, margin=margin)
+        for i in np.flatnonzero(inside):
+            if out[i] is None:
+                out[i] = r.id
+    return out
