@@ -14,6 +14,7 @@ from typing import Callable
 
 # One entry per command module; each adds its own sub-commands.
 COMMAND_MODULES = [
+    "scripts.cmd_eval_search",
     "scripts.cmd_scene",
     "scripts.cmd_bench_sim",
 ]

@@ -1,0 +1,120 @@
+"""`hideseek eval search`: the seed paper's abstract search experiment (no physics)."""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+
+def _floats(text: str, n: int | None = None, what: str = "value") -> tuple[float, ...]:
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"{what} must be comma-separated numbers, got {text!r}") from None
+    if n is not None and len(vals) != n:
+        raise ValueError(f"{what} needs {n} numbers, got {text!r}")
+    return vals
+
+
+def _ints(text: str, what: str) -> tuple[int, ...]:
+    try:
+        vals = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"{what} must be comma-separated integers, got {text!r}") from None
+    return vals
+
+
+def register(add) -> None:
+    p = add("eval", "search", "the seed paper's abstract search experiment: policies x training sizes")
+    p.add_argument("--habit", metavar="FILE", help='custom distribution, JSON {"clusters": '
+                   '[{"center": [x,y,z], "weight": w, "std": s}, ...]} (default: distributions one and two)')
+    p.add_argument("--centers", default=None, metavar="X,Y,Z;X,Y,Z;X,Y,Z",
+                   help="the three cluster centres of distributions one and two (default: the seed code's)")
+    p.add_argument("--std", type=float, default=0.05, help="placement noise per axis, m (default 0.05)")
+    p.add_argument("--sizes", default="1,2,5,10,20,50,100,200,500", help="training sizes")
+    p.add_argument("--policies", default="random,gmm-sample,gmm-map,bayes,oracle")
+    p.add_argument("--test-size", type=int, default=100_000, help="test placements per point")
+    p.add_argument("--repeats", type=int, default=10, help="seeded repeats per point (95%% interval)")
+    p.add_argument("--radius", type=float, default=0.3, help="success radius, m (default 0.3)")
+    p.add_argument("--start", default="0,0,0", metavar="X,Y,Z", help="robot start point")
+    p.add_argument("--speed", type=float, default=0.5, help="travel speed for bayes' cost, m/s")
+    p.add_argument("--open-time", type=float, default=2.0, help="opening time per place for bayes' cost, s")
+    p.add_argument("--model", default="bic", choices=["bic", "receptacles", "dirichlet"],
+                   help="location model: EM+BIC (paper), + receptacle-started candidate, Dirichlet process")
+    p.add_argument("--max-components", type=int, default=6, help="K: BIC compares k = 1..K")
+    p.add_argument("--prior-weight", type=float, default=0.05,
+                   help="belief mass spread uniformly over all places (never-seen receptacles)")
+    p.add_argument("--projection-size", type=int, default=100,
+                   help="training size whose first repeat the projection plot shows")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", metavar="OUT", help="write the JSON summary here too")
+    p.add_argument("--plots", metavar="DIR", help="write PNG plots into this folder")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(func=run)
+
+
+def _bench(habit, max_components: int) -> dict:
+    """The speed figures issue 5 asks for: a BIC fit on 500 points, one belief update."""
+    import numpy as np
+
+    from memory.belief import Belief
+    from memory.gmm import LocationGMM
+
+    X, _ = habit.sample(500, np.random.default_rng(123))
+    fits = []
+    for i in range(5):
+        t = time.perf_counter()
+        LocationGMM(max_components, random_state=i).fit(X)
+        fits.append(time.perf_counter() - t)
+    b = Belief([f"r{i}" for i in range(20)], np.arange(1, 21))
+    n = 20000
+    t = time.perf_counter()
+    for i in range(n):
+        b.update_miss(b.ids[i % 20], 0.8)
+    upd = (time.perf_counter() - t) / n
+    return {"gmm_fit_500pts_ms": {"median": 1000 * float(np.median(fits)), "max": 1000 * float(np.max(fits)),
+                                  "max_components": max_components},
+            "belief_update_us": 1e6 * upd}
+
+
+def run(args: argparse.Namespace) -> int:
+    from threadpoolctl import threadpool_limits
+
+    from policies.search_experiment import DEFAULT_CENTERS, SearchConfig, default_habits, load_habit, plot_projection, \
+        plot_success, run_sweep
+    from scripts.common import write_json
+
+    if args.habit:
+        if args.centers:
+            raise ValueError("--centers applies to the default distributions, not with --habit")
+        habits = [load_habit(args.habit, args.std)]
+    else:
+        centers = None
+        if args.centers:
+            centers = [_floats(c, 3, "each --centers entry") for c in args.centers.split(";")]
+        habits = default_habits(centers or DEFAULT_CENTERS, args.std)
+    if args.std < 0:
+        raise ValueError("--std must be >= 0")
+    cfg = SearchConfig(
+        sizes=_ints(args.sizes, "--sizes"), policies=tuple(p.strip() for p in args.policies.split(",")),
+        test_size=args.test_size, repeats=args.repeats, radius=args.radius,
+        start=_floats(args.start, 3, "--start"), speed=args.speed, open_time=args.open_time,
+        model=args.model, max_components=args.max_components, prior_weight=args.prior_weight,
+        seed=args.seed)
+    progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    # Tiny matrices: BLAS threads only add overhead (and fight other jobs on a 2-core machine).
+    with threadpool_limits(1):
+        summary = run_sweep(habits, cfg, keep_size=args.projection_size, progress=progress)
+        summary["timing"].update(_bench(habits[0], cfg.max_components))
+    plots = []
+    if args.plots:
+        d = Path(args.plots)
+        plots.append(plot_success(summary, d / "search_success.png"))
+        plots.append(plot_success(summary, d / "search_checks.png", metric="expected_checks"))
+        if summary["_kept"]:
+            plots.append(plot_projection(summary, d / "search_projection.png", cfg.radius))
+    summary.pop("_kept")
+    summary["plots"] = [str(p) for p in plots]
+    write_json(summary, args.json)
+    return 0
