@@ -171,7 +171,9 @@ class KitchenSearchEnv(BaseEnv):
                 raise ValueError(f"robot_pose ({x:.2f}, {y:.2f}) is not on free floor")
         else:
             x, y = self.floorplan.sample_free(rng)
-            yaw = float(rng.uniform(-np.pi, np.pi))
+            # face the kitchen's receptacles, roughly: a start view that shows something
+            c = np.mean([r.box.center[:2] for r in self.receptacles], axis=0)
+            yaw = float(np.arctan2(c[1] - y, c[0] - x) + rng.uniform(-0.4, 0.4))
         self.agent.reset(self.agent.keyframes["tuck" if "tuck" in self.agent.keyframes else "rest"].qpos)
         self.agent.robot.set_pose(sapien.Pose(p=[x, y, 0.0], q=euler2quat(0, 0, yaw)))
 

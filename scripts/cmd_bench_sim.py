@@ -1,0 +1,22 @@
+"""`hideseek bench sim`: simulator make/reset/step times, as JSON."""
+from __future__ import annotations
+
+import argparse
+
+
+def register(add) -> None:
+    p = add("bench", "sim", "gym.make, reset and step times with and without the head camera")
+    p.add_argument("--seed", type=int, default=0, help="layout seed")
+    p.add_argument("--steps", type=int, default=30, help="timed steps per configuration")
+    p.add_argument("--json", default=None, help="also write the JSON here")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from scripts.common import write_json
+    from tasks.bench import bench_sim
+
+    if args.steps < 1:
+        raise ValueError("--steps must be at least 1")
+    write_json(bench_sim(args.seed, args.steps), args.json)
+    return 0

@@ -1,0 +1,41 @@
+"""`hideseek scene`: build one kitchen and write what it looks like."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(add) -> None:
+    p = add(None, "scene", "build a kitchen; write an overview, the head camera's RGB/depth/segmentation, a plan and a JSON")
+    p.add_argument("--seed", type=int, default=0, help="layout seed (the kitchen); also the episode seed")
+    p.add_argument("--episode-seed", type=int, default=None, help="placement and robot start (default: --seed)")
+    p.add_argument("--habit", default=None, help="habit JSON for the placement (default: the built-in habit)")
+    p.add_argument("--width", type=int, default=640)
+    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--out", default="runs/scene", help="output folder")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import imageio.v2 as imageio
+
+    from scripts.common import write_json
+    from tasks.make import head_arrays, make_env
+    from tasks.snapshot import depth_image, plan_image, scene_record, segmentation_image
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    env = make_env(args.seed, habit=args.habit, camera_width=args.width, camera_height=args.height,
+                   render_mode="rgb_array")
+    obs, _ = env.reset(seed=args.seed if args.episode_seed is None else args.episode_seed)
+    head = head_arrays(obs)
+    imageio.imwrite(out / "overview.png", env.render()[0].cpu().numpy())
+    imageio.imwrite(out / "head_rgb.png", head["rgb"])
+    imageio.imwrite(out / "head_depth.png", depth_image(head["depth_mm"]))
+    imageio.imwrite(out / "head_segmentation.png", segmentation_image(head["segmentation"]))
+    plan_image(env, out / "plan.png")
+    record = scene_record(env)
+    write_json(record, out / "scene.json")
+    env.close()
+    print(f"wrote {out}/overview.png, head_rgb.png, head_depth.png, head_segmentation.png, plan.png, scene.json")
+    return 0

@@ -1,0 +1,74 @@
+"""A scene snapshot for people: overview render, the head camera's RGB, depth and segmentation, a
+top-down plan, and a JSON of receptacles and objects (what `hideseek scene` writes)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+
+def depth_image(depth_mm: np.ndarray, max_m: float = 5.0) -> np.ndarray:
+    """Depth as a colour image (near = warm), invalid pixels black."""
+    d = depth_mm.astype(np.float32) / 1000.0
+    u8 = np.clip(255 * (1 - d / max_m), 0, 255).astype(np.uint8)
+    img = cv2.applyColorMap(u8, cv2.COLORMAP_TURBO)[..., ::-1]
+    img[depth_mm <= 0] = 0
+    return img
+
+
+def segmentation_image(seg: np.ndarray) -> np.ndarray:
+    """Each segment id in its own stable colour."""
+    rng = np.random.default_rng(0)
+    palette = rng.integers(40, 255, size=(int(seg.max()) + 1, 3), dtype=np.uint8)
+    palette[0] = 0
+    return palette[seg]
+
+
+def plan_image(env, path: Path) -> None:
+    """Top-down plan: walls, furniture, receptacle interiors, objects, the robot and its free floor."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    u = env.unwrapped
+    lx, ly = u.layout.room
+    fig, ax = plt.subplots(figsize=(7, 7 * ly / lx))
+    fp = u.floorplan
+    ext = [fp.origin[0] - fp.resolution / 2, fp.origin[0] + (fp.free.shape[1] - 0.5) * fp.resolution,
+           fp.origin[1] - fp.resolution / 2, fp.origin[1] + (fp.free.shape[0] - 0.5) * fp.resolution]
+    ax.imshow(fp.free, origin="lower", extent=ext, cmap="Greys_r", alpha=0.25, vmin=0, vmax=1)
+    for corners, uid in u.layout.footprints():
+        ax.fill(*np.vstack([corners, corners[:1]]).T, alpha=0.35, label=None)
+        ax.text(*corners.mean(0), uid, fontsize=7, ha="center")
+    for r in u.receptacles:
+        c = r.box.corners()[[0, 2, 6, 4, 0], :2]
+        ax.plot(*c.T, lw=0.8, color="k" if r.articulated else "tab:green")
+    for name, g in u.ground_truth().items():
+        ax.plot(*g["position"][:2], "o", ms=4, color="tab:red")
+        ax.text(g["position"][0], g["position"][1] + 0.04, name, fontsize=6, color="tab:red")
+    x, y, yaw = u.robot_pose()
+    ax.add_patch(plt.Circle((x, y), 0.28, fill=False, color="tab:blue"))
+    ax.arrow(x, y, 0.4 * np.cos(yaw), 0.4 * np.sin(yaw), width=0.02, color="tab:blue")
+    ax.set_xlim(-lx / 2, lx / 2)
+    ax.set_ylim(-ly / 2, ly / 2)
+    ax.set_aspect("equal")
+    ax.set_title(f"layout seed {u.layout_seed}: black = articulated receptacles, green = surfaces")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def scene_record(env) -> dict:
+    """Receptacles (id, kind, interior box, joint range, standoff) and objects (label, pose, receptacle)."""
+    u = env.unwrapped
+    gt = u.ground_truth()
+    return {
+        "layout_seed": u.layout_seed,
+        "room": list(u.layout.room),
+        "robot_pose": list(u.robot_pose()),
+        "receptacles": [r.to_json() for r in u.receptacles],
+        "objects": [{"label": n, "position": g["position"].tolist(), "quaternion": g["quaternion"].tolist(),
+                     "receptacle": g["receptacle"]} for n, g in gt.items()],
+    }
