@@ -18,6 +18,18 @@ from sklearn.mixture import BayesianGaussianMixture, GaussianMixture
 from memory.boxes import containing
 
 _LOG_2PI = np.log(2.0 * np.pi)
+_THREADS = None  # threadpoolctl controller, made on first fit
+
+
+def _one_blas_thread():
+    """Run the fit with one BLAS thread: the matrices are 3x3, and on a busy 2-core machine
+    OpenBLAS's second thread turned a 60 ms fit into 2-3 s (measured)."""
+    global _THREADS
+    if _THREADS is None:
+        from threadpoolctl import ThreadpoolController
+
+        _THREADS = ThreadpoolController()
+    return _THREADS.limit(limits=1, user_api="blas")
 
 
 def recency_weights(times: Any, now: float, half_life: float) -> np.ndarray:
@@ -111,7 +123,7 @@ class LocationGMM:
             self.init_ = "single"
             self._set_params(np.ones(1), X[:1].copy(), self.reg_covar * np.eye(d)[None])
             return self
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), _one_blas_thread():
             warnings.simplefilter("ignore", ConvergenceWarning)
             if self.method == "dirichlet":
                 self._fit_dirichlet(X, w, kmax, weighted)
@@ -126,21 +138,27 @@ class LocationGMM:
             gm = GaussianMixture(k, covariance_type="full", reg_covar=self.reg_covar,
                                  n_init=1 if k == 1 else self.n_init, init_params="k-means++", max_iter=self.max_iter,
                                  tol=self.tol, random_state=self.random_state).fit(X)
-            params = self._refine(X, w, gm) if weighted else (gm.weights_, gm.means_, gm.covariances_)
+            params = self._refine(X, w, gm) if weighted else _full_params(gm)
             bic = self._bic(X, w, *params)
             self.bic_[f"k={k}"] = bic
             if best is None or bic < best[0]:
                 best = (bic, params, "k-means++")
         means0 = self._receptacle_means(X, receptacles, receptacle_ids) if self.receptacle_init else None
         if means0 is not None and len(means0) <= len(X):
-            gm = GaussianMixture(len(means0), covariance_type="full", reg_covar=self.reg_covar,
-                                 means_init=means0, max_iter=self.max_iter, tol=self.tol,
-                                 random_state=self.random_state).fit(X)
-            params = self._refine(X, w, gm) if weighted else (gm.weights_, gm.means_, gm.covariances_)
-            bic = self._bic(X, w, *params)
-            self.bic_[f"receptacles k={len(means0)}"] = bic
-            if bic < best[0]:
-                best = (bic, params, "receptacles")
+            # One component per receptacle the object was seen in, started at its centre. The
+            # spherical variant costs 4 parameters per receptacle, so a handful of sightings can
+            # afford it where k full covariances (10 each) lose to one broad blob under BIC.
+            for cov_type in ("full", "spherical"):
+                gm = GaussianMixture(len(means0), covariance_type=cov_type, reg_covar=self.reg_covar,
+                                     means_init=means0, max_iter=self.max_iter, tol=self.tol,
+                                     random_state=self.random_state).fit(X)
+                params = _full_params(gm)
+                if weighted:
+                    params = self._refine(X, w, gm, spherical=cov_type == "spherical")
+                bic = self._bic(X, w, *params, spherical=cov_type == "spherical")
+                self.bic_[f"receptacles k={len(means0)} {cov_type}"] = bic
+                if bic < best[0]:
+                    best = (bic, params, f"receptacles-{cov_type}")
         bic, params, self.init_ = best
         self.bic_best_ = bic
         self._set_params(*params)
@@ -152,7 +170,7 @@ class LocationGMM:
             n_init=self.n_init, init_params="k-means++", max_iter=max(self.max_iter, 300),
             tol=self.tol, random_state=self.random_state).fit(X)
         params = self._refine(X, w, bgm, iters=20) if weighted else \
-            (bgm.weights_, bgm.means_, bgm.covariances_)
+            _full_params(bgm)
         keep = params[0] > 1e-3  # drop components the process has switched off
         params = (params[0][keep] / params[0][keep].sum(), params[1][keep], params[2][keep])
         self.init_ = "dirichlet"
@@ -175,9 +193,9 @@ class LocationGMM:
             return None
         return np.array([np.asarray(by_id[r].center, dtype=float) for r in used])
 
-    def _refine(self, X, w, gm, iters: int | None = None):
+    def _refine(self, X, w, gm, iters: int | None = None, spherical: bool = False):
         """Weighted EM from a scikit-learn fit: its E-step, a weighted M-step (recency weights)."""
-        weights, means, covs = gm.weights_.copy(), gm.means_.copy(), gm.covariances_.copy()
+        weights, means, covs = _full_params(gm)
         d = X.shape[1]
         prev = -np.inf
         for _ in range(iters or self.max_iter):
@@ -188,7 +206,10 @@ class LocationGMM:
             means = resp.T @ X / nk[:, None]
             for k in range(len(nk)):
                 diff = X - means[k]
-                covs[k] = (resp[:, k, None] * diff).T @ diff / nk[k] + self.reg_covar * np.eye(d)
+                scatter = (resp[:, k, None] * diff).T @ diff / nk[k]
+                if spherical:
+                    scatter = np.trace(scatter) / d * np.eye(d)
+                covs[k] = scatter + self.reg_covar * np.eye(d)
             weights = nk / nk.sum()
             ll = float(np.sum(w * ll_point) / w.sum())
             if abs(ll - prev) < self.tol:
@@ -196,9 +217,9 @@ class LocationGMM:
             prev = ll
         return weights, means, covs
 
-    def _bic(self, X, w, weights, means, covs) -> float:
+    def _bic(self, X, w, weights, means, covs, spherical: bool = False) -> float:
         k, d = means.shape
-        n_params = k * d * (d + 1) / 2 + k * d + (k - 1)
+        n_params = k * (1 if spherical else d * (d + 1) / 2) + k * d + (k - 1)
         scale = self.n_eff_ / w.sum()  # weights rescaled so that they sum to the effective n
         ll = float(np.sum(scale * w * self._log_density(X, weights, means, covs)))
         return n_params * np.log(self.n_eff_) - 2.0 * ll
@@ -249,6 +270,19 @@ class LocationGMM:
         if self.n_components_ == 0:
             raise ValueError("empty location model has no components")
         return int(np.argmax(self.weights_))
+
+
+def _full_params(gm: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(weights, means, full covariances) of a fitted scikit-learn mixture, copies."""
+    cov = np.asarray(gm.covariances_, dtype=float)
+    d = gm.means_.shape[1]
+    if gm.covariance_type == "spherical":
+        cov = cov[:, None, None] * np.eye(d)[None]
+    elif gm.covariance_type == "diag":
+        cov = np.stack([np.diag(c) for c in cov])
+    elif gm.covariance_type == "tied":
+        cov = np.repeat(cov[None], len(gm.weights_), axis=0)
+    return gm.weights_.copy(), gm.means_.copy(), cov.copy()
 
 
 def _component_log_density(X, weights, means, covs) -> np.ndarray:
