@@ -62,19 +62,21 @@ def _bench(habit, max_components: int) -> dict:
     from memory.gmm import LocationGMM
 
     X, _ = habit.sample(500, np.random.default_rng(123))
-    fits = []
+    fits, cpu = [], []
     for i in range(5):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         LocationGMM(max_components, random_state=i).fit(X)
         fits.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
     b = Belief([f"r{i}" for i in range(20)], np.arange(1, 21))
     n = 20000
     t = time.perf_counter()
     for i in range(n):
         b.update_miss(b.ids[i % 20], 0.8)
     upd = (time.perf_counter() - t) / n
+    # cpu_ms: this process's CPU time, which other jobs on the machine inflate far less than wall time
     return {"gmm_fit_500pts_ms": {"median": 1000 * float(np.median(fits)), "max": 1000 * float(np.max(fits)),
-                                  "max_components": max_components},
+                                  "cpu_median": 1000 * float(np.median(cpu)), "max_components": max_components},
             "belief_update_us": 1e6 * upd}
 
 
@@ -104,8 +106,10 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed)
     progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
     # Tiny matrices: BLAS threads only add overhead (and fight other jobs on a 2-core machine).
+    cpu0 = time.process_time()
     with threadpool_limits(1):
         summary = run_sweep(habits, cfg, keep_size=args.projection_size, progress=progress)
+        summary["timing"]["sweep_cpu_s"] = time.process_time() - cpu0
         summary["timing"].update(_bench(habits[0], cfg.max_components))
     plots = []
     if args.plots:
