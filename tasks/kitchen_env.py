@@ -136,7 +136,7 @@ class KitchenSearchEnv(BaseEnv):
         self.joints: dict[str, Any] = {}
         for art in self.articulations.values():
             for j in art.active_joints:
-                self.joints[_strip_scene_prefix(j.name, art.name)] = j
+                self.joints[_strip_scene_prefix(j.name, "")] = j
         self.objects: dict[str, Any] = {}
         for i, name in enumerate(self.object_names):
             self.objects[name] = _build_object(scene, name, i)
@@ -170,12 +170,59 @@ class KitchenSearchEnv(BaseEnv):
             if not self.floorplan.is_free((x, y)):
                 raise ValueError(f"robot_pose ({x:.2f}, {y:.2f}) is not on free floor")
         else:
-            x, y = self.floorplan.sample_free(rng)
+            x, y = self._sample_start(rng)
             # face the kitchen's receptacles, roughly: a start view that shows something
             c = np.mean([r.box.center[:2] for r in self.receptacles], axis=0)
             yaw = float(np.arctan2(c[1] - y, c[0] - x) + rng.uniform(-0.4, 0.4))
         self.agent.reset(self.agent.keyframes["tuck" if "tuck" in self.agent.keyframes else "rest"].qpos)
         self.agent.robot.set_pose(sapien.Pose(p=[x, y, 0.0], q=euler2quat(0, 0, yaw)))
+
+    def _sample_start(self, rng: np.random.Generator) -> np.ndarray:
+        """A free floor spot out of every door's swing and every drawer's travel."""
+        keep_out = []
+        for r in self.receptacles:
+            if r.articulated:
+                pivot = r.handle_world(0.0) if r.joint_type == "prismatic" else r._to_world(r.hinge_local)
+                reach = r.joint_range[1] if r.joint_type == "prismatic" else abs(r.handle_local[1] - r.hinge_local[1])
+                keep_out.append((pivot[:2], reach + 0.45))
+        for _ in range(500):
+            xy = self.floorplan.sample_free(rng)
+            if all(np.linalg.norm(xy - c) > d for c, d in keep_out):
+                return xy
+        return self.floorplan.sample_free(rng)
+
+    # ------------------------------------------------------------------ direct setters
+    # For data generation and tests only: the agent moves things through its controllers.
+    def set_joint_positions(self, q: dict[str, float]) -> None:
+        """Teleport receptacle joints (by joint name) to positions, clipped to their limits."""
+        for name, value in q.items():
+            if name not in self.joints:
+                raise KeyError(f"no joint {name!r}; have: {', '.join(self.joints)}")
+        for art in self.articulations.values():
+            qpos = art.get_qpos().clone()
+            for k, j in enumerate(art.active_joints):
+                name = _strip_scene_prefix(j.name, "")
+                if name in q:
+                    lo, hi = j.limits.reshape(-1, 2)[0].tolist()
+                    qpos[0, k] = float(np.clip(q[name], lo, hi))
+            art.set_qpos(qpos)
+            art.set_qvel(torch.zeros_like(qpos))
+
+    def set_robot_pose(self, x: float, y: float, yaw: float, head: tuple[float, float] | None = None,
+                       torso: float | None = None) -> None:
+        """Teleport the base (and optionally head pan/tilt and torso height)."""
+        self.agent.robot.set_pose(sapien.Pose(p=[x, y, 0.0], q=euler2quat(0, 0, yaw)))
+        robot = self.agent.robot
+        names = [j.name for j in robot.active_joints]
+        qpos = robot.get_qpos().clone()
+        qpos[0, :3] = 0.0
+        for jn, v in (("head_pan_joint", head[0] if head else None), ("head_tilt_joint", head[1] if head else None),
+                      ("torso_lift_joint", torso)):
+            if v is not None:
+                qpos[0, names.index(jn)] = float(v)
+        robot.set_qpos(qpos)
+        robot.set_qvel(torch.zeros_like(qpos))
+        self.agent.controller.reset()
 
     # ------------------------------------------------------------------ ground truth
     def joint_positions(self) -> dict[str, float]:

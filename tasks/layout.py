@@ -168,7 +168,7 @@ def generate_layout(seed: int) -> KitchenLayout:
     if second:
         side_y = ly / 2 if fridge_left else -ly / 2
         yaw = -np.pi / 2 if fridge_left else np.pi / 2
-        x_cursor = back_x - depth - 0.02  # the corner belongs to the back run
+        x_cursor = back_x - depth - 0.25  # leave the corner free: the robot must stand in front of the first unit
         for kind, w in zip(second, second_w):
             u = place(kind, w, depth, x_cursor - w / 2, side_y - np.sign(side_y) * depth / 2, yaw)
             layout.units.append(u)

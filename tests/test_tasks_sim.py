@@ -1,0 +1,71 @@
+"""KitchenSearch-v1 in the simulator: builds, settles, opens, and hides what is inside."""
+import numpy as np
+import pytest
+
+from tests.sim_util import aim_head, drive_joint, hold_action, pixels_of
+
+pytestmark = pytest.mark.sim
+SEEDS = range(10)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_kitchen_builds_settles_and_opens(state_env, seed):
+    env = state_env
+    env.reset(seed=seed, options={"layout_seed": seed})
+    u = env.unwrapped
+    assert u.layout_seed == seed and len(u.receptacles) >= 8
+    before = u.ground_truth()
+    assert all(g["receptacle"] is not None for g in before.values())
+    for _ in range(20):  # 1 s
+        env.step(hold_action(env))
+    after = u.ground_truth()
+    for name, g in after.items():
+        assert g["receptacle"] == before[name]["receptacle"], name
+        assert np.linalg.norm(g["position"] - before[name]["position"]) < 0.03, name
+    for c in u.scene.sub_scenes[0].get_contacts():
+        for p in c.points:
+            assert p.separation > -0.005, (c.bodies[0].entity.name, c.bodies[1].entity.name, p.separation)
+    # every articulated joint opens when driven, and closes again
+    for name, rec_joint in u.joints.items():
+        lo, hi = rec_joint.limits.reshape(-1, 2)[0].tolist()
+        assert lo == 0.0
+        reached = drive_joint(env, name, hi, steps=30)
+        assert reached >= 0.8 * hi, (seed, name, reached, hi)
+        assert drive_joint(env, name, 0.0, steps=30) < 0.1 * hi, (seed, name)
+
+
+def test_ground_truth_in_info_and_explicit_placement(state_env):
+    env = state_env
+    _, info = env.reset(seed=1, options={"layout_seed": 0, "placement": {"apple": "drawer_1", "keys": "fridge_shelf_0"}})
+    gt = info["ground_truth"]
+    assert gt["apple"]["receptacle"] == "drawer_1" and gt["keys"]["receptacle"] == "fridge_shelf_0"
+    assert set(gt) == set(env.unwrapped.object_names)
+    x, y, yaw = env.unwrapped.robot_pose()
+    assert env.unwrapped.floorplan.is_free((x, y))
+
+
+def test_same_seed_same_episode(state_env):
+    env = state_env
+    env.reset(seed=5, options={"layout_seed": 0})
+    a = env.unwrapped.ground_truth(), env.unwrapped.robot_pose()
+    env.reset(seed=5)
+    b = env.unwrapped.ground_truth(), env.unwrapped.robot_pose()
+    assert np.allclose(a[1], b[1])
+    assert all(np.allclose(a[0][n]["position"], b[0][n]["position"]) for n in a[0])
+
+
+@pytest.mark.parametrize("obj,rid", [("apple", "drawer_0"), ("potato", "cabinet_0"), ("tomato", "fridge_shelf_1")])
+def test_hidden_until_opened(camera_env, obj, rid):
+    env = camera_env
+    env.reset(seed=0, options={"layout_seed": 0, "placement": {obj: {"receptacle": rid, "local": [0.05, 0.0]}}})
+    u = env.unwrapped
+    rec = u.receptacle(rid)
+    env.reset(seed=0, options={"placement": {obj: {"receptacle": rid, "local": [0.05, 0.0]}},
+                               "robot_pose": rec.standoff(1.0 if rec.kind == "drawer" else 1.3)})
+    inside = u.ground_truth()[obj]["position"]
+    obs = aim_head(env, inside)
+    assert pixels_of(obs, env, obj) == 0, "visible through a closed front"
+    reached = drive_joint(env, rec.joint, rec.joint_range[1], steps=40)
+    assert reached > 0.8 * rec.joint_range[1]
+    obs = aim_head(env, u.ground_truth()[obj]["position"])
+    assert pixels_of(obs, env, obj) > 30, "not visible in the open receptacle"
