@@ -84,6 +84,9 @@ class KitchenSearchEnv(BaseEnv):
         self.receptacles: list[Receptacle] = layout_receptacles(self.layout)
         self.floorplan = FloorPlan.from_layout(self.layout)
         self.placements: list[Placement] = []
+        # When False, steps skip rendering the cameras (the skills step a lot and look rarely);
+        # `capture()` renders them on demand.
+        self.sensors_enabled = True
         super().__init__(*args, robot_uids=robot_uids, obs_mode=obs_mode, sensor_configs=sensor_configs, **kwargs)
 
     # ------------------------------------------------------------------ configuration
@@ -190,6 +193,20 @@ class KitchenSearchEnv(BaseEnv):
             if all(np.linalg.norm(xy - c) > d for c, d in keep_out):
                 return xy
         return self.floorplan.sample_free(rng)
+
+    # ------------------------------------------------------------------ observations
+    def get_obs(self, info: dict | None = None, unflattened: bool = False):
+        if not self.sensors_enabled and self._obs_mode not in ("state", "state_dict", "none"):
+            return {}
+        return super().get_obs(info, unflattened)
+
+    def capture(self) -> dict:
+        """A full observation with freshly rendered sensor data, whatever `sensors_enabled` says."""
+        enabled, self.sensors_enabled = self.sensors_enabled, True
+        try:
+            return self.get_obs()
+        finally:
+            self.sensors_enabled = enabled
 
     # ------------------------------------------------------------------ direct setters
     # For data generation and tests only: the agent moves things through its controllers.

@@ -8,14 +8,14 @@ from tasks.make import head_arrays
 
 def hold_action(env, head: tuple[float, float] | None = None) -> np.ndarray:
     """A pd_joint_pos action that holds the robot where it is (optionally moving the head towards a
-    pan/tilt: Fetch's body controller takes deltas, at most 0.1 rad a step)."""
+    pan/tilt: Fetch's body controller takes normalised deltas, at most 0.1 rad a step)."""
     robot = env.unwrapped.agent.robot
     names = [j.name for j in robot.active_joints]
     q = robot.get_qpos()[0].cpu().numpy()
     val = dict(zip(names, q))
     arm = [val[n] for n in env.unwrapped.agent.arm_joint_names]
     d_pan, d_tilt = (0.0, 0.0) if head is None else (head[0] - val["head_pan_joint"], head[1] - val["head_tilt_joint"])
-    body = np.clip([d_pan, d_tilt, 0.0], -0.1, 0.1)
+    body = np.clip(np.array([d_pan, d_tilt, 0.0]) / 0.1, -1, 1)  # normalised: +-1 is +-0.1 rad
     return np.array(arm + [val["r_gripper_finger_joint"]] + list(body) + [0.0, 0.0], np.float32)
 
 

@@ -1,0 +1,100 @@
+"""Inverse kinematics of Fetch's arm and torso, on SAPIEN's Pinocchio model of the robot.
+
+Targets are world poses of `gripper_link` (the point midway between the finger pads); the model
+works in the articulation's root frame, so world targets are mapped through the root pose. The
+base joints stay where they are: reaching is arm and torso only.
+"""
+from __future__ import annotations
+
+import numpy as np
+import sapien
+
+ARM_JOINTS = ("torso_lift_joint", "shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint",
+              "elbow_flex_joint", "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
+
+
+def grasp_rotation(approach: np.ndarray, closing: np.ndarray) -> np.ndarray:
+    """World-from-gripper rotation: gripper x along `approach`, fingers closing along y."""
+    x = np.asarray(approach, float) / np.linalg.norm(approach)
+    y = np.asarray(closing, float) - x * (x @ closing)
+    y /= np.linalg.norm(y)
+    return np.stack([x, y, np.cross(x, y)], axis=1)
+
+
+def pose_matrix(position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = rotation, position
+    return T
+
+
+class ArmIK:
+    """IK for the gripper over torso and arm joints of one robot articulation."""
+
+    def __init__(self, robot) -> None:
+        self.robot = robot
+        self.articulation = robot._objs[0]
+        self.model = self.articulation.create_pinocchio_model()
+        names = [j.name for j in self.articulation.get_active_joints()]
+        short = [n.split("_", 3)[-1] if n.startswith("scene-") else n for n in names]
+        self.joint_names = [_strip(n) for n in names]
+        self.index = {n: i for i, n in enumerate(self.joint_names)}
+        self.mask = np.array([1 if n in ARM_JOINTS else 0 for n in self.joint_names], dtype=np.int32)
+        links = [l.name for l in self.articulation.get_links()]
+        self.ee_index = next(i for i, n in enumerate(links) if n.endswith("gripper_link"))
+        lim = np.array([j.get_limit()[0] for j in self.articulation.get_active_joints()], float)
+        self.lower, self.upper = lim[:, 0], lim[:, 1]
+
+    def qpos(self) -> np.ndarray:
+        return self.robot.get_qpos()[0].cpu().numpy().astype(np.float64)
+
+    def forward(self, qpos: np.ndarray) -> np.ndarray:
+        """World pose (4x4) of the gripper for a full qpos."""
+        self.model.compute_forward_kinematics(qpos)
+        local = self.model.get_link_pose(self.ee_index)
+        root = self.articulation.get_root_pose()
+        return (root * local).to_transformation_matrix()
+
+    def solve(self, target: np.ndarray, seed: np.ndarray, tol: float = 2e-3, restarts: int = 0,
+              rng: np.random.Generator | None = None) -> tuple[np.ndarray, bool, float]:
+        """Joint positions (full qpos) putting the gripper at world pose `target` (4x4), starting from `seed`;
+        with `restarts`, also from random arm configurations, keeping the solution nearest the seed."""
+        best = self._solve_once(target, seed, tol)
+        if best[1] or restarts == 0:
+            return best
+        rng = rng or np.random.default_rng(0)
+        found = []
+        for _ in range(restarts):
+            s = np.array(seed, float)
+            for k in np.flatnonzero(self.mask):
+                lo = self.lower[k] if np.isfinite(self.lower[k]) else -np.pi
+                hi = self.upper[k] if np.isfinite(self.upper[k]) else np.pi
+                s[k] = rng.uniform(lo, hi)
+            q, ok, err = self._solve_once(target, s, tol)
+            if ok:
+                found.append(q)
+                if len(found) >= 3:
+                    break
+        if not found:
+            return best
+        q = min(found, key=lambda q: np.linalg.norm((q - seed) * self.mask))
+        return q, True, float(np.linalg.norm(self.forward(q)[:3, 3] - target[:3, 3]))
+
+    def _solve_once(self, target: np.ndarray, seed: np.ndarray, tol: float) -> tuple[np.ndarray, bool, float]:
+        root = self.articulation.get_root_pose()
+        local = root.inv() * sapien.Pose(target)
+        q, ok, err = self.model.compute_inverse_kinematics(
+            self.ee_index, local, initial_qpos=np.asarray(seed, float), active_qmask=self.mask, eps=1e-4,
+            max_iterations=500, dt=0.2, damp=1e-4)
+        q = np.asarray(q, float)
+        inside = np.all((q >= self.lower - 1e-6) | ~np.isfinite(self.lower)) and np.all((q <= self.upper + 1e-6) | ~np.isfinite(self.upper))
+        q = np.clip(q, np.where(np.isfinite(self.lower), self.lower, -np.inf), np.where(np.isfinite(self.upper), self.upper, np.inf))
+        perr = float(np.linalg.norm(self.forward(q)[:3, 3] - target[:3, 3]))
+        return q, bool(inside and perr < tol), perr
+
+
+def _strip(name: str) -> str:
+    # "scene-0-kitchen_fetch_torso_lift_joint" -> "torso_lift_joint"
+    for prefix in ("kitchen_fetch_", "fetch_"):
+        if prefix in name:
+            return name.split(prefix, 1)[1]
+    return name

@@ -1,0 +1,128 @@
+"""Driving the base: a shortest path over the floor plan's free cells, then a pure-pursuit
+follower that turns in place when the heading is far off, and a final turn to the goal heading."""
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from policies.skills.robot import Robot, SkillResult
+
+MAX_SPEED = 0.6  # m/s
+MAX_TURN = 1.5  # rad/s
+POS_TOL = 0.03
+YAW_TOL = 0.03
+
+
+def _wrap(a: float) -> float:
+    return float((a + np.pi) % (2 * np.pi) - np.pi)
+
+
+def _neighbour_pairs(free: np.ndarray, idx: np.ndarray, dy: int, dx: int):
+    """Index pairs of free cells (y, x) and (y + dy, x + dx), dy >= 0."""
+    h, w = free.shape
+    ys, ys2 = slice(0, h - dy), slice(dy, h)
+    xs, xs2 = (slice(0, w - dx), slice(dx, w)) if dx >= 0 else (slice(-dx, w), slice(0, w + dx))
+    ok = free[ys, xs] & free[ys2, xs2]
+    return idx[ys, xs][ok], idx[ys2, xs2][ok]
+
+
+def grid_path(free: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> list[tuple[int, int]] | None:
+    """Shortest 8-connected path of cells over `free` (scipy's Dijkstra on the grid graph)."""
+    h, w = free.shape
+    idx = np.arange(h * w).reshape(h, w)
+    rows, cols, cost = [], [], []
+    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        a, b = _neighbour_pairs(free, idx, dy, dx)
+        rows += [a, b]
+        cols += [b, a]
+        cost += [np.full(2 * len(a), np.hypot(dy, dx))]
+    graph = coo_matrix((np.concatenate(cost), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)).tocsr()
+    s, g = idx[start], idx[goal]
+    dist, pred = dijkstra(graph, indices=s, return_predecessors=True)
+    if not np.isfinite(dist[g]):
+        return None
+    path = [g]
+    while path[-1] != s:
+        path.append(pred[path[-1]])
+    return [divmod(int(p), w) for p in path[::-1]]
+
+
+def _line_free(free: np.ndarray, a: tuple[int, int], b: tuple[int, int]) -> bool:
+    n = int(max(abs(b[0] - a[0]), abs(b[1] - a[1]))) + 1
+    ys = np.round(np.linspace(a[0], b[0], n)).astype(int)
+    xs = np.round(np.linspace(a[1], b[1], n)).astype(int)
+    return bool(free[ys, xs].all())
+
+
+def shortcut(free: np.ndarray, cells: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    """Drop waypoints that a straight free line can skip."""
+    out = [cells[0]]
+    i = 0
+    while i < len(cells) - 1:
+        j = len(cells) - 1
+        while j > i + 1 and not _line_free(free, cells[i], cells[j]):
+            j -= 1
+        out.append(cells[j])
+        i = j
+    return out
+
+
+def plan_path(plan, start_xy, goal_xy) -> list[np.ndarray] | None:
+    """World waypoints from start to goal over the free floor (start and goal snapped to free cells)."""
+    free = plan.free
+    s = plan.to_cell(start_xy if plan.is_free(start_xy) else plan.nearest_free(start_xy))
+    g = plan.to_cell(goal_xy if plan.is_free(goal_xy) else plan.nearest_free(goal_xy))
+    cells = grid_path(free, s, g)
+    if cells is None:
+        return None
+    pts = [plan.to_world(c) for c in shortcut(free, cells)]
+    pts[-1] = np.asarray(goal_xy, float)[:2]
+    return pts
+
+
+def _turn_to(robot: Robot, yaw: float) -> None:
+    while True:
+        err = _wrap(yaw - robot.base_pose()[2])
+        if abs(err) < YAW_TOL:
+            robot.step()  # let the base stop
+            return
+        robot.step(base=(0.0, float(np.clip(3.0 * err, -MAX_TURN, MAX_TURN))))
+
+
+def _drive_to(robot: Robot, xy: np.ndarray, final: bool) -> None:
+    while True:
+        x, y, yaw = robot.base_pose()
+        d = np.asarray(xy) - (x, y)
+        dist = float(np.hypot(*d))
+        if dist < (POS_TOL if final else 0.12):
+            return
+        err = _wrap(np.arctan2(d[1], d[0]) - yaw)
+        if abs(err) > 0.5:
+            robot.step(base=(0.0, float(np.clip(3.0 * err, -MAX_TURN, MAX_TURN))))
+            continue
+        v = float(min(MAX_SPEED, 1.5 * dist + 0.05) * np.cos(err))
+        robot.step(base=(v, float(np.clip(3.0 * err, -MAX_TURN, MAX_TURN))))
+
+
+def navigate_to(robot: Robot, goal: tuple[float, float, float], target: str = "", budget: int = 1200) -> SkillResult:
+    """Drive the base to (x, y, yaw) around the furniture, then face yaw."""
+
+    def body():
+        plan = robot.u.floorplan
+        x, y, _ = robot.base_pose()
+        if not plan.is_free(goal[:2]):
+            return False, f"goal ({goal[0]:.2f}, {goal[1]:.2f}) is not on free floor", {}
+        path = plan_path(plan, (x, y), goal[:2])
+        if path is None:
+            return False, "no path over the free floor", {}
+        for i, p in enumerate(path[1:], 1):
+            _drive_to(robot, p, final=i == len(path) - 1)
+        _turn_to(robot, goal[2])
+        x, y, yaw = robot.base_pose()
+        err = float(np.hypot(x - goal[0], y - goal[1]))
+        ok = err < 2 * POS_TOL and abs(_wrap(yaw - goal[2])) < 2 * YAW_TOL
+        return ok, "" if ok else f"stopped {err:.3f} m from the goal", {"position_error_m": round(err, 4),
+                                                                          "waypoints": len(path)}
+
+    return robot.run("navigate", target, body, budget)
