@@ -1,0 +1,101 @@
+"""`hideseek perceive`: answer one object query in one kitchen and write what perception saw."""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def register(add) -> None:
+    p = add(None, "perceive", "look into the receptacles a query names, fuse relevancy, locate the object; "
+                              "write heatmap overlays, the fused cloud (PLY), a top-down plot and a JSON detection")
+    p.add_argument("--seed", type=int, default=0, help="layout seed (the kitchen); also the episode seed")
+    p.add_argument("--episode-seed", type=int, default=None, help="placement seed (default: --seed)")
+    p.add_argument("--query", required=True, help='e.g. "apple", "apple in fridge", "fork in the open cabinet"')
+    p.add_argument("--relevancy", default="groundtruth", help="relevancy backend (perception.available())")
+    p.add_argument("--noise", default=None, help="groundtruth noise preset: none (default) or default")
+    p.add_argument("--backend-arg", action="append", default=[], metavar="KEY=VALUE",
+                   help="constructor argument for the backend (value parsed as JSON if it can be); repeatable")
+    p.add_argument("--place", action="append", default=[], metavar="OBJECT=RECEPTACLE",
+                   help="put an object in a receptacle before looking (others follow the habit); repeatable")
+    p.add_argument("--open-minus-closed", action="store_true",
+                   help="fuse |open - closed| relevancy of each viewpoint (the seed paper's difference)")
+    p.add_argument("--threshold", type=float, default=0.5, help="relevancy below which the object is not found")
+    p.add_argument("--width", type=int, default=640)
+    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--out", default=None, help="output folder (default: runs/perceive-<time>)")
+    p.set_defaults(func=run)
+
+
+def parse_pairs(items: list[str], what: str, as_json: bool = False) -> dict:
+    """["a=b", ...] -> {"a": "b"}; a malformed item is a ValueError naming the flag."""
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise ValueError(f"{what} wants KEY=VALUE, got {item!r}")
+        if as_json:
+            try:
+                value = json.loads(value)
+            except json.JSONDecodeError:
+                pass
+        out[key.strip()] = value.strip() if isinstance(value, str) else value
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+
+    import imageio.v2 as imageio
+
+    from perception import parse_query
+    from perception.export import overlay_heatmap, topdown_plot, write_grid_ply
+    from policies.perceive import backend_from_options, check_target, perceive, receptacles_for
+    from scripts.common import new_run_dir, write_json
+    from tasks.layout import generate_layout
+    from tasks.receptacles import layout_receptacles
+
+    # everything that can be wrong with the request fails before the simulator starts
+    query = parse_query(args.query)
+    check_target(query)
+    receptacle_ids = [r.id for r in layout_receptacles(generate_layout(args.seed))]
+    receptacles_for(query.reference, receptacle_ids)
+    place = parse_pairs(args.place, "--place")
+    for obj, rid in place.items():
+        if rid not in receptacle_ids:
+            raise ValueError(f"--place {obj}={rid}: no receptacle {rid!r} in layout {args.seed}; "
+                             f"have: {', '.join(receptacle_ids)}")
+    backend = backend_from_options(args.relevancy, args.noise, args.seed,
+                                   parse_pairs(args.backend_arg, "--backend-arg", as_json=True))
+
+    from tasks.make import make_env
+
+    out = Path(args.out) if args.out else new_run_dir("perceive")
+    out.mkdir(parents=True, exist_ok=True)
+    env = make_env(args.seed, camera_width=args.width, camera_height=args.height,
+                   obs_mode="rgb+depth+segmentation")
+    try:
+        env.reset(seed=args.seed if args.episode_seed is None else args.episode_seed,
+                  options={"placement": place} if place else None)
+        query, observed, loc, record = perceive(env, args.query, backend,
+                                                open_minus_closed=args.open_minus_closed,
+                                                threshold=args.threshold)
+        print(f"hideseek perceive: {record['note']}", file=sys.stderr)
+        images = []
+        for i, (view, rel) in enumerate(zip(loc.views, loc.relevancy)):
+            name = f"view_{i:02d}_{view.metadata.get('receptacle', 'view')}.png"
+            imageio.imwrite(out / name, overlay_heatmap(view.rgb, rel))
+            images.append(name)
+        write_grid_ply(out / "cloud.ply", loc.grid, query.target)
+        truth = record["ground_truth"]
+        topdown_plot(out / "topdown.png", loc.grid, query.target, detection=loc.detection,
+                     truth=truth["position"], boxes=loc.boxes,
+                     title=f"{query.text!r}: relevancy of {query.target!r} (layout {args.seed})")
+        record["files"] = {"overlays": images, "cloud": "cloud.ply", "topdown": "topdown.png",
+                           "detection": "detection.json"}
+        write_json(record, out / "detection.json")
+    finally:
+        env.close()
+    print(f"wrote {out}/detection.json, cloud.ply, topdown.png and {len(images)} overlays", file=sys.stderr)
+    return 0
+
