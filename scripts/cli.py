@@ -19,6 +19,9 @@ COMMAND_MODULES = [
     "scripts.cmd_bench_sim",
     "scripts.cmd_perceive",
     "scripts.cmd_bench_localize",
+    "scripts.cmd_dataset_views",
+    "scripts.cmd_train_relevancy",
+    "scripts.cmd_bench_relevancy",
 ]
 
 GROUP_HELP = {

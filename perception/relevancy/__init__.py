@@ -22,7 +22,11 @@ if TYPE_CHECKING:
 _BUILTIN: dict[str, str] = {
     "groundtruth": "perception.relevancy.groundtruth",
     "clip": "perception.relevancy.clip",
+    "learned": "perception.relevancy.learned",
 }
+# What `--relevancy` flags default to: the learned model trained on the kitchen's own views
+# (perception/relevancy/learned.py, shipped weights). `groundtruth` remains the oracle.
+DEFAULT_BACKEND = "learned"
 _REGISTRY: dict[str, Callable[..., "RelevancyBackend"]] = {}
 
 
@@ -74,4 +78,4 @@ def check_output(maps: np.ndarray, rgb: np.ndarray, phrases: Sequence[str]) -> n
     return maps
 
 
-__all__ = ["RelevancyBackend", "register", "get_backend", "available", "check_output"]
+__all__ = ["DEFAULT_BACKEND", "RelevancyBackend", "register", "get_backend", "available", "check_output"]

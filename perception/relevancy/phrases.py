@@ -1,0 +1,68 @@
+"""Phrasings the learned relevancy model trains on, and those it is evaluated on but never sees.
+
+Keys are the class names the views dataset labels pixels with (objects, then furniture kinds).
+HELDOUT holds the catalogue's last phrasing of each object plus the names the issue asks about
+("cellphone", "the red fruit", "my keys"); none of them occurs in TRAIN. DISTRACTORS name things no
+kitchen here contains: trained as all-negative so that an absent thing gets low relevancy.
+"""
+from __future__ import annotations
+
+TRAIN: dict[str, tuple[str, ...]] = {
+    "apple": ("apple", "red apple", "fruit", "an apple", "apple fruit"),
+    "tomato": ("tomato", "ripe tomato", "red tomato", "a tomato", "cherry tomato"),
+    "lettuce": ("lettuce", "head of lettuce", "salad", "lettuce head", "green lettuce"),
+    "potato": ("potato", "brown potato", "spud", "a potato", "raw potato"),
+    "bowl": ("bowl", "white bowl", "dish", "a bowl", "soup bowl"),
+    "mug": ("mug", "coffee mug", "cup", "a mug", "tea mug"),
+    "fork": ("fork", "metal fork", "cutlery", "a fork", "dinner fork"),
+    "bottle": ("bottle", "glass bottle", "water bottle", "a bottle", "drink bottle"),
+    "bread": ("bread", "loaf of bread", "loaf", "bread loaf", "white bread"),
+    "keys": ("keys", "key ring", "house keys", "a bunch of keys", "key"),
+    "wallet": ("wallet", "leather wallet", "purse", "a wallet", "brown wallet"),
+    "phone": ("phone", "smartphone", "a phone", "telephone", "iphone"),
+    "sponge": ("sponge", "kitchen sponge", "scrubber", "a sponge", "cleaning sponge"),
+    "cabinet": ("cabinet", "cupboard", "kitchen cabinet"),
+    "drawer": ("drawer", "kitchen drawer", "drawers"),
+    "fridge": ("fridge", "refrigerator", "the fridge"),
+    "countertop": ("countertop", "kitchen counter", "counter"),
+    "shelf": ("shelf", "wall shelf", "a shelf"),
+    "table": ("table", "dining table", "kitchen table"),
+    "floor": ("floor", "the floor", "ground"),
+    "wall": ("wall", "the wall", "walls"),
+    "robot": ("robot", "the robot", "robot arm"),
+}
+
+HELDOUT: dict[str, tuple[str, ...]] = {
+    "apple": ("the red fruit",),
+    "tomato": ("vegetable",),
+    "lettuce": ("green leafy vegetable",),
+    "potato": ("tuber",),
+    "bowl": ("cereal bowl",),
+    "mug": ("blue cup",),
+    "fork": ("silverware",),
+    "bottle": ("clear bottle",),
+    "bread": ("baguette",),
+    "keys": ("car keys", "my keys"),
+    "wallet": ("billfold",),
+    "phone": ("cellphone", "mobile phone"),
+    "sponge": ("dish sponge",),
+}
+
+DISTRACTORS: tuple[str, ...] = (
+    "banana", "laptop", "scissors", "shoe", "cat", "book", "pen", "toothbrush", "remote control",
+    "potted plant", "towel", "umbrella", "teddy bear", "hammer", "guitar", "clock", "glasses",
+    "orange", "carrot", "knife", "spoon", "plate", "pan", "kettle",
+)
+# Held-out absent things, for tests and the bench (never trained).
+ABSENT: tuple[str, ...] = ("pineapple", "television", "basketball", "sock")
+
+
+def all_phrases() -> list[str]:
+    """Every phrase the shipped weights carry a cached text embedding for."""
+    out: list[str] = []
+    for d in (TRAIN, HELDOUT):
+        for v in d.values():
+            out.extend(v)
+    out.extend(DISTRACTORS)
+    out.extend(ABSENT)
+    return list(dict.fromkeys(out))

@@ -1,0 +1,176 @@
+"""Training the `learned` relevancy model on a views dataset (see tasks/views_dataset.py's schema).
+
+Each step takes a batch of views with random scale (0.8-1.25), crop, flip and brightness jitter;
+for every labelled class one of its training phrasings (perception.relevancy.phrases.TRAIN) is
+drawn, plus a few distractor phrases naming nothing present. The loss is per-pixel binary cross
+entropy against the class masks (area-averaged to the model's stride-2 output) plus a soft Dice
+term on the classes present. Deterministic for a seed and a step count on one thread count.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from perception.relevancy import phrases as P
+from perception.relevancy.learned import RelevancyNet, TextEncoder, normalise_images, save_weights
+
+
+@dataclass
+class TrainConfig:
+    steps: int = 3000
+    batch: int = 8
+    crop: tuple[int, int] = (192, 256)  # (h, w) of the training crops
+    lr: float = 2e-3
+    weight_decay: float = 1e-4
+    warmup: int = 100
+    distractors: int = 4
+    text_noise: float = 0.02
+    dice_weight: float = 0.5
+    pos_weight: float = 3.0
+    seed: int = 0
+    threads: int = 1
+    max_minutes: float | None = None  # stop early (and say so) past this wall time
+    checkpoint_every: int = 500
+    model: dict = field(default_factory=dict)
+
+
+def load_views(path: str | Path) -> tuple[np.ndarray, np.ndarray, list[str], np.ndarray]:
+    """rgb (N,H,W,3) uint8, label (N,H,W) uint8, class names, layout seeds from a views HDF5 file."""
+    import h5py
+
+    path = Path(path)
+    if path.is_dir():
+        path = path / "views.h5"
+    if not path.exists():
+        raise FileNotFoundError(f"views dataset not found: {path} (make one with `hideseek dataset views`)")
+    with h5py.File(path, "r") as f:
+        return f["rgb"][:], f["label"][:], json.loads(f.attrs["class_names"]), f["layout_seed"][:]
+
+
+def _augment(rgb: torch.Tensor, onehot: torch.Tensor, crop: tuple[int, int], g: torch.Generator):
+    """Random scale, crop, flip and brightness on a batch: rgb (B,3,H,W) float, onehot (B,C,H,W)."""
+    B, _, H, W = rgb.shape
+    s = float(torch.empty(1).uniform_(0.8, 1.25, generator=g))
+    h2, w2 = max(crop[0], round(H * s)), max(crop[1], round(W * s))
+    rgb = F.interpolate(rgb, size=(h2, w2), mode="bilinear", align_corners=False)
+    onehot = F.interpolate(onehot, size=(h2, w2), mode="bilinear", align_corners=False)
+    y0 = int(torch.randint(0, h2 - crop[0] + 1, (1,), generator=g))
+    x0 = int(torch.randint(0, w2 - crop[1] + 1, (1,), generator=g))
+    rgb = rgb[:, :, y0:y0 + crop[0], x0:x0 + crop[1]]
+    onehot = onehot[:, :, y0:y0 + crop[0], x0:x0 + crop[1]]
+    flip = torch.rand(B, generator=g) < 0.5
+    rgb = torch.where(flip.view(B, 1, 1, 1), rgb.flip(-1), rgb)
+    onehot = torch.where(flip.view(B, 1, 1, 1), onehot.flip(-1), onehot)
+    gain = torch.empty(B, 1, 1, 1).uniform_(0.75, 1.25, generator=g) * torch.empty(B, 3, 1, 1).uniform_(0.95, 1.05, generator=g)
+    rgb = rgb * gain + torch.empty(B, 1, 1, 1).uniform_(-0.15, 0.15, generator=g)
+    return rgb, onehot
+
+
+def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plot: str | Path | None = None,
+          progress: bool = True) -> dict:
+    """Train on the views at `data`, write weights to `out` (and a loss plot); returns a summary."""
+    from tqdm import tqdm
+
+    cfg = cfg or TrainConfig()
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(cfg.threads)
+    g = torch.Generator().manual_seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    rgb_all, lab_all, names, seeds = load_views(data)
+    classes = [n for n in names[1:] if n in P.TRAIN]
+    class_idx = torch.tensor([names.index(c) for c in classes])
+    N = len(rgb_all)
+    text = TextEncoder()
+    vocab = sorted({p for c in classes for p in P.TRAIN[c]} | set(P.DISTRACTORS))
+    text.encode(vocab)
+    table = {p: torch.from_numpy(text.cache[p]) for p in vocab}
+    model = RelevancyNet(**cfg.model)
+    model.train()
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+
+    def lr_at(step: int) -> float:
+        if step < cfg.warmup:
+            return cfg.lr * (step + 1) / cfg.warmup
+        return cfg.lr * 0.5 * (1 + math.cos(math.pi * (step - cfg.warmup) / max(1, cfg.steps - cfg.warmup)))
+
+    losses: list[float] = []
+    stopped = None
+    t0 = time.time()
+    bar = tqdm(range(cfg.steps), desc="train relevancy", unit="step", disable=not progress)
+    for step in bar:
+        idx = rng.choice(N, size=cfg.batch, replace=False)
+        x = normalise_images(torch.from_numpy(rgb_all[idx]))
+        lab = torch.from_numpy(lab_all[idx]).long()
+        onehot = (lab[:, None] == class_idx.view(1, -1, 1, 1)).float()
+        x, onehot = _augment(x, onehot, cfg.crop, g)
+        target = F.avg_pool2d(onehot, 2)  # soft targets at the model's stride 2
+        phr = [P.TRAIN[c][int(rng.integers(len(P.TRAIN[c])))] for c in classes]
+        phr += list(rng.choice(P.DISTRACTORS, size=cfg.distractors, replace=False))
+        t = torch.stack([table[p] for p in phr])
+        if cfg.text_noise > 0:
+            t = F.normalize(t + cfg.text_noise * torch.randn(t.shape, generator=g), dim=-1)
+        target = torch.cat([target, target.new_zeros(target.shape[0], cfg.distractors, *target.shape[2:])], 1)
+        for grp in opt.param_groups:
+            grp["lr"] = lr_at(step)
+        logits = model.logits(x, t)
+        bce = F.binary_cross_entropy_with_logits(logits, target, pos_weight=torch.tensor(cfg.pos_weight))
+        prob = torch.sigmoid(logits)
+        inter = (prob * target).sum((2, 3))
+        denom = prob.sum((2, 3)) + target.sum((2, 3))
+        present = target.sum((2, 3)) > 1.0
+        dice = (1 - (2 * inter + 1) / (denom + 1))[present].mean() if present.any() else logits.new_zeros(())
+        loss = bce + cfg.dice_weight * dice
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+        if cfg.checkpoint_every and step and step % cfg.checkpoint_every == 0:
+            save_weights(Path(out).with_suffix(".ckpt.pt"), model, {}, {"step": step})
+        if cfg.max_minutes and (time.time() - t0) / 60 > cfg.max_minutes:
+            stopped = step + 1
+            break
+        if step % 10 == 0:
+            bar.set_postfix(loss=f"{np.mean(losses[-50:]):.4f}", lr=f"{lr_at(step):.1e}")
+    minutes = (time.time() - t0) / 60
+    model.eval()
+    text.encode(P.all_phrases())
+    meta = {"train_layout_seeds": [int(seeds.min()), int(seeds.max())], "views": int(N), "classes": classes,
+            "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in cfg.__dict__.items()},
+            "minutes": minutes, "final_loss": float(np.mean(losses[-100:])), "input_size": [320, 240],
+            "steps_done": len(losses), "stopped_early_at": stopped}
+    save_weights(out, model, text.cache, meta)
+    if plot:
+        plot_losses(losses, plot)
+    return {"weights": str(out), "plot": str(plot) if plot else None, "steps": cfg.steps, "steps_done": len(losses),
+            "stopped_early_at": stopped, "minutes": minutes,
+            "final_loss": meta["final_loss"], "views": int(N)}
+
+
+def plot_losses(losses: list[float], path: str | Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    y = np.asarray(losses)
+    k = max(1, len(y) // 100)
+    smooth = np.convolve(y, np.ones(k) / k, mode="valid")
+    fig, ax = plt.subplots(figsize=(5, 3), dpi=100)
+    ax.plot(y, alpha=0.25, lw=0.6, label="step")
+    ax.plot(np.arange(len(smooth)) + k // 2, smooth, lw=1.5, label=f"mean of {k}")
+    ax.set_xlabel("step")
+    ax.set_ylabel("loss (BCE + 0.5 Dice)")
+    ax.set_yscale("log")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)

@@ -1,0 +1,419 @@
+"""`hideseek bench relevancy`: how good a relevancy backend is on kitchens it never saw.
+
+Joins the simulator (tasks) and perception, so it lives here. Four parts:
+- pixel metrics: views of held-out layouts (the training generator's sampler, seeds < 1000), per
+  object class pixel average precision over all views pooled (a view without the object adds
+  negatives only) and IoU at a threshold; the same for held-out phrasings;
+- localisation: the perception pipeline (lift, fuse, localise) on views of an opened receptacle,
+  with the backend under test and with `groundtruth` on the very same views;
+- speed: milliseconds for 4 phrases on a 640x480 image;
+- the seed paper's robustness probes as named cases with a pass/fail outcome and an image.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from perception.relevancy import phrases as P
+
+N_BINS = 1000
+
+
+class PixelAP:
+    """Average precision and IoU of one score map family, accumulated over views by histogram
+    (scores in [0, 1] binned to 1/N_BINS: exact up to ties within a bin)."""
+
+    def __init__(self, threshold: float = 0.5):
+        self.pos = np.zeros(N_BINS, np.int64)
+        self.neg = np.zeros(N_BINS, np.int64)
+        self.inter = 0
+        self.union = 0
+        self.threshold = threshold
+
+    def add(self, scores: np.ndarray, mask: np.ndarray) -> None:
+        b = np.clip((np.asarray(scores, np.float64) * N_BINS).astype(np.int64), 0, N_BINS - 1).ravel()
+        m = np.asarray(mask, bool).ravel()
+        self.pos += np.bincount(b[m], minlength=N_BINS)
+        self.neg += np.bincount(b[~m], minlength=N_BINS)
+        hit = np.asarray(scores).ravel() >= self.threshold
+        self.inter += int((hit & m).sum())
+        self.union += int((hit | m).sum())
+
+    @property
+    def positives(self) -> int:
+        return int(self.pos.sum())
+
+    def ap(self) -> float | None:
+        if self.positives == 0:
+            return None
+        tp = np.cumsum(self.pos[::-1])
+        fp = np.cumsum(self.neg[::-1])
+        precision = tp / np.maximum(tp + fp, 1)
+        recall_step = self.pos[::-1] / self.positives
+        return float((precision * recall_step).sum())
+
+    def iou(self) -> float | None:
+        return None if self.union == 0 or self.positives == 0 else self.inter / self.union
+
+
+def _mean(xs) -> float | None:
+    xs = [x for x in xs if x is not None]
+    return float(np.mean(xs)) if xs else None
+
+
+# ----------------------------------------------------------------------------------- pixels
+def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: float = 0.5) -> dict:
+    from tasks.objects import OBJECT_NAMES
+    from tasks.views_dataset import class_names, scene_views
+
+    names = class_names()
+    objs = list(OBJECT_NAMES)
+    train_acc = {o: PixelAP(threshold) for o in objs}
+    held = [(o, p) for o in objs for p in P.HELDOUT.get(o, ())]
+    held_acc = {(o, p): PixelAP(threshold) for o, p in held}
+    absent_max: list[float] = []
+    n = 0
+    for s in seeds:
+        rng = np.random.default_rng(50_000 + s)
+        for v in scene_views(env, s, views, rng, names):
+            maps = backend.relevancy(v.rgb, objs + [p for _, p in held] + list(P.ABSENT))
+            for i, o in enumerate(objs):
+                train_acc[o].add(maps[i], v.label == names.index(o))
+            for j, (o, p) in enumerate(held):
+                held_acc[(o, p)].add(maps[len(objs) + j], v.label == names.index(o))
+            absent_max.extend(float(m.max()) for m in maps[len(objs) + len(held):])
+            n += 1
+    per_class = {}
+    for o in objs:
+        hp = [held_acc[(o, p)].ap() for p in P.HELDOUT.get(o, ())]
+        per_class[o] = {"ap": train_acc[o].ap(), "iou": train_acc[o].iou(), "positive_pixels": train_acc[o].positives,
+                        "ap_heldout_phrases": _mean(hp),
+                        "heldout": {p: held_acc[(o, p)].ap() for p in P.HELDOUT.get(o, ())}}
+    return {"views": n, "per_class": per_class,
+            "mean_ap": _mean(c["ap"] for c in per_class.values()),
+            "mean_iou": _mean(c["iou"] for c in per_class.values()),
+            "mean_ap_heldout_phrases": _mean(c["ap_heldout_phrases"] for c in per_class.values()),
+            "absent_phrases": list(P.ABSENT),
+            "absent_max_relevancy": {"median": float(np.median(absent_max)), "p95": float(np.percentile(absent_max, 95))}}
+
+
+# ----------------------------------------------------------------------------------- capture
+def _carry(u, joints: dict[str, float]) -> None:
+    from tasks.views_dataset import _carry_drawer_objects
+
+    _carry_drawer_objects(u, joints)
+
+
+def open_receptacle(u, rid: str, q: float | None = None) -> dict[str, float]:
+    """Open `rid`'s joint (default: its full range), the others closed; drawer contents ride along."""
+    rec = u.receptacle(rid)
+    joints = {j: 0.0 for j in u.joints}
+    if rec.joint:
+        joints[rec.joint] = float(rec.joint_range[1] if q is None else q)
+    u.set_joint_positions(joints)
+    _carry(u, joints)
+    return joints
+
+
+def capture(u, rid: str, target, laterals=(-0.3, 0.0, 0.3), distance: float = 0.95, torso: float = 0.3):
+    """Views of `target` from base poses in front of receptacle `rid` (OpenCV `View`s with labels)."""
+    from perception.camera import view_from_maniskill
+    from tasks.make import head_arrays
+    from tasks.views_dataset import aim_head
+
+    rec = u.receptacle(rid)
+    labels = u.segmentation_labels()
+    out = []
+    for lat in laterals:
+        x, y, yaw = rec.standoff(distance, lateral=lat)
+        if not u.floorplan.is_free((x, y)):
+            continue
+        aim_head(u, x, y, yaw, target, torso=torso)
+        u.scene.update_render()
+        h = head_arrays(u.get_obs())
+        out.append(view_from_maniskill(h["rgb"], h["depth_mm"], h["intrinsic_cv"], h["extrinsic_cv"],
+                                       segmentation=h["segmentation"], labels=labels))
+    return out
+
+
+def receptacle_boxes(u, joints: dict[str, float]):
+    return [r.box_at(joints.get(r.joint, 0.0) if r.joint else 0.0) for r in u.receptacles]
+
+
+def locate_views(backend, views, phrase: str, boxes, threshold: float = 0.5):
+    from perception.fusion import fuse_views
+    from perception.localize import localize
+
+    rels = [backend.relevancy(v.rgb, [phrase], view=v) for v in views]
+    grid = fuse_views(views, rels, [phrase])
+    return localize(grid, phrase, receptacles=boxes, threshold=threshold), rels
+
+
+# ----------------------------------------------------------------------------------- localisation
+def localization(backend, env, seeds: Sequence[int], objects: int, threshold: float = 0.5) -> dict:
+    from perception.relevancy import get_backend
+
+    gt = get_backend("groundtruth")
+    u = env.unwrapped
+    rows = []
+    for s in seeds:
+        env.reset(seed=s, options={"layout_seed": s})
+        rng = np.random.default_rng(70_000 + s)
+        truth = u.ground_truth()
+        cands = [n for n, t in truth.items() if t["receptacle"] is not None]
+        for name in rng.choice(cands, size=min(objects, len(cands)), replace=False):
+            name = str(name)
+            rid = truth[name]["receptacle"]
+            joints = open_receptacle(u, rid)
+            t = u.ground_truth()[name]
+            views = capture(u, rid, t["position"])
+            if not views:
+                continue
+            boxes = receptacle_boxes(u, joints)
+            row = {"seed": s, "object": name, "receptacle": t["receptacle"], "views": len(views)}
+            for key, b in (("learned", backend), ("groundtruth", gt)):
+                det, _ = locate_views(b, views, name, boxes, threshold)
+                err = None if det.position is None else float(np.linalg.norm(det.position - t["position"]))
+                row[key] = {"found": det.found, "error_m": err, "receptacle": det.receptacle,
+                            "receptacle_ok": det.receptacle == t["receptacle"]}
+            rows.append(row)
+    out: dict[str, Any] = {"cases": len(rows)}
+    for key in ("learned", "groundtruth"):
+        errs = [r[key]["error_m"] for r in rows if r[key]["error_m"] is not None]
+        out[key] = {"median_error_m": float(np.median(errs)) if errs else None,
+                    "receptacle_accuracy": float(np.mean([r[key]["receptacle_ok"] for r in rows])) if rows else None,
+                    "not_found_rate": float(np.mean([not r[key]["found"] for r in rows])) if rows else None}
+    la, ga = out["learned"]["receptacle_accuracy"], out["groundtruth"]["receptacle_accuracy"]
+    out["median_error_m"] = out["learned"]["median_error_m"]
+    out["receptacle_accuracy"] = la
+    out["receptacle_accuracy_ratio"] = None if not ga else la / ga
+    out["rows"] = rows
+    return out
+
+
+# ----------------------------------------------------------------------------------- speed
+def speed(backend, repeats: int = 15) -> dict:
+    import cv2
+    import torch
+
+    rng = np.random.default_rng(0)
+    small = rng.integers(0, 255, (240, 320, 3), dtype=np.uint8)
+    rgb = cv2.resize(small, (640, 480))
+    phrases = ["apple", "mug", "fork", "bread"]
+    backend.relevancy(rgb, phrases)
+    ts = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        backend.relevancy(rgb, phrases)
+        ts.append(time.perf_counter() - t)
+    return {"ms_per_view": 1000 * float(np.median(ts)), "ms_min": 1000 * float(np.min(ts)),
+            "image": [480, 640], "phrases": len(phrases), "torch_threads": torch.get_num_threads()}
+
+
+# ----------------------------------------------------------------------------------- probes
+def _overlay(rgb: np.ndarray, rel: np.ndarray) -> np.ndarray:
+    import cv2
+
+    heat = cv2.applyColorMap(np.clip(rel * 255, 0, 255).astype(np.uint8), cv2.COLORMAP_JET)[..., ::-1]
+    return (0.45 * rgb + 0.55 * heat).astype(np.uint8)
+
+
+def _save_probe(path: Path | None, view, maps: Sequence[np.ndarray], titles: Sequence[str]) -> str | None:
+    if path is None:
+        return None
+    import cv2
+
+    tiles = [view.rgb.copy()] + [_overlay(view.rgb, m) for m in maps]
+    for tile, text in zip(tiles, ["rgb", *titles]):
+        cv2.putText(tile, text, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 3, cv2.LINE_AA)
+        cv2.putText(tile, text, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
+    img = np.concatenate(tiles, axis=1)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(path), img[..., ::-1], [cv2.IMWRITE_PNG_COMPRESSION, 9])
+    return str(path)
+
+
+def _mask(view, name: str) -> np.ndarray:
+    ids = [i for i, lab in view.labels.items() if lab == name]
+    return np.isin(view.segmentation, ids)
+
+
+def _mean_on(rel: np.ndarray, mask: np.ndarray) -> float:
+    return float(rel[mask].mean()) if mask.any() else float("nan")
+
+
+def _local_xy(u, rid: str, world_xy) -> list[float]:
+    b = u.receptacle(rid).box
+    d = np.array([world_xy[0], world_xy[1], b.center[2]]) - b.center
+    return [float(v) for v in (b.rotation.T @ d)[:2]]
+
+
+def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float = 0.5) -> list[dict]:
+    """The seed paper's robustness probes on held-out kitchen `seed`; each a dict with `passed`."""
+    from mani_skill.utils.structs.pose import Pose
+
+    from tasks.objects import get_spec
+
+    u = env.unwrapped
+    out_dir = Path(out_dir) if out_dir else None
+    res: list[dict] = []
+
+    def png(name):
+        return None if out_dir is None else out_dir / f"{name}.png"
+
+    def reset(placement):
+        env.reset(seed=seed, options={"layout_seed": seed, "placement": placement})
+
+    cabs = [r.id for r in u.receptacles if r.kind == "cabinet"] if u.layout_seed == seed else None
+    if cabs is None:
+        env.reset(seed=seed, options={"layout_seed": seed})
+        cabs = [r.id for r in u.receptacles if r.kind == "cabinet"]
+    cab_a, cab_b = cabs[0], cabs[-1]
+
+    # 1. potato in a bowl in a cabinet: does "bowl" light the bowl or the potato?
+    reset({"bowl": {"receptacle": cab_a, "local": [0.0, 0.0]}, "potato": {"receptacle": cab_a, "local": [0.0, 0.15]}})
+    bowl = u.objects["bowl"].pose.raw_pose[0].cpu().numpy()
+    lo, _ = get_spec("potato").bounds()
+    p = bowl[:3] + np.array([0, 0, -0.03 + 0.006 - lo[2] + 0.003])
+    u.objects["potato"].set_pose(Pose.create_from_pq(p.astype(np.float32), [1, 0, 0, 0]))
+    joints = open_receptacle(u, cab_a)
+    v = capture(u, cab_a, bowl[:3], laterals=(0.0,))[0]
+    m = backend.relevancy(v.rgb, ["bowl", "potato"])
+    mb, mp = _mask(v, "bowl"), _mask(v, "potato")
+    r = {"name": "potato_in_bowl_in_cabinet", "query": "bowl / potato",
+         "bowl_on_bowl": _mean_on(m[0], mb), "bowl_on_potato": _mean_on(m[0], mp),
+         "potato_on_potato": _mean_on(m[1], mp), "potato_on_bowl": _mean_on(m[1], mb)}
+    r["passed"] = bool(r["bowl_on_bowl"] > r["bowl_on_potato"] and r["potato_on_potato"] > r["potato_on_bowl"])
+    r["note"] = '"bowl" is higher on the bowl than on the potato in it, and "potato" the other way round'
+    r["image"] = _save_probe(png(r["name"]), v, m, ["bowl", "potato"])
+    res.append(r)
+
+    # 2. lettuce against tomato in the fridge
+    reset({"lettuce": {"receptacle": "fridge_shelf_0", "local": [0.0, -0.13]},
+           "tomato": {"receptacle": "fridge_shelf_0", "local": [0.0, 0.13]}})
+    joints = open_receptacle(u, "fridge_shelf_0")
+    tgt = u.receptacle("fridge_shelf_0").box.center
+    v = capture(u, "fridge_shelf_0", tgt, laterals=(0.0,), distance=1.1)[0]
+    m = backend.relevancy(v.rgb, ["lettuce", "tomato"])
+    ml, mt = _mask(v, "lettuce"), _mask(v, "tomato")
+    r = {"name": "lettuce_vs_tomato_in_fridge", "query": "lettuce / tomato",
+         "lettuce_on_lettuce": _mean_on(m[0], ml), "lettuce_on_tomato": _mean_on(m[0], mt),
+         "tomato_on_tomato": _mean_on(m[1], mt), "tomato_on_lettuce": _mean_on(m[1], ml)}
+    r["passed"] = bool(r["lettuce_on_lettuce"] > max(threshold, r["lettuce_on_tomato"])
+                       and r["tomato_on_tomato"] > max(threshold, r["tomato_on_lettuce"]))
+    r["note"] = "each phrase clears the threshold on its own object and is higher there than on the other"
+    r["image"] = _save_probe(png(r["name"]), v, m, ["lettuce", "tomato"])
+    res.append(r)
+
+    # 3. "bread above cabinet": bread on the countertop over a cabinet
+    from perception.query import parse_query
+
+    q = parse_query("bread above cabinet")
+    top = next(r.id for r in u.receptacles if r.id.startswith("countertop"))
+    cab_box = u.receptacle(cab_a).box
+    reset({"bread": {"receptacle": top, "local": _local_xy(u, top, cab_box.center[:2])}})
+    joints = open_receptacle(u, top)
+    t = u.ground_truth()["bread"]["position"]
+    views = capture(u, cab_a, t, distance=1.1, torso=0.35)
+    det, rels = locate_views(backend, views, q.target, receptacle_boxes(u, joints), threshold)
+    above = False
+    if det.position is not None:
+        loc = cab_box.rotation.T @ (det.position - cab_box.center)
+        above = bool(loc[2] > cab_box.half_extents[2] and np.all(np.abs(loc[:2]) <= cab_box.half_extents[:2] + 0.1))
+    err = None if det.position is None else float(np.linalg.norm(det.position - t))
+    r = {"name": "bread_above_cabinet", "query": "bread above cabinet", "parsed": str(q), "found": det.found,
+         "error_m": err, "above_cabinet": above, "passed": bool(det.found and above and err is not None and err < 0.1),
+         "note": f"localised bread within 10 cm and above {cab_a}'s box"}
+    r["image"] = _save_probe(png(r["name"]), views[len(views) // 2], [rels[len(views) // 2][0]], ["bread"])
+    res.append(r)
+
+    # 4. a transparent bottle on the countertop
+    reset({"bottle": {"receptacle": top, "local": _local_xy(u, top, u.receptacle(cab_b).box.center[:2])}})
+    joints = open_receptacle(u, top)
+    t = u.ground_truth()["bottle"]["position"]
+    views = capture(u, cab_b, t, distance=1.1, torso=0.35)
+    det, rels = locate_views(backend, views, "bottle", receptacle_boxes(u, joints), threshold)
+    acc = PixelAP(threshold)
+    for vv, rr in zip(views, rels):
+        acc.add(rr[0], _mask(vv, "bottle"))
+    err = None if det.position is None else float(np.linalg.norm(det.position - t))
+    r = {"name": "transparent_bottle_on_countertop", "query": "bottle", "pixel_ap": acc.ap(), "found": det.found,
+         "error_m": err, "passed": bool(err is not None and err < 0.1 and (acc.ap() or 0) >= 0.5),
+         "note": "pixel AP >= 0.5 on the bottle and localised within 10 cm"}
+    r["image"] = _save_probe(png(r["name"]), views[len(views) // 2], [rels[len(views) // 2][0]], ["bottle"])
+    res.append(r)
+
+    # 5. "tomato in cabinet" when the tomato is on the table
+    reset({"tomato": "table_0"})
+    joints = open_receptacle(u, cab_a)
+    views = capture(u, cab_a, u.receptacle(cab_a).box.center)
+    det, rels = locate_views(backend, views, "tomato", receptacle_boxes(u, joints), threshold)
+    in_cab = bool(det.found and det.receptacle == cab_a)
+    peak = max(float(rr.max()) for rr in rels)
+    r = {"name": "tomato_in_cabinet_absent", "query": f"tomato in cabinet (tomato on table_0, {cab_a} open)",
+         "found": det.found, "receptacle": det.receptacle, "peak_relevancy": peak, "passed": not in_cab,
+         "note": f"no confident tomato detection inside {cab_a}"}
+    r["image"] = _save_probe(png(r["name"]), views[len(views) // 2], [rels[len(views) // 2][0]], ["tomato"])
+    res.append(r)
+
+    # 6. fork in the open cabinet against fork in the closed cabinet (same viewpoints)
+    reset({"fork": {"receptacle": cab_b, "local": [0.0, 0.0]}})
+    t = u.ground_truth()["fork"]["position"]
+    joints = open_receptacle(u, cab_b)
+    v_open = capture(u, cab_b, t)
+    det_o, rel_o = locate_views(backend, v_open, "fork", receptacle_boxes(u, joints), threshold)
+    closed = open_receptacle(u, cab_b, 0.0)
+    v_closed = capture(u, cab_b, t)
+    det_c, rel_c = locate_views(backend, v_closed, "fork", receptacle_boxes(u, closed), threshold)
+    err = None if det_o.position is None else float(np.linalg.norm(det_o.position - t))
+    r = {"name": "fork_open_vs_closed_cabinet", "query": f"fork in open / closed {cab_b}",
+         "open": {"found": det_o.found, "receptacle": det_o.receptacle, "error_m": err},
+         "closed": {"found": det_c.found, "receptacle": det_c.receptacle,
+                    "peak_relevancy": max(float(rr.max()) for rr in rel_c)},
+         "passed": bool(det_o.receptacle == cab_b and not (det_c.found and det_c.receptacle == cab_b)),
+         "note": f"open: found in {cab_b}; closed: no detection in {cab_b}"}
+    k = len(v_open) // 2
+    r["image"] = _save_probe(png(r["name"]), v_open[k], [rel_o[k][0], rel_c[min(k, len(rel_c) - 1)][0]],
+                             ["fork (open)", "fork (closed)"])
+    if r["image"] and v_closed:
+        import cv2
+
+        img = cv2.imread(r["image"])
+        img[:, -v_closed[0].width:] = _overlay(v_closed[min(k, len(v_closed) - 1)].rgb, rel_c[min(k, len(rel_c) - 1)][0])[..., ::-1]
+        cv2.putText(img, "fork (closed)", (img.shape[1] - v_closed[0].width + 6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
+                    (255, 255, 255), 1, cv2.LINE_AA)
+        cv2.imwrite(r["image"], img, [cv2.IMWRITE_PNG_COMPRESSION, 9])
+    res.append(r)
+    return res
+
+
+# ----------------------------------------------------------------------------------- all
+def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, objects: int = 4,
+                    backend: str = "learned", weights: str | None = None, threshold: float = 0.5,
+                    probe_dir: str | None = None, width: int = 320, height: int = 240, threads: int = 1) -> dict:
+    from perception.relevancy import get_backend
+    from tasks.make import make_env
+
+    kw: dict[str, Any] = {}
+    if backend == "learned":
+        kw = {"weights": weights, "threads": threads}
+    b = get_backend(backend, **kw)
+    seeds = list(range(first_seed, first_seed + scenes))
+    t0 = time.time()
+    env = make_env(seeds[0], camera_width=width, camera_height=height, obs_mode="rgb+depth+segmentation")
+    env.reset(seed=seeds[0])
+    out: dict[str, Any] = {"backend": backend, "layout_seeds": [seeds[0], seeds[-1]],
+                           "train_layout_seeds": getattr(b, "meta", {}).get("train_layout_seeds"),
+                           "image": [height, width], "threshold": threshold}
+    out.update(pixel_metrics(b, env, seeds, views, threshold))
+    out["localization"] = localization(b, env, seeds, objects, threshold)
+    out.update(speed(b))
+    pr = probes(b, env, seeds[0], probe_dir, threshold)
+    out["probes"] = {p["name"]: p for p in pr}
+    out["probes_passed"] = f"{sum(p['passed'] for p in pr)}/{len(pr)}"
+    out["wall_s"] = time.time() - t0
+    env.close()
+    return out

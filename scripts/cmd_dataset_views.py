@@ -1,0 +1,30 @@
+"""`hideseek dataset views`: rendered head-camera views of many kitchens for the learned relevancy model."""
+from __future__ import annotations
+
+import argparse
+
+
+def register(add) -> None:
+    p = add("dataset", "views", "render labelled RGB-D views of random kitchens (HDF5; schema in tasks/views_dataset.py)")
+    p.add_argument("--scenes", type=int, default=70, help="number of kitchens (layout seeds)")
+    p.add_argument("--views", type=int, default=20, help="views per kitchen")
+    p.add_argument("--first-seed", type=int, default=1000,
+                   help="first layout seed (training uses 1000+, evaluation 0..: keep them disjoint)")
+    p.add_argument("--width", type=int, default=320)
+    p.add_argument("--height", type=int, default=240)
+    p.add_argument("--seed", type=int, default=0, help="seed of habits, open states and camera poses")
+    p.add_argument("--out", required=True, help="output folder (writes views.h5) or .h5 path")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from scripts.cli import CommandError
+    from tasks.views_dataset import generate
+
+    if args.scenes < 1 or args.views < 1:
+        raise CommandError("--scenes and --views must be at least 1")
+    path = generate(args.out, args.scenes, args.views, first_seed=args.first_seed, width=args.width,
+                    height=args.height, seed=args.seed)
+    print(f"wrote {args.scenes * args.views} views of layout seeds {args.first_seed}.."
+          f"{args.first_seed + args.scenes - 1} to {path}")
+    return 0
