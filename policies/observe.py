@@ -142,9 +142,11 @@ class ReceptacleViews:
 def observe_receptacle(env, rid: str, open: bool = True, with_closed: bool = False,
                        distance: float | None = None, leave_open: bool = False) -> ReceptacleViews:
     """Views of `rid` (opened fully unless open=False) from its standoff viewpoints, aimed into its
-    interior; with_closed adds the same viewpoints closed (for open-minus-closed). Uses direct
-    setters (see DIRECT_SETTERS) and closes it again unless leave_open."""
+    interior; with_closed adds the same viewpoints closed (for open-minus-closed; not for a surface,
+    which has nothing to close). Uses direct setters (see DIRECT_SETTERS) and closes it again
+    unless leave_open."""
     u = env.unwrapped
+    open = open and u.receptacle(rid).joint is not None
     out = ReceptacleViews(receptacle=rid)
     q_open = set_receptacle_open(env, rid, 1.0) if open else 0.0
     out.joint_open = q_open

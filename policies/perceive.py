@@ -82,7 +82,8 @@ class Located:
     grid: VoxelGrid
     detection: Detection
     boxes: list = field(default_factory=list)  # the receptacle boxes it was localised against
-    fusion_ms: list[float] = field(default_factory=list)
+    fusion_ms: list[float] = field(default_factory=list)  # wall time of lifting + fusion per view
+    fusion_cpu_ms: list[float] = field(default_factory=list)  # the same in this process's CPU time
     relevancy_ms: list[float] = field(default_factory=list)
 
 
@@ -92,7 +93,7 @@ def locate_in_views(observed: Sequence[ReceptacleViews], target: str, backend: R
     """Relevancy of `target` in every view, fused into one grid (open-minus-closed where closed
     views exist), localised against the receptacle boxes; times relevancy and lifting + fusion."""
     grid = VoxelGrid([target], voxel_size=voxel_size, bounds=bounds)
-    views, rels, fms, rms = [], [], [], []
+    views, rels, fms, fcpu, rms = [], [], [], [], []
     for rv in observed:
         closed = rv.closed if rv.closed else [None] * len(rv.open)
         for view, cview in zip(rv.open, closed):
@@ -100,13 +101,14 @@ def locate_in_views(observed: Sequence[ReceptacleViews], target: str, backend: R
             rel = backend.relevancy(view.rgb, [target], view=view)
             rel_closed = None if cview is None else backend.relevancy(cview.rgb, [target], view=cview)
             rms.append(1000 * (time.perf_counter() - t))
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             grid.integrate_view(view, rel, closed_relevancy=rel_closed)
             fms.append(1000 * (time.perf_counter() - t))
+            fcpu.append(1000 * (time.process_time() - c))
             views.append(view)
             rels.append(rel[0] if rel_closed is None else np.abs(rel[0] - rel_closed[0]))
     det = localize(grid, target, receptacles=boxes, threshold=threshold)
-    return Located(target, views, rels, grid, det, list(boxes), fms, rms)
+    return Located(target, views, rels, grid, det, list(boxes), fms, fcpu, rms)
 
 
 def boxes_as_observed(env, observed: Sequence[ReceptacleViews]) -> list:
@@ -208,7 +210,7 @@ def bench_localize(env, seeds: Sequence[int], backend_factory, objects_per_seed:
                    open_minus_closed: bool = False, threshold: float = 0.5, log=None) -> dict:
     """Localisation over layouts: per seed, `objects_per_seed` objects in random receptacles, each
     located from views of its receptacle opened. backend_factory(seed) builds the backend."""
-    cases, fusion_ms, relevancy_ms, capture_s = [], [], [], []
+    cases, fusion_ms, fusion_cpu_ms, relevancy_ms, capture_s = [], [], [], [], []
     n_views = 0
     t_all = time.perf_counter()
     for seed in seeds:
@@ -223,6 +225,7 @@ def bench_localize(env, seeds: Sequence[int], backend_factory, objects_per_seed:
             truth = _truth(env, [rv], obj)
             n_views += len(loc.views)
             fusion_ms += loc.fusion_ms
+            fusion_cpu_ms += loc.fusion_cpu_ms
             relevancy_ms += loc.relevancy_ms
             case = {"seed": int(seed), "object": obj, "receptacle": rid, "truth_receptacle": truth["receptacle"],
                     "found": loc.detection.found, "detected_receptacle": loc.detection.receptacle,
@@ -238,6 +241,8 @@ def bench_localize(env, seeds: Sequence[int], backend_factory, objects_per_seed:
         "views": n_views,
         "fusion_ms_per_view": float(np.median(fusion_ms)) if fusion_ms else None,
         "fusion_ms_p90": float(np.percentile(fusion_ms, 90)) if fusion_ms else None,
+        # CPU time of lifting + fusion: the wall time on an otherwise idle core
+        "fusion_cpu_ms_per_view": float(np.median(fusion_cpu_ms)) if fusion_cpu_ms else None,
         "relevancy_ms_per_view": float(np.median(relevancy_ms)) if relevancy_ms else None,
         "capture_s_per_receptacle": float(np.median(capture_s)) if capture_s else None,
         "error_m_p90": float(np.percentile(errors, 90)) if errors else None,
