@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import argparse
 
+from perception.relevancy import DEFAULT_BACKEND
+
 
 def register(add) -> None:
     p = add("bench", "localize", "locate objects hidden in random receptacles over layout seeds S..S+N-1 "
@@ -10,7 +12,8 @@ def register(add) -> None:
     p.add_argument("--seeds", type=int, default=20, help="number of layout seeds N")
     p.add_argument("--first-seed", type=int, default=0, help="first layout seed S")
     p.add_argument("--objects-per-seed", type=int, default=3)
-    p.add_argument("--relevancy", default="groundtruth", help="relevancy backend (perception.available())")
+    p.add_argument("--relevancy", default=DEFAULT_BACKEND,
+                   help=f"relevancy backend, one of perception.available() (default: {DEFAULT_BACKEND})")
     p.add_argument("--noise", default=None, help="groundtruth noise preset: none (default) or default")
     p.add_argument("--backend-arg", action="append", default=[], metavar="KEY=VALUE",
                    help="constructor argument for the backend (value parsed as JSON if it can be); repeatable")

@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import argparse
+
+from perception.relevancy import DEFAULT_BACKEND
 import json
 from pathlib import Path
 
@@ -12,7 +14,8 @@ def register(add) -> None:
     p.add_argument("--seed", type=int, default=0, help="layout seed (the kitchen); also the episode seed")
     p.add_argument("--episode-seed", type=int, default=None, help="placement seed (default: --seed)")
     p.add_argument("--query", required=True, help='e.g. "apple", "apple in fridge", "fork in the open cabinet"')
-    p.add_argument("--relevancy", default="groundtruth", help="relevancy backend (perception.available())")
+    p.add_argument("--relevancy", default=DEFAULT_BACKEND,
+                   help=f"relevancy backend, one of perception.available() (default: {DEFAULT_BACKEND})")
     p.add_argument("--noise", default=None, help="groundtruth noise preset: none (default) or default")
     p.add_argument("--backend-arg", action="append", default=[], metavar="KEY=VALUE",
                    help="constructor argument for the backend (value parsed as JSON if it can be); repeatable")
