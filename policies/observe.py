@@ -139,26 +139,26 @@ class ReceptacleViews:
     ground_truth: dict = field(default_factory=dict)  # the env's ground truth while it was open
 
 
-def observe_receptacle(env, rid: str, open: bool = True, with_closed: bool = False,
+def observe_receptacle(env, rid: str, opened: bool = True, with_closed: bool = False,
                        distance: float | None = None, leave_open: bool = False) -> ReceptacleViews:
-    """Views of `rid` (opened fully unless open=False) from its standoff viewpoints, aimed into its
+    """Views of `rid` (opened fully unless opened=False) from its standoff viewpoints, aimed into its
     interior; with_closed adds the same viewpoints closed (for open-minus-closed; not for a surface,
     which has nothing to close). Uses direct setters (see DIRECT_SETTERS) and closes it again
     unless leave_open."""
     u = env.unwrapped
-    open = open and u.receptacle(rid).joint is not None
+    opened = opened and u.receptacle(rid).joint is not None
     out = ReceptacleViews(receptacle=rid)
-    q_open = set_receptacle_open(env, rid, 1.0) if open else 0.0
+    q_open = set_receptacle_open(env, rid, 1.0) if opened else 0.0
     out.joint_open = q_open
     out.ground_truth = u.ground_truth()
-    state = "open" if open else "as found"
+    state = "open" if opened else "as found"
     poses = []
     for (x, y, yaw), target, torso in viewpoints(env, rid, distance, q_open):
         pan, tilt = place_robot(env, x, y, yaw, target, torso=torso)
         poses.append((x, y, yaw, pan, tilt, torso))
         out.open.append(capture(env, {"receptacle": rid, "state": state, "base": [x, y, yaw],
                                       "head": [pan, tilt], "torso": torso, "joint": q_open}))
-    if with_closed and open:
+    if with_closed and opened:
         set_receptacle_open(env, rid, 0.0)
         for x, y, yaw, pan, tilt, torso in poses:
             u.set_robot_pose(x, y, yaw, head=(pan, tilt), torso=torso)
@@ -166,7 +166,7 @@ def observe_receptacle(env, rid: str, open: bool = True, with_closed: bool = Fal
                                             "head": [pan, tilt], "torso": torso, "joint": 0.0}))
         if leave_open:
             set_receptacle_open(env, rid, 1.0)
-    elif open and not leave_open:
+    elif opened and not leave_open:
         set_receptacle_open(env, rid, 0.0)
     return out
 

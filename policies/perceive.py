@@ -146,7 +146,7 @@ def perceive(env, text: str, backend: RelevancyBackend, open_minus_closed: bool 
     u = env.unwrapped
     rids = receptacles_for(query.reference, [r.id for r in u.receptacles])
     open_it = query.reference_state != "closed" and query.relation in (None, "in")
-    observed = [observe_receptacle(env, rid, open=open_it, with_closed=open_minus_closed and open_it)
+    observed = [observe_receptacle(env, rid, opened=open_it, with_closed=open_minus_closed and open_it)
                 for rid in rids]
     loc = locate_in_views(observed, query.target, backend, boxes_as_observed(env, observed),
                           room_bounds(env), threshold=threshold)
@@ -218,7 +218,7 @@ def bench_localize(env, seeds: Sequence[int], backend_factory, objects_per_seed:
         backend = backend_factory(seed)
         for obj, rid in placement.items():
             t = time.perf_counter()
-            rv = observe_receptacle(env, rid, open=True, with_closed=open_minus_closed)
+            rv = observe_receptacle(env, rid, opened=True, with_closed=open_minus_closed)
             capture_s.append(time.perf_counter() - t)
             loc = locate_in_views([rv], obj, backend, boxes_as_observed(env, [rv]), room_bounds(env),
                                   threshold=threshold)
