@@ -25,9 +25,12 @@ from tasks.layout import (
 )
 from tasks.receptacles import DRAWER_GAP, FRIDGE_DOOR, FRIDGE_WALL, TOE_KICK, Receptacle, fridge_geometry
 
-# Joint dynamics: drawers slide on runners, doors turn on hinges (N, N*s/m; N*m, N*m*s/rad).
-DRAWER_FRICTION, DRAWER_DAMPING = 0.5, 4.0
-DOOR_FRICTION, DOOR_DAMPING = 0.05, 0.5
+# Joint dynamics. PhysX's joint friction is a coefficient on the joint's reaction force (a heavy
+# fridge door on its hinge would need a large torque to start), so it stays small; the damping
+# (N*s/m, N*m*s/rad) is what makes a released door or drawer stop where it is left.
+DRAWER_FRICTION, DRAWER_DAMPING = 0.05, 6.0
+DOOR_FRICTION, DOOR_DAMPING = 0.02, 2.0
+FRIDGE_DOOR_DAMPING = 8.0
 WOOD_DENSITY = 500.0
 
 
@@ -175,7 +178,7 @@ def build_fridge(scene, u: Unit, recs: list[Receptacle], phys):
          col, phys, density=300)
     _bar_handle(door, recs[0].handle_local, "vertical", 0.3, phys)
     art = b.build(name="fridge", fix_root_link=True)
-    _set_dynamics(art, DOOR_FRICTION, DOOR_DAMPING * 2)
+    _set_dynamics(art, DOOR_FRICTION, FRIDGE_DOOR_DAMPING)
     return art
 
 

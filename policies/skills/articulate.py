@@ -1,0 +1,329 @@
+"""Opening and closing drawers and doors with the gripper.
+
+The robot plans the reach before it moves: it searches base poses in front of the receptacle for one
+from which inverse kinematics (arm and torso) follows the handle's whole path, from pre-grasp
+through the grasp to the goal joint position, without joint jumps, with the base clear of the
+door's swing or the drawer's travel. Then it drives there, moves the hand to the pre-grasp pose,
+approaches along a straight line, closes the gripper on the bar handle, checks the grasp, and
+follows the handle's path in closed loop: each step aims at the handle's pose for the receptacle's
+*measured* joint position plus a small increment, so the hand moves with the part rather than
+against it. It releases, backs off along the handle's normal and tucks the arm. A slipped grasp
+or an unreachable path is retried from another base pose, a bounded number of times.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from policies.skills.kinematics import grasp_rotation, pose_matrix
+from policies.skills.navigate import navigate_to
+from policies.skills.robot import Robot, SkillResult
+
+PREGRASP = 0.12  # m back from the handle along its normal
+BASE_CLEARANCE = 0.40  # m from the base centre to a moving door or drawer front
+MAX_JOINT_JUMP = 0.6  # rad between consecutive IK solutions along a path
+OPEN_FRACTION = 0.8  # "open": at least this fraction of the joint range
+TUCK = np.array([1.32, 1.40, -0.2, 1.72, 0.0, 1.66, 0.0])  # Fetch's tucked arm
+TUCK_TORSO = 0.3
+
+
+def _rz(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def front_normal(rec, q: float) -> np.ndarray:
+    """Outward normal (world) of the receptacle's moving front at joint position `q`."""
+    n = rec._rotation() @ np.array([1.0, 0.0, 0.0])
+    if rec.joint_type == "revolute":
+        n = _rz((1.0 if rec.hinge == "right" else -1.0) * q) @ n
+    return n
+
+
+def grasp_pose(rec, q: float, back: float = 0.0) -> np.ndarray:
+    """World pose (4x4) of gripper_link grasping the handle at joint position `q`, `back` m off it."""
+    n = front_normal(rec, q)
+    closing = np.array([0.0, 0.0, 1.0]) if rec.handle_axis == "horizontal" else np.cross([0.0, 0.0, 1.0], -n)
+    return pose_matrix(rec.handle_world(q) + back * n, grasp_rotation(-n, closing))
+
+
+@dataclass
+class ReachPlan:
+    base: tuple[float, float, float]
+    pregrasp: np.ndarray  # full qpos
+    path_q: np.ndarray  # joint positions along the path
+    path_qpos: list[np.ndarray]  # IK solution for each
+
+
+def _door_segment(rec, q: float) -> tuple[np.ndarray, np.ndarray]:
+    hinge = rec._to_world(rec.hinge_local)[:2]
+    edge = rec.handle_world(q)[:2]
+    d = edge - hinge
+    return hinge, hinge + d / np.linalg.norm(d) * (np.linalg.norm(d) + 0.07)
+
+
+def _seg_dist(p, a, b) -> float:
+    ab = b - a
+    t = np.clip((p - a) @ ab / (ab @ ab), 0, 1)
+    return float(np.linalg.norm(p - (a + t * ab)))
+
+
+def _base_clear(rec, base_xy: np.ndarray, q0: float, q1: float) -> bool:
+    if rec.joint_type == "revolute":
+        for q in np.linspace(min(q0, q1), max(q0, q1), 10):
+            a, b = _door_segment(rec, q)
+            if _seg_dist(base_xy, a, b) < BASE_CLEARANCE:
+                return False
+        return True
+    front = rec.handle_world(max(q0, q1))[:2]
+    n = front_normal(rec, 0.0)[:2]
+    return float((base_xy - front) @ n) > BASE_CLEARANCE - 0.05
+
+
+def candidate_bases(rec, q0: float, q1: float):
+    """Base poses (x, y, yaw) in front of the receptacle, most natural first."""
+    n = front_normal(rec, 0.0)
+    lateral = np.cross([0.0, 0.0, 1.0], n)
+    h0 = rec.handle_world(0.0)
+    out = []
+    for dist in (0.7, 0.8, 0.6, 0.9, 1.0, 0.5):
+        for lat in (0.0, 0.15, -0.15, 0.3, -0.3, 0.45, -0.45, 0.6, -0.6, 0.75, -0.75):
+            for dh in (0.0, 0.35, -0.35, 0.7, -0.7, 1.1, -1.1):
+                xy = h0[:2] + dist * n[:2] + lat * lateral[:2]
+                yaw = float(np.arctan2(-n[1], -n[0]) + dh)
+                out.append((abs(lat) + 0.5 * abs(dh) + abs(dist - 0.75), (float(xy[0]), float(xy[1]), yaw)))
+    out.sort(key=lambda t: t[0])
+    return [b for _, b in out]
+
+
+def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = None,
+               step: float | None = None, max_candidates: int = 150) -> ReachPlan | None:
+    """A base pose and IK solutions that carry the handle from joint position q0 towards q1.
+
+    The first base pose that reaches the whole path wins; otherwise the one that reaches the
+    longest part of it (at least a quarter), so that the skill can re-grasp from another pose for
+    the rest.
+    """
+    u = robot.u
+    ik = robot.ik
+    step = step or (0.03 if rec.joint_type == "prismatic" else 0.08)
+    qs = np.linspace(q0, q1, max(2, int(np.ceil(abs(q1 - q0) / step)) + 1))
+    exclude = exclude or []
+    here = ik.qpos()
+    rng = np.random.default_rng(0)
+    root = ik.articulation.get_root_pose()
+    best: ReachPlan | None = None
+    tried = 0
+    for base in candidate_bases(rec, q0, q1):
+        if tried >= max_candidates:
+            break
+        if any(np.hypot(base[0] - e[0], base[1] - e[1]) < 0.05 and abs(base[2] - e[2]) < 0.1 for e in exclude):
+            continue
+        if not u.floorplan.is_free(base[:2]) or not _base_clear(rec, np.array(base[:2]), q0, q1):
+            continue
+        if np.linalg.norm(rec.handle_world(q0)[:2] - base[:2]) > 1.05:
+            continue
+        tried += 1
+        # IK as if the base stood there: the planar base joints are set in the model only
+        seed = _with_base(here, base, root)
+        pre, ok, _ = ik.solve(grasp_pose(rec, q0, PREGRASP), seed, restarts=12, rng=rng)
+        if not ok:
+            continue
+        chain, prev = [], pre
+        for q in qs:
+            sol, ok, _ = ik.solve(grasp_pose(rec, q), prev)
+            if not ok or np.abs((sol - prev) * ik.mask).max() > (1.5 if not chain else MAX_JOINT_JUMP):
+                break
+            chain.append(sol)
+            prev = sol
+        if len(chain) == len(qs):
+            return ReachPlan(base, pre, qs, chain)
+        if len(chain) >= 2 and (best is None or len(chain) > len(best.path_q)):
+            best = ReachPlan(base, pre, qs[: len(chain)], chain)
+    if best is not None and abs(best.path_q[-1] - q0) >= 0.25 * abs(q1 - q0):
+        return best
+    return None
+
+
+def _with_base(qpos: np.ndarray, base, root) -> np.ndarray:
+    """qpos with the planar base joints set so that the base stands at world (x, y, yaw)."""
+    q = np.array(qpos, float)
+    T = root.to_transformation_matrix()
+    yaw0 = np.arctan2(T[1, 0], T[0, 0])
+    rel = T[:3, :3].T @ (np.array([base[0], base[1], 0.0]) - T[:3, 3])
+    q[0], q[1], q[2] = rel[0], rel[1], base[2] - yaw0
+    q[2] = (q[2] + np.pi) % (2 * np.pi) - np.pi + 2 * np.pi * np.round((qpos[2] - q[2]) / (2 * np.pi))
+    return q
+
+
+def _move_arm(robot: Robot, goal_qpos: np.ndarray, speed: float = 1.0) -> None:
+    """Joint-space move of arm and torso to `goal_qpos` at about `speed` rad/s on the largest joint."""
+    ik = robot.ik
+    start = np.concatenate([robot.arm_target, [robot.torso_target]])
+    goal = np.array([goal_qpos[ik.index[n]] for n in _ARM_ORDER] + [goal_qpos[ik.index["torso_lift_joint"]]])
+    n = max(1, int(np.ceil(np.abs(goal - start).max() / (speed * robot.dt))))
+    for k in range(1, n + 1):
+        v = start + (goal - start) * k / n
+        robot.arm_target, robot.torso_target = v[:7], float(v[7])
+        robot.step()
+    robot.settle(tol=0.02, max_steps=20)
+
+
+_ARM_ORDER = ("shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint", "elbow_flex_joint",
+              "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
+
+
+def _cartesian(robot: Robot, start: np.ndarray, goal: np.ndarray, steps: int) -> bool:
+    """Straight-line move of the gripper between two world poses (same orientation), by IK waypoints."""
+    prev = robot.qpos()
+    for k in range(1, steps + 1):
+        T = goal.copy()
+        T[:3, 3] = start[:3, 3] + (goal[:3, 3] - start[:3, 3]) * k / steps
+        sol, ok, _ = robot.ik.solve(T, prev)
+        if not ok:
+            return False
+        robot.set_arm(sol)
+        robot.step(n=2)
+        prev = sol
+    robot.settle(tol=0.01, max_steps=15)
+    return True
+
+
+def tuck(robot: Robot) -> None:
+    q = robot.qpos()
+    for name, v in zip(_ARM_ORDER, TUCK):
+        q[robot.ik.index[name]] = v
+    q[robot.ik.index["torso_lift_joint"]] = TUCK_TORSO
+    _move_arm(robot, q)
+
+
+def _joint_q(robot: Robot, rec) -> float:
+    return robot.u.joint_positions()[rec.joint]
+
+
+def _follow(robot: Robot, rec, q_goal: float, step: float, tol: float) -> tuple[bool, str]:
+    """Carry the grasped handle to `q_goal` (within `tol`), re-aiming at the measured joint position
+    each step; aims a little past the goal so that a joint limit, not the hand, ends the motion."""
+    stall = 0
+    best = _joint_q(robot, rec)
+    direction = np.sign(q_goal - best)
+    while True:
+        q = _joint_q(robot, rec)
+        if direction * (q_goal - q) <= tol:
+            return True, ""
+        if robot.gripper_gap() < 0.004:
+            return False, "grasp slipped (fingers closed on nothing)"
+        hand = robot.ik.forward(robot.qpos())[:3, 3]
+        if np.linalg.norm(hand - rec.handle_world(q)) > 0.06:
+            return False, "grasp slipped (hand left the handle)"
+        aim = q + direction * min(step, abs(q_goal - q) + tol)
+        sol, ok, _ = robot.ik.solve(grasp_pose(rec, aim), robot.qpos())
+        if not ok:
+            return False, f"handle path unreachable at q={aim:.2f}"
+        robot.set_arm(sol)
+        robot.step(n=2)
+        q_new = _joint_q(robot, rec)
+        if direction * (q_new - best) > 0.002:
+            best, stall = q_new, 0
+        else:
+            stall += 1
+            if stall > 15:
+                return False, f"joint stuck at q={q_new:.2f}"
+
+
+def _release_and_tuck(robot: Robot, rec) -> None:
+    robot.gripper_cmd = 1.0
+    robot.step(n=8)
+    q = _joint_q(robot, rec)
+    here = robot.ik.forward(robot.qpos())
+    back = here.copy()
+    back[:3, 3] = here[:3, 3] + 0.12 * front_normal(rec, q)
+    _cartesian(robot, here, back, 6)
+    tuck(robot)
+
+
+def actuate(robot: Robot, rec, q_goal: float, skill: str, retries: int = 4, budget: int = 3000) -> SkillResult:
+    """Move receptacle `rec`'s joint to `q_goal` with the gripper (open or close)."""
+    lo, hi = rec.joint_range
+    tol = (1 - OPEN_FRACTION) * (hi - lo) if q_goal >= hi - 1e-6 else 0.02 * (hi - lo)
+
+    def done() -> bool:
+        return abs(_joint_q(robot, rec) - q_goal) <= tol
+
+    def body():
+        tried: list = []
+        reasons: list[str] = []
+        for attempt in range(1, retries + 1):
+            if done():
+                return True, "", {"attempts": attempt - 1 or 1, "joint": _joint_q(robot, rec), "failures": reasons}
+            q0 = _joint_q(robot, rec)
+            plan = plan_reach(robot, rec, q0, q_goal, exclude=tried)
+            if plan is None:
+                reasons.append("no base pose reaches the handle's path")
+                break
+            tried.append(plan.base)
+            nav = navigate_to(robot, plan.base, rec.id, budget=900)
+            if not nav.success:
+                reasons.append(f"navigation: {nav.reason}")
+                continue
+            # re-solve from where the base really stopped and where the part really is
+            q0 = _joint_q(robot, rec)
+            pre, ok, _ = robot.ik.solve(grasp_pose(rec, q0, PREGRASP), _rebase(robot, plan.pregrasp))
+            if not ok:
+                reasons.append("pre-grasp unreachable from the reached base pose")
+                continue
+            robot.gripper_cmd = 1.0
+            _move_arm(robot, pre)
+            q0 = _joint_q(robot, rec)
+            if not _cartesian(robot, robot.ik.forward(robot.qpos()), grasp_pose(rec, q0), 8):
+                reasons.append("approach unreachable")
+                _release_and_tuck(robot, rec)
+                continue
+            hand = robot.ik.forward(robot.qpos())[:3, 3]
+            miss = hand - rec.handle_world(_joint_q(robot, rec))
+            if np.linalg.norm(miss) > 0.02:
+                import os
+                if os.environ.get("HIDESEEK_DEBUG_SKILLS"):
+                    print("DEBUG base", robot.base_pose(), "plan", plan.base, "cmd", robot.arm_target.round(2),
+                          "actual", np.array([robot.joint(n) for n in _ARM_ORDER]).round(2), "q", _joint_q(robot, rec))
+                reasons.append(f"hand did not reach the handle (off by {np.round(miss, 3).tolist()} m)")
+                _release_and_tuck(robot, rec)
+                continue
+            robot.gripper_cmd = -1.0
+            robot.step(n=10)
+            if robot.gripper_gap() < 0.004:
+                reasons.append("grasp missed the handle")
+                _release_and_tuck(robot, rec)
+                continue
+            ok, why = _follow(robot, rec, float(plan.path_q[-1]), step=0.03 if rec.joint_type == "prismatic" else 0.05,
+                              tol=tol / 3)
+            _release_and_tuck(robot, rec)
+            if not ok:
+                reasons.append(why)
+        ok = done()
+        return ok, "" if ok else "; ".join(reasons) or "did not reach the goal", {
+            "attempts": len(tried) or 1, "joint": round(_joint_q(robot, rec), 4), "failures": reasons}
+
+    return robot.run(skill, rec.id, body, budget)
+
+
+def _rebase(robot: Robot, qpos: np.ndarray) -> np.ndarray:
+    """An IK seed: the plan's arm joints with the base joints where the base is now."""
+    q = np.array(qpos, float)
+    q[:3] = robot.qpos()[:3]
+    return q
+
+
+def open_receptacle(robot: Robot, rec, **kw) -> SkillResult:
+    """Open a drawer or door fully (success: at least 80% of its range)."""
+    if not rec.articulated:
+        return SkillResult("open", rec.id, True, reason="", info={"note": "open surface, nothing to open"})
+    return actuate(robot, rec, rec.joint_range[1], "open", **kw)
+
+
+def close_receptacle(robot: Robot, rec, **kw) -> SkillResult:
+    """Close a drawer or door (success: within 2% of its range from closed)."""
+    if not rec.articulated:
+        return SkillResult("close", rec.id, True, reason="", info={"note": "open surface, nothing to close"})
+    return actuate(robot, rec, rec.joint_range[0], "close", **kw)
