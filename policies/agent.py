@@ -1,0 +1,319 @@
+"""The closed-loop agent: belief from memory, choose a receptacle, open it with the gripper, look,
+perceive, stop when the object is seen inside, else record the miss, close it and go on.
+
+Everything physical goes through the robot's skills (`policies.skills`): navigation, opening and
+closing with the gripper, head look-at; the only simulator state read directly is the ground truth,
+for scoring. Receptacles that share a door (the fridge's shelves) are opened once and seen together.
+Every sighting on the way, of the target or of anything else, is appended to the memory.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from memory.belief import Belief
+from memory.boxes import Box
+from memory.gmm import LocationGMM
+from memory.store import ObservationStore
+from perception import Query, VoxelGrid, localize, parse_query
+from policies.observe import room_bounds
+from policies.perceive import check_target, receptacles_for
+from policies.search import CostModel, make_policy
+from policies.skills.articulate import close_receptacle, open_receptacle
+from policies.skills.robot import Robot, SkillResult
+from policies.sweep import ViewRecord, capture_views, stops
+
+Log = Callable[[str], None]
+
+
+# ------------------------------------------------------------------------------------ perception
+@dataclass
+class Sighting:
+    """One object seen: world position as if its receptacle were closed (memory's frame)."""
+
+    label: str
+    position: np.ndarray  # memory frame: a drawer's contents mapped back to the closed drawer
+    seen_at: np.ndarray  # where it was seen (the drawer open)
+    receptacle: str | None
+    score: float
+
+    def to_json(self) -> dict:
+        return {"label": self.label, "position": [round(float(v), 4) for v in self.position],
+                "seen_at": [round(float(v), 4) for v in self.seen_at], "receptacle": self.receptacle,
+                "score": round(float(self.score), 4)}
+
+
+def _joint_at_views(u, views: Sequence[ViewRecord]) -> dict[str, float]:
+    """Each receptacle's joint position as it was in the views (the largest opening seen)."""
+    q = {}
+    for r in u.receptacles:
+        qs = [v.joint_position for v in views if v.receptacle == r.id and v.opened and v.joint_position is not None]
+        q[r.id] = max(qs) if qs else 0.0
+    return q
+
+
+def to_memory_frame(rec, q: float, p: np.ndarray) -> np.ndarray:
+    """A point seen inside `rec` at joint position q, moved with the receptacle to where it is closed
+    (drawers carry their contents; for a door's shelves this is the identity)."""
+    b_q, b_0 = rec.box_at(q), rec.box_at(0.0)
+    local = np.asarray(b_q.rotation).T @ (np.asarray(p, float) - np.asarray(b_q.center))
+    return np.asarray(b_0.center) + np.asarray(b_0.rotation) @ local
+
+
+def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend, threshold: float = 0.5,
+           voxel_size: float = 0.02) -> dict[str, Sighting | None]:
+    """Relevancy of every label in the opened views, fused, localised against the receptacles' boxes
+    as they were in the views. Returns label -> Sighting (None: not seen)."""
+    u = env.unwrapped
+    seen = [v for v in views if v.opened]
+    out: dict[str, Sighting | None] = {lab: None for lab in labels}
+    if not seen:
+        return out
+    grid = VoxelGrid(list(labels), voxel_size=voxel_size, bounds=room_bounds(env))
+    for v in seen:
+        grid.integrate_view(v.view, backend.relevancy(v.view.rgb, list(labels), view=v.view))
+    q = _joint_at_views(u, seen)
+    boxes = [r.box_at(q[r.id]) for r in u.receptacles]
+    for lab in labels:
+        det = localize(grid, lab, receptacles=boxes, threshold=threshold)
+        if not det.found or det.position is None:
+            continue
+        pos = np.asarray(det.position, float)
+        mem = to_memory_frame(u.receptacle(det.receptacle), q[det.receptacle], pos) if det.receptacle else pos
+        out[lab] = Sighting(lab, mem, pos, det.receptacle, float(det.score))
+    return out
+
+
+def record_sightings(store: ObservationStore | None, sightings: dict[str, Sighting | None], episode: str,
+                     sim_time: float, view_id: str | None = None) -> int:
+    """Append every sighting to the memory in one transaction; returns how many."""
+    from memory.store import Observation
+
+    rows = [Observation(s.label, tuple(float(v) for v in s.position), s.receptacle, s.score, sim_time, episode, view_id)
+            for s in sightings.values() if s is not None]
+    if store is not None and rows:
+        store.add_observations(rows)
+    return len(rows)
+
+
+# ------------------------------------------------------------------------------------ memory -> belief
+def memory_boxes(u) -> list[Box]:
+    """Every receptacle's closed interior as memory sees it."""
+    return [Box(r.id, r.box.center, r.box.half_extents, r.box.rotation, r.kind) for r in u.receptacles]
+
+
+def belief_from_memory(store: ObservationStore | None, target: str, boxes: Sequence[Box],
+                       prior_weight: float = 0.05, seed: int = 0) -> tuple[Belief, int]:
+    """The belief over receptacles for `target`: the GMM fitted to its sightings (mass per box) mixed
+    with a uniform prior; no sightings (or no memory) gives the prior alone. Returns (belief, n)."""
+    if store is None:
+        return Belief.uniform([b.id for b in boxes]), 0
+    xyz, _, rids = store.positions(target)
+    if len(xyz) == 0:
+        return Belief.uniform([b.id for b in boxes]), 0
+    known = {b.id for b in boxes}
+    rids = [r if r in known else None for r in rids]
+    gmm = LocationGMM(max_components=6, random_state=seed).fit(xyz, receptacles=boxes, receptacle_ids=rids)
+    return Belief.from_gmm(gmm, boxes, prior_weight=prior_weight, rng=seed), len(xyz)
+
+
+def restrict(belief: Belief, ids: Sequence[str]) -> Belief:
+    """The belief conditioned on the object being in one of `ids` (what "in the fridge" means)."""
+    keep = set(ids)
+    p = np.array([p if i in keep else 0.0 for i, p in zip(belief.ids, belief.p)])
+    if p.sum() <= 0:
+        p = np.array([1.0 if i in keep else 0.0 for i in belief.ids])
+    return Belief(belief.ids, p)
+
+
+# ------------------------------------------------------------------------------------ the agent
+@dataclass
+class AgentConfig:
+    threshold: float = 0.5  # relevancy a detection must reach (groundtruth's units)
+    voxel_size: float = 0.02
+    prior_weight: float = 0.05  # belief = (1 - w) GMM mass + w uniform
+    q: float = 0.95  # probability that looking into the right receptacle finds the object
+    max_searches: int | None = None  # default: every stop once
+    record_others: bool = True  # detections of other objects go into memory too
+
+
+@dataclass
+class SearchStep:
+    """One receptacle (stop) searched."""
+
+    chosen: str  # the receptacle the policy chose
+    seen: list[str]  # every receptacle opened with it (the fridge's shelves share a door)
+    belief: dict[str, float]  # the belief before choosing
+    opened: bool | None  # None: a surface, nothing to open
+    skills: list[dict] = field(default_factory=list)
+    views: int = 0
+    found: bool = False
+    detection: dict | None = None
+    others: list[dict] = field(default_factory=list)
+    sim_time: float = 0.0  # robot sim seconds at the end of the step
+    wall_s: float = 0.0
+
+
+@dataclass
+class FindResult:
+    query: str
+    target: str
+    policy: str
+    found: bool
+    reason: str
+    receptacle: str | None = None
+    position: list[float] | None = None
+    truth: dict | None = None
+    correct: bool | None = None  # the detected receptacle is where the object really is
+    opened: int = 0  # receptacles opened (doors and drawers) until found
+    searched: int = 0  # stops searched (surfaces included)
+    skill_failures: int = 0
+    sim_seconds: float = 0.0
+    wall_seconds: float = 0.0
+    memory_sightings: int = 0  # sightings of the target the belief was fitted on
+    recorded: int = 0  # sightings appended to memory in this episode
+    steps: list[SearchStep] = field(default_factory=list)
+
+    def to_json(self) -> dict:
+        d = {k: getattr(self, k) for k in ("query", "target", "policy", "found", "reason", "receptacle", "position",
+                                            "truth", "correct", "opened", "searched", "skill_failures",
+                                            "memory_sightings", "recorded")}
+        d["sim_seconds"] = round(self.sim_seconds, 2)
+        d["wall_seconds"] = round(self.wall_seconds, 2)
+        d["steps"] = [{**s.__dict__, "belief": {k: round(v, 4) for k, v in s.belief.items()},
+                       "wall_s": round(s.wall_s, 2), "sim_time": round(s.sim_time, 2)} for s in self.steps]
+        return d
+
+
+class Agent:
+    """Finds an object with the robot: memory -> belief -> policy -> open -> look -> perceive."""
+
+    def __init__(self, robot: Robot, store: ObservationStore | None, policy: str, backend, *,
+                 episode: str = "0", config: AgentConfig | None = None, truth: dict[str, dict[str, float]] | None = None,
+                 log: Log | None = None, on_search: Callable[[SearchStep], None] | None = None) -> None:
+        self.robot, self.u = robot, robot.u
+        self.store = store
+        self.policy_name = policy
+        self.backend = backend
+        self.episode = str(episode)
+        self.config = config or AgentConfig()
+        self.truth = truth or {}
+        self.log = log or (lambda s: None)
+        self.on_search = on_search
+        self.groups = {r.id: g for g in stops(list(self.u.receptacles)) for r in g}
+
+    def _position(self) -> np.ndarray:
+        x, y, _ = self.robot.base_pose()
+        return np.array([x, y, 0.8])
+
+    def find(self, query: str | Query, seed: int = 0) -> FindResult:
+        t0, s0 = time.perf_counter(), self.robot.steps
+        q = parse_query(query) if isinstance(query, str) else query
+        check_target(q)
+        target, cfg, u = q.target, self.config, self.u
+        boxes = memory_boxes(u)
+        ids = [b.id for b in boxes]
+        referenced = receptacles_for(q.reference, ids) if q.reference else ids
+        belief, n_mem = belief_from_memory(self.store, target, boxes, cfg.prior_weight, seed)
+        truth = self.truth.get(target) or {i: 1.0 for i in ids}
+        truth = {i: float(truth.get(i, 0.0)) for i in ids}
+        if sum(truth.values()) <= 0:
+            truth = {i: 1.0 for i in ids}
+        policy = make_policy(self.policy_name, boxes, cost=CostModel(), q=cfg.q, truth=truth)
+        rng = np.random.default_rng(seed)
+        labels = list(u.object_names) if cfg.record_others else [target]
+        if target not in labels:
+            labels.insert(0, target)
+        res = FindResult(q.text, target, self.policy_name, False, "", memory_sightings=n_mem)
+        gt = u.ground_truth().get(target)
+        res.truth = {"receptacle": gt["receptacle"], "position": [round(float(v), 4) for v in gt["position"]]} if gt else None
+        searched: set[str] = set()
+        unopenable: list[str] = []
+        limit = cfg.max_searches or len(set(self.groups[i][0].joint or i for i in ids))
+        self.log(f"find {target!r} ({self.policy_name}): memory has {n_mem} sightings of it")
+        while res.searched < limit:
+            left = [i for i in ids if i not in searched]
+            if not left:
+                break
+            # the query's reference first; the rest only if the object is not where the user said
+            phase = [i for i in left if i in referenced] or left
+            b = restrict(belief, phase)
+            if self.policy_name == "oracle":
+                policy.truth = restrict(Belief.from_mapping(truth), phase) if sum(truth[i] for i in phase) > 0 else b
+            chosen = policy.next(b, self._position(), set(ids) - set(phase), rng)
+            step = self._search(chosen, b, target, labels, res)
+            res.steps.append(step)
+            res.searched += 1
+            searched.update(step.seen)
+            if step.opened is False:
+                unopenable.append(chosen)
+            if self.on_search:
+                self.on_search(step)
+            if step.found:
+                break
+            if step.opened is not False:  # looked and did not see it: negative evidence
+                for rid in step.seen:
+                    belief.update_miss(rid, cfg.q)
+                    if self.store is not None:
+                        self.store.add_miss(rid, time=self.robot.steps * self.robot.dt, episode=self.episode, label=target)
+        res.sim_seconds = (self.robot.steps - s0) * self.robot.dt
+        res.wall_seconds = time.perf_counter() - t0
+        if res.found:
+            res.reason = f"found in {res.receptacle} after {res.searched} searches ({res.opened} opened)"
+            if res.truth:
+                res.correct = res.receptacle == res.truth["receptacle"]
+        elif unopenable:
+            res.reason = (f"not found after searching {res.searched} places; could not open "
+                          f"{', '.join(unopenable)}, so the object may be there")
+        else:
+            res.reason = f"not found: searched every receptacle ({res.searched} places)"
+        self.log(f"  -> {res.reason}")
+        return res
+
+    def _search(self, chosen: str, belief: Belief, target: str, labels: list[str], res: FindResult) -> SearchStep:
+        t0 = time.perf_counter()
+        robot, u, cfg = self.robot, self.u, self.config
+        group = self.groups[chosen]
+        rec = group[0]
+        step = SearchStep(chosen, [r.id for r in group], belief.as_dict(), None)
+        self.log(f"  search {chosen} (p={belief[chosen]:.2f})" + (f" with {', '.join(step.seen[1:])}" if len(group) > 1 else ""))
+        skills: list[SkillResult] = []
+        if rec.articulated:
+            opened = open_receptacle(robot, rec)
+            skills.append(opened)
+            step.opened = opened.success
+            res.opened += 1
+            if not opened.success:
+                self.log(f"    could not open {rec.joint}: {opened.reason}")
+        if step.opened is not False:
+            views = capture_views(robot, group, opened=True)
+            step.views = len(views)
+            found = detect(robot.env, views, labels, self.backend, cfg.threshold, cfg.voxel_size) if views else {}
+            sim_t = robot.steps * robot.dt
+            if cfg.record_others:
+                res.recorded += record_sightings(self.store, found, self.episode, sim_t, view_id=f"{self.episode}:{chosen}")
+            else:
+                res.recorded += record_sightings(self.store, {target: found.get(target)}, self.episode, sim_t)
+            s = found.get(target)
+            step.others = [x.to_json() for k, x in found.items() if x is not None and k != target]
+            if s is not None:
+                step.detection = s.to_json()
+            if s is not None and s.receptacle in step.seen:
+                step.found = True
+                res.found, res.receptacle = True, s.receptacle
+                res.position = [round(float(v), 4) for v in s.seen_at]
+            self.log(f"    {len(views)} views; {target}: " + (f"seen in {s.receptacle} (score {s.score:.2f})" if s else "not seen")
+                     + (f"; also saw {', '.join(o['label'] for o in step.others)}" if step.others else ""))
+        if rec.articulated and step.opened and not step.found:
+            closed = close_receptacle(robot, rec)
+            skills.append(closed)
+            if not closed.success:
+                self.log(f"    could not close {rec.joint}: {closed.reason}")
+        res.skill_failures += sum(not s.success for s in skills)
+        step.skills = [s.to_json() for s in skills]
+        step.sim_time = robot.steps * robot.dt
+        step.wall_s = time.perf_counter() - t0
+        return step
