@@ -22,6 +22,10 @@ COMMAND_MODULES = [
     "scripts.cmd_dataset_views",
     "scripts.cmd_train_relevancy",
     "scripts.cmd_bench_relevancy",
+    "scripts.cmd_explore",
+    "scripts.cmd_find",
+    "scripts.cmd_demo",
+    "scripts.cmd_eval_closed_loop",
 ]
 
 GROUP_HELP = {

@@ -1,0 +1,247 @@
+"""What the closed-loop commands share: the memory file and its kitchen, days of habits (explore),
+one search episode (find), videos and plots.
+
+A memory file is the SQLite `ObservationStore`; beside it, `<file>.kitchen.json` says which kitchen
+layout it was built in, so a memory from another kitchen is refused with a message instead of
+silently steering the search wrong. A corrupt or foreign file is refused and never overwritten.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import sqlite3
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from memory.store import ObservationStore
+from tasks.habits import DEFAULT_HABIT, Habit
+
+Log = Callable[[str], None]
+
+
+# ------------------------------------------------------------------------------------ memory files
+def meta_path(path: str | Path) -> Path:
+    return Path(str(path) + ".kitchen.json")
+
+
+def open_memory(path: str | Path, layout_seed: int, *, create: bool = True) -> ObservationStore:
+    """Open (or create) a memory file for kitchen `layout_seed`; a file that is not a hideseek memory,
+    or one built in another layout, is a ValueError with a message (the file is left untouched)."""
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"memory path {p} is a directory; give a file such as {p / 'memory.sqlite'}")
+    existed = p.exists() and p.stat().st_size > 0
+    if not existed and not create:
+        raise FileNotFoundError(f"no memory file at {p} (run `hideseek explore --memory {p}` first, "
+                                "or omit --memory to search by the prior)")
+    meta = meta_path(p)
+    if existed and meta.exists():
+        try:
+            built = json.loads(meta.read_text()).get("layout_seed")
+        except (json.JSONDecodeError, AttributeError):
+            built = None
+        if built is not None and int(built) != int(layout_seed):
+            raise ValueError(f"memory {p} was built in kitchen layout {built}, not layout {layout_seed}: "
+                             f"pass --layout-seed {built}, or start a new memory file")
+    try:
+        store = ObservationStore(p, create=create)
+        store.count()  # reads a table: a damaged file fails here, not mid-episode
+    except sqlite3.DatabaseError as exc:
+        raise ValueError(f"memory {p} is not a readable hideseek memory ({exc}); it was left as it is") from None
+    if not meta.exists():
+        meta.write_text(json.dumps({"layout_seed": int(layout_seed)}) + "\n")
+    return store
+
+
+def check_memory_kitchen(store: ObservationStore, receptacle_ids: Sequence[str]) -> list[str]:
+    """Receptacle ids in the memory that this kitchen does not have (a sign of another kitchen)."""
+    known = set(receptacle_ids)
+    seen = {o.receptacle_id for o in store.observations() if o.receptacle_id}
+    return sorted(seen - known)
+
+
+def copy_memory(src: str | Path, dst: str | Path) -> Path:
+    """A private copy of a memory (and its kitchen note), so one episode's sightings do not leak
+    into the next one's belief. The source must be closed (its WAL checkpointed)."""
+    dst = Path(dst)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(src, dst)
+    if meta_path(src).exists():
+        shutil.copyfile(meta_path(src), meta_path(dst))
+    return dst
+
+
+def load_habit(path: str | Path | None) -> Habit:
+    return DEFAULT_HABIT if path is None else Habit.load(path)
+
+
+# A habit over four drawers, asymmetric: what the demo and the measurement use by default.
+DRAWER_HABIT = {"objects": {"keys": [
+    {"receptacle": "drawer_1", "weight": 0.6, "mean": [0.0, 0.05, 0.0], "std": 0.04},
+    {"receptacle": "drawer_0", "weight": 0.25, "mean": [0.0, -0.05, 0.0], "std": 0.04},
+    {"receptacle": "drawer_2", "weight": 0.1, "mean": [0.0, 0.0, 0.0], "std": 0.04},
+    {"receptacle": "drawer_3", "weight": 0.05, "mean": [0.0, 0.0, 0.0], "std": 0.04}]}}
+
+
+def make_kitchen(layout_seed: int, width: int = 320, height: int = 240):
+    """KitchenSearch-v1 for the skills (pd_joint_pos) with the head camera at width x height."""
+    from tasks.make import make_env
+
+    return make_env(layout_seed, control_mode="pd_joint_pos", camera_width=width, camera_height=height,
+                    render_mode="rgb_array")
+
+
+def reset_kitchen(env, seed: int, layout_seed: int, habit: Habit, placement: dict | None = None) -> None:
+    opts = {"layout_seed": layout_seed, "habit": habit}
+    if placement:
+        opts["placement"] = placement
+    env.reset(seed=seed, options=opts)
+    habit.check({r.id for r in env.unwrapped.receptacles})
+
+
+# ------------------------------------------------------------------------------------ video
+class Recorder:
+    """Frames of the follow camera every `every` steps (the head view inset when one is given)."""
+
+    def __init__(self, env, every: int = 4, size: tuple[int, int] | None = None) -> None:
+        self.u = env.unwrapped
+        self.every = max(1, int(every))
+        self.frames: list[np.ndarray] = []
+        self.inset: np.ndarray | None = None
+        self.caption = ""
+        self._n = 0
+
+    def on_step(self) -> None:
+        self._n += 1
+        if self._n % self.every == 0:
+            self.frame()
+
+    def frame(self) -> None:
+        img = self.u.render_rgb_array("follow")
+        img = img[0] if getattr(img, "ndim", 3) == 4 else img
+        img = img.cpu().numpy() if hasattr(img, "cpu") else np.asarray(img)
+        img = np.ascontiguousarray(img[..., :3]).astype(np.uint8)
+        if self.inset is not None:
+            h, w = img.shape[:2]
+            ins = self.inset
+            s = max(1, int(np.ceil(ins.shape[0] / (h // 3))))
+            ins = ins[::s, ::s]
+            img[8:8 + ins.shape[0], w - 8 - ins.shape[1]:w - 8] = ins[: h - 8, : w - 16]
+        self.frames.append(img)
+
+    def write(self, path: str | Path, fps: int = 10) -> Path | None:
+        if not self.frames:
+            return None
+        import imageio.v2 as imageio
+
+        p = Path(path)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        imageio.mimwrite(p, self.frames, fps=fps, macro_block_size=8)
+        return p
+
+
+# ------------------------------------------------------------------------------------ explore
+@dataclass
+class DayResult:
+    day: int
+    seed: int
+    visited: list[str]
+    views: int
+    sightings: dict[str, str | None]  # label -> receptacle it was seen in
+    truth: dict[str, str | None]
+    skill_failures: int
+    sim_seconds: float
+    wall_seconds: float
+    note: str = ""
+
+    def to_json(self) -> dict:
+        d = dict(self.__dict__)
+        d["sim_seconds"], d["wall_seconds"] = round(self.sim_seconds, 2), round(self.wall_seconds, 2)
+        return d
+
+
+def explore(env, store: ObservationStore, habit: Habit, days: int, layout_seed: int, backend, *,
+            first_seed: int = 1000, receptacles: Sequence[str] | None = None, threshold: float = 0.5,
+            log: Log | None = None, on_day: Callable[[DayResult], None] | None = None) -> list[DayResult]:
+    """D days of habits: each day the kitchen is reset with the objects placed by the habit, the robot
+    sweeps (every receptacle, or the given ones) with its skills, perceives every object in the opened
+    views and appends what it saw to the memory (episode "day-<seed>")."""
+    from policies.agent import detect, record_sightings
+    from policies.skills.robot import Robot
+    from policies.sweep import sweep
+
+    log = log or (lambda s: None)
+    out = []
+    for d in range(days):
+        seed = first_seed + d
+        t0 = time.perf_counter()
+        reset_kitchen(env, seed, layout_seed, habit)
+        u = env.unwrapped
+        truth = {k: v["receptacle"] for k, v in u.ground_truth().items()}
+        robot = Robot(env)
+        log(f"day {d + 1}/{days} (seed {seed}): sweeping {len(receptacles) if receptacles else 'all'} receptacles")
+        res = sweep(robot, receptacle_ids=receptacles, closed_views=False,
+                    on_stop=lambda name, k, n: log(f"  stop {k + 1}/{n}: {name}"), log=log)
+        found = detect(env, res.views, list(u.object_names), backend, threshold)
+        record_sightings(store, found, f"day-{seed}", float(seed), view_id=f"day-{seed}")
+        day = DayResult(d, seed, res.order, len(res.views), {k: (s.receptacle if s else None) for k, s in found.items()
+                                                             if s is not None}, truth,
+                        sum(not s.success for s in res.skills), res.sim_seconds, time.perf_counter() - t0)
+        log(f"  saw {len(day.sightings)} objects: " + ", ".join(f"{k} in {v}" for k, v in day.sightings.items())
+            + f" ({day.wall_seconds:.0f} s wall, {day.skill_failures} skill failures)")
+        out.append(day)
+        if on_day:
+            on_day(day)
+    return out
+
+
+# ------------------------------------------------------------------------------------ one episode
+@dataclass
+class Episode:
+    seed: int
+    layout_seed: int
+    query: str
+    placement: dict
+    result: dict = field(default_factory=dict)
+
+
+def habit_truth(habit: Habit, ids: Sequence[str]) -> dict[str, dict[str, float]]:
+    """Per object in the habit, the true probability of each receptacle (the oracle's knowledge)."""
+    return {name: {i: habit.distribution(name).get(i, 0.0) for i in ids} for name in habit.clusters}
+
+
+def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: int, layout_seed: int,
+                habit: Habit, backend, *, video: str | Path | None = None, video_every: int = 4,
+                placement: dict | None = None, log: Log | None = None, config=None,
+                on_search=None) -> dict:
+    """One search episode on a fresh placement drawn from the habit (the same seed gives the same
+    placement for every policy); writes the video if asked; returns the result as JSON."""
+    from policies.agent import Agent
+    from policies.skills.robot import Robot
+
+    reset_kitchen(env, seed, layout_seed, habit, placement)
+    u = env.unwrapped
+    store = open_memory(memory, layout_seed) if memory else None
+    rec = Recorder(env, every=video_every) if video else None
+    try:
+        robot = Robot(env, on_step=rec.on_step if rec else None)
+        ids = [r.id for r in u.receptacles]
+        agent = Agent(robot, store, policy, backend, episode=f"find-{policy}-{seed}", config=config,
+                      truth=habit_truth(habit, ids), log=log, on_search=on_search)
+        if store is not None:
+            foreign = check_memory_kitchen(store, ids)
+            if foreign and log:
+                log(f"warning: memory names receptacles this kitchen lacks ({', '.join(foreign)}); ignoring those")
+        result = agent.find(query, seed=seed).to_json()
+    finally:
+        if store is not None:
+            store.close()
+    result.update({"seed": seed, "layout_seed": layout_seed})
+    if rec is not None:
+        p = rec.write(video)
+        result["video"] = str(p) if p else None
+    return result

@@ -1,0 +1,97 @@
+"""Plots of the closed loop: the belief over receptacles before each search, and the location GMM
+seen from above over the kitchen's receptacles."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def belief_plot(path: str | Path, result: dict, title: str = "") -> Path:
+    """One bar chart per search step: the belief over receptacles before it, the chosen one in red."""
+    plt = _plt()
+    steps = result.get("steps", [])
+    n = max(1, len(steps))
+    fig, axes = plt.subplots(n, 1, figsize=(8, 1.9 * n + 0.6), dpi=100, squeeze=False)
+    for ax, st in zip(axes[:, 0], steps):
+        ids = list(st["belief"])
+        p = [st["belief"][i] for i in ids]
+        colors = ["tab:red" if i in st["seen"] else "tab:blue" for i in ids]
+        ax.bar(range(len(ids)), p, color=colors)
+        ax.set_xticks(range(len(ids)))
+        ax.set_xticklabels(ids, rotation=35, ha="right", fontsize=7)
+        ax.set_ylim(0, 1)
+        ax.set_ylabel("p", fontsize=8)
+        outcome = "found" if st["found"] else ("could not open" if st["opened"] is False else "miss")
+        ax.set_title(f"before opening {st['chosen']}: {outcome}", fontsize=9)
+    if not steps:
+        axes[0, 0].text(0.5, 0.5, "no search steps", ha="center")
+    fig.suptitle(title or f"{result.get('policy')}: belief over receptacles before each search", fontsize=10)
+    fig.tight_layout()
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(p)
+    plt.close(fig)
+    return p
+
+
+def _outline(box) -> np.ndarray:
+    h = np.asarray(box.half_extents)
+    corners = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1], [1, 1]], float) * h[:2]
+    R = np.asarray(box.rotation)[:2, :2]
+    return corners @ R.T + np.asarray(box.center)[:2]
+
+
+def gmm_topdown_plot(path: str | Path, store, labels: Sequence[str], boxes: Sequence, room: tuple[float, float],
+                     title: str = "") -> Path:
+    """The location GMM of each label from above: density contours (marginal over height), the
+    sightings as dots, the receptacle outlines with their ids."""
+    from memory.gmm import LocationGMM
+
+    plt = _plt()
+    lx, ly = room
+    fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=110)
+    for b in boxes:
+        o = _outline(b)
+        ax.plot(o[:, 0], o[:, 1], color="0.5", lw=0.8)
+        ax.text(float(b.center[0]), float(b.center[1]), str(b.id), fontsize=6, color="0.35", ha="center", va="center")
+    xs, ys = np.meshgrid(np.linspace(-lx / 2, lx / 2, 160), np.linspace(-ly / 2, ly / 2, 160))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, lab in enumerate(labels):
+        xyz, _, rids = store.positions(lab)
+        if len(xyz) == 0:
+            continue
+        c = colors[k % len(colors)]
+        ax.scatter(xyz[:, 0], xyz[:, 1], s=10, color=c, label=f"{lab} ({len(xyz)} sightings)", zorder=4)
+        gmm = LocationGMM(max_components=6).fit(xyz, receptacles=boxes, receptacle_ids=rids)
+        dens = np.zeros(xs.shape)
+        for w, m, cov in zip(gmm.weights_, gmm.means_, gmm.covariances_):
+            S = np.asarray(cov)[:2, :2]
+            d = np.stack([xs - m[0], ys - m[1]], -1)
+            inv = np.linalg.inv(S)
+            dens += w * np.exp(-0.5 * np.einsum("...i,ij,...j->...", d, inv, d)) / (2 * np.pi * np.sqrt(np.linalg.det(S)))
+        if dens.max() > 0:
+            ax.contour(xs, ys, dens, levels=np.linspace(0.1, 0.9, 5) * dens.max(), colors=[c], linewidths=0.8)
+    ax.set_xlim(-lx / 2, lx / 2)
+    ax.set_ylim(-ly / 2, ly / 2)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(fontsize=7, loc="upper right")
+    ax.set_title(title or "location GMM from memory (top-down)", fontsize=10)
+    fig.tight_layout()
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(p)
+    plt.close(fig)
+    return p

@@ -1,0 +1,96 @@
+"""`hideseek demo` (what `make demo` runs): a kitchen, a few days of habits, then the keys found with
+`bayes` and, for contrast, with `random`; videos, JSON, belief and GMM plots under runs/demo-<time>/."""
+from __future__ import annotations
+
+import argparse
+
+
+def register(add) -> None:
+    p = add(None, "demo", "end to end on embedded defaults: days of habits build a memory, then find an object "
+                          "with bayes and with random; writes videos, JSON summaries and plots under runs/")
+    p.add_argument("--days", type=int, default=3, help="days of habits (default 3)")
+    p.add_argument("--query", default="keys", help="what to find (default: keys)")
+    p.add_argument("--seed", type=int, default=7, help="episode seed: the placement to find (default 7)")
+    p.add_argument("--policies", default="bayes,random", help="policies to compare (default bayes,random)")
+    p.add_argument("--receptacles", default="drawer_0,drawer_1,drawer_2,drawer_3",
+                   help="what the daily sweep visits (default: the four drawers of the keys' habit); 'all' for all")
+    p.add_argument("--no-video", action="store_true", help="skip the videos (faster)")
+    p.add_argument("--video-every", type=int, default=5, help="a video frame every N control steps (default 5)")
+    p.add_argument("--out", default=None, help="output folder (default runs/demo-<time>)")
+    from scripts.cmd_find import add_kitchen_args
+
+    add_kitchen_args(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    from scripts.cmd_explore import parse_receptacles
+    from scripts.cmd_find import backend_from_args, check_policies, check_query, habit_from_args
+    from scripts.common import dumps, new_run_dir
+
+    t0 = time.perf_counter()
+    say = lambda s: print(f"[{time.perf_counter() - t0:6.1f} s] {s}", flush=True)  # noqa: E731
+    target = check_query(args.query)
+    policies = check_policies([s.strip() for s in args.policies.split(",") if s.strip()])
+    recs = None if args.receptacles == "all" else parse_receptacles(args.receptacles)
+    habit = habit_from_args(args.habit)
+    backend = backend_from_args(args)
+    out = Path(args.out) if args.out else new_run_dir("demo")
+    out.mkdir(parents=True, exist_ok=True)
+    memory = out / "memory.sqlite"
+
+    from memory.store import ObservationStore
+    from policies.agent import memory_boxes
+    from policies.closed_loop import copy_memory, explore, make_kitchen, open_memory, run_episode
+    from policies.closed_loop_plots import belief_plot, gmm_topdown_plot
+
+    say(f"building kitchen layout {args.layout_seed} (the first render compiles shaders: ~10-30 s)")
+    env = make_kitchen(args.layout_seed, args.width, args.height)
+    summary: dict = {"out": str(out), "query": args.query, "seed": args.seed, "layout_seed": args.layout_seed,
+                     "habit": {target: habit.distribution(target)} if target in habit.clusters else None,
+                     "relevancy": args.relevancy, "episodes": {}}
+    try:
+        say(f"{args.days} days of habits: the robot sweeps {', '.join(recs) if recs else 'every receptacle'} each day")
+        store = open_memory(memory, args.layout_seed)
+        try:
+            days = explore(env, store, habit, args.days, args.layout_seed, backend, receptacles=recs, log=say)
+            u = env.unwrapped
+            gmm_png = gmm_topdown_plot(out / "gmm_topdown.png", store, [target], memory_boxes(u), u.layout.room,
+                                       title=f"where memory puts the {target} after {args.days} days")
+            summary["memory"] = {"file": str(memory), "sightings": store.count(),
+                                 f"sightings_of_{target}": len(store.positions(target)[0])}
+        finally:
+            store.close()
+        summary["days"] = [d.to_json() for d in days]
+        summary["plots"] = {"gmm_topdown": str(gmm_png)}
+        (out / "explore.json").write_text(dumps(summary["days"]) + "\n")
+        for pol in policies:
+            say(f"find {args.query!r} with {pol} (episode seed {args.seed}; a private copy of the memory)")
+            mem = copy_memory(memory, out / f"memory_{pol}.sqlite")
+            res = run_episode(env, mem, pol, args.query, args.seed, args.layout_seed, habit, backend,
+                              video=None if args.no_video else out / f"find_{pol}.mp4", video_every=args.video_every,
+                              log=say)
+            res["belief_plot"] = str(belief_plot(out / f"belief_{pol}.png", res,
+                                                 title=f"{pol}: belief before each search for the {target}"))
+            (out / f"find_{pol}.json").write_text(dumps(res) + "\n")
+            summary["episodes"][pol] = {k: res.get(k) for k in ("found", "reason", "receptacle", "truth", "opened",
+                                                                 "searched", "skill_failures", "sim_seconds",
+                                                                 "wall_seconds", "video", "belief_plot")}
+            summary["episodes"][pol]["order"] = [s["chosen"] for s in res["steps"]]
+    finally:
+        env.close()
+    summary["wall_s"] = round(time.perf_counter() - t0, 1)
+    (out / "summary.json").write_text(dumps(summary) + "\n")
+    say("done")
+    print()
+    for pol, e in summary["episodes"].items():
+        print(f"  {pol:>10}: {'found' if e['found'] else 'NOT found'} after opening {e['opened']} "
+              f"({' -> '.join(e['order'])}); {e['sim_seconds']:.0f} s simulated, {e['wall_seconds']:.0f} s wall")
+    print(f"\nwritten to {out}/:")
+    for p in sorted(out.iterdir()):
+        if p.suffix in (".json", ".png", ".mp4", ".sqlite"):
+            print(f"  {p}")
+    return 0

@@ -1,0 +1,110 @@
+"""`hideseek find`: one closed-loop search episode with the robot's own skills."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_kitchen_args(p: argparse.ArgumentParser) -> None:
+    """Flags every closed-loop command shares: the kitchen, the habit, perception."""
+    p.add_argument("--layout-seed", type=int, default=0, help="the kitchen layout (default 0)")
+    p.add_argument("--habit", default=None, help="habit JSON (tasks/habits.py); default: the four-drawer "
+                                                 "habit for keys plus the default habit for the rest")
+    p.add_argument("--relevancy", default="groundtruth", help="relevancy backend (default: groundtruth, the oracle)")
+    p.add_argument("--noise", default=None, help="groundtruth noise preset: none (default) or default")
+    p.add_argument("--width", type=int, default=320, help="head camera width (default 320)")
+    p.add_argument("--height", type=int, default=240, help="head camera height (default 240)")
+
+
+def habit_from_args(path: str | None):
+    """The habit a command runs with: a file, or the default habit with keys in four drawers."""
+    from policies.closed_loop import DRAWER_HABIT
+    from tasks.habits import DEFAULT_HABIT, Habit
+
+    if path is not None:
+        return Habit.load(path)
+    h = Habit(dict(DEFAULT_HABIT.clusters))
+    h.clusters.update(Habit.from_dict(DRAWER_HABIT).clusters)
+    return h
+
+
+def backend_from_args(args: argparse.Namespace):
+    from policies.perceive import backend_from_options
+
+    return backend_from_options(args.relevancy, args.noise, seed=getattr(args, "seed", 0))
+
+
+def check_query(text: str) -> str:
+    from perception import parse_query
+    from policies.perceive import check_target
+
+    q = parse_query(text)
+    check_target(q)
+    return q.target
+
+
+def check_policies(names: list[str]) -> list[str]:
+    from policies.search import POLICY_NAMES
+
+    bad = [n for n in names if n not in POLICY_NAMES]
+    if bad or not names:
+        raise ValueError(f"unknown search policy {', '.join(bad) or '(none)'}; choose from {', '.join(POLICY_NAMES)}")
+    return names
+
+
+def check_memory(path: str | None, layout_seed: int, must_exist: bool = True) -> None:
+    """Refuse a missing, corrupt or foreign memory before the simulator starts (minutes saved)."""
+    if path is None:
+        return
+    from policies.closed_loop import open_memory
+
+    open_memory(path, layout_seed, create=not must_exist).close()
+
+
+def register(add) -> None:
+    p = add(None, "find", "one search episode: belief from memory, open the predicted receptacles with the gripper "
+                          "until the object is seen inside; JSON result, optional MP4")
+    p.add_argument("query", help='what to find: "keys", "find the apple", "apple in fridge"')
+    p.add_argument("--memory", default=None, help="memory file (SQLite) from `hideseek explore`; omit to search by the prior")
+    p.add_argument("--policy", default="bayes", help="random, gmm-sample, gmm-map, bayes or oracle (default bayes)")
+    p.add_argument("--seed", type=int, default=0, help="episode seed: the placement drawn from the habit")
+    p.add_argument("--place", action="append", default=[], metavar="OBJECT=RECEPTACLE",
+                   help="put an object in a receptacle instead of drawing it from the habit; repeatable")
+    p.add_argument("--video", default=None, help="write an MP4 of the follow camera here")
+    p.add_argument("--video-every", type=int, default=4, help="a video frame every N control steps (default 4)")
+    p.add_argument("--json", default=None, help="write the result here too (it is always printed)")
+    add_kitchen_args(p)
+    p.set_defaults(func=run)
+
+
+def _strip_query(text: str) -> str:
+    t = text.strip()
+    for prefix in ("find the ", "find my ", "find a ", "find ", "where is the ", "where are the ", "where is my "):
+        if t.lower().startswith(prefix):
+            return t[len(prefix):]
+    return t
+
+
+def run(args: argparse.Namespace) -> int:
+    from scripts.cmd_perceive import parse_pairs
+    from scripts.common import write_json
+
+    query = _strip_query(args.query)
+    check_query(query)
+    check_policies([args.policy])
+    habit = habit_from_args(args.habit)
+    check_memory(args.memory, args.layout_seed)
+    placement = parse_pairs(args.place, "--place")
+    backend = backend_from_args(args)
+
+    from policies.closed_loop import make_kitchen, run_episode
+
+    env = make_kitchen(args.layout_seed, args.width, args.height)
+    try:
+        log = lambda s: print(s, flush=True)  # noqa: E731
+        result = run_episode(env, args.memory, args.policy, query, args.seed, args.layout_seed, habit, backend,
+                             video=args.video, video_every=args.video_every, placement=placement, log=log)
+    finally:
+        env.close()
+    write_json(result, args.json)
+    return 0 if result["found"] else 1
