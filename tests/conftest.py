@@ -25,3 +25,14 @@ def camera_env():
     env.reset(seed=0)
     yield env
     env.close()
+
+
+@pytest.fixture(scope="session")
+def skills_env():
+    """KitchenSearch-v1 for the robot's skills (pd_joint_pos), head camera 320x240, layout seed 0."""
+    from tasks.make import make_env
+
+    env = make_env(0, camera_width=320, camera_height=240, control_mode="pd_joint_pos")
+    env.reset(seed=0)
+    yield env
+    env.close()

@@ -1,0 +1,59 @@
+"""The closed loop on the simulator: the robot opens a drawer with its gripper and finds the object
+inside; a memory makes `bayes` open fewer receptacles than the worst order."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.sim
+
+
+def _agent(env, store, policy="bayes", episode="test"):
+    from perception.relevancy import get_backend
+    from policies.agent import Agent
+    from policies.skills.robot import Robot
+
+    return Agent(Robot(env), store, policy, get_backend("groundtruth", noise="none"), episode=episode)
+
+
+def test_finds_object_in_a_drawer_it_must_open(skills_env, tmp_path):
+    from policies.closed_loop import open_memory
+
+    env = skills_env
+    env.reset(seed=1, options={"layout_seed": 0, "placement": {"keys": "drawer_2"}})
+    u = env.unwrapped
+    assert u.joint_positions()["drawer_2"] < 0.01  # closed: it must be opened to be seen
+    with open_memory(tmp_path / "m.sqlite", 0) as store:  # empty memory: the prior
+        res = _agent(env, store).find("keys in drawer_2", seed=0)
+        assert res.found and res.receptacle == "drawer_2" and res.correct, res.reason
+        assert res.opened == 1 and res.skill_failures == 0
+        assert res.steps[0].skills[0]["skill"] == "open" and res.steps[0].skills[0]["success"]
+        truth = u.ground_truth()["keys"]["position"]
+        assert np.linalg.norm(np.array(res.position) - truth) < 0.06  # seen where it is, drawer open
+        obs = store.observations("keys")
+        assert len(obs) == 1 and obs[0].receptacle_id == "drawer_2"
+        # memory keeps it in the closed drawer's frame: inside the closed interior box
+        b = u.receptacle("drawer_2").box
+        local = b.rotation.T @ (np.array(obs[0].xyz) - b.center)
+        assert np.all(np.abs(local) <= b.half_extents + 0.02)
+
+
+def test_memory_makes_bayes_open_fewer_than_the_worst_order(skills_env, tmp_path):
+    from policies.closed_loop import open_memory
+    from policies.sweep import stops
+
+    env = skills_env
+    env.reset(seed=2, options={"layout_seed": 0, "placement": {"keys": "drawer_3"}})
+    u = env.unwrapped
+    with open_memory(tmp_path / "m.sqlite", 0) as store:
+        b = u.receptacle("drawer_3").box
+        for k in range(4):  # four earlier days saw the keys in drawer_3
+            store.add_observation("keys", b.center + np.array([0.02 * k, 0.01 * k, 0.0]), receptacle_id="drawer_3",
+                                  episode=f"day-{k}", time=float(k))
+        res = _agent(env, store).find("keys", seed=0)
+        assert res.found and res.receptacle == "drawer_3", res.reason
+        assert res.memory_sightings == 4
+        worst = len(stops(list(u.receptacles)))  # every other stop searched first
+        assert res.searched == 1 < worst
+        assert res.steps[0].belief["drawer_3"] > 0.5
+        assert store.misses(episode="test") == []
