@@ -39,6 +39,17 @@ class FloorPlan:
         occ[:, :r] = occ[:, -r:] = 1
         return cls(origin, resolution, occ == 0)
 
+    def with_obstacles(self, segments: list[tuple[np.ndarray, np.ndarray, float]], radius: float = ROBOT_RADIUS) -> "FloorPlan":
+        """A copy with extra obstacles: (start xy, end xy, half thickness) segments, inflated by `radius`."""
+        occ = (~self.free).astype(np.uint8)
+        extra = np.zeros_like(occ)
+        for a, b, half in segments:
+            pa = tuple(int(v) for v in np.round((np.asarray(a) - self.origin) / self.resolution))
+            pb = tuple(int(v) for v in np.round((np.asarray(b) - self.origin) / self.resolution))
+            thick = max(1, int(np.ceil(2 * (half + radius) / self.resolution)))
+            cv2.line(extra, pa, pb, 1, thickness=thick)
+        return FloorPlan(self.origin, self.resolution, (occ | extra) == 0)
+
     def to_cell(self, xy) -> tuple[int, int]:
         ix, iy = np.round((np.asarray(xy, float)[:2] - self.origin) / self.resolution).astype(int)
         return int(iy), int(ix)

@@ -249,6 +249,25 @@ class KitchenSearchEnv(BaseEnv):
         """Current position of every receptacle joint, by joint name (metres or radians)."""
         return {n: float(j.qpos.reshape(-1)[0]) for n, j in self.joints.items()}
 
+    def current_floorplan(self, exclude_joint: str | None = None) -> FloorPlan:
+        """The floor plan with open doors and pulled-out drawers (but `exclude_joint`'s) as obstacles."""
+        q = self.joint_positions()
+        segments, seen = [], {exclude_joint}
+        for r in self.receptacles:
+            if not r.articulated or r.joint in seen or q[r.joint] < 0.02:
+                continue
+            seen.add(r.joint)
+            if r.joint_type == "revolute":
+                hinge = r._to_world(r.hinge_local)[:2]
+                edge = r.handle_world(q[r.joint])[:2]
+                segments.append((hinge, hinge + (edge - hinge) * 1.12, 0.03))
+            else:
+                h = r.handle_world(q[r.joint])[:2]
+                n = r._rotation()[:2, 0]
+                lat = np.array([-n[1], n[0]]) * r.local_half[1]
+                segments.append((h - lat, h + lat, 0.04))
+        return self.floorplan.with_obstacles(segments) if segments else self.floorplan
+
     def receptacle(self, rid: str) -> Receptacle:
         for r in self.receptacles:
             if r.id == rid:

@@ -18,7 +18,7 @@ BASE_HEIGHT = 0.88  # carcass height of base cabinets; the countertop slab sits 
 COUNTER_THICKNESS = 0.03
 PANEL = 0.018  # carcass panel thickness
 DRAWER_FRONT_H = 0.19
-HANDLE_OFFSET = 0.045  # bar handle: distance of the bar's axis from the front face
+HANDLE_OFFSET = 0.06  # bar handle: distance of the bar's axis from the front face (room for the fingertips)
 HANDLE_RADIUS = 0.011
 ROBOT_CLEARANCE = 0.95  # free floor needed in front of the cabinet runs (Fetch plus a swinging door)
 
@@ -130,7 +130,8 @@ def generate_layout(seed: int) -> KitchenLayout:
     fridge_left = bool(rng.random() < 0.5)
 
     back_x = lx / 2
-    side_margin = 0.15  # room for the fridge door's handle when it swings to the side wall
+    side_margin = 0.15  # the fridge stands off the side wall; its door hinges on the room side, so
+    # the robot can stand beyond the hinge (in front of the counters) to swing it fully open
     # The run along the back wall spans y; its fronts face -x (yaw = pi).
     y_start = -ly / 2 + side_margin if fridge_left else ly / 2 - side_margin
     direction = 1.0 if fridge_left else -1.0
@@ -144,7 +145,7 @@ def generate_layout(seed: int) -> KitchenLayout:
         nonlocal cab_i, drawer_i
         if kind == "fridge":
             return Unit("fridge", "fridge", cx, cy, yaw, w, d, fridge_h, _color(rng, (0.93, 0.93, 0.95), 0.03),
-                        hinge="right" if fridge_left else "left", fridge_shelves=int(rng.integers(2, 4)))
+                        hinge="left" if fridge_left else "right", fridge_shelves=int(rng.integers(2, 4)))
         if kind == "drawers":
             u = Unit(f"drawers_{drawer_i}", "drawers", cx, cy, yaw, w, d, BASE_HEIGHT, carcass, n_drawers=2)
             drawer_i += 1

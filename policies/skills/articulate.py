@@ -69,30 +69,39 @@ def _seg_dist(p, a, b) -> float:
     return float(np.linalg.norm(p - (a + t * ab)))
 
 
-def _base_clear(rec, base_xy: np.ndarray, q0: float, q1: float) -> bool:
+def _base_clear(rec, base_xy: np.ndarray, q: float) -> bool:
+    """Whether the base stays clear of the door (or the drawer's front) at joint position `q`."""
     if rec.joint_type == "revolute":
-        for q in np.linspace(min(q0, q1), max(q0, q1), 10):
-            a, b = _door_segment(rec, q)
-            if _seg_dist(base_xy, a, b) < BASE_CLEARANCE:
-                return False
-        return True
-    front = rec.handle_world(max(q0, q1))[:2]
+        a, b = _door_segment(rec, q)
+        return _seg_dist(base_xy, a, b) >= BASE_CLEARANCE
+    front = rec.handle_world(q)[:2]
     n = front_normal(rec, 0.0)[:2]
     return float((base_xy - front) @ n) > BASE_CLEARANCE - 0.05
 
 
+def _in_front(rec, base, q: float, margin: float = 0.25) -> bool:
+    """Whether the base stands in front of the moving front's outer face at `q`: from behind a
+    door the arm would reach round its edge and push it."""
+    return float((np.asarray(base[:2]) - rec.handle_world(q)[:2]) @ front_normal(rec, q)[:2]) >= margin
+
+
 def candidate_bases(rec, q0: float, q1: float):
-    """Base poses (x, y, yaw) in front of the receptacle, most natural first."""
+    """Base poses (x, y, yaw) around the handle's path, facing its middle, at a comfortable reach
+    for Fetch's arm (about 0.65 m from the base centre) first."""
     n = front_normal(rec, 0.0)
     lateral = np.cross([0.0, 0.0, 1.0], n)
-    h0 = rec.handle_world(0.0)
+    front = rec.handle_world(0.0)
+    mid = rec.handle_world(q0 + 0.3 * (q1 - q0))  # the part of the path done first matters most
     out = []
-    for dist in (0.7, 0.8, 0.6, 0.9, 1.0, 0.5):
-        for lat in (0.0, 0.15, -0.15, 0.3, -0.3, 0.45, -0.45, 0.6, -0.6, 0.75, -0.75):
-            for dh in (0.0, 0.35, -0.35, 0.7, -0.7, 1.1, -1.1):
-                xy = h0[:2] + dist * n[:2] + lat * lateral[:2]
-                yaw = float(np.arctan2(-n[1], -n[0]) + dh)
-                out.append((abs(lat) + 0.5 * abs(dh) + abs(dist - 0.75), (float(xy[0]), float(xy[1]), yaw)))
+    for dist in np.arange(0.45, 1.16, 0.1):
+        for lat in np.arange(-1.5, 1.51, 0.15):
+            xy = front[:2] + dist * n[:2] + lat * lateral[:2]
+            reach = float(np.hypot(*(mid[:2] - xy)))
+            if not 0.4 <= reach <= 0.9:
+                continue
+            face = float(np.arctan2(mid[1] - xy[1], mid[0] - xy[0]))
+            for dh in (0.0, 0.3, -0.3):
+                out.append((abs(reach - 0.65) + 0.1 * abs(dh), (float(xy[0]), float(xy[1]), face + dh)))
     out.sort(key=lambda t: t[0])
     return [b for _, b in out]
 
@@ -114,13 +123,16 @@ def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = N
     rng = np.random.default_rng(0)
     root = ik.articulation.get_root_pose()
     best: ReachPlan | None = None
+    full: list[ReachPlan] = []
     tried = 0
+    # other open parts are obstacles; this receptacle's own swing is checked by _base_clear
+    plan = u.current_floorplan(exclude_joint=rec.joint)
     for base in candidate_bases(rec, q0, q1):
         if tried >= max_candidates:
             break
         if any(np.hypot(base[0] - e[0], base[1] - e[1]) < 0.05 and abs(base[2] - e[2]) < 0.1 for e in exclude):
             continue
-        if not u.floorplan.is_free(base[:2]) or not _base_clear(rec, np.array(base[:2]), q0, q1):
+        if not plan.is_free(base[:2]) or not _base_clear(rec, np.array(base[:2]), q0):
             continue
         if np.linalg.norm(rec.handle_world(q0)[:2] - base[:2]) > 1.05:
             continue
@@ -132,18 +144,36 @@ def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = N
             continue
         chain, prev = [], pre
         for q in qs:
+            if not _in_front(rec, base, q) or not _base_clear(rec, np.array(base[:2]), q):
+                break
             sol, ok, _ = ik.solve(grasp_pose(rec, q), prev)
             if not ok or np.abs((sol - prev) * ik.mask).max() > (1.5 if not chain else MAX_JOINT_JUMP):
                 break
             chain.append(sol)
             prev = sol
         if len(chain) == len(qs):
-            return ReachPlan(base, pre, qs, chain)
+            full.append(ReachPlan(base, pre, qs, chain))
+            if len(full) >= 3:
+                break
+            continue
+        if rec.joint_type == "revolute" and len(chain) < len(qs):
+            chain = chain[:-1]  # stop a step short of where the door would reach the base
         if len(chain) >= 2 and (best is None or len(chain) > len(best.path_q)):
             best = ReachPlan(base, pre, qs[: len(chain)], chain)
+    if full:
+        return max(full, key=lambda p: _limit_margin(ik, p.path_qpos))
     if best is not None and abs(best.path_q[-1] - q0) >= 0.25 * abs(q1 - q0):
         return best
     return None
+
+
+def _limit_margin(ik, chain: list[np.ndarray]) -> float:
+    """Smallest distance (rad or m) of the chain's arm joints to their limits: bigger is safer,
+    since the base never stops exactly where it was planned."""
+    lo = np.where(np.isfinite(ik.lower), ik.lower, -1e9)
+    hi = np.where(np.isfinite(ik.upper), ik.upper, 1e9)
+    m = ik.mask.astype(bool)
+    return float(min(np.minimum(q - lo, hi - q)[m].min() for q in chain))
 
 
 def _with_base(qpos: np.ndarray, base, root) -> np.ndarray:
@@ -174,14 +204,26 @@ _ARM_ORDER = ("shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint"
               "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
 
 
+def _ik_step(robot: Robot, target: np.ndarray, prev: np.ndarray, max_jump: float = 0.35):
+    """IK for the next waypoint from the previous solution; if that fails, from random restarts,
+    accepting only a solution near the previous one (no sudden swing while holding a handle)."""
+    sol, ok, _ = robot.ik.solve(target, prev)
+    if ok:
+        return sol
+    sol, ok, _ = robot.ik.solve(target, prev, restarts=6, rng=np.random.default_rng(robot.steps))
+    if ok and np.abs((sol - prev) * robot.ik.mask).max() < max_jump:
+        return sol
+    return None
+
+
 def _cartesian(robot: Robot, start: np.ndarray, goal: np.ndarray, steps: int) -> bool:
     """Straight-line move of the gripper between two world poses (same orientation), by IK waypoints."""
     prev = robot.qpos()
     for k in range(1, steps + 1):
         T = goal.copy()
         T[:3, 3] = start[:3, 3] + (goal[:3, 3] - start[:3, 3]) * k / steps
-        sol, ok, _ = robot.ik.solve(T, prev)
-        if not ok:
+        sol = _ik_step(robot, T, prev)
+        if sol is None:
             return False
         robot.set_arm(sol)
         robot.step(n=2)
@@ -218,8 +260,8 @@ def _follow(robot: Robot, rec, q_goal: float, step: float, tol: float) -> tuple[
         if np.linalg.norm(hand - rec.handle_world(q)) > 0.06:
             return False, "grasp slipped (hand left the handle)"
         aim = q + direction * min(step, abs(q_goal - q) + tol)
-        sol, ok, _ = robot.ik.solve(grasp_pose(rec, aim), robot.qpos())
-        if not ok:
+        sol = _ik_step(robot, grasp_pose(rec, aim), robot.qpos())
+        if sol is None:
             return False, f"handle path unreachable at q={aim:.2f}"
         robot.set_arm(sol)
         robot.step(n=2)
@@ -246,7 +288,7 @@ def _release_and_tuck(robot: Robot, rec) -> None:
 def actuate(robot: Robot, rec, q_goal: float, skill: str, retries: int = 4, budget: int = 3000) -> SkillResult:
     """Move receptacle `rec`'s joint to `q_goal` with the gripper (open or close)."""
     lo, hi = rec.joint_range
-    tol = (1 - OPEN_FRACTION) * (hi - lo) if q_goal >= hi - 1e-6 else 0.02 * (hi - lo)
+    tol = (hi - open_enough(rec)) if q_goal >= hi - 1e-6 else 0.02 * (hi - lo)
 
     def done() -> bool:
         return abs(_joint_q(robot, rec) - q_goal) <= tol
@@ -275,19 +317,23 @@ def actuate(robot: Robot, rec, q_goal: float, skill: str, retries: int = 4, budg
                 continue
             robot.gripper_cmd = 1.0
             _move_arm(robot, pre)
-            q0 = _joint_q(robot, rec)
-            if not _cartesian(robot, robot.ik.forward(robot.qpos()), grasp_pose(rec, q0), 8):
+            reached = True
+            for _ in range(3):  # approach; if the part moved meanwhile, aim again at where it is
+                q0 = _joint_q(robot, rec)
+                reached = _cartesian(robot, robot.ik.forward(robot.qpos()), grasp_pose(rec, q0), 8)
+                if not reached or abs(_joint_q(robot, rec) - q0) < 0.01:
+                    break
+            if not reached:
                 reasons.append("approach unreachable")
                 _release_and_tuck(robot, rec)
                 continue
             hand = robot.ik.forward(robot.qpos())[:3, 3]
             miss = hand - rec.handle_world(_joint_q(robot, rec))
             if np.linalg.norm(miss) > 0.02:
-                import os
-                if os.environ.get("HIDESEEK_DEBUG_SKILLS"):
-                    print("DEBUG base", robot.base_pose(), "plan", plan.base, "cmd", robot.arm_target.round(2),
-                          "actual", np.array([robot.joint(n) for n in _ARM_ORDER]).round(2), "q", _joint_q(robot, rec))
-                reasons.append(f"hand did not reach the handle (off by {np.round(miss, 3).tolist()} m)")
+                touching = sorted(robot.contacts())
+                reasons.append(f"hand did not reach the handle (off by {np.linalg.norm(miss):.3f} m, part moved "
+                               f"{_joint_q(robot, rec) - q0:+.3f} during the approach"
+                               + (f"; touching {touching}" if touching else "") + ")")
                 _release_and_tuck(robot, rec)
                 continue
             robot.gripper_cmd = -1.0
@@ -306,6 +352,19 @@ def actuate(robot: Robot, rec, q_goal: float, skill: str, retries: int = 4, budg
             "attempts": len(tried) or 1, "joint": round(_joint_q(robot, rec), 4), "failures": reasons}
 
     return robot.run(skill, rec.id, body, budget)
+
+
+def open_enough(rec, view_distance: float = 1.0) -> float:
+    """The joint position from which a receptacle counts as open: 80% of its range, or for a door,
+    the angle past which the door no longer hides any of the opening from a camera `view_distance`
+    in front of it (the door's free edge clears the line of sight to the far edge of the opening:
+    tan(q) >= 2 * view_distance / width), plus 3 degrees."""
+    lo, hi = rec.joint_range
+    q = lo + OPEN_FRACTION * (hi - lo)
+    if rec.joint_type == "revolute":
+        width = abs(rec.handle_local[1] - rec.hinge_local[1]) + 0.06
+        q = min(q, float(np.arctan(2 * view_distance / width)) + np.radians(3))
+    return q
 
 
 def _rebase(robot: Robot, qpos: np.ndarray) -> np.ndarray:

@@ -109,7 +109,7 @@ def navigate_to(robot: Robot, goal: tuple[float, float, float], target: str = ""
     """Drive the base to (x, y, yaw) around the furniture, then face yaw."""
 
     def body():
-        plan = robot.u.floorplan
+        plan = robot.u.current_floorplan()
         x, y, _ = robot.base_pose()
         if not plan.is_free(goal[:2]):
             return False, f"goal ({goal[0]:.2f}, {goal[1]:.2f}) is not on free floor", {}

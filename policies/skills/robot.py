@@ -75,6 +75,18 @@ class Robot:
     def base_pose(self) -> tuple[float, float, float]:
         return self.u.robot_pose()
 
+    def contacts(self, min_impulse: float = 1e-3) -> set[tuple[str, str]]:
+        """(robot link, other body) pairs touching now: what blocked a motion."""
+        mine = {link._objs[0].entity: link.name for link in self.articulation.links}
+        out = set()
+        for c in self.u.scene.sub_scenes[0].get_contacts():
+            a, b = (body.entity for body in c.bodies)
+            if (a in mine) == (b in mine) or not any(np.abs(p.impulse).sum() > min_impulse for p in c.points):
+                continue
+            link, other = (a, b) if a in mine else (b, a)
+            out.add((mine[link].split("fetch_", 1)[-1], other.name.split("scene-0-", 1)[-1].lstrip("_")))
+        return out
+
     def gripper_gap(self) -> float:
         return self.joint("l_gripper_finger_joint") + self.joint("r_gripper_finger_joint")
 

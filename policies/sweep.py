@@ -1,0 +1,143 @@
+"""The sweep: visit every receptacle, look at it closed, open it with the gripper, look inside, close it.
+
+Receptacles that share a door (the fridge's shelves) are one stop. Stops are visited in greedy
+nearest-neighbour order from where the robot stands (the kitchen has a dozen stops, for which a
+greedy tour is within a few percent of the best one). Every view is a `ViewRecord` that perception
+consumes as it is: a `perception.View` (rgb, depth in metres, intrinsics, world-from-camera,
+segmentation and its labels) plus the receptacle, whether it was open, the joint position and the
+simulation time.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from perception import View
+from policies.observe import view_from_obs
+from policies.skills.articulate import close_receptacle, open_receptacle
+from policies.skills.look import look_at
+from policies.skills.navigate import navigate_to
+from policies.skills.robot import Robot, SkillResult
+
+VIEW_DISTANCE = 1.0  # m from the front, to see an open interior whole
+HIGH = 1.2  # interiors centred above this are seen with the torso raised
+
+
+@dataclass
+class ViewRecord:
+    view: View
+    receptacle: str
+    opened: bool
+    joint_position: float | None
+    sim_time: float
+
+
+@dataclass
+class SweepResult:
+    views: list[ViewRecord] = field(default_factory=list)
+    skills: list[SkillResult] = field(default_factory=list)
+    order: list[str] = field(default_factory=list)
+    wall_seconds: float = 0.0
+    sim_seconds: float = 0.0
+
+
+def stops(receptacles: Sequence) -> list[list]:
+    """Receptacles grouped by what must be opened to see them: one group per joint, surfaces alone."""
+    groups: dict[str, list] = {}
+    for r in receptacles:
+        groups.setdefault(r.joint or r.id, []).append(r)
+    return list(groups.values())
+
+
+def greedy_order(groups: list[list], start_xy) -> list[list]:
+    """Nearest-neighbour tour over the groups' standoff points."""
+    left = list(groups)
+    here = np.asarray(start_xy, float)
+    out = []
+    while left:
+        d = [np.hypot(*(np.array(g[0].standoff()[:2]) - here)) for g in left]
+        g = left.pop(int(np.argmin(d)))
+        out.append(g)
+        here = np.array(g[0].standoff()[:2])
+    return out
+
+
+def look_points(rec, q: float = 0.0) -> list[np.ndarray]:
+    """Points to centre the head on so that the interior is seen whole: its centre, and for wide
+    interiors also its left and right thirds."""
+    box = rec.box_at(q)
+    pts = [box.center]
+    width = 2 * box.half_extents[1]
+    if width > 0.9:
+        lateral = box.rotation[:, 1]
+        pts += [box.center + lateral * width / 3, box.center - lateral * width / 3]
+    return pts
+
+
+def view_pose(robot: Robot, rec) -> tuple[float, float, float]:
+    """A free base pose facing the receptacle from VIEW_DISTANCE, nearest first among a few."""
+    plan = robot.u.current_floorplan()
+    for dist in (VIEW_DISTANCE, 1.2, 0.85, 1.4):
+        for lat in (0.0, 0.2, -0.2, 0.4, -0.4):
+            pose = rec.standoff(dist, lat)
+            if plan.is_free(pose[:2]):
+                return pose
+    return rec.standoff(VIEW_DISTANCE)
+
+
+def capture_views(robot: Robot, recs: list, opened: bool, log: Callable[[str], None] | None = None) -> list[ViewRecord]:
+    """Navigate to a viewing pose, then look at each receptacle's points and capture a view of each."""
+    out = []
+    q = robot.u.joint_positions()
+    first = recs[0]
+    high = any(r.box.center[2] > HIGH for r in recs)
+    robot.torso_target = 0.38 if high else 0.3
+    res = navigate_to(robot, view_pose(robot, first), first.id)
+    if not res.success and log:
+        log(f"  view pose for {first.id}: {res.reason}")
+    for r in recs:
+        qr = q.get(r.joint, 0.0) if r.joint else 0.0
+        for p in look_points(r, qr):
+            look_at(robot, p, r.id)
+            obs = robot.capture()
+            view = view_from_obs(robot.env, obs, {"receptacle": r.id, "opened": opened})
+            out.append(ViewRecord(view, r.id, opened, qr if r.joint else None, robot.steps * robot.dt))
+    return out
+
+
+def sweep(robot: Robot, receptacle_ids: Sequence[str] | None = None, closed_views: bool = True,
+          on_stop: Callable[[str, int, int], None] | None = None, log: Callable[[str], None] | None = None) -> SweepResult:
+    """One sweep of the kitchen (or of the given receptacles) with the robot's own skills."""
+    t0, s0 = time.perf_counter(), robot.steps
+    u = robot.u
+    recs = [u.receptacle(i) for i in receptacle_ids] if receptacle_ids is not None else list(u.receptacles)
+    result = SweepResult()
+    tour = greedy_order(stops(recs), robot.base_pose()[:2])
+    for k, group in enumerate(tour):
+        rec = group[0]
+        name = rec.joint or rec.id
+        result.order.append(name)
+        if on_stop:
+            on_stop(name, k, len(tour))
+        if rec.articulated:
+            if closed_views:
+                result.views += capture_views(robot, group, opened=False, log=log)
+            opened = open_receptacle(robot, rec)
+            result.skills.append(opened)
+            if log and not opened.success:
+                log(f"  open {name} failed: {opened.reason}")
+            if opened.success:
+                result.views += capture_views(robot, group, opened=True, log=log)
+            closed = close_receptacle(robot, rec)
+            result.skills.append(closed)
+            if log and not closed.success:
+                log(f"  close {name} failed: {closed.reason}")
+        else:
+            result.views += capture_views(robot, group, opened=True, log=log)
+    robot.torso_target = 0.3
+    result.wall_seconds = time.perf_counter() - t0
+    result.sim_seconds = (robot.steps - s0) * robot.dt
+    return result
