@@ -88,7 +88,8 @@ def view_pose(robot: Robot, rec) -> tuple[float, float, float]:
     return rec.standoff(VIEW_DISTANCE)
 
 
-def capture_views(robot: Robot, recs: list, opened: bool, log: Callable[[str], None] | None = None) -> list[ViewRecord]:
+def capture_views(robot: Robot, recs: list, opened: bool, log: Callable[[str], None] | None = None,
+                  on_view: Callable[[ViewRecord], None] | None = None) -> list[ViewRecord]:
     """Navigate to a viewing pose, then look at each receptacle's points and capture a view of each."""
     out = []
     q = robot.u.joint_positions()
@@ -105,11 +106,14 @@ def capture_views(robot: Robot, recs: list, opened: bool, log: Callable[[str], N
             obs = robot.capture()
             view = view_from_obs(robot.env, obs, {"receptacle": r.id, "opened": opened})
             out.append(ViewRecord(view, r.id, opened, qr if r.joint else None, robot.steps * robot.dt))
+            if on_view:
+                on_view(out[-1])
     return out
 
 
 def sweep(robot: Robot, receptacle_ids: Sequence[str] | None = None, closed_views: bool = True,
-          on_stop: Callable[[str, int, int], None] | None = None, log: Callable[[str], None] | None = None) -> SweepResult:
+          on_stop: Callable[[str, int, int], None] | None = None, log: Callable[[str], None] | None = None,
+          on_view: Callable[[ViewRecord], None] | None = None) -> SweepResult:
     """One sweep of the kitchen (or of the given receptacles) with the robot's own skills."""
     t0, s0 = time.perf_counter(), robot.steps
     u = robot.u
@@ -124,19 +128,19 @@ def sweep(robot: Robot, receptacle_ids: Sequence[str] | None = None, closed_view
             on_stop(name, k, len(tour))
         if rec.articulated:
             if closed_views:
-                result.views += capture_views(robot, group, opened=False, log=log)
+                result.views += capture_views(robot, group, opened=False, log=log, on_view=on_view)
             opened = open_receptacle(robot, rec)
             result.skills.append(opened)
             if log and not opened.success:
                 log(f"  open {name} failed: {opened.reason}")
             if opened.success:
-                result.views += capture_views(robot, group, opened=True, log=log)
+                result.views += capture_views(robot, group, opened=True, log=log, on_view=on_view)
             closed = close_receptacle(robot, rec)
             result.skills.append(closed)
             if log and not closed.success:
                 log(f"  close {name} failed: {closed.reason}")
         else:
-            result.views += capture_views(robot, group, opened=True, log=log)
+            result.views += capture_views(robot, group, opened=True, log=log, on_view=on_view)
     robot.torso_target = 0.3
     result.wall_seconds = time.perf_counter() - t0
     result.sim_seconds = (robot.steps - s0) * robot.dt

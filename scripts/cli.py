@@ -17,6 +17,8 @@ COMMAND_MODULES = [
     "scripts.cmd_eval_search",
     "scripts.cmd_scene",
     "scripts.cmd_bench_sim",
+    "scripts.cmd_bench_open",
+    "scripts.cmd_sweep",
     "scripts.cmd_perceive",
     "scripts.cmd_bench_localize",
     "scripts.cmd_dataset_views",

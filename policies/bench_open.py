@@ -1,0 +1,94 @@
+"""The skills benchmark (`hideseek bench open`): open and close every articulated receptacle of
+several kitchens with the robot's skills, from wherever the previous trial left the robot.
+
+Each trial is appended to a JSONL file as it finishes, so a long run can be read (or resumed)
+while it goes; the summary has the rates per receptacle kind, objects displaced, and times.
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from policies.skills.articulate import close_receptacle, open_receptacle
+
+
+def _trial(robot, rec) -> dict:
+    u = robot.u
+    before = {n: g["receptacle"] for n, g in u.ground_truth().items()}
+    inside = [n for n, r in before.items() if r is not None and u.receptacle(r).joint == rec.joint]
+    opened = open_receptacle(robot, rec)
+    closed = close_receptacle(robot, rec)
+    after = {n: g["receptacle"] for n, g in u.ground_truth().items()}
+    moved = [n for n in before if after[n] != before[n]]
+    return {"receptacle": rec.id, "joint": rec.joint, "kind": rec.kind, "open": opened.to_json(),
+            "close": closed.to_json(), "objects_inside": inside, "objects_displaced": moved}
+
+
+def bench_open(seeds: Sequence[int], jsonl: Path | None = None, progress: Callable[[str], None] | None = None) -> dict:
+    """Run the trials over layout seeds and summarise them."""
+    from policies.skills.robot import CONTROL_MODE, Robot
+    from tasks.make import make_env
+
+    done: list[dict] = []
+    if jsonl is not None and jsonl.exists():
+        done = [json.loads(line) for line in jsonl.read_text().splitlines() if line.strip()]
+    have = {(t["layout_seed"], t["joint"]) for t in done}
+    env = make_env(int(seeds[0]), obs_mode="state", control_mode=CONTROL_MODE)
+    t0 = time.perf_counter()
+    for seed in seeds:
+        env.reset(seed=int(seed), options={"layout_seed": int(seed)})
+        robot = Robot(env)
+        joints = []
+        for r in env.unwrapped.receptacles:
+            if r.articulated and r.joint not in [j.joint for j in joints]:
+                joints.append(r)
+        for rec in joints:
+            if (int(seed), rec.joint) in have:
+                continue
+            t = _trial(robot, rec)
+            t["layout_seed"] = int(seed)
+            done.append(t)
+            if jsonl is not None:
+                with jsonl.open("a") as f:
+                    f.write(json.dumps(t) + "\n")
+            if progress:
+                progress(f"seed {seed} {rec.joint:15s} open {'ok ' if t['open']['success'] else 'FAIL'} "
+                         f"close {'ok ' if t['close']['success'] else 'FAIL'} "
+                         f"({t['open']['sim_seconds']:.1f}+{t['close']['sim_seconds']:.1f} sim s)")
+    env.close()
+    return summarise(done, wall_s=time.perf_counter() - t0)
+
+
+def summarise(trials: list[dict], wall_s: float | None = None) -> dict:
+    def rates(ts):
+        return {"open_success_rate": float(np.mean([t["open"]["success"] for t in ts])) if ts else None,
+                "close_success_rate": float(np.mean([t["close"]["success"] for t in ts])) if ts else None,
+                "trials": len(ts)}
+
+    kinds = sorted({t["kind"] for t in trials})
+    opens = [t for t in trials if t["open"]["success"]]
+    sim = [t["open"]["sim_seconds"] for t in opens]
+    wall = [t["open"]["wall_seconds"] for t in opens]
+    failures: dict[str, int] = {}
+    for t in trials:
+        for phase in ("open", "close"):
+            if not t[phase]["success"]:
+                key = f"{phase}: {t[phase]['reason'].split(';')[-1].split('(')[0].strip()}"
+                failures[key] = failures.get(key, 0) + 1
+    return {
+        **rates(trials),
+        "by_kind": {k: rates([t for t in trials if t["kind"] == k]) for k in kinds},
+        "objects_displaced_rate": float(np.mean([bool(t["objects_displaced"]) for t in trials])) if trials else None,
+        "objects_displaced": sum(len(t["objects_displaced"]) for t in trials),
+        "open_sim_s_median": float(np.median(sim)) if sim else None,
+        "open_sim_s_p90": float(np.percentile(sim, 90)) if sim else None,
+        "open_wall_s_median": float(np.median(wall)) if wall else None,
+        "open_wall_s_p90": float(np.percentile(wall, 90)) if wall else None,
+        "layout_seeds": sorted({t["layout_seed"] for t in trials}),
+        "failure_reasons": dict(sorted(failures.items(), key=lambda kv: -kv[1])),
+        "wall_s": wall_s,
+    }
