@@ -140,7 +140,7 @@ def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = N
         # IK as if the base stood there: the planar base joints are set in the model only
         seed = _with_base(here, base, root)
         pre, ok, _ = ik.solve(grasp_pose(rec, q0, PREGRASP), seed, restarts=12, rng=rng)
-        if not ok:
+        if not ok or not _robust(ik, rec, q0, base, root, pre):
             continue
         chain, prev = [], pre
         for q in qs:
@@ -165,6 +165,18 @@ def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = N
     if best is not None and abs(best.path_q[-1] - q0) >= 0.25 * abs(q1 - q0):
         return best
     return None
+
+
+def _robust(ik, rec, q0: float, base, root, pre: np.ndarray) -> bool:
+    """Whether grasping still works if the base stops a little off (navigation is good to a few
+    centimetres and degrees): the pre-grasp and the grasp are solved from perturbed base poses."""
+    c, s = np.cos(base[2]), np.sin(base[2])
+    for dx, dy, dyaw in ((0.03, 0.03, 0.03), (-0.03, -0.03, -0.03)):
+        shifted = (base[0] + c * dx - s * dy, base[1] + s * dx + c * dy, base[2] + dyaw)
+        _, ok, _ = ik.solve(grasp_pose(rec, q0), _with_base(pre, shifted, root))
+        if not ok:
+            return False
+    return True
 
 
 def _limit_margin(ik, chain: list[np.ndarray]) -> float:
@@ -285,7 +297,7 @@ def _release_and_tuck(robot: Robot, rec) -> None:
     tuck(robot)
 
 
-def actuate(robot: Robot, rec, q_goal: float, skill: str, retries: int = 4, budget: int = 3000) -> SkillResult:
+def actuate(robot: Robot, rec, q_goal: float, skill: str, retries: int = 6, budget: int = 3600) -> SkillResult:
     """Move receptacle `rec`'s joint to `q_goal` with the gripper (open or close)."""
     lo, hi = rec.joint_range
     tol = (hi - open_enough(rec)) if q_goal >= hi - 1e-6 else 0.02 * (hi - lo)
