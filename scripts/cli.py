@@ -28,6 +28,7 @@ COMMAND_MODULES = [
     "scripts.cmd_find",
     "scripts.cmd_demo",
     "scripts.cmd_eval_closed_loop",
+    "scripts.cmd_dataset_episodes",
 ]
 
 GROUP_HELP = {

@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     say = lambda s: print(f"[{time.perf_counter() - t0:6.1f} s] {s}", flush=True)  # noqa: E731
-    target = check_query(args.query)
+    target = check_query(args.query, args.layout_seed)
     policies = check_policies([s.strip() for s in args.policies.split(",") if s.strip()])
     recs = None if args.receptacles == "all" else parse_receptacles(args.receptacles)
     habit = habit_from_args(args.habit)
@@ -58,8 +58,9 @@ def run(args: argparse.Namespace) -> int:
         try:
             days = explore(env, store, habit, args.days, args.layout_seed, backend, receptacles=recs, log=say)
             u = env.unwrapped
-            gmm_png = gmm_topdown_plot(out / "gmm_topdown.png", store, [target], memory_boxes(u), u.layout.room,
-                                       title=f"where memory puts the {target} after {args.days} days")
+            gmm_png = gmm_topdown_plot(out / "gmm_topdown.png", store, [target] + [x for x in store.labels() if x != target],
+                                       memory_boxes(u), u.layout.room,
+                                       title=f"location GMMs from memory after {args.days} days (top-down)")
             summary["memory"] = {"file": str(memory), "sightings": store.count(),
                                  f"sightings_of_{target}": len(store.positions(target)[0])}
         finally:

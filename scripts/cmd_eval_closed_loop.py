@@ -67,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
     if args.train_days < 0:
         raise ValueError(f"--train-days must be >= 0, got {args.train_days}")
-    target = check_query(args.query)
+    target = check_query(args.query, args.layout_seed)
     policies = check_policies([s.strip() for s in args.policies.split(",") if s.strip()])
     habit = habit_from_args(args.habit)
     recs = parse_receptacles(args.train_receptacles)

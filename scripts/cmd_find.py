@@ -34,12 +34,18 @@ def backend_from_args(args: argparse.Namespace):
     return backend_from_options(args.relevancy, args.noise, seed=getattr(args, "seed", 0))
 
 
-def check_query(text: str) -> str:
+def check_query(text: str, layout_seed: int | None = None) -> str:
+    """The query's target must be a kitchen object and its reference a receptacle of the layout."""
     from perception import parse_query
-    from policies.perceive import check_target
+    from policies.perceive import check_target, receptacles_for
 
     q = parse_query(text)
     check_target(q)
+    if q.reference and layout_seed is not None:
+        from tasks.layout import generate_layout
+        from tasks.receptacles import layout_receptacles
+
+        receptacles_for(q.reference, [r.id for r in layout_receptacles(generate_layout(layout_seed))])
     return q.target
 
 
@@ -90,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
     from scripts.common import write_json
 
     query = _strip_query(args.query)
-    check_query(query)
+    check_query(query, args.layout_seed)
     check_policies([args.policy])
     habit = habit_from_args(args.habit)
     check_memory(args.memory, args.layout_seed)
