@@ -9,8 +9,8 @@ def register(add) -> None:
     p = add(None, "demo", "end to end on embedded defaults: days of habits build a memory, then find an object "
                           "with bayes and with random; writes videos, JSON summaries and plots under runs/")
     p.add_argument("--days", type=int, default=3, help="days of habits (default 3)")
-    p.add_argument("--query", default="keys", help="what to find (default: keys)")
-    p.add_argument("--seed", type=int, default=7, help="episode seed: the placement to find (default 7)")
+    p.add_argument("--query", default="keys in a drawer", help="what to find (default: \"keys in a drawer\"; \"keys\" searches the whole kitchen, doors too, slower)")
+    p.add_argument("--seed", type=int, default=0, help="episode seed: the placement to find (default 0)")
     p.add_argument("--policies", default="bayes,random", help="policies to compare (default bayes,random)")
     p.add_argument("--receptacles", default="drawer_0,drawer_1,drawer_2,drawer_3",
                    help="what the daily sweep visits (default: the four drawers of the keys' habit); 'all' for all")
