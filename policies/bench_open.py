@@ -14,6 +14,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from policies.skills.articulate import close_receptacle, open_receptacle
+from scripts.common import dumps
 
 
 def _trial(robot, rec) -> dict:
@@ -54,7 +55,7 @@ def bench_open(seeds: Sequence[int], jsonl: Path | None = None, progress: Callab
             done.append(t)
             if jsonl is not None:
                 with jsonl.open("a") as f:
-                    f.write(json.dumps(t) + "\n")
+                    f.write(dumps(t).replace("\n", " ") + "\n")
             if progress:
                 progress(f"seed {seed} {rec.joint:15s} open {'ok ' if t['open']['success'] else 'FAIL'} "
                          f"close {'ok ' if t['close']['success'] else 'FAIL'} "

@@ -29,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
                    render_mode="rgb_array")
     obs, _ = env.reset(seed=args.seed if args.episode_seed is None else args.episode_seed)
     head = head_arrays(obs)
-    imageio.imwrite(out / "overview.png", env.render()[0].cpu().numpy())
+    imageio.imwrite(out / "overview.png", env.unwrapped.render_rgb_array("render_camera")[0].cpu().numpy())
     imageio.imwrite(out / "head_rgb.png", head["rgb"])
     imageio.imwrite(out / "head_depth.png", depth_image(head["depth_mm"]))
     imageio.imwrite(out / "head_segmentation.png", segmentation_image(head["segmentation"]))

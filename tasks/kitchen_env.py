@@ -260,7 +260,7 @@ class KitchenSearchEnv(BaseEnv):
             if r.joint_type == "revolute":
                 hinge = r._to_world(r.hinge_local)[:2]
                 edge = r.handle_world(q[r.joint])[:2]
-                segments.append((hinge, hinge + (edge - hinge) * 1.12, 0.03))
+                segments.append((hinge, hinge + (edge - hinge) * 1.12, 0.09))  # the handle stands 8 cm off the door
             else:
                 h = r.handle_world(q[r.joint])[:2]
                 n = r._rotation()[:2, 0]

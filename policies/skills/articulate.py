@@ -21,7 +21,7 @@ from policies.skills.navigate import navigate_to
 from policies.skills.robot import Robot, SkillResult
 
 PREGRASP = 0.12  # m back from the handle along its normal
-BASE_CLEARANCE = 0.40  # m from the base centre to a moving door or drawer front
+BASE_CLEARANCE = 0.46  # m from the base centre to a moving door (with its handle) or drawer front
 MAX_JOINT_JUMP = 0.6  # rad between consecutive IK solutions along a path
 OPEN_FRACTION = 0.8  # "open": at least this fraction of the joint range
 TUCK = np.array([1.32, 1.40, -0.2, 1.72, 0.0, 1.66, 0.0])  # Fetch's tucked arm

@@ -142,5 +142,5 @@ class Robot:
         finally:
             self._budget_end = outer
         steps = self.steps - start_steps
-        return SkillResult(skill, target, ok, steps, steps * self.dt, time.perf_counter() - start_wall, reason,
+        return SkillResult(skill, target, bool(ok), steps, steps * self.dt, time.perf_counter() - start_wall, reason,
                            info.pop("attempts", 1) if isinstance(info, dict) else 1, info)
