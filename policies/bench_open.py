@@ -14,7 +14,6 @@ from typing import Callable, Sequence
 import numpy as np
 
 from policies.skills.articulate import close_receptacle, open_receptacle
-from scripts.common import dumps
 
 
 def _trial(robot, rec) -> dict:
@@ -55,13 +54,18 @@ def bench_open(seeds: Sequence[int], jsonl: Path | None = None, progress: Callab
             done.append(t)
             if jsonl is not None:
                 with jsonl.open("a") as f:
-                    f.write(dumps(t).replace("\n", " ") + "\n")
+                    f.write(json.dumps(t, default=_plain) + "\n")
             if progress:
                 progress(f"seed {seed} {rec.joint:15s} open {'ok ' if t['open']['success'] else 'FAIL'} "
                          f"close {'ok ' if t['close']['success'] else 'FAIL'} "
                          f"({t['open']['sim_seconds']:.1f}+{t['close']['sim_seconds']:.1f} sim s)")
     env.close()
     return summarise(done, wall_s=time.perf_counter() - t0)
+
+
+def _plain(o):
+    """numpy scalars and arrays as plain JSON values."""
+    return o.tolist() if hasattr(o, "tolist") else str(o)
 
 
 def summarise(trials: list[dict], wall_s: float | None = None) -> dict:

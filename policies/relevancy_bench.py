@@ -75,16 +75,20 @@ def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: flo
     held = [(o, p) for o in objs for p in P.HELDOUT.get(o, ())]
     held_acc = {(o, p): PixelAP(threshold) for o, p in held}
     absent_max: list[float] = []
+    near: dict[str, list[float]] = {p: [] for p in P.NEAR_MISS}
     n = 0
     for s in seeds:
         rng = np.random.default_rng(50_000 + s)
         for v in scene_views(env, s, views, rng, names):
-            maps = backend.relevancy(v.rgb, objs + [p for _, p in held] + list(P.ABSENT))
+            maps = backend.relevancy(v.rgb, objs + [p for _, p in held] + list(P.ABSENT) + list(P.NEAR_MISS))
             for i, o in enumerate(objs):
                 train_acc[o].add(maps[i], v.label == names.index(o))
             for j, (o, p) in enumerate(held):
                 held_acc[(o, p)].add(maps[len(objs) + j], v.label == names.index(o))
-            absent_max.extend(float(m.max()) for m in maps[len(objs) + len(held):])
+            k0 = len(objs) + len(held)
+            absent_max.extend(float(m.max()) for m in maps[k0:k0 + len(P.ABSENT)])
+            for p, m in zip(P.NEAR_MISS, maps[k0 + len(P.ABSENT):]):
+                near[p].append(float(m.max()))
             n += 1
     per_class = {}
     for o in objs:
@@ -97,7 +101,9 @@ def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: flo
             "mean_iou": _mean(c["iou"] for c in per_class.values()),
             "mean_ap_heldout_phrases": _mean(c["ap_heldout_phrases"] for c in per_class.values()),
             "absent_phrases": list(P.ABSENT),
-            "absent_max_relevancy": {"median": float(np.median(absent_max)), "p95": float(np.percentile(absent_max, 95))}}
+            "absent_max_relevancy": {"median": float(np.median(absent_max)), "p95": float(np.percentile(absent_max, 95)),
+                                     "max": float(np.max(absent_max))},
+            "near_miss_max_relevancy": {p: float(np.median(v)) for p, v in near.items()}}
 
 
 # ----------------------------------------------------------------------------------- capture
@@ -127,10 +133,18 @@ def capture(u, rid: str, target, laterals=(-0.3, 0.0, 0.3), distance: float = 0.
     rec = u.receptacle(rid)
     labels = u.segmentation_labels()
     out = []
-    for lat in laterals:
-        x, y, yaw = rec.standoff(distance, lateral=lat)
-        if not u.floorplan.is_free((x, y)):
-            continue
+    poses = [rec.standoff(distance, lateral=lat) for lat in laterals]
+    poses = [p for p in poses if u.floorplan.is_free(p[:2])]
+    if not poses:  # nothing free at that distance: the nearest free spots further out or closer
+        for d in (distance + 0.2, distance - 0.15, distance + 0.4, distance + 0.6):
+            for lat in (0.0, 0.25, -0.25, 0.5, -0.5):
+                p = rec.standoff(d, lateral=lat)
+                if u.floorplan.is_free(p[:2]):
+                    poses.append(p)
+            if poses:
+                poses = poses[:max(1, len(laterals))]
+                break
+    for x, y, yaw in poses:
         aim_head(u, x, y, yaw, target, torso=torso)
         u.scene.update_render()
         h = head_arrays(u.get_obs())
@@ -286,8 +300,10 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
     r = {"name": "potato_in_bowl_in_cabinet", "query": "bowl / potato",
          "bowl_on_bowl": _mean_on(m[0], mb), "bowl_on_potato": _mean_on(m[0], mp),
          "potato_on_potato": _mean_on(m[1], mp), "potato_on_bowl": _mean_on(m[1], mb)}
-    r["passed"] = bool(r["bowl_on_bowl"] > r["bowl_on_potato"] and r["potato_on_potato"] > r["potato_on_bowl"])
-    r["note"] = '"bowl" is higher on the bowl than on the potato in it, and "potato" the other way round'
+    r["passed"] = bool(r["bowl_on_bowl"] > max(threshold, r["bowl_on_potato"])
+                       and r["potato_on_potato"] > max(threshold, r["potato_on_bowl"]))
+    r["note"] = ('"bowl" clears the threshold on the bowl (mean over its pixels) and is higher there than on '
+                 'the potato in it; "potato" the other way round')
     r["image"] = _save_probe(png(r["name"]), v, m, ["bowl", "potato"])
     res.append(r)
 
@@ -411,7 +427,10 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
     out.update(pixel_metrics(b, env, seeds, views, threshold))
     out["localization"] = localization(b, env, seeds, objects, threshold)
     out.update(speed(b))
-    pr = probes(b, env, seeds[0], probe_dir, threshold)
+    try:
+        pr = probes(b, env, seeds[0], probe_dir, threshold)
+    except Exception as e:  # a probe that cannot be staged in this kitchen is reported, not fatal
+        pr = [{"name": "probes", "passed": False, "error": f"{type(e).__name__}: {e}"}]
     out["probes"] = {p["name"]: p for p in pr}
     out["probes_passed"] = f"{sum(p['passed'] for p in pr)}/{len(pr)}"
     out["wall_s"] = time.time() - t0

@@ -53,8 +53,11 @@ DISTRACTORS: tuple[str, ...] = (
     "potted plant", "towel", "umbrella", "teddy bear", "hammer", "guitar", "clock", "glasses",
     "orange", "carrot", "knife", "spoon", "plate", "pan", "kettle",
 )
-# Held-out absent things, for tests and the bench (never trained).
-ABSENT: tuple[str, ...] = ("pineapple", "television", "basketball", "sock")
+# Held-out absent things, for tests and the bench (never trained), chosen far (cosine < 0.55 in
+# MiniLM) from every trained phrase. NEAR_MISS are absent things close to a present one
+# ("pineapple" is 0.70 from "fruit"): reported by the bench, not required to stay dark.
+ABSENT: tuple[str, ...] = ("television", "basketball", "sock", "bicycle helmet")
+NEAR_MISS: tuple[str, ...] = ("pineapple", "a red ball")
 
 
 def all_phrases() -> list[str]:
@@ -65,4 +68,5 @@ def all_phrases() -> list[str]:
             out.extend(v)
     out.extend(DISTRACTORS)
     out.extend(ABSENT)
+    out.extend(NEAR_MISS)
     return list(dict.fromkeys(out))
