@@ -1,0 +1,193 @@
+"""The `learned` relevancy backend: the model and training loop on synthetic data (no simulator),
+the shipped weights, and (marked sim) rendered views of a held-out kitchen."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from perception.relevancy import DEFAULT_BACKEND, available, get_backend  # noqa: E402
+from perception.relevancy import phrases as P  # noqa: E402
+from perception.relevancy.learned import (  # noqa: E402
+    WEIGHTS_PATH, LearnedRelevancy, RelevancyNet, load_weights, save_weights)
+
+TINY = dict(widths=(8, 8, 16, 16, 16), decoder=8, embed=8, depth=(1, 1, 1, 1))
+
+
+def _fake_text(phrases):
+    rng = np.random.default_rng(0)
+    return {p: (lambda v: v / np.linalg.norm(v))(rng.standard_normal(384).astype(np.float32)) for p in phrases}
+
+
+def test_learned_is_the_default_backend():
+    assert DEFAULT_BACKEND == "learned"
+    assert "learned" in available()
+
+
+def test_tiny_model_shapes_and_range():
+    torch.manual_seed(0)
+    b = LearnedRelevancy(model=RelevancyNet(**TINY), input_size=(64, 48), text_cache=_fake_text(["a", "b", "c"]))
+    rgb = np.random.default_rng(1).integers(0, 255, (70, 90, 3), dtype=np.uint8)
+    out = b.relevancy(rgb, ["a", "b", "c"])
+    assert out.shape == (3, 70, 90) and out.dtype == np.float32
+    assert np.all((out >= 0) & (out <= 1))
+    assert b.relevancy(rgb, []).shape == (0, 70, 90)
+    with pytest.raises(ValueError):
+        b.relevancy(rgb[..., 0], ["a"])
+
+
+def test_weights_round_trip(tmp_path):
+    torch.manual_seed(0)
+    model = RelevancyNet(**TINY).eval()
+    cache = _fake_text(["apple", "mug"])
+    path = save_weights(tmp_path / "w.pt", model, cache, {"input_size": [64, 48]})
+    m2, cache2, meta = load_weights(path)
+    assert meta["input_size"] == [64, 48] and set(cache2) == {"apple", "mug"}
+    rgb = np.random.default_rng(2).integers(0, 255, (48, 64, 3), dtype=np.uint8)
+    a = LearnedRelevancy(model=model, input_size=(64, 48), text_cache=cache).relevancy(rgb, ["apple", "mug"])
+    b = LearnedRelevancy(weights=path).relevancy(rgb, ["apple", "mug"])
+    assert np.abs(a - b).max() < 2e-2  # fp16 storage
+
+
+def _synthetic_views(path, n=48, H=64, W=80, seed=0):
+    """Grey scenes with a red disc ("apple") and a blue box ("mug") at random places."""
+    import h5py
+
+    rng = np.random.default_rng(seed)
+    rgb = np.zeros((n, H, W, 3), np.uint8)
+    lab = np.zeros((n, H, W), np.uint8)
+    yy, xx = np.mgrid[:H, :W]
+    for i in range(n):
+        rgb[i] = rng.integers(90, 170)
+        cy, cx = rng.integers(10, H - 10), rng.integers(10, W - 10)
+        disc = (yy - cy) ** 2 + (xx - cx) ** 2 < rng.integers(25, 64)
+        y0, x0 = rng.integers(0, H - 12), rng.integers(0, W - 12)
+        box = np.zeros((H, W), bool)
+        box[y0:y0 + 10, x0:x0 + 8] = True
+        box &= ~disc
+        rgb[i][disc] = (200, 30, 30)
+        rgb[i][box] = (40, 80, 210)
+        lab[i][disc], lab[i][box] = 1, 2
+    with h5py.File(path, "w") as f:
+        f["rgb"], f["label"] = rgb, lab
+        f["layout_seed"] = np.full(n, 1000, np.int32)
+        f.attrs["class_names"] = json.dumps(["other", "apple", "mug"])
+    return rgb, lab
+
+
+def test_training_loop_learns_synthetic_objects(tmp_path):
+    """A few dozen steps of the real training loop on planted objects find them (loads MiniLM)."""
+    from policies.relevancy_bench import PixelAP  # pure numpy
+    from perception.relevancy.train import TrainConfig, train
+
+    rgb, lab = _synthetic_views(tmp_path / "views.h5")
+    cfg = TrainConfig(steps=80, batch=8, crop=(48, 64), lr=5e-3, warmup=5, distractors=2, model=TINY, seed=0)
+    res = train(tmp_path / "views.h5", tmp_path / "w.pt", cfg, plot=tmp_path / "loss.png", progress=False)
+    assert (tmp_path / "loss.png").exists() and res["steps_done"] == 80
+    b = LearnedRelevancy(weights=tmp_path / "w.pt", input_size=(80, 64))
+    test_rgb, test_lab = _synthetic_views(tmp_path / "test.h5", n=8, seed=1)
+    for k, name in ((1, "apple"), (2, "mug")):
+        acc = PixelAP()
+        for im, lb in zip(test_rgb, test_lab):
+            acc.add(b.relevancy(im, [name])[0], lb == k)
+        assert acc.ap() > 0.8, (name, acc.ap())
+
+
+def test_pixel_ap_accumulator():
+    from policies.relevancy_bench import PixelAP
+
+    acc = PixelAP()
+    mask = np.zeros((10, 10), bool)
+    mask[:3] = True
+    acc.add(mask.astype(np.float32) * 0.9, mask)
+    assert acc.ap() == pytest.approx(1.0) and acc.iou() == pytest.approx(1.0)
+    acc2 = PixelAP()
+    acc2.add(np.full((10, 10), 0.5, np.float32), mask)
+    assert acc2.ap() == pytest.approx(0.3)
+
+
+# ----------------------------------------------------------------------------------- shipped weights
+def test_shipped_weights_load_small_and_cache_every_phrase():
+    assert WEIGHTS_PATH.exists(), "train with `hideseek train relevancy` (README: Learned relevancy)"
+    assert WEIGHTS_PATH.stat().st_size <= 20 * 1024 * 1024
+    model, cache, meta = load_weights()
+    assert set(P.all_phrases()) <= set(cache)
+    assert meta["train_layout_seeds"][0] >= 1000  # evaluation kitchens are 0..999
+    b = get_backend("learned")
+    rgb = np.zeros((480, 640, 3), np.uint8)
+    out = b.relevancy(rgb, ["apple", "mug", "fork", "bread"])
+    assert out.shape == (4, 480, 640) and out.min() >= 0 and out.max() <= 1
+
+
+def test_heldout_phrases_never_trained():
+    trained = {p for v in P.TRAIN.values() for p in v}
+    held = {p for v in P.HELDOUT.values() for p in v}
+    assert not trained & held
+    assert {"cellphone", "the red fruit", "my keys"} <= held
+    assert not set(P.ABSENT) & (trained | held | set(P.DISTRACTORS))
+
+
+# ----------------------------------------------------------------------------------- rendered views
+# Layout seed 0 is held out (training used 1000+). Apple and mug in plain sight on the table.
+SIM_PLACEMENT = {"apple": {"receptacle": "table_0", "local": [0.0, -0.12]},
+                 "mug": {"receptacle": "table_0", "local": [0.05, 0.15]}}
+MIN_AP = {"apple": 0.8, "mug": 0.8}  # measured 0.98 and 0.99 (6 views, 2026-12)
+
+
+@pytest.fixture(scope="module")
+def table_views(camera_env):
+    from perception.camera import view_from_maniskill
+    from tasks.make import head_arrays
+    from tasks.views_dataset import aim_head
+
+    env = camera_env
+    env.reset(seed=0, options={"layout_seed": 0, "placement": SIM_PLACEMENT})
+    u = env.unwrapped
+    table = u.receptacle("table_0").box
+    labels = u.segmentation_labels()
+    views = []
+    for ang in (-0.6, 0.0, 0.7):
+        for dist in (1.1, 1.5):
+            xy = table.center[:2] + dist * np.array([np.cos(ang + np.pi / 2), np.sin(ang + np.pi / 2)])
+            if not u.floorplan.is_free(xy):
+                xy = table.center[:2] - dist * np.array([np.cos(ang + np.pi / 2), np.sin(ang + np.pi / 2)])
+            if not u.floorplan.is_free(xy):
+                continue
+            yaw = float(np.arctan2(*(table.center[:2] - xy)[::-1]))
+            aim_head(u, float(xy[0]), float(xy[1]), yaw, table.center + [0, 0, 0.2], torso=0.3)
+            u.scene.update_render()
+            h = head_arrays(u.get_obs())
+            views.append(view_from_maniskill(h["rgb"], h["depth_mm"], h["intrinsic_cv"], h["extrinsic_cv"],
+                                             segmentation=h["segmentation"], labels=labels))
+    env.reset(seed=0, options={"layout_seed": 0})
+    assert len(views) >= 3
+    return views
+
+
+@pytest.mark.sim
+def test_learned_finds_apple_and_mug_on_heldout_views(table_views):
+    from policies.relevancy_bench import PixelAP
+
+    b = get_backend("learned")
+    acc = {n: PixelAP() for n in MIN_AP}
+    for v in table_views:
+        maps = b.relevancy(v.rgb, list(MIN_AP))
+        for i, n in enumerate(MIN_AP):
+            ids = [k for k, lab in v.labels.items() if lab == n]
+            acc[n].add(maps[i], np.isin(v.segmentation, ids))
+    print({n: round(a.ap(), 3) for n, a in acc.items()}, len(table_views), "views")
+    for n, a in acc.items():
+        assert a.positives > 100, n
+        assert a.ap() >= MIN_AP[n], (n, a.ap())
+
+
+@pytest.mark.sim
+def test_absent_objects_get_low_relevancy_everywhere(table_views):
+    b = get_backend("learned")
+    for v in table_views:
+        maps = b.relevancy(v.rgb, list(P.ABSENT))
+        assert np.percentile(maps, 99.9) < 0.3, [float(m.max()) for m in maps]
+        assert maps.mean() < 0.05
