@@ -28,6 +28,9 @@ def belief_plot(path: str | Path, result: dict, title: str = "") -> Path:
         p = [st["belief"][i] for i in ids]
         colors = ["tab:red" if i in st["seen"] else "tab:blue" for i in ids]
         ax.bar(range(len(ids)), p, color=colors)
+        for j, i in enumerate(ids):  # mark what was opened, however small its bar
+            if i in st["seen"]:
+                ax.plot([j], [min(p[j] + 0.08, 0.95)], "v", color="tab:red", ms=6)
         ax.set_xticks(range(len(ids)))
         ax.set_xticklabels(ids, rotation=35, ha="right", fontsize=7)
         ax.set_ylim(0, 1)

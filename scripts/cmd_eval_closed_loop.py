@@ -113,10 +113,11 @@ def run(args: argparse.Namespace) -> int:
             if (pol, s) not in done]
     t0 = time.perf_counter()
     print(f"{len(done)} episodes already in {jsonl}; {len(todo)} to run", flush=True)
-    env = make_kitchen(args.layout_seed, args.width, args.height)
+    memory = run_dir / "memory.sqlite"
+    trained = run_dir / "trained.json"
+    # nothing left to run: summarise the finished episodes without building the kitchen
+    env = make_kitchen(args.layout_seed, args.width, args.height) if (todo or not trained.exists()) else None
     try:
-        memory = run_dir / "memory.sqlite"
-        trained = run_dir / "trained.json"
         if not trained.exists():
             if memory.exists():  # a training run cut short: start it over in a fresh file
                 os.replace(memory, run_dir / f"memory.partial-{int(time.time())}.sqlite")
@@ -148,7 +149,8 @@ def run(args: argparse.Namespace) -> int:
                       f"{'found' if row['found'] else 'NOT found'} in {row['receptacle']} after {row['opened']} opened "
                       f"({row['wall_seconds']:.0f} s; ETA {eta / 60:.1f} min)", flush=True)
     finally:
-        env.close()
+        if env is not None:
+            env.close()
     rows = [r for r in rows if r["policy"] in policies and args.first_seed <= r["seed"] < args.first_seed + args.episodes]
     out = {"policies": summarise(rows, policies), "episodes": args.episodes, "config": config,
            "run_dir": str(run_dir), "episodes_file": str(jsonl), "wall_s": round(time.perf_counter() - t0, 1)}
