@@ -111,7 +111,8 @@ class Receptacle:
     def standoff(self, distance: float = STANDOFF, lateral: float = 0.0) -> tuple[float, float, float]:
         """A base pose (x, y, yaw) facing the front, `distance` from it, shifted `lateral` along it."""
         x, y, yaw = self.unit_pose
-        anchor = self.handle_local if self.handle_local is not None else self.local_center
+        # in front of a drawer's handle; in front of the middle of a door's opening
+        anchor = self.handle_local if self.joint_type == "prismatic" else self.local_center
         p = self._to_world(np.array([self.front_x + distance, anchor[1] + lateral, 0.0]))
         return float(p[0]), float(p[1]), float(np.arctan2(np.sin(yaw + np.pi), np.cos(yaw + np.pi)))
 
