@@ -20,7 +20,6 @@ from tasks.layout import (
     PANEL,
     WALL_HEIGHT,
     KitchenLayout,
-    Surface,
     Unit,
 )
 from tasks.receptacles import DRAWER_GAP, FRIDGE_DOOR, FRIDGE_WALL, TOE_KICK, Receptacle, fridge_geometry

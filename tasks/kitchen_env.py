@@ -142,7 +142,7 @@ class KitchenSearchEnv(BaseEnv):
         self.joints: dict[str, Any] = {}
         for art in self.articulations.values():
             for j in art.active_joints:
-                self.joints[_strip_scene_prefix(j.name, "")] = j
+                self.joints[_strip_scene_prefix(j.name)] = j
         self.objects: dict[str, Any] = {}
         for i, name in enumerate(self.object_names):
             self.objects[name] = _build_object(scene, name, i)
@@ -221,7 +221,7 @@ class KitchenSearchEnv(BaseEnv):
         for art in self.articulations.values():
             qpos = art.get_qpos().clone()
             for k, j in enumerate(art.active_joints):
-                name = _strip_scene_prefix(j.name, "")
+                name = _strip_scene_prefix(j.name)
                 if name in q:
                     lo, hi = j.limits.reshape(-1, 2)[0].tolist()
                     qpos[0, k] = float(np.clip(q[name], lo, hi))
@@ -296,7 +296,7 @@ class KitchenSearchEnv(BaseEnv):
         out = {}
         name_of = {obj: name for name, obj in self.objects.items()}
         for sid, entity in self.segmentation_id_map.items():
-            out[int(sid)] = name_of.get(entity, _strip_scene_prefix(entity.name, ""))
+            out[int(sid)] = name_of.get(entity, _strip_scene_prefix(entity.name))
         return out
 
     def evaluate(self) -> dict:
@@ -309,13 +309,9 @@ class KitchenSearchEnv(BaseEnv):
         return self.compute_dense_reward(obs, action, info)
 
 
-def _strip_scene_prefix(name: str, art_name: str) -> str:
-    # ManiSkill names sub-scene entities "scene-0-<articulation>_<part>"
-    if name.startswith("scene-"):
-        name = name.split("-", 2)[2]
-    if art_name and name.startswith(art_name + "_"):
-        name = name[len(art_name) + 1:]
-    return name
+def _strip_scene_prefix(name: str) -> str:
+    # ManiSkill names sub-scene entities "scene-0-<name>"
+    return name.split("-", 2)[2] if name.startswith("scene-") else name
 
 
 def _as_habit(habit) -> Habit | None:

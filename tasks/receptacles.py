@@ -6,13 +6,12 @@ the drawer, so its world box depends on the joint position (`Receptacle.box_at`)
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from tasks.layout import (
     BASE_HEIGHT,
-    COUNTER_THICKNESS,
     DRAWER_FRONT_H,
     HANDLE_OFFSET,
     PANEL,

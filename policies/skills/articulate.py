@@ -18,7 +18,7 @@ import numpy as np
 
 from policies.skills.kinematics import grasp_rotation, pose_matrix
 from policies.skills.navigate import navigate_to
-from policies.skills.robot import Robot, SkillResult
+from policies.skills.robot import ARM, Robot, SkillResult
 
 PREGRASP = 0.12  # m back from the handle along its normal
 BASE_CLEARANCE = 0.46  # m from the base centre to a moving door (with its handle) or drawer front
@@ -203,17 +203,13 @@ def _move_arm(robot: Robot, goal_qpos: np.ndarray, speed: float = 1.0) -> None:
     """Joint-space move of arm and torso to `goal_qpos` at about `speed` rad/s on the largest joint."""
     ik = robot.ik
     start = np.concatenate([robot.arm_target, [robot.torso_target]])
-    goal = np.array([goal_qpos[ik.index[n]] for n in _ARM_ORDER] + [goal_qpos[ik.index["torso_lift_joint"]]])
+    goal = np.array([goal_qpos[ik.index[n]] for n in ARM] + [goal_qpos[ik.index["torso_lift_joint"]]])
     n = max(1, int(np.ceil(np.abs(goal - start).max() / (speed * robot.dt))))
     for k in range(1, n + 1):
         v = start + (goal - start) * k / n
         robot.arm_target, robot.torso_target = v[:7], float(v[7])
         robot.step()
     robot.settle(tol=0.02, max_steps=20)
-
-
-_ARM_ORDER = ("shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint", "elbow_flex_joint",
-              "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
 
 
 def _ik_step(robot: Robot, target: np.ndarray, prev: np.ndarray, max_jump: float = 0.35):
@@ -246,7 +242,7 @@ def _cartesian(robot: Robot, start: np.ndarray, goal: np.ndarray, steps: int) ->
 
 def tuck(robot: Robot) -> None:
     q = robot.qpos()
-    for name, v in zip(_ARM_ORDER, TUCK):
+    for name, v in zip(ARM, TUCK):
         q[robot.ik.index[name]] = v
     q[robot.ik.index["torso_lift_joint"]] = TUCK_TORSO
     _move_arm(robot, q)

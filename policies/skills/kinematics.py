@@ -35,7 +35,6 @@ class ArmIK:
         self.articulation = robot._objs[0]
         self.model = self.articulation.create_pinocchio_model()
         names = [j.name for j in self.articulation.get_active_joints()]
-        short = [n.split("_", 3)[-1] if n.startswith("scene-") else n for n in names]
         self.joint_names = [_strip(n) for n in names]
         self.index = {n: i for i, n in enumerate(self.joint_names)}
         self.mask = np.array([1 if n in ARM_JOINTS else 0 for n in self.joint_names], dtype=np.int32)
