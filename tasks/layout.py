@@ -145,7 +145,7 @@ def generate_layout(seed: int) -> KitchenLayout:
         nonlocal cab_i, drawer_i
         if kind == "fridge":
             return Unit("fridge", "fridge", cx, cy, yaw, w, d, fridge_h, _color(rng, (0.93, 0.93, 0.95), 0.03),
-                        hinge="left" if fridge_left else "right", fridge_shelves=int(rng.integers(2, 4)))
+                        hinge=fridge_hinge, fridge_shelves=int(rng.integers(2, 4)))
         if kind == "drawers":
             u = Unit(f"drawers_{drawer_i}", "drawers", cx, cy, yaw, w, d, BASE_HEIGHT, carcass, n_drawers=2)
             drawer_i += 1
@@ -154,6 +154,13 @@ def generate_layout(seed: int) -> KitchenLayout:
         cab_i += 1
         return u
 
+    # The cabinet beside the fridge hinges away from it: the robot swings a door fully open from
+    # beyond its hinge, and beside the fridge there is no floor to stand on.
+    fridge_hinge = "left" if fridge_left else "right"
+    if kinds[0] == "cabinet" and hinges[0] != fridge_hinge:
+        k = hinges.index(fridge_hinge)
+        hinges[0], hinges[k] = hinges[k], hinges[0]
+        hinge_iter = iter(hinges)
     fridge = place("fridge", fridge_w, fridge_d, back_x - fridge_d / 2, cursor + direction * fridge_w / 2, np.pi)
     layout.units.append(fridge)
     cursor += direction * (fridge_w + 0.02)

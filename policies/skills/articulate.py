@@ -91,7 +91,7 @@ def candidate_bases(rec, q0: float, q1: float):
     n = front_normal(rec, 0.0)
     lateral = np.cross([0.0, 0.0, 1.0], n)
     front = rec.handle_world(0.0)
-    mid = rec.handle_world(q0 + 0.3 * (q1 - q0))  # the part of the path done first matters most
+    mid = rec.handle_world(q0 + 0.15 * (q1 - q0))  # the part of the path done first matters most
     out = []
     for dist in np.arange(0.45, 1.16, 0.1):
         for lat in np.arange(-1.5, 1.51, 0.15):
