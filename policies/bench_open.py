@@ -70,9 +70,11 @@ def _plain(o):
 
 def summarise(trials: list[dict], wall_s: float | None = None) -> dict:
     def rates(ts):
+        # a close only counts where the open succeeded: closing what never opened proves nothing
+        closes = [t["close"]["success"] for t in ts if t["open"]["success"]]
         return {"open_success_rate": float(np.mean([t["open"]["success"] for t in ts])) if ts else None,
-                "close_success_rate": float(np.mean([t["close"]["success"] for t in ts])) if ts else None,
-                "trials": len(ts)}
+                "close_success_rate": float(np.mean(closes)) if closes else None,
+                "trials": len(ts), "close_trials": len(closes)}
 
     kinds = sorted({t["kind"] for t in trials})
     opens = [t for t in trials if t["open"]["success"]]
