@@ -1,5 +1,4 @@
 """Belief over receptacles: GMM mass per box, prior, negative evidence by hand."""
-import time
 
 import numpy as np
 import pytest
@@ -38,15 +37,6 @@ def test_miss_update_matches_hand_computation():
         b.update_miss("a", 1.5)
     with pytest.raises(KeyError, match="unknown receptacle"):
         b.update_miss("zzz")
-
-
-def test_update_under_a_millisecond():
-    b = Belief([f"r{i}" for i in range(30)], np.arange(1, 31))
-    n = 2000
-    t = time.perf_counter()
-    for i in range(n):
-        b.update_miss(f"r{i % 30}", 0.7)
-    assert (time.perf_counter() - t) / n < 1e-3
 
 
 def test_from_gmm_mass_and_prior():

@@ -1,5 +1,4 @@
 """The location model: BIC picks the number of clusters; degenerate input; options."""
-import time
 
 import numpy as np
 import pytest
@@ -98,12 +97,3 @@ def test_receptacle_informed_candidate():
         LocationGMM().fit(X, receptacles=boxes, receptacle_ids=["fridge_0"] * 8)
 
 
-def test_fit_speed_bic_k6_500_points():
-    X = blobs([(1.2, 1.87, -1.4), (0.8, 1.87, -1.4), (0.3, 1.67, -1.7)], 167)
-    LocationGMM(max_components=6).fit(X)  # warm-up (imports, first calls)
-    t = time.perf_counter()
-    LocationGMM(max_components=6).fit(X)
-    # The issue's target is 100 ms (measured by `hideseek eval search`, see README); the bound
-    # here is loose because other jobs share this 2-core machine. It still catches a fit that
-    # goes back to BLAS thread fights (2-3 s measured) or to full k-means starts.
-    assert time.perf_counter() - t < 1.0

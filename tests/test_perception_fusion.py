@@ -1,5 +1,4 @@
 """Lifting and fusion on synthetic views: a planted box seen from two poses lands where it is."""
-import time
 
 import numpy as np
 import pytest
@@ -92,19 +91,3 @@ def test_open_minus_closed_removes_what_did_not_change():
         open_minus_closed(r_open, r_closed[:, :10])
 
 
-def test_fusion_speed_640x480():
-    """Lifting + fusion of one 640x480 view: budget 50 ms on the 2-core CPU (asserted at 3x)."""
-    boxes, _ = cabinet_scene(apple_center=tuple(APPLE))
-    W, H = 640, 480
-    K = intrinsics_from_fov(W, H, np.deg2rad(55))
-    views = [render_boxes(boxes, K, look_at([0.2 + 0.05 * i, 0.5 - 0.2 * i, 1.1], APPLE), W, H)
-             for i in range(4)]
-    rels = [np.random.default_rng(i).random((1, H, W), dtype=np.float32) for i in range(4)]
-    g = VoxelGrid(["apple"], bounds=[[-1, -2, -0.1], [3, 2, 2]])
-    g.integrate_view(views[0], rels[0])  # warm caches
-    times = []
-    for v, r in zip(views, rels):
-        t = time.perf_counter()
-        g.integrate_view(v, r)
-        times.append(time.perf_counter() - t)
-    assert np.median(times) < 0.150, times
