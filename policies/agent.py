@@ -275,7 +275,7 @@ class Agent:
 
     def _search(self, chosen: str, belief: Belief, target: str, labels: list[str], res: FindResult) -> SearchStep:
         t0 = time.perf_counter()
-        robot, u, cfg = self.robot, self.u, self.config
+        robot, cfg = self.robot, self.config
         group = self.groups[chosen]
         rec = group[0]
         step = SearchStep(chosen, [r.id for r in group], belief.as_dict(), None)

@@ -42,7 +42,6 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     memory = out / "memory.sqlite"
 
-    from memory.store import ObservationStore
     from policies.agent import memory_boxes
     from policies.closed_loop import copy_memory, explore, make_kitchen, open_memory, run_episode
     from policies.closed_loop_plots import belief_plot, gmm_topdown_plot
