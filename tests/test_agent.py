@@ -57,3 +57,31 @@ def test_memory_makes_bayes_open_fewer_than_the_worst_order(skills_env, tmp_path
         assert res.searched == 1 < worst
         assert res.steps[0].belief["drawer_3"] > 0.5
         assert store.misses(episode="test") == []
+
+
+def test_a_receptacle_that_will_not_open_is_reported_and_the_search_goes_on(skills_env, tmp_path, monkeypatch):
+    import policies.agent as agent_mod
+    from policies.closed_loop import open_memory
+    from policies.skills.robot import SkillResult
+
+    real_open = agent_mod.open_receptacle
+
+    def stuck_drawer_2(robot, rec, **kw):
+        if rec.id == "drawer_2":
+            return SkillResult("open", rec.id, False, reason="joint stuck at q=0.00 (simulated)")
+        return real_open(robot, rec, **kw)
+
+    monkeypatch.setattr(agent_mod, "open_receptacle", stuck_drawer_2)
+    env = skills_env
+    env.reset(seed=3, options={"layout_seed": 0, "placement": {"keys": "drawer_3"}})
+    u = env.unwrapped
+    with open_memory(tmp_path / "m.sqlite", 0) as store:
+        for k, rid in enumerate(["drawer_2", "drawer_2", "drawer_2", "drawer_3", "drawer_3"]):
+            store.add_observation("keys", u.receptacle(rid).box.center + 0.01 * k, receptacle_id=rid,
+                                  episode=f"day-{k}", time=float(k))
+        res = _agent(env, store).find("keys", seed=0)
+        assert res.steps[0].chosen == "drawer_2" and res.steps[0].opened is False
+        assert res.skill_failures >= 1
+        assert res.found and res.receptacle == "drawer_3", res.reason
+        # a receptacle it could not look into is not evidence of absence
+        assert all(m.receptacle_id != "drawer_2" for m in store.misses(episode="test"))
