@@ -193,8 +193,10 @@ class Agent:
 
     def __init__(self, robot: Robot, store: ObservationStore | None, policy: str, backend, *,
                  episode: str = "0", config: AgentConfig | None = None, truth: dict[str, dict[str, float]] | None = None,
-                 log: Log | None = None, on_search: Callable[[SearchStep], None] | None = None) -> None:
+                 log: Log | None = None, on_search: Callable[[SearchStep], None] | None = None,
+                 on_view: Callable[[ViewRecord], None] | None = None) -> None:
         self.robot, self.u = robot, robot.u
+        self.on_view = on_view
         self.store = store
         self.policy_name = policy
         self.backend = backend
@@ -289,7 +291,7 @@ class Agent:
             if not opened.success:
                 self.log(f"    could not open {rec.joint}: {opened.reason}")
         if step.opened is not False:
-            views = capture_views(robot, group, opened=True)
+            views = capture_views(robot, group, opened=True, on_view=self.on_view)
             step.views = len(views)
             found = detect(robot.env, views, labels, self.backend, cfg.threshold, cfg.voxel_size) if views else {}
             sim_t = robot.steps * robot.dt

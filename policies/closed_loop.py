@@ -231,7 +231,8 @@ def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: i
         robot = Robot(env, on_step=rec.on_step if rec else None)
         ids = [r.id for r in u.receptacles]
         agent = Agent(robot, store, policy, backend, episode=f"find-{policy}-{seed}", config=config,
-                      truth=habit_truth(habit, ids), log=log, on_search=on_search)
+                      truth=habit_truth(habit, ids), log=log, on_search=on_search,
+                      on_view=(lambda v: setattr(rec, "inset", v.view.rgb)) if rec else None)
         if store is not None:
             foreign = check_memory_kitchen(store, ids)
             if foreign and log:

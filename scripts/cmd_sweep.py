@@ -16,7 +16,7 @@ def register(add) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from policies.video import Recorder
+    from policies.closed_loop import Recorder
     from policies.skills.robot import CONTROL_MODE, Robot
     from policies.sweep import sweep
     from scripts.common import write_json
@@ -29,11 +29,11 @@ def run(args: argparse.Namespace) -> int:
         for r in ids:
             env.unwrapped.receptacle(r)  # a clear error for an unknown id
     rec = Recorder(env, every=args.video_every) if args.video else None
-    robot = Robot(env, on_step=rec.step if rec else None)
+    robot = Robot(env, on_step=rec.on_step if rec else None)
     res = sweep(robot, ids, on_stop=lambda n, k, t: print(f"[{k + 1}/{t}] {n}", flush=True), log=print,
-                on_view=(lambda v: rec.inset(v.view.rgb)) if rec else None)
+                on_view=(lambda v: setattr(rec, "inset", v.view.rgb)) if rec else None)
     if rec:
-        rec.save(Path(args.video))
+        rec.write(Path(args.video))
     out = {"layout_seed": args.seed, "order": res.order, "wall_seconds": round(res.wall_seconds, 2),
            "sim_seconds": round(res.sim_seconds, 2), "skills": [s.to_json() for s in res.skills],
            "views": [{"receptacle": v.receptacle, "opened": v.opened, "joint_position": v.joint_position,
