@@ -34,6 +34,14 @@ class TrainConfig:
     text_noise: float = 0.02
     dice_weight: float = 0.5
     pos_weight: float = 3.0
+    # positives of class c weigh pos_weight * clip((balance_ref / freq_c) ** class_balance, 1, balance_max),
+    # freq_c its share of the dataset's pixels: small objects (keys, fork: 1e-4) count up to 15x more
+    class_balance: float = 0.5
+    balance_ref: float = 0.02
+    balance_max: float = 15.0
+    scale: tuple[float, float] = (0.8, 1.5)  # random zoom of each batch
+    object_crop: float = 0.5  # chance that a view's crop is centred on one of its objects' pixels
+    init: str | None = None  # weights file to start from (fine-tuning); None: random init from the seed
     seed: int = 0
     threads: int = 1
     max_minutes: float | None = None  # stop early (and say so) past this wall time
@@ -54,17 +62,37 @@ def load_views(path: str | Path) -> tuple[np.ndarray, np.ndarray, list[str], np.
         return f["rgb"][:], f["label"][:], json.loads(f.attrs["class_names"]), f["layout_seed"][:]
 
 
-def _augment(rgb: torch.Tensor, onehot: torch.Tensor, crop: tuple[int, int], g: torch.Generator):
-    """Random scale, crop, flip and brightness on a batch: rgb (B,3,H,W) float, onehot (B,C,H,W)."""
+def _augment(rgb: torch.Tensor, onehot: torch.Tensor, crop: tuple[int, int], g: torch.Generator,
+             scale: tuple[float, float] = (0.8, 1.25), objects: torch.Tensor | None = None,
+             object_crop: float = 0.0):
+    """Random scale, crop, flip and brightness on a batch: rgb (B,3,H,W) float, onehot (B,C,H,W).
+
+    objects: (C,) bool, the channels that are objects; with probability `object_crop` a view's crop
+    is centred (with jitter) on a random pixel of one of them, so small objects are seen often.
+    """
     B, _, H, W = rgb.shape
-    s = float(torch.empty(1).uniform_(0.8, 1.25, generator=g))
-    h2, w2 = max(crop[0], round(H * s)), max(crop[1], round(W * s))
-    rgb = F.interpolate(rgb, size=(h2, w2), mode="bilinear", align_corners=False)
-    onehot = F.interpolate(onehot, size=(h2, w2), mode="bilinear", align_corners=False)
-    y0 = int(torch.randint(0, h2 - crop[0] + 1, (1,), generator=g))
-    x0 = int(torch.randint(0, w2 - crop[1] + 1, (1,), generator=g))
-    rgb = rgb[:, :, y0:y0 + crop[0], x0:x0 + crop[1]]
-    onehot = onehot[:, :, y0:y0 + crop[0], x0:x0 + crop[1]]
+    s = float(torch.empty(1).uniform_(scale[0], scale[1], generator=g))
+    # the window of the view that becomes the crop (cut first, then resize: cheaper than resizing the view)
+    wh, ww = min(H, round(crop[0] / s)), min(W, round(crop[1] / s))
+    ys = torch.randint(0, H - wh + 1, (B,), generator=g)
+    xs = torch.randint(0, W - ww + 1, (B,), generator=g)
+    centre = torch.rand(B, generator=g) < object_crop
+    if objects is not None and objects.any() and centre.any():
+        obj = onehot[:, objects].amax(1) > 0.5  # (B, H, W)
+        for b in torch.nonzero(centre).flatten().tolist():
+            pts = torch.nonzero(obj[b])
+            if len(pts) == 0:
+                continue
+            cy, cx = pts[int(torch.randint(0, len(pts), (1,), generator=g))].tolist()
+            jy, jx = (torch.rand(2, generator=g) - 0.5).tolist()
+            ys[b] = int(min(max(cy - wh // 2 + jy * wh * 0.6, 0), H - wh))
+            xs[b] = int(min(max(cx - ww // 2 + jx * ww * 0.6, 0), W - ww))
+    win = list(zip(ys.tolist(), xs.tolist()))
+    rgb = torch.stack([rgb[b, :, y:y + wh, x:x + ww] for b, (y, x) in enumerate(win)])
+    onehot = torch.stack([onehot[b, :, y:y + wh, x:x + ww] for b, (y, x) in enumerate(win)])
+    if (wh, ww) != tuple(crop):
+        rgb = F.interpolate(rgb, size=crop, mode="bilinear", align_corners=False)
+        onehot = F.interpolate(onehot, size=crop, mode="bilinear", align_corners=False)
     flip = torch.rand(B, generator=g) < 0.5
     rgb = torch.where(flip.view(B, 1, 1, 1), rgb.flip(-1), rgb)
     onehot = torch.where(flip.view(B, 1, 1, 1), onehot.flip(-1), onehot)
@@ -92,7 +120,19 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
     text.encode(vocab)
     table = {p: torch.from_numpy(text.cache[p]) for p in vocab}
     model = RelevancyNet(**cfg.model)
+    init_meta = None
+    if cfg.init:
+        from perception.relevancy.learned import load_weights
+
+        init_model, _, init_meta = load_weights(cfg.init)
+        model = RelevancyNet(**init_model.config)
+        model.load_state_dict(init_model.state_dict())
     model.train()
+    freq = torch.from_numpy(np.bincount(lab_all.ravel(), minlength=len(names)).astype(np.float64))
+    freq = (freq / freq.sum())[class_idx].float().clamp_min(1e-7)
+    pos_w = cfg.pos_weight * ((cfg.balance_ref / freq) ** cfg.class_balance).clamp(1.0, cfg.balance_max)
+    pos_w = torch.cat([pos_w, torch.full((cfg.distractors,), cfg.pos_weight)]).view(1, -1, 1, 1)
+    objects = torch.tensor([c in P.HELDOUT for c in classes])
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
 
     def lr_at(step: int) -> float:
@@ -109,7 +149,7 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
         x = normalise_images(torch.from_numpy(rgb_all[idx]))
         lab = torch.from_numpy(lab_all[idx]).long()
         onehot = (lab[:, None] == class_idx.view(1, -1, 1, 1)).float()
-        x, onehot = _augment(x, onehot, cfg.crop, g)
+        x, onehot = _augment(x, onehot, cfg.crop, g, cfg.scale, objects, cfg.object_crop)
         target = F.avg_pool2d(onehot, 2)  # soft targets at the model's stride 2
         phr = [P.TRAIN[c][int(rng.integers(len(P.TRAIN[c])))] for c in classes]
         phr += list(rng.choice(P.DISTRACTORS, size=cfg.distractors, replace=False))
@@ -120,7 +160,7 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
         for grp in opt.param_groups:
             grp["lr"] = lr_at(step)
         logits = model.logits(x, t)
-        bce = F.binary_cross_entropy_with_logits(logits, target, pos_weight=torch.tensor(cfg.pos_weight))
+        bce = F.binary_cross_entropy_with_logits(logits, target, pos_weight=pos_w)
         prob = torch.sigmoid(logits)
         inter = (prob * target).sum((2, 3))
         denom = prob.sum((2, 3)) + target.sum((2, 3))
@@ -144,7 +184,9 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
     meta = {"train_layout_seeds": [int(seeds.min()), int(seeds.max())], "views": int(N), "classes": classes,
             "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in cfg.__dict__.items()},
             "minutes": minutes, "final_loss": float(np.mean(losses[-100:])), "input_size": [320, 240],
-            "steps_done": len(losses), "stopped_early_at": stopped}
+            "steps_done": len(losses), "stopped_early_at": stopped,
+            "pos_weight_per_class": {c: round(float(w), 2) for c, w in zip(classes, pos_w.flatten())},
+            "init_meta": init_meta}
     save_weights(out, model, text.cache, meta)
     if plot:
         plot_losses(losses, plot)
@@ -174,3 +216,33 @@ def plot_losses(losses: list[float], path: str | Path) -> None:
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m perception.relevancy.train`: `hideseek train relevancy` plus fine-tuning options."""
+    import argparse
+
+    p = argparse.ArgumentParser(description=main.__doc__)
+    p.add_argument("--data", required=True)
+    p.add_argument("--out", required=True)
+    p.add_argument("--init", default=None, help="weights file to fine-tune from (e.g. the shipped one)")
+    p.add_argument("--steps", type=int, default=3000)
+    p.add_argument("--batch", type=int, default=8)
+    p.add_argument("--lr", type=float, default=2e-3)
+    p.add_argument("--warmup", type=int, default=100)
+    p.add_argument("--class-balance", type=float, default=TrainConfig.class_balance)
+    p.add_argument("--object-crop", type=float, default=TrainConfig.object_crop)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--max-minutes", type=float, default=None)
+    p.add_argument("--plot", default=None)
+    a = p.parse_args(argv)
+    cfg = TrainConfig(steps=a.steps, batch=a.batch, lr=a.lr, warmup=a.warmup, class_balance=a.class_balance,
+                      object_crop=a.object_crop, seed=a.seed, threads=a.threads, max_minutes=a.max_minutes,
+                      init=a.init)
+    print(json.dumps(train(a.data, a.out, cfg, plot=a.plot or str(Path(a.out).with_suffix(".loss.png"))), indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
