@@ -40,12 +40,7 @@ def belief_plot(path: str | Path, result: dict, title: str = "") -> Path:
     if not steps:
         axes[0, 0].text(0.5, 0.5, "no search steps", ha="center")
     fig.suptitle(title or f"{result.get('policy')}: belief over receptacles before each search", fontsize=10)
-    fig.tight_layout()
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(p)
-    plt.close(fig)
-    return p
+    return _save(fig, path)
 
 
 def _outline(box) -> np.ndarray:
@@ -92,6 +87,12 @@ def gmm_topdown_plot(path: str | Path, store, labels: Sequence[str], boxes: Sequ
     ax.set_ylabel("y (m)")
     ax.legend(fontsize=7, loc="upper right")
     ax.set_title(title or "location GMM from memory (top-down)", fontsize=10)
+    return _save(fig, path)
+
+
+def _save(fig, path) -> Path:
+    """Lay out, write (making the folder) and close a figure."""
+    plt = _plt()
     fig.tight_layout()
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
