@@ -96,7 +96,11 @@ class Receptacle:
     def handle_world(self, q: float = 0.0) -> np.ndarray:
         """World position of the handle bar's centre with the joint at `q`."""
         assert self.handle_local is not None
-        h = self.handle_local.copy()
+        return self.moving_point_world(self.handle_local, q)
+
+    def moving_point_world(self, local: np.ndarray, q: float = 0.0) -> np.ndarray:
+        """World position of a point fixed to the moving part (`local`: unit frame, joint closed) at `q`."""
+        h = np.array(local, dtype=float)
         if self.joint_type == "prismatic":
             h[0] += q
         elif self.joint_type == "revolute":

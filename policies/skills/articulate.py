@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from policies.skills.kinematics import grasp_rotation, pose_matrix
-from policies.skills.navigate import navigate_to
+from policies.skills.navigate import POS_TOL, YAW_TOL, navigate_to
 from policies.skills.robot import ARM, Robot, SkillResult
 
 PREGRASP = 0.12  # m back from the handle along its normal
@@ -26,6 +26,8 @@ MAX_JOINT_JUMP = 0.6  # rad between consecutive IK solutions along a path
 OPEN_FRACTION = 0.8  # "open": at least this fraction of the joint range
 TUCK = np.array([1.32, 1.40, -0.2, 1.72, 0.0, 1.66, 0.0])  # Fetch's tucked arm
 TUCK_TORSO = 0.3
+PUSH_OPEN_FROM = 0.35  # rad: a door this far ajar can be pushed wider from inside
+PUSH_LEAD = 0.08  # rad: how far ahead of the door's measured angle a push aims
 
 
 def _rz(a: float) -> np.ndarray:
@@ -41,11 +43,64 @@ def front_normal(rec, q: float) -> np.ndarray:
     return n
 
 
-def grasp_pose(rec, q: float, back: float = 0.0) -> np.ndarray:
-    """World pose (4x4) of gripper_link grasping the handle at joint position `q`, `back` m off it."""
-    n = front_normal(rec, q)
-    closing = np.array([0.0, 0.0, 1.0]) if rec.handle_axis == "horizontal" else np.cross([0.0, 0.0, 1.0], -n)
-    return pose_matrix(rec.handle_world(q) + back * n, grasp_rotation(-n, closing))
+@dataclass(frozen=True)
+class Hold:
+    """Where the hand acts on the moving part: the handle bar, grasped (`grip`), or a point of a door's
+    outer (side +1) or inner (side -1) face, pushed with the closed gripper's fingertips.
+
+    `local` is the gripper origin's position in the unit frame with the joint closed (for a push, the
+    point `PUSH_STANDOFF` off the face, where a grasped handle's bar would be)."""
+
+    rec: object
+    local: np.ndarray
+    side: float = 1.0
+    grip: bool = True
+    name: str = "handle"
+
+    def point(self, q: float) -> np.ndarray:
+        """World position of the gripper origin at joint position `q`."""
+        return self.rec.moving_point_world(self.local, q)
+
+    def normal(self, q: float) -> np.ndarray:
+        """Outward normal of the face the hand works on (the hand approaches along its negative)."""
+        return self.side * front_normal(self.rec, q)
+
+    def pose(self, q: float, back: float = 0.0) -> np.ndarray:
+        n = self.normal(q)
+        vertical_bar = self.rec.handle_axis != "horizontal"
+        closing = np.cross([0.0, 0.0, 1.0], -n) if vertical_bar else np.array([0.0, 0.0, 1.0])
+        return pose_matrix(self.point(q) + back * n, grasp_rotation(-n, closing))
+
+
+PUSH_STANDOFF = 0.06  # m from the face to the gripper origin when the fingertips touch it
+PUSH_HEIGHT = 1.0  # m above the floor: where a door is pushed (a fridge's handle is at 1.05)
+
+
+def handle_hold(rec) -> Hold:
+    return Hold(rec, np.array(rec.handle_local, float))
+
+
+def door_thickness(rec) -> float:
+    from tasks.layout import PANEL
+    from tasks.receptacles import FRIDGE_DOOR
+
+    return FRIDGE_DOOR if rec.kind == "fridge" else PANEL
+
+
+def push_holds(rec, side: float) -> list[Hold]:
+    """Points of a door's face to push, at several distances from the hinge (clear of the handle):
+    the outer face (side +1) to close it, the inner face (side -1) to swing an ajar door wider."""
+    hinge = np.asarray(rec.hinge_local, float)
+    width = abs(rec.handle_local[1] - hinge[1]) + 0.06
+    free = np.sign(rec.handle_local[1] - hinge[1])
+    x = rec.front_x + PUSH_STANDOFF if side > 0 else rec.front_x - door_thickness(rec) - PUSH_STANDOFF
+    z = min(PUSH_HEIGHT, float(rec.handle_local[2]))
+    out = []
+    for r in (width - 0.22, 0.6 * width, width - 0.04):
+        if r > 0.12:
+            out.append(Hold(rec, np.array([x, hinge[1] + free * r, z]), side, grip=False,
+                            name=f"push {'outer' if side > 0 else 'inner'} face at {r:.2f} m"))
+    return out
 
 
 @dataclass
@@ -54,6 +109,7 @@ class ReachPlan:
     pregrasp: np.ndarray  # full qpos
     path_q: np.ndarray  # joint positions along the path
     path_qpos: list[np.ndarray]  # IK solution for each
+    hold: Hold | None = None
 
 
 def _door_segment(rec, q: float) -> tuple[np.ndarray, np.ndarray]:
@@ -79,19 +135,19 @@ def _base_clear(rec, base_xy: np.ndarray, q: float) -> bool:
     return float((base_xy - front) @ n) > BASE_CLEARANCE - 0.05
 
 
-def _in_front(rec, base, q: float, margin: float = 0.25) -> bool:
-    """Whether the base stands in front of the moving front's outer face at `q`: from behind a
-    door the arm would reach round its edge and push it."""
-    return float((np.asarray(base[:2]) - rec.handle_world(q)[:2]) @ front_normal(rec, q)[:2]) >= margin
+def _in_front(hold: Hold, base, q: float, margin: float = 0.25) -> bool:
+    """Whether the base stands on the side of the face the hand works on at `q`: from behind a
+    door the arm would reach round its edge and push it the wrong way."""
+    return float((np.asarray(base[:2]) - hold.point(q)[:2]) @ hold.normal(q)[:2]) >= margin
 
 
-def candidate_bases(rec, q0: float, q1: float):
-    """Base poses (x, y, yaw) around the handle's path, facing its middle, at a comfortable reach
+def candidate_bases(hold: Hold, q0: float, q1: float):
+    """Base poses (x, y, yaw) around the hand's path, facing its middle, at a comfortable reach
     for Fetch's arm (about 0.65 m from the base centre) first."""
-    n = front_normal(rec, 0.0)
+    n = front_normal(hold.rec, 0.0)
     lateral = np.cross([0.0, 0.0, 1.0], n)
-    front = rec.handle_world(0.0)
-    mid = rec.handle_world(q0 + 0.15 * (q1 - q0))  # the part of the path done first matters most
+    front = hold.point(0.0)
+    mid = hold.point(q0 + 0.15 * (q1 - q0))  # the part of the path done first matters most
     out = []
     for dist in np.arange(0.45, 1.16, 0.1):
         for lat in np.arange(-1.5, 1.51, 0.15):
@@ -107,8 +163,9 @@ def candidate_bases(rec, q0: float, q1: float):
 
 
 def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = None,
-               step: float | None = None, max_candidates: int = 150) -> ReachPlan | None:
-    """A base pose and IK solutions that carry the handle from joint position q0 towards q1.
+               step: float | None = None, max_candidates: int = 150, hold: Hold | None = None) -> ReachPlan | None:
+    """A base pose and IK solutions that carry the hand's `hold` (default: the handle) from joint
+    position q0 towards q1, including the straight approach from the pre-grasp pose.
 
     The first base pose that reaches the whole path wins; otherwise the one that reaches the
     longest part of it (at least a quarter), so that the skill can re-grasp from another pose for
@@ -116,6 +173,7 @@ def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = N
     """
     u = robot.u
     ik = robot.ik
+    hold = hold or handle_hold(rec)
     step = step or (0.03 if rec.joint_type == "prismatic" else 0.08)
     qs = np.linspace(q0, q1, max(2, int(np.ceil(abs(q1 - q0) / step)) + 1))
     exclude = exclude or []
@@ -127,39 +185,39 @@ def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = N
     tried = 0
     # other open parts are obstacles; this receptacle's own swing is checked by _base_clear
     plan = u.current_floorplan(exclude_joint=rec.joint)
-    for base in candidate_bases(rec, q0, q1):
+    for base in candidate_bases(hold, q0, q1):
         if tried >= max_candidates:
             break
         if any(np.hypot(base[0] - e[0], base[1] - e[1]) < 0.05 and abs(base[2] - e[2]) < 0.1 for e in exclude):
             continue
         if not plan.is_free(base[:2]) or not _base_clear(rec, np.array(base[:2]), q0):
             continue
-        if np.linalg.norm(rec.handle_world(q0)[:2] - base[:2]) > 1.05:
+        if np.linalg.norm(hold.point(q0)[:2] - base[:2]) > 1.05:
             continue
         tried += 1
         # IK as if the base stood there: the planar base joints are set in the model only
         seed = _with_base(here, base, root)
-        pre, ok, _ = ik.solve(grasp_pose(rec, q0, PREGRASP), seed, restarts=12, rng=rng)
-        if not ok or not _robust(ik, rec, q0, base, root, pre):
+        pre, ok, _ = ik.solve(hold.pose(q0, PREGRASP), seed, restarts=12, rng=rng, nearest=True)
+        if not ok or not _robust(ik, hold, q0, base, root, pre):
             continue
         chain, prev = [], pre
         for q in qs:
-            if not _in_front(rec, base, q) or not _base_clear(rec, np.array(base[:2]), q):
+            if not _in_front(hold, base, q) or not _base_clear(rec, np.array(base[:2]), q):
                 break
-            sol, ok, _ = ik.solve(grasp_pose(rec, q), prev)
+            sol, ok, _ = ik.solve(hold.pose(q), prev)
             if not ok or np.abs((sol - prev) * ik.mask).max() > (1.5 if not chain else MAX_JOINT_JUMP):
                 break
             chain.append(sol)
             prev = sol
         if len(chain) == len(qs):
-            full.append(ReachPlan(base, pre, qs, chain))
+            full.append(ReachPlan(base, pre, qs, chain, hold))
             if len(full) >= 3:
                 break
             continue
         if rec.joint_type == "revolute" and len(chain) < len(qs):
             chain = chain[:-1]  # stop a step short of where the door would reach the base
         if len(chain) >= 2 and (best is None or len(chain) > len(best.path_q)):
-            best = ReachPlan(base, pre, qs[: len(chain)], chain)
+            best = ReachPlan(base, pre, qs[: len(chain)], chain, hold)
     if full:
         return max(full, key=lambda p: _limit_margin(ik, p.path_qpos))
     if best is not None and abs(best.path_q[-1] - q0) >= 0.25 * abs(q1 - q0):
@@ -167,15 +225,30 @@ def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = N
     return None
 
 
-def _robust(ik, rec, q0: float, base, root, pre: np.ndarray) -> bool:
-    """Whether grasping still works if the base stops a little off (navigation is good to a few
-    centimetres and degrees): the pre-grasp and the grasp are solved from perturbed base poses."""
+def _robust(ik, hold: Hold, q0: float, base, root, pre: np.ndarray) -> bool:
+    """Whether the approach (pre-grasp, then the straight line onto the handle) still solves if
+    the base stops a little off where it was planned (navigate_to stops within POS_TOL, YAW_TOL)."""
     c, s = np.cos(base[2]), np.sin(base[2])
-    for dx, dy, dyaw in ((0.03, 0.03, 0.03), (-0.03, -0.03, -0.03)):
+    d, a = POS_TOL, YAW_TOL
+    if not _approachable(ik, hold, q0, pre):
+        return False
+    for dx, dy, dyaw in ((d, d, a), (-d, -d, -a), (d, -d, -a), (-d, d, a)):
         shifted = (base[0] + c * dx - s * dy, base[1] + s * dx + c * dy, base[2] + dyaw)
-        _, ok, _ = ik.solve(grasp_pose(rec, q0), _with_base(pre, shifted, root))
-        if not ok:
+        start, ok, _ = ik.solve(hold.pose(q0, PREGRASP), _with_base(pre, shifted, root))
+        if not ok or not _approachable(ik, hold, q0, start):
             return False
+    return True
+
+
+def _approachable(ik, hold: Hold, q0: float, pre: np.ndarray, waypoints: int = 4) -> bool:
+    """Whether the straight approach from the pre-grasp solution `pre` solves waypoint by waypoint,
+    as `_cartesian` will drive it, without a joint jump."""
+    prev = pre
+    for k in range(1, waypoints + 1):
+        sol, ok, _ = ik.solve(hold.pose(q0, PREGRASP * (1 - k / waypoints)), prev)
+        if not ok or np.abs((sol - prev) * ik.mask).max() > 0.35:
+            return False
+        prev = sol
     return True
 
 
@@ -252,9 +325,11 @@ def _joint_q(robot: Robot, rec) -> float:
     return robot.u.joint_positions()[rec.joint]
 
 
-def _follow(robot: Robot, rec, q_goal: float, step: float, tol: float) -> tuple[bool, str]:
-    """Carry the grasped handle to `q_goal` (within `tol`), re-aiming at the measured joint position
-    each step; aims a little past the goal so that a joint limit, not the hand, ends the motion."""
+def _follow(robot: Robot, hold: Hold, q_goal: float, step: float, tol: float) -> tuple[bool, str]:
+    """Carry the grasped handle (or push the door's face) to `q_goal` (within `tol`), re-aiming at
+    the measured joint position each step; aims a little past the goal so that a joint limit, not
+    the hand, ends the motion. A push aims `step` ahead of the part, so the hand presses on it."""
+    rec = hold.rec
     stall = 0
     best = _joint_q(robot, rec)
     direction = np.sign(q_goal - best)
@@ -262,13 +337,13 @@ def _follow(robot: Robot, rec, q_goal: float, step: float, tol: float) -> tuple[
         q = _joint_q(robot, rec)
         if direction * (q_goal - q) <= tol:
             return True, ""
-        if robot.gripper_gap() < 0.004:
+        if hold.grip and robot.gripper_gap() < 0.004:
             return False, "grasp slipped (fingers closed on nothing)"
         hand = robot.ik.forward(robot.qpos())[:3, 3]
-        if np.linalg.norm(hand - rec.handle_world(q)) > 0.06:
+        if hold.grip and np.linalg.norm(hand - hold.point(q)) > 0.06:
             return False, "grasp slipped (hand left the handle)"
-        aim = q + direction * min(step, abs(q_goal - q) + tol)
-        sol = _ik_step(robot, grasp_pose(rec, aim), robot.qpos())
+        aim = q + direction * (step if not hold.grip else min(step, abs(q_goal - q) + tol))
+        sol = _ik_step(robot, hold.pose(aim), robot.qpos())
         if sol is None:
             return False, f"handle path unreachable at q={aim:.2f}"
         robot.set_arm(sol)
@@ -282,15 +357,69 @@ def _follow(robot: Robot, rec, q_goal: float, step: float, tol: float) -> tuple[
                 return False, f"joint stuck at q={q_new:.2f}"
 
 
-def _release_and_tuck(robot: Robot, rec) -> None:
-    robot.gripper_cmd = 1.0
-    robot.step(n=8)
-    q = _joint_q(robot, rec)
+def _release_and_tuck(robot: Robot, hold: Hold) -> None:
+    if hold.grip:
+        robot.gripper_cmd = 1.0
+        robot.step(n=8)
+    q = _joint_q(robot, hold.rec)
     here = robot.ik.forward(robot.qpos())
     back = here.copy()
-    back[:3, 3] = here[:3, 3] + 0.12 * front_normal(rec, q)
+    back[:3, 3] = here[:3, 3] + 0.12 * hold.normal(q)
     _cartesian(robot, here, back, 6)
+    _back_away(robot)
     tuck(robot)
+
+
+def _back_away(robot: Robot, distance: float = 0.25, speed: float = 0.2) -> None:
+    """Reverse the base straight back, where the floor behind is free, so that tucking the arm
+    does not sweep it through the part it just let go of (a swung door is knocked back otherwise)."""
+    x, y, yaw = robot.base_pose()
+    heading = np.array([np.cos(yaw), np.sin(yaw)])
+    plan = robot.u.current_floorplan()
+    if not all(plan.is_free(np.array([x, y]) - d * heading) for d in np.linspace(0.05, distance, 4)):
+        return
+    for _ in range(int(round(distance / (speed * robot.dt)))):
+        robot.step(base=(-speed, 0.0))
+    robot.step()
+
+
+def _act(robot: Robot, hold: Hold, plan: ReachPlan, q_goal: float, tol: float) -> str:
+    """From the reached base pose: pre-grasp, approach, grasp (or touch), follow the path, let go
+    and tuck. Returns "" on success, else why it failed."""
+    rec = hold.rec
+    # re-solve from where the base really stopped and where the part really is
+    q0 = _joint_q(robot, rec)
+    pre, ok, _ = robot.ik.solve(hold.pose(q0, PREGRASP), _rebase(robot, plan.pregrasp))
+    if not ok:
+        return "pre-grasp unreachable from the reached base pose"
+    robot.gripper_cmd = 1.0 if hold.grip else -1.0
+    _move_arm(robot, pre)
+    reached = True
+    for _ in range(3):  # approach; if the part moved meanwhile, aim again at where it is
+        q0 = _joint_q(robot, rec)
+        reached = _cartesian(robot, robot.ik.forward(robot.qpos()), hold.pose(q0), 8)
+        if not reached or abs(_joint_q(robot, rec) - q0) < 0.01 or not hold.grip:
+            break
+    if not reached:
+        _release_and_tuck(robot, hold)
+        return "approach unreachable"
+    if hold.grip:
+        hand = robot.ik.forward(robot.qpos())[:3, 3]
+        miss = hand - hold.point(_joint_q(robot, rec))
+        if np.linalg.norm(miss) > 0.02:
+            touching = sorted(robot.contacts())
+            _release_and_tuck(robot, hold)
+            return (f"hand did not reach the handle (off by {np.linalg.norm(miss):.3f} m, part moved "
+                    f"{_joint_q(robot, rec) - q0:+.3f} during the approach" + (f"; touching {touching}" if touching else "") + ")")
+        robot.gripper_cmd = -1.0
+        robot.step(n=10)
+        if robot.gripper_gap() < 0.004:
+            _release_and_tuck(robot, hold)
+            return "grasp missed the handle"
+    step = 0.03 if rec.joint_type == "prismatic" else (0.05 if hold.grip else PUSH_LEAD)
+    ok, why = _follow(robot, hold, float(plan.path_q[-1]), step=step, tol=tol / 3)
+    _release_and_tuck(robot, hold)
+    return "" if ok else why
 
 
 def actuate(robot: Robot, rec, q_goal: float, skill: str, retries: int = 6, budget: int = 3600) -> SkillResult:
@@ -301,60 +430,44 @@ def actuate(robot: Robot, rec, q_goal: float, skill: str, retries: int = 6, budg
     def done() -> bool:
         return abs(_joint_q(robot, rec) - q_goal) <= tol
 
+    def plan(q0: float, tried: list, push_first: bool) -> ReachPlan | None:
+        """The handle first; a revolute door is pushed where no grasp reaches (its outer face to
+        close it; its inner face to swing it wider once it is ajar enough for the hand to get
+        behind). `push_first`: try the pushes before the handle (grasps keep failing)."""
+        holds = [handle_hold(rec)]
+        if rec.joint_type == "revolute":
+            closing = q_goal < q0
+            if closing or q0 >= PUSH_OPEN_FROM:
+                pushes = push_holds(rec, 1.0 if closing else -1.0)
+                holds = pushes + holds if push_first else holds + pushes
+        for h in holds:
+            p = plan_reach(robot, rec, q0, q_goal, exclude=tried, hold=h)
+            if p is not None:
+                return p
+        return None
+
     def body():
         tried: list = []
         reasons: list[str] = []
+        grasp_failures = 0
         for attempt in range(1, retries + 1):
             if done():
                 return True, "", {"attempts": attempt - 1 or 1, "joint": _joint_q(robot, rec), "failures": reasons}
             q0 = _joint_q(robot, rec)
-            plan = plan_reach(robot, rec, q0, q_goal, exclude=tried)
-            if plan is None:
-                reasons.append("no base pose reaches the handle's path")
+            p = plan(q0, tried, push_first=grasp_failures >= 2)
+            if p is None:
+                reasons.append("no base pose reaches the handle's path" + (" nor a push's" if rec.joint_type == "revolute" else ""))
                 break
-            tried.append(plan.base)
-            nav = navigate_to(robot, plan.base, rec.id, budget=900)
+            hold = p.hold
+            tried.append(p.base)
+            nav = navigate_to(robot, p.base, rec.id, budget=900)
             if not nav.success:
                 reasons.append(f"navigation: {nav.reason}")
                 continue
-            # re-solve from where the base really stopped and where the part really is
-            q0 = _joint_q(robot, rec)
-            pre, ok, _ = robot.ik.solve(grasp_pose(rec, q0, PREGRASP), _rebase(robot, plan.pregrasp))
-            if not ok:
-                reasons.append("pre-grasp unreachable from the reached base pose")
-                continue
-            robot.gripper_cmd = 1.0
-            _move_arm(robot, pre)
-            reached = True
-            for _ in range(3):  # approach; if the part moved meanwhile, aim again at where it is
-                q0 = _joint_q(robot, rec)
-                reached = _cartesian(robot, robot.ik.forward(robot.qpos()), grasp_pose(rec, q0), 8)
-                if not reached or abs(_joint_q(robot, rec) - q0) < 0.01:
-                    break
-            if not reached:
-                reasons.append("approach unreachable")
-                _release_and_tuck(robot, rec)
-                continue
-            hand = robot.ik.forward(robot.qpos())[:3, 3]
-            miss = hand - rec.handle_world(_joint_q(robot, rec))
-            if np.linalg.norm(miss) > 0.02:
-                touching = sorted(robot.contacts())
-                reasons.append(f"hand did not reach the handle (off by {np.linalg.norm(miss):.3f} m, part moved "
-                               f"{_joint_q(robot, rec) - q0:+.3f} during the approach"
-                               + (f"; touching {touching}" if touching else "") + ")")
-                _release_and_tuck(robot, rec)
-                continue
-            robot.gripper_cmd = -1.0
-            robot.step(n=10)
-            if robot.gripper_gap() < 0.004:
-                reasons.append("grasp missed the handle")
-                _release_and_tuck(robot, rec)
-                continue
-            ok, why = _follow(robot, rec, float(plan.path_q[-1]), step=0.03 if rec.joint_type == "prismatic" else 0.05,
-                              tol=tol / 3)
-            _release_and_tuck(robot, rec)
-            if not ok:
-                reasons.append(why)
+            why = _act(robot, hold, p, q_goal, tol)
+            if why:
+                reasons.append(why if hold.grip else f"{hold.name}: {why}")
+                grasp_failures += int(hold.grip)
         ok = done()
         return ok, "" if ok else "; ".join(reasons) or "did not reach the goal", {
             "attempts": len(tried) or 1, "joint": round(_joint_q(robot, rec), 4), "failures": reasons}

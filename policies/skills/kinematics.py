@@ -54,14 +54,16 @@ class ArmIK:
         return (root * local).to_transformation_matrix()
 
     def solve(self, target: np.ndarray, seed: np.ndarray, tol: float = 2e-3, restarts: int = 0,
-              rng: np.random.Generator | None = None) -> tuple[np.ndarray, bool, float]:
+              rng: np.random.Generator | None = None, nearest: bool = False) -> tuple[np.ndarray, bool, float]:
         """Joint positions (full qpos) putting the gripper at world pose `target` (4x4), starting from `seed`;
-        with `restarts`, also from random arm configurations, keeping the solution nearest the seed."""
+        with `restarts`, also from random arm configurations, keeping the solution nearest the seed
+        (by the largest joint change). `nearest`: run the restarts even when the seed's own solution
+        works, so that a joint-space move from the seed sweeps as little as it can."""
         best = self._solve_once(target, seed, tol)
-        if best[1] or restarts == 0:
+        if (best[1] and not nearest) or restarts == 0:
             return best
         rng = rng or np.random.default_rng(0)
-        found = []
+        found = [best[0]] if best[1] else []
         for _ in range(restarts):
             s = np.array(seed, float)
             for k in np.flatnonzero(self.mask):
@@ -71,11 +73,11 @@ class ArmIK:
             q, ok, err = self._solve_once(target, s, tol)
             if ok:
                 found.append(q)
-                if len(found) >= 3:
+                if len(found) >= 3 + int(nearest):
                     break
         if not found:
             return best
-        q = min(found, key=lambda q: np.linalg.norm((q - seed) * self.mask))
+        q = min(found, key=lambda q: np.abs((q - seed) * self.mask).max())
         return q, True, float(np.linalg.norm(self.forward(q)[:3, 3] - target[:3, 3]))
 
     def _solve_once(self, target: np.ndarray, seed: np.ndarray, tol: float) -> tuple[np.ndarray, bool, float]:

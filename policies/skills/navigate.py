@@ -90,17 +90,28 @@ def _turn_to(robot: Robot, yaw: float) -> None:
         robot.step(base=(0.0, float(np.clip(3.0 * err, -MAX_TURN, MAX_TURN))))
 
 
-def _drive_to(robot: Robot, xy: np.ndarray, final: bool) -> None:
+STALL_STEPS = 40  # control steps without 1 cm of progress: the base is blocked
+
+
+def _drive_to(robot: Robot, xy: np.ndarray, final: bool) -> bool:
+    """Drive towards `xy`; False when the base makes no progress (blocked by something)."""
+    best, since = np.inf, 0
     while True:
         x, y, yaw = robot.base_pose()
         d = np.asarray(xy) - (x, y)
         dist = float(np.hypot(*d))
         if dist < (POS_TOL if final else 0.12):
-            return
+            return True
         err = _wrap(np.arctan2(d[1], d[0]) - yaw)
-        if abs(err) > 0.5:
+        if abs(err) > 0.5:  # turning on the spot (no progress expected)
             robot.step(base=(0.0, float(np.clip(3.0 * err, -MAX_TURN, MAX_TURN))))
             continue
+        if dist < best - 0.01:
+            best, since = dist, 0
+        else:
+            since += 1
+            if since > STALL_STEPS:
+                return False
         v = float(min(MAX_SPEED, 1.5 * dist + 0.05) * np.cos(err))
         robot.step(base=(v, float(np.clip(3.0 * err, -MAX_TURN, MAX_TURN))))
 
@@ -109,20 +120,25 @@ def navigate_to(robot: Robot, goal: tuple[float, float, float], target: str = ""
     """Drive the base to (x, y, yaw) around the furniture, then face yaw."""
 
     def body():
-        plan = robot.u.current_floorplan()
-        x, y, _ = robot.base_pose()
-        if not plan.is_free(goal[:2]):
-            return False, f"goal ({goal[0]:.2f}, {goal[1]:.2f}) is not on free floor", {}
-        path = plan_path(plan, (x, y), goal[:2])
-        if path is None:
-            return False, "no path over the free floor", {}
-        for i, p in enumerate(path[1:], 1):
-            _drive_to(robot, p, final=i == len(path) - 1)
-        _turn_to(robot, goal[2])
-        x, y, yaw = robot.base_pose()
-        err = float(np.hypot(x - goal[0], y - goal[1]))
-        ok = err < 2 * POS_TOL and abs(_wrap(yaw - goal[2])) < 2 * YAW_TOL
+        for attempt in range(2):  # a second pass from where the first stopped (the base was pushed off)
+            plan = robot.u.current_floorplan()
+            x, y, _ = robot.base_pose()
+            if not plan.is_free(goal[:2]):
+                return False, f"goal ({goal[0]:.2f}, {goal[1]:.2f}) is not on free floor", {}
+            path = plan_path(plan, (x, y), goal[:2])
+            if path is None:
+                return False, "no path over the free floor", {}
+            if not all(_drive_to(robot, p, final=i == len(path) - 1) for i, p in enumerate(path[1:], 1)):
+                x, y, _ = robot.base_pose()
+                touching = sorted(robot.contacts())
+                return False, (f"blocked at ({x:.2f}, {y:.2f})" + (f", touching {touching}" if touching else "")), {}
+            _turn_to(robot, goal[2])
+            x, y, yaw = robot.base_pose()
+            err = float(np.hypot(x - goal[0], y - goal[1]))
+            ok = err < 2 * POS_TOL and abs(_wrap(yaw - goal[2])) < 2 * YAW_TOL
+            if ok:
+                break
         return ok, "" if ok else f"stopped {err:.3f} m from the goal", {"position_error_m": round(err, 4),
-                                                                          "waypoints": len(path)}
+                                                                          "waypoints": len(path), "passes": attempt + 1}
 
     return robot.run("navigate", target, body, budget)

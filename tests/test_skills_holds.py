@@ -1,0 +1,77 @@
+"""Where the hand acts on a part (policies.skills.articulate.Hold): the grasped handle and the
+points of a door's faces that the robot pushes. Pure geometry, no simulator."""
+import numpy as np
+import pytest
+
+from policies.skills.articulate import (PUSH_STANDOFF, door_thickness, front_normal, handle_hold,
+                                        push_holds)
+from tasks.layout import generate_layout
+from tasks.receptacles import layout_receptacles
+
+
+def _doors(seed: int):
+    recs = {r.joint: r for r in layout_receptacles(generate_layout(seed)) if r.joint_type == "revolute"}
+    return list(recs.values())
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_handle_hold_is_the_handle(seed):
+    for rec in _doors(seed):
+        h = handle_hold(rec)
+        for q in (0.0, 0.7, 1.5):
+            assert np.allclose(h.point(q), rec.handle_world(q))
+            assert np.allclose(h.pose(q)[:3, 0], -front_normal(rec, q))  # the gripper approaches the face
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_push_points_sit_off_the_right_face(seed):
+    doors = _doors(seed)
+    assert any(r.kind == "fridge" for r in doors) and any(r.kind == "cabinet" for r in doors)
+    for rec in doors:
+        hinge = rec._to_world(rec.hinge_local)
+        width = abs(rec.handle_local[1] - rec.hinge_local[1]) + 0.06
+        for side in (1.0, -1.0):
+            holds = push_holds(rec, side)
+            assert holds and not any(h.grip for h in holds)
+            for h in holds:
+                for q in (0.0, 0.6, 1.4):
+                    n = front_normal(rec, q)
+                    assert np.allclose(h.normal(q), side * n)
+                    off = float((h.point(q) - hinge)[:2] @ n[:2])  # the outer face passes through the hinge axis
+                    want = PUSH_STANDOFF if side > 0 else -(door_thickness(rec) + PUSH_STANDOFF)
+                    assert off == pytest.approx(want, abs=1e-9)
+                    along = np.linalg.norm((h.point(q) - hinge)[:2] - off * n[:2])
+                    assert 0.12 < along < width  # on the door, between hinge and free edge
+                    assert np.allclose(h.pose(q, back=0.1)[:3, 3], h.point(q) + 0.1 * h.normal(q))
+
+
+class _Base:
+    """A stand-in for Robot with only what `_drive_to` uses: a base that moves as commanded unless blocked."""
+
+    dt = 0.05
+
+    def __init__(self, wall_x: float = np.inf):
+        self.pose = np.zeros(3)
+        self.wall_x = wall_x
+        self.steps = 0
+
+    def base_pose(self):
+        return tuple(self.pose)
+
+    def step(self, base=(0.0, 0.0), n=1):
+        for _ in range(n):
+            v, w = base
+            self.pose[2] += w * self.dt
+            self.pose[0] = min(self.pose[0] + v * np.cos(self.pose[2]) * self.dt, self.wall_x)
+            self.pose[1] += v * np.sin(self.pose[2]) * self.dt
+            self.steps += 1
+
+
+def test_drive_stops_when_blocked():
+    from policies.skills.navigate import STALL_STEPS, _drive_to
+
+    free = _Base()
+    assert _drive_to(free, np.array([1.0, 0.0]), final=True) and free.steps < 200
+    blocked = _Base(wall_x=0.5)
+    assert not _drive_to(blocked, np.array([1.0, 0.0]), final=True)
+    assert blocked.pose[0] == pytest.approx(0.5) and blocked.steps < 0.5 / (0.6 * 0.05) + STALL_STEPS + 5
