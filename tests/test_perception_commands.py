@@ -18,6 +18,8 @@ IDS = ["fridge_shelf_0", "fridge_shelf_1", "cabinet_0", "drawer_0", "drawer_1", 
     (["perceive", "--query", "apple", "--place", "apple"], "KEY=VALUE"),
     (["bench", "localize", "--relevancy", "nope"], "unknown relevancy backend"),
     (["bench", "localize", "--relevancy", "clip", "--noise", "default"], "groundtruth backend only"),
+    (["train", "relevancy", "--data", "nowhere.h5", "--out", "w.pt"], "views dataset not found"),
+    (["train", "relevancy", "--data", "nowhere.h5", "--out", "w.pt", "--steps", "0"], "at least 1"),
 ])
 def test_bad_input_is_one_line(capsys, argv, words):
     assert main(argv) == 2

@@ -83,10 +83,13 @@ def test_training_loop_learns_synthetic_objects(tmp_path):
     from policies.relevancy_bench import PixelAP  # pure numpy
     from perception.relevancy.train import TrainConfig, train
 
-    rgb, lab = _synthetic_views(tmp_path / "views.h5")
-    cfg = TrainConfig(steps=80, batch=8, crop=(48, 64), lr=5e-3, warmup=5, distractors=2, model=TINY, seed=0)
-    res = train(tmp_path / "views.h5", tmp_path / "w.pt", cfg, plot=tmp_path / "loss.png", progress=False)
-    assert (tmp_path / "loss.png").exists() and res["steps_done"] == 80
+    _synthetic_views(tmp_path / "a.h5", n=24, seed=0)  # two files, concatenated
+    _synthetic_views(tmp_path / "b.h5", n=24, seed=2)
+    cfg = TrainConfig(steps=80, batch=8, crop=(48, 64), lr=5e-3, warmup=5, distractors=2, model=TINY, seed=0,
+                      ce_weight=0.5)
+    res = train([tmp_path / "a.h5", tmp_path / "b.h5"], tmp_path / "w.pt", cfg, plot=tmp_path / "loss.png",
+                progress=False)
+    assert (tmp_path / "loss.png").exists() and res["steps_done"] == 80 and res["views"] == 48
     b = LearnedRelevancy(weights=tmp_path / "w.pt", input_size=(80, 64))
     test_rgb, test_lab = _synthetic_views(tmp_path / "test.h5", n=8, seed=1)
     for k, name in ((1, "apple"), (2, "mug")):
@@ -94,6 +97,20 @@ def test_training_loop_learns_synthetic_objects(tmp_path):
         for im, lb in zip(test_rgb, test_lab):
             acc.add(b.relevancy(im, [name])[0], lb == k)
         assert acc.ap() > 0.8, (name, acc.ap())
+
+
+def test_views_files_must_agree(tmp_path):
+    import h5py
+
+    from perception.relevancy.train import load_views
+
+    _synthetic_views(tmp_path / "a.h5", n=4)
+    _synthetic_views(tmp_path / "b.h5", n=4)
+    with h5py.File(tmp_path / "b.h5", "a") as f:
+        f.attrs["class_names"] = json.dumps(["other", "apple", "bowl"])
+    assert load_views([tmp_path / "a.h5"])[0].shape[0] == 4
+    with pytest.raises(ValueError, match="class names or image size differ"):
+        load_views([tmp_path / "a.h5", tmp_path / "b.h5"])
 
 
 def test_pixel_ap_accumulator():

@@ -11,8 +11,8 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 import torch
@@ -20,46 +20,34 @@ import torch.nn.functional as F
 
 from perception.relevancy import phrases as P
 from perception.relevancy.learned import RelevancyNet, TextEncoder, normalise_images, save_weights
+from perception.relevancy.train_config import TrainConfig
 
 
-@dataclass
-class TrainConfig:
-    steps: int = 3000
-    batch: int = 8
-    crop: tuple[int, int] = (192, 256)  # (h, w) of the training crops
-    lr: float = 2e-3
-    weight_decay: float = 1e-4
-    warmup: int = 100
-    distractors: int = 4
-    text_noise: float = 0.02
-    dice_weight: float = 0.5
-    pos_weight: float = 3.0
-    # positives of class c weigh pos_weight * clip((balance_ref / freq_c) ** class_balance, 1, balance_max),
-    # freq_c its share of the dataset's pixels: small objects (keys, fork: 1e-4) count up to 15x more
-    class_balance: float = 0.5
-    balance_ref: float = 0.02
-    balance_max: float = 15.0
-    scale: tuple[float, float] = (0.8, 1.5)  # random zoom of each batch
-    object_crop: float = 0.5  # chance that a view's crop is centred on one of its objects' pixels
-    init: str | None = None  # weights file to start from (fine-tuning); None: random init from the seed
-    seed: int = 0
-    threads: int = 1
-    max_minutes: float | None = None  # stop early (and say so) past this wall time
-    checkpoint_every: int = 500
-    model: dict = field(default_factory=dict)
+def load_views(paths: str | Path | Sequence[str | Path]) -> tuple[np.ndarray, np.ndarray, list[str], np.ndarray]:
+    """rgb (N,H,W,3) uint8, label (N,H,W) uint8, class names, layout seeds from views HDF5 file(s).
 
-
-def load_views(path: str | Path) -> tuple[np.ndarray, np.ndarray, list[str], np.ndarray]:
-    """rgb (N,H,W,3) uint8, label (N,H,W) uint8, class names, layout seeds from a views HDF5 file."""
+    Several files are concatenated; they must share the class names and the image size."""
     import h5py
 
-    path = Path(path)
-    if path.is_dir():
-        path = path / "views.h5"
-    if not path.exists():
-        raise FileNotFoundError(f"views dataset not found: {path} (make one with `hideseek dataset views`)")
-    with h5py.File(path, "r") as f:
-        return f["rgb"][:], f["label"][:], json.loads(f.attrs["class_names"]), f["layout_seed"][:]
+    parts = []
+    for path in [paths] if isinstance(paths, (str, Path)) else list(paths):
+        path = Path(path)
+        if path.is_dir():
+            path = path / "views.h5"
+        if not path.exists():
+            raise FileNotFoundError(f"views dataset not found: {path} (make one with `hideseek dataset views`)")
+        with h5py.File(path, "r") as f:
+            parts.append((f["rgb"][:], f["label"][:], json.loads(f.attrs["class_names"]), f["layout_seed"][:], path))
+    if not parts:
+        raise ValueError("no views dataset given")
+    names = parts[0][2]
+    for rgb, _, n, _, path in parts[1:]:
+        if n != names or rgb.shape[1:] != parts[0][0].shape[1:]:
+            raise ValueError(f"{path}: class names or image size differ from {parts[0][4]}")
+    if len(parts) == 1:
+        return parts[0][0], parts[0][1], names, parts[0][3]
+    return (np.concatenate([q[0] for q in parts]), np.concatenate([q[1] for q in parts]), names,
+            np.concatenate([q[3] for q in parts]))
 
 
 def _augment(rgb: torch.Tensor, onehot: torch.Tensor, crop: tuple[int, int], g: torch.Generator,
@@ -167,6 +155,12 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
         present = target.sum((2, 3)) > 1.0
         dice = (1 - (2 * inter + 1) / (denom + 1))[present].mean() if present.any() else logits.new_zeros(())
         loss = bce + cfg.dice_weight * dice
+        if cfg.ce_weight > 0:
+            labelled = target.sum(1) > 0.5  # pixels of some class (not "other", not a crop's border blur)
+            if labelled.any():
+                logp = F.log_softmax(logits, dim=1)
+                ce = -(target * logp).sum(1)[labelled].mean()
+                loss = loss + cfg.ce_weight * ce
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -219,28 +213,15 @@ def plot_losses(losses: list[float], path: str | Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """`python -m perception.relevancy.train`: `hideseek train relevancy` plus fine-tuning options."""
+    """`python -m perception.relevancy.train`: the same as `hideseek train relevancy`."""
     import argparse
 
+    from perception.relevancy.train_config import add_arguments, config_from_args
+
     p = argparse.ArgumentParser(description=main.__doc__)
-    p.add_argument("--data", required=True)
-    p.add_argument("--out", required=True)
-    p.add_argument("--init", default=None, help="weights file to fine-tune from (e.g. the shipped one)")
-    p.add_argument("--steps", type=int, default=3000)
-    p.add_argument("--batch", type=int, default=8)
-    p.add_argument("--lr", type=float, default=2e-3)
-    p.add_argument("--warmup", type=int, default=100)
-    p.add_argument("--class-balance", type=float, default=TrainConfig.class_balance)
-    p.add_argument("--object-crop", type=float, default=TrainConfig.object_crop)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--threads", type=int, default=1)
-    p.add_argument("--max-minutes", type=float, default=None)
-    p.add_argument("--plot", default=None)
+    add_arguments(p)
     a = p.parse_args(argv)
-    cfg = TrainConfig(steps=a.steps, batch=a.batch, lr=a.lr, warmup=a.warmup, class_balance=a.class_balance,
-                      object_crop=a.object_crop, seed=a.seed, threads=a.threads, max_minutes=a.max_minutes,
-                      init=a.init)
-    print(json.dumps(train(a.data, a.out, cfg, plot=a.plot or str(Path(a.out).with_suffix(".loss.png"))), indent=2))
+    print(json.dumps(train(a.data, a.out, config_from_args(a), plot=a.plot or str(Path(a.out).with_suffix(".loss.png"))), indent=2))
     return 0
 
 

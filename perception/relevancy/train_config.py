@@ -1,0 +1,69 @@
+"""The learned relevancy model's training options: a dataclass and its command-line form.
+
+Kept apart from train.py so that building the `hideseek` parser does not import torch."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class TrainConfig:
+    steps: int = 3000
+    batch: int = 8
+    crop: tuple[int, int] = (192, 256)  # (h, w) of the training crops
+    lr: float = 2e-3
+    weight_decay: float = 1e-4
+    warmup: int = 100
+    distractors: int = 4
+    text_noise: float = 0.02
+    dice_weight: float = 0.5
+    # LSeg's term: per-pixel softmax cross entropy over every phrase of the step (classes and
+    # distractors), so that a pixel's embedding must be nearer its own class than any other's
+    ce_weight: float = 0.0
+    pos_weight: float = 3.0
+    # positives of class c weigh pos_weight * clip((balance_ref / freq_c) ** class_balance, 1, balance_max),
+    # freq_c its share of the dataset's pixels: small objects (keys, fork: 1e-4) count up to 15x more
+    class_balance: float = 0.5
+    balance_ref: float = 0.02
+    balance_max: float = 15.0
+    scale: tuple[float, float] = (0.8, 1.5)  # random zoom of each batch
+    object_crop: float = 0.5  # chance that a view's crop is centred on one of its objects' pixels
+    init: str | None = None  # weights file to start from (fine-tuning); None: random init from the seed
+    seed: int = 0
+    threads: int = 1
+    max_minutes: float | None = None  # stop early (and say so) past this wall time
+    checkpoint_every: int = 500
+    model: dict = field(default_factory=dict)
+
+
+
+def add_arguments(p) -> None:
+    """The training options, shared by `hideseek train relevancy` and `python -m perception.relevancy.train`."""
+    d = TrainConfig()
+    p.add_argument("--data", required=True, nargs="+", help="views folder(s) (views.h5) or .h5 file(s), concatenated")
+    p.add_argument("--out", required=True, help="weights file to write (the shipped one: perception/relevancy/weights/learned.pt)")
+    p.add_argument("--init", default=None, help="weights file to fine-tune from (e.g. the shipped one); default: random init")
+    p.add_argument("--steps", type=int, default=d.steps)
+    p.add_argument("--batch", type=int, default=d.batch)
+    p.add_argument("--lr", type=float, default=d.lr)
+    p.add_argument("--warmup", type=int, default=d.warmup)
+    p.add_argument("--class-balance", type=float, default=d.class_balance,
+                   help="exponent of the rare-class positive weighting (0: off)")
+    p.add_argument("--object-crop", type=float, default=d.object_crop,
+                   help="chance that a crop is centred on an object")
+    p.add_argument("--ce-weight", type=float, default=d.ce_weight,
+                   help="weight of the per-pixel softmax cross entropy over phrases (LSeg's loss; 0: off)")
+    p.add_argument("--seed", type=int, default=d.seed)
+    p.add_argument("--threads", type=int, default=d.threads, help="torch threads (results depend on it slightly)")
+    p.add_argument("--max-minutes", type=float, default=None,
+                   help="stop early past this wall time (breaks exact reproducibility)")
+    p.add_argument("--plot", default=None, help="loss curve PNG (default: next to --out as <name>.loss.png)")
+
+
+def config_from_args(a) -> TrainConfig:
+    """The TrainConfig of parsed `add_arguments` options (ValueError on nonsense)."""
+    if a.steps < 1 or a.batch < 1:
+        raise ValueError("--steps and --batch must be at least 1")
+    return TrainConfig(steps=a.steps, batch=a.batch, lr=a.lr, warmup=a.warmup, class_balance=a.class_balance,
+                      object_crop=a.object_crop, ce_weight=a.ce_weight, seed=a.seed, threads=a.threads,
+                      max_minutes=a.max_minutes, init=a.init)
