@@ -25,6 +25,12 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError("--scenes and --views must be at least 1")
     path = generate(args.out, args.scenes, args.views, first_seed=args.first_seed, width=args.width,
                     height=args.height, seed=args.seed)
-    print(f"wrote {args.scenes * args.views} views of layout seeds {args.first_seed}.."
-          f"{args.first_seed + args.scenes - 1} to {path}")
+    import json
+
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        n, skipped = len(f["rgb"]), json.loads(f.attrs["skipped_layout_seeds"])
+    print(f"wrote {n} views of layout seeds {args.first_seed}..{args.first_seed + args.scenes - 1} to {path}"
+          + (f" (skipped layouts {skipped}: no random habit could be placed)" if skipped else ""))
     return 0

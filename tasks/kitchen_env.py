@@ -249,10 +249,10 @@ class KitchenSearchEnv(BaseEnv):
         """Current position of every receptacle joint, by joint name (metres or radians)."""
         return {n: float(j.qpos.reshape(-1)[0]) for n, j in self.joints.items()}
 
-    def current_floorplan(self, exclude_joint: str | None = None) -> FloorPlan:
-        """The floor plan with open doors and pulled-out drawers (but `exclude_joint`'s) as obstacles."""
+    def current_floorplan(self) -> FloorPlan:
+        """The floor plan with open doors and pulled-out drawers as obstacles."""
         q = self.joint_positions()
-        segments, seen = [], {exclude_joint}
+        segments, seen = [], set()
         for r in self.receptacles:
             if not r.articulated or r.joint in seen or q[r.joint] < 0.02:
                 continue

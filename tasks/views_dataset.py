@@ -13,8 +13,9 @@ HDF5 schema (one file, N views, H x W pixels; `schema` attribute = SCHEMA):
     world_from_camera (N, 4, 4) float32 OpenCV camera to world
     layout_seed       (N,) int32        the kitchen each view comes from
     open_joints       (N,) JSON string  joint positions of the scene at that view
-attrs: class_names (JSON list: "other", the 13 objects, then furniture kinds), schema, layout_seeds,
-       width, height, object_names.
+attrs: class_names (JSON list: "other", the 13 objects, then furniture kinds), schema, layout_seeds
+       (those written), skipped_layout_seeds (no random habit could be placed), width, height,
+       object_names.
 """
 from __future__ import annotations
 
@@ -140,17 +141,21 @@ def scene_views(env, layout_seed: int, views: int, rng: np.random.Generator, nam
     """Rebuild the kitchen for `layout_seed` with a random habit and yield `views` views of it."""
     from perception.camera import world_from_camera_from_extrinsic_cv
     from tasks.habits import PlacementError
+    from tasks.layout import generate_layout
     from tasks.make import head_arrays
+    from tasks.receptacles import layout_receptacles
 
     u = env.unwrapped
+    receptacles = layout_receptacles(generate_layout(layout_seed))  # the layout's, before it is built
     for attempt in range(5):
-        if u.layout_seed != layout_seed:
-            env.reset(seed=layout_seed, options={"layout_seed": layout_seed})
-        try:
-            env.reset(seed=int(rng.integers(1 << 30)), options={"habit": random_habit(u.receptacles, rng)})
+        try:  # layout and random habit in one reset: the default habit may not fit a cramped layout
+            episode = int(rng.integers(1 << 30))
+            env.reset(seed=episode, options={"layout_seed": layout_seed, "habit": random_habit(receptacles, rng)})
             break
         except PlacementError:
             continue
+    else:
+        raise PlacementError(f"layout {layout_seed}: no random habit could be placed in 5 tries")
     joints = {}
     for r in u.receptacles:
         if r.joint and r.joint not in joints:
@@ -194,6 +199,7 @@ def generate(out: str | Path, scenes: int, views_per_scene: int = 20, first_seed
     import h5py
     from tqdm import tqdm
 
+    from tasks.habits import PlacementError
     from tasks.make import make_env
     from tasks.objects import OBJECT_NAMES
 
@@ -208,24 +214,37 @@ def generate(out: str | Path, scenes: int, views_per_scene: int = 20, first_seed
     n = scenes * views_per_scene
     with h5py.File(path, "w") as f:
         kw = dict(compression="lzf")
-        d_rgb = f.create_dataset("rgb", (n, height, width, 3), np.uint8, chunks=(1, height, width, 3), **kw)
-        d_dep = f.create_dataset("depth_mm", (n, height, width), np.int16, chunks=(1, height, width), **kw)
-        d_lab = f.create_dataset("label", (n, height, width), np.uint8, chunks=(1, height, width), **kw)
-        d_K = f.create_dataset("K", (n, 3, 3), np.float32)
-        d_T = f.create_dataset("world_from_camera", (n, 4, 4), np.float32)
-        d_s = f.create_dataset("layout_seed", (n,), np.int32)
-        d_j = f.create_dataset("open_joints", (n,), h5py.string_dtype())
-        f.attrs.update(schema=SCHEMA, class_names=json.dumps(names), layout_seeds=json.dumps(seeds),
-                       width=width, height=height, object_names=json.dumps(list(OBJECT_NAMES)))
+
+        def dataset(name, shape, dtype, **more):
+            return f.create_dataset(name, (n, *shape), dtype, maxshape=(None, *shape), **more)
+
+        d_rgb = dataset("rgb", (height, width, 3), np.uint8, chunks=(1, height, width, 3), **kw)
+        d_dep = dataset("depth_mm", (height, width), np.int16, chunks=(1, height, width), **kw)
+        d_lab = dataset("label", (height, width), np.uint8, chunks=(1, height, width), **kw)
+        d_K = dataset("K", (3, 3), np.float32)
+        d_T = dataset("world_from_camera", (4, 4), np.float32)
+        d_s = dataset("layout_seed", (), np.int32)
+        d_j = dataset("open_joints", (), h5py.string_dtype())
         i = 0
+        skipped = []
         bar = tqdm(total=n, desc="views", unit="view", disable=not progress)
         for s in seeds:
-            for v in scene_views(env, s, views_per_scene, rng, names):
-                d_rgb[i], d_dep[i], d_lab[i] = v.rgb, v.depth_mm, v.label
-                d_K[i], d_T[i], d_s[i] = v.K, v.world_from_camera, v.layout_seed
-                d_j[i] = json.dumps(v.joints)
-                i += 1
-                bar.update(1)
+            try:
+                for v in scene_views(env, s, views_per_scene, rng, names):
+                    d_rgb[i], d_dep[i], d_lab[i] = v.rgb, v.depth_mm, v.label
+                    d_K[i], d_T[i], d_s[i] = v.K, v.world_from_camera, v.layout_seed
+                    d_j[i] = json.dumps(v.joints)
+                    i += 1
+                    bar.update(1)
+            except PlacementError as e:  # one cramped kitchen must not end a long run
+                skipped.append(s)
+                bar.write(f"skipped: {e}")
         bar.close()
+        for d in (d_rgb, d_dep, d_lab, d_K, d_T, d_s, d_j):
+            d.resize(i, axis=0)
+        kept = [s for s in seeds if s not in skipped]
+        f.attrs.update(schema=SCHEMA, class_names=json.dumps(names), layout_seeds=json.dumps(kept),
+                       skipped_layout_seeds=json.dumps(skipped), width=width, height=height,
+                       object_names=json.dumps(list(OBJECT_NAMES)))
     env.close()
     return path

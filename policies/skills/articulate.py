@@ -17,15 +17,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from policies.skills.kinematics import grasp_rotation, pose_matrix
-from policies.skills.navigate import POS_TOL, YAW_TOL, navigate_to
+from policies.skills.navigate import POS_TOL, YAW_TOL, back_off, navigate_to
 from policies.skills.robot import ARM, Robot, SkillResult
 
 PREGRASP = 0.12  # m back from the handle along its normal
 BASE_CLEARANCE = 0.46  # m from the base centre to a moving door (with its handle) or drawer front
 MAX_JOINT_JUMP = 0.6  # rad between consecutive IK solutions along a path
+PRE_LIMIT_MARGIN = 0.2  # rad a pre-grasp solution's arm joints keep from their limits
+ARRIVED = (0.1, np.radians(20))  # m, rad: farther than this from the pre-grasp, the arm was stopped
 OPEN_FRACTION = 0.8  # "open": at least this fraction of the joint range
 TUCK = np.array([1.32, 1.40, -0.2, 1.72, 0.0, 1.66, 0.0])  # Fetch's tucked arm
 TUCK_TORSO = 0.3
+DOOR_OPEN_MARGIN = 0.15  # rad past "open enough" that a door is swung to, not to its stop: from
+# a door wide open against its stop, neither a grasp nor a push of the outer face reaches to close it
 PUSH_OPEN_FROM = 0.35  # rad: a door this far ajar can be pushed wider from inside
 PUSH_LEAD = 0.08  # rad: how far ahead of the door's measured angle a push aims
 
@@ -169,22 +173,31 @@ def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = N
 
     The first base pose that reaches the whole path wins; otherwise the one that reaches the
     longest part of it (at least a quarter), so that the skill can re-grasp from another pose for
-    the rest.
+    the rest. Base poses whose approach survives the navigation error are searched first; only
+    where there is none, those whose grasp alone does (a wide-open door leaves few poses).
     """
+    for strict in (True, False):
+        found = _search_bases(robot, rec, q0, q1, exclude or [], step, max_candidates, hold or handle_hold(rec), strict)
+        if found is not None:
+            return found
+    return None
+
+
+def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: float | None,
+                  max_candidates: int, hold: Hold, strict: bool) -> ReachPlan | None:
     u = robot.u
     ik = robot.ik
-    hold = hold or handle_hold(rec)
     step = step or (0.03 if rec.joint_type == "prismatic" else 0.08)
     qs = np.linspace(q0, q1, max(2, int(np.ceil(abs(q1 - q0) / step)) + 1))
-    exclude = exclude or []
     here = ik.qpos()
     rng = np.random.default_rng(0)
     root = ik.articulation.get_root_pose()
     best: ReachPlan | None = None
     full: list[ReachPlan] = []
     tried = 0
-    # other open parts are obstacles; this receptacle's own swing is checked by _base_clear
-    plan = u.current_floorplan(exclude_joint=rec.joint)
+    # open parts are obstacles, this one where it is now too (as navigate_to will see it); the
+    # rest of its swing is checked by _base_clear
+    plan = u.current_floorplan()
     for base in candidate_bases(hold, q0, q1):
         if tried >= max_candidates:
             break
@@ -197,8 +210,10 @@ def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = N
         tried += 1
         # IK as if the base stood there: the planar base joints are set in the model only
         seed = _with_base(here, base, root)
-        pre, ok, _ = ik.solve(hold.pose(q0, PREGRASP), seed, restarts=12, rng=rng, nearest=True)
-        if not ok or not _robust(ik, hold, q0, base, root, pre):
+        pre, ok, _ = ik.solve(hold.pose(q0, PREGRASP), seed, restarts=12, rng=rng)
+        # an arm folded against a joint stop (Fetch's elbow near 2.25 rad) rolls its wrist into
+        # its own upper arm on the way there: such a pre-grasp is not reached in practice
+        if not ok or _arm_margin(ik, pre) < PRE_LIMIT_MARGIN or not _robust(ik, hold, q0, base, root, pre, strict):
             continue
         chain, prev = [], pre
         for q in qs:
@@ -225,17 +240,23 @@ def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = N
     return None
 
 
-def _robust(ik, hold: Hold, q0: float, base, root, pre: np.ndarray) -> bool:
-    """Whether the approach (pre-grasp, then the straight line onto the handle) still solves if
-    the base stops a little off where it was planned (navigate_to stops within POS_TOL, YAW_TOL)."""
+def _robust(ik, hold: Hold, q0: float, base, root, pre: np.ndarray, strict: bool = True) -> bool:
+    """Whether the approach still works if the base stops a little off where it was planned
+    (navigate_to stops within POS_TOL, YAW_TOL). strict: the pre-grasp and the whole straight
+    approach solve from four such base poses; otherwise the grasp alone from two."""
     c, s = np.cos(base[2]), np.sin(base[2])
     d, a = POS_TOL, YAW_TOL
     if not _approachable(ik, hold, q0, pre):
         return False
-    for dx, dy, dyaw in ((d, d, a), (-d, -d, -a), (d, -d, -a), (-d, d, a)):
+    offsets = ((d, d, a), (-d, -d, -a), (d, -d, -a), (-d, d, a))
+    for dx, dy, dyaw in offsets if strict else offsets[:2]:
         shifted = (base[0] + c * dx - s * dy, base[1] + s * dx + c * dy, base[2] + dyaw)
-        start, ok, _ = ik.solve(hold.pose(q0, PREGRASP), _with_base(pre, shifted, root))
-        if not ok or not _approachable(ik, hold, q0, start):
+        if strict:
+            start, ok, _ = ik.solve(hold.pose(q0, PREGRASP), _with_base(pre, shifted, root))
+            ok = ok and _approachable(ik, hold, q0, start)
+        else:
+            _, ok, _ = ik.solve(hold.pose(q0), _with_base(pre, shifted, root))
+        if not ok:
             return False
     return True
 
@@ -261,6 +282,12 @@ def _limit_margin(ik, chain: list[np.ndarray]) -> float:
     return float(min(np.minimum(q - lo, hi - q)[m].min() for q in chain))
 
 
+def _arm_margin(ik, qpos: np.ndarray) -> float:
+    """Smallest distance (rad) of the arm joints (not the torso) to their limits."""
+    idx = [ik.index[n] for n in ARM if np.isfinite(ik.lower[ik.index[n]])]
+    return float(min(min(qpos[i] - ik.lower[i], ik.upper[i] - qpos[i]) for i in idx))
+
+
 def _with_base(qpos: np.ndarray, base, root) -> np.ndarray:
     """qpos with the planar base joints set so that the base stands at world (x, y, yaw)."""
     q = np.array(qpos, float)
@@ -282,7 +309,7 @@ def _move_arm(robot: Robot, goal_qpos: np.ndarray, speed: float = 1.0) -> None:
         v = start + (goal - start) * k / n
         robot.arm_target, robot.torso_target = v[:7], float(v[7])
         robot.step()
-    robot.settle(tol=0.02, max_steps=20)
+    robot.settle(tol=0.02, max_steps=30)
 
 
 def _ik_step(robot: Robot, target: np.ndarray, prev: np.ndarray, max_jump: float = 0.35):
@@ -366,34 +393,49 @@ def _release_and_tuck(robot: Robot, hold: Hold) -> None:
     back = here.copy()
     back[:3, 3] = here[:3, 3] + 0.12 * hold.normal(q)
     _cartesian(robot, here, back, 6)
-    _back_away(robot)
+    back_off(robot)  # so that tucking the arm does not sweep it through the part (a door is knocked back)
     tuck(robot)
 
 
-def _back_away(robot: Robot, distance: float = 0.25, speed: float = 0.2) -> None:
-    """Reverse the base straight back, where the floor behind is free, so that tucking the arm
-    does not sweep it through the part it just let go of (a swung door is knocked back otherwise)."""
-    x, y, yaw = robot.base_pose()
-    heading = np.array([np.cos(yaw), np.sin(yaw)])
-    plan = robot.u.current_floorplan()
-    if not all(plan.is_free(np.array([x, y]) - d * heading) for d in np.linspace(0.05, distance, 4)):
-        return
-    for _ in range(int(round(distance / (speed * robot.dt)))):
-        robot.step(base=(-speed, 0.0))
-    robot.step()
+def _to_pregrasp(robot: Robot, hold: Hold, q0: float, plan: ReachPlan) -> str:
+    """Move the arm to the pre-grasp pose, solved again from where the base really stopped and
+    where the part really is. The joint-space move is not collision-checked (no planner here that
+    works on this robot, see DESIGN.md): when the arm does not arrive (it hit something on the way),
+    it tucks and tries the IK branch nearest the tucked arm, whose move sweeps the least."""
+    target = hold.pose(q0, PREGRASP)
+    blocked = ""
+    for nearest in (False, True):
+        seed = _rebase(robot, plan.pregrasp) if not nearest else robot.qpos()
+        pre, ok, _ = robot.ik.solve(target, seed, restarts=12 if nearest else 0,
+                                    rng=np.random.default_rng(robot.steps), nearest=nearest)
+        if not ok:
+            continue
+        _move_arm(robot, pre)
+        off = _pose_error(robot.ik.forward(robot.qpos()), target)
+        if off[0] < ARRIVED[0] and off[1] < ARRIVED[1]:
+            return ""  # a few centimetres of lag are fine: the approach starts from where the hand is
+        touching = sorted(robot.contacts())
+        blocked = (f"arm did not reach the pre-grasp (off by {off[0]:.3f} m, {np.degrees(off[1]):.0f} deg"
+                   + (f"; touching {touching}" if touching else "") + ")")
+        tuck(robot)
+    return blocked or "pre-grasp unreachable from the reached base pose"
+
+
+def _pose_error(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """Position (m) and rotation (rad) between two 4x4 poses."""
+    c = (np.trace(a[:3, :3].T @ b[:3, :3]) - 1) / 2
+    return float(np.linalg.norm(a[:3, 3] - b[:3, 3])), float(np.arccos(np.clip(c, -1.0, 1.0)))
 
 
 def _act(robot: Robot, hold: Hold, plan: ReachPlan, q_goal: float, tol: float) -> str:
     """From the reached base pose: pre-grasp, approach, grasp (or touch), follow the path, let go
     and tuck. Returns "" on success, else why it failed."""
     rec = hold.rec
-    # re-solve from where the base really stopped and where the part really is
     q0 = _joint_q(robot, rec)
-    pre, ok, _ = robot.ik.solve(hold.pose(q0, PREGRASP), _rebase(robot, plan.pregrasp))
-    if not ok:
-        return "pre-grasp unreachable from the reached base pose"
     robot.gripper_cmd = 1.0 if hold.grip else -1.0
-    _move_arm(robot, pre)
+    why = _to_pregrasp(robot, hold, q0, plan)
+    if why:
+        return why
     reached = True
     for _ in range(3):  # approach; if the part moved meanwhile, aim again at where it is
         q0 = _joint_q(robot, rec)
@@ -422,13 +464,16 @@ def _act(robot: Robot, hold: Hold, plan: ReachPlan, q_goal: float, tol: float) -
     return "" if ok else why
 
 
-def actuate(robot: Robot, rec, q_goal: float, skill: str, retries: int = 6, budget: int = 3600) -> SkillResult:
-    """Move receptacle `rec`'s joint to `q_goal` with the gripper (open or close)."""
-    lo, hi = rec.joint_range
-    tol = (hi - open_enough(rec)) if q_goal >= hi - 1e-6 else 0.02 * (hi - lo)
+def actuate(robot: Robot, rec, q_goal: float, skill: str, tol: float, retries: int = 6,
+            budget: int = 3600) -> SkillResult:
+    """Move receptacle `rec`'s joint towards `q_goal` with the gripper; done once it is within `tol`
+    of it, or beyond it (an opening door may swing on a little after it is let go)."""
+    lo, _ = rec.joint_range
+    opening = q_goal > lo + 1e-6
 
     def done() -> bool:
-        return abs(_joint_q(robot, rec) - q_goal) <= tol
+        q = _joint_q(robot, rec)
+        return q >= q_goal - tol if opening else q <= q_goal + tol
 
     def plan(q0: float, tried: list, push_first: bool) -> ReachPlan | None:
         """The handle first; a revolute door is pushed where no grasp reaches (its outer face to
@@ -449,10 +494,12 @@ def actuate(robot: Robot, rec, q_goal: float, skill: str, retries: int = 6, budg
     def body():
         tried: list = []
         reasons: list[str] = []
+        holds: list[str] = []  # what each attempt held: "handle" or "push ... face at r m"
         grasp_failures = 0
         for attempt in range(1, retries + 1):
             if done():
-                return True, "", {"attempts": attempt - 1 or 1, "joint": _joint_q(robot, rec), "failures": reasons}
+                return True, "", {"attempts": attempt - 1 or 1, "joint": _joint_q(robot, rec), "failures": reasons,
+                                  "holds": holds}
             q0 = _joint_q(robot, rec)
             p = plan(q0, tried, push_first=grasp_failures >= 2)
             if p is None:
@@ -460,6 +507,7 @@ def actuate(robot: Robot, rec, q_goal: float, skill: str, retries: int = 6, budg
                 break
             hold = p.hold
             tried.append(p.base)
+            holds.append(hold.name)
             nav = navigate_to(robot, p.base, rec.id, budget=900)
             if not nav.success:
                 reasons.append(f"navigation: {nav.reason}")
@@ -470,7 +518,7 @@ def actuate(robot: Robot, rec, q_goal: float, skill: str, retries: int = 6, budg
                 grasp_failures += int(hold.grip)
         ok = done()
         return ok, "" if ok else "; ".join(reasons) or "did not reach the goal", {
-            "attempts": len(tried) or 1, "joint": round(_joint_q(robot, rec), 4), "failures": reasons}
+            "attempts": len(tried) or 1, "joint": round(_joint_q(robot, rec), 4), "failures": reasons, "holds": holds}
 
     return robot.run(skill, rec.id, body, budget)
 
@@ -496,14 +544,18 @@ def _rebase(robot: Robot, qpos: np.ndarray) -> np.ndarray:
 
 
 def open_receptacle(robot: Robot, rec, **kw) -> SkillResult:
-    """Open a drawer or door fully (success: at least 80% of its range)."""
+    """Open a drawer fully, a door to DOOR_OPEN_MARGIN past `open_enough` (success: `open_enough`)."""
     if not rec.articulated:
         return SkillResult("open", rec.id, True, reason="", info={"note": "open surface, nothing to open"})
-    return actuate(robot, rec, rec.joint_range[1], "open", **kw)
+    lo, hi = rec.joint_range
+    enough = open_enough(rec)
+    goal = min(hi, enough + DOOR_OPEN_MARGIN) if rec.joint_type == "revolute" else hi
+    return actuate(robot, rec, goal, "open", tol=goal - enough, **kw)
 
 
 def close_receptacle(robot: Robot, rec, **kw) -> SkillResult:
     """Close a drawer or door (success: within 2% of its range from closed)."""
     if not rec.articulated:
         return SkillResult("close", rec.id, True, reason="", info={"note": "open surface, nothing to close"})
-    return actuate(robot, rec, rec.joint_range[0], "close", **kw)
+    lo, hi = rec.joint_range
+    return actuate(robot, rec, lo, "close", tol=0.02 * (hi - lo), **kw)

@@ -116,6 +116,19 @@ def _drive_to(robot: Robot, xy: np.ndarray, final: bool) -> bool:
         robot.step(base=(v, float(np.clip(3.0 * err, -MAX_TURN, MAX_TURN))))
 
 
+def back_off(robot: Robot, distance: float = 0.25, speed: float = 0.2) -> bool:
+    """Reverse the base straight back, if the floor behind is free; whether it did."""
+    x, y, yaw = robot.base_pose()
+    heading = np.array([np.cos(yaw), np.sin(yaw)])
+    plan = robot.u.current_floorplan()
+    if not all(plan.is_free(np.array([x, y]) - d * heading) for d in np.linspace(0.05, distance, 4)):
+        return False
+    for _ in range(int(round(distance / (speed * robot.dt)))):
+        robot.step(base=(-speed, 0.0))
+    robot.step()
+    return True
+
+
 def navigate_to(robot: Robot, goal: tuple[float, float, float], target: str = "", budget: int = 1200) -> SkillResult:
     """Drive the base to (x, y, yaw) around the furniture, then face yaw."""
 
@@ -131,6 +144,8 @@ def navigate_to(robot: Robot, goal: tuple[float, float, float], target: str = ""
             if not all(_drive_to(robot, p, final=i == len(path) - 1) for i, p in enumerate(path[1:], 1)):
                 x, y, _ = robot.base_pose()
                 touching = sorted(robot.contacts())
+                if attempt == 0 and back_off(robot):  # caught on something (a door): reverse, plan again
+                    continue
                 return False, (f"blocked at ({x:.2f}, {y:.2f})" + (f", touching {touching}" if touching else "")), {}
             _turn_to(robot, goal[2])
             x, y, yaw = robot.base_pose()
