@@ -99,6 +99,22 @@ def test_training_loop_learns_synthetic_objects(tmp_path):
         assert acc.ap() > 0.8, (name, acc.ap())
 
 
+def test_stop_at_replays_a_run_cut_short(tmp_path):
+    """--stop-at N stops where --max-minutes once did, on the same schedule: the same weights."""
+    from perception.relevancy.train import TrainConfig, train
+
+    _synthetic_views(tmp_path / "v.h5", n=16)
+    out = {}
+    for name, stop in (("cut", 6), ("replay", 6), ("longer", None)):
+        cfg = TrainConfig(steps=10, batch=4, crop=(48, 64), warmup=2, distractors=2, model=TINY, seed=0, stop_at=stop,
+                          checkpoint_every=0)
+        res = train(tmp_path / "v.h5", tmp_path / f"{name}.pt", cfg, progress=False)
+        out[name] = load_weights(tmp_path / f"{name}.pt")[0].state_dict()
+        assert res["steps_done"] == (stop or 10) and res["stopped_early_at"] == stop
+    same = all(torch.equal(out["cut"][k], out["replay"][k]) for k in out["cut"])
+    assert same and not all(torch.equal(out["cut"][k], out["longer"][k]) for k in out["cut"])
+
+
 def test_views_files_must_agree(tmp_path):
     import h5py
 

@@ -167,7 +167,7 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
         losses.append(loss.item())
         if cfg.checkpoint_every and step and step % cfg.checkpoint_every == 0:
             save_weights(Path(out).with_suffix(".ckpt.pt"), model, {}, {"step": step})
-        if cfg.max_minutes and (time.time() - t0) / 60 > cfg.max_minutes:
+        if (cfg.max_minutes and (time.time() - t0) / 60 > cfg.max_minutes) or (cfg.stop_at and step + 1 >= cfg.stop_at):
             stopped = step + 1
             break
         if step % 10 == 0:

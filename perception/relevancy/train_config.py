@@ -32,6 +32,7 @@ class TrainConfig:
     seed: int = 0
     threads: int = 1
     max_minutes: float | None = None  # stop early (and say so) past this wall time
+    stop_at: int | None = None  # stop after this many steps (the schedule still spans `steps`): replays a run cut by max_minutes
     checkpoint_every: int = 500
     model: dict = field(default_factory=dict)
 
@@ -57,6 +58,9 @@ def add_arguments(p) -> None:
     p.add_argument("--threads", type=int, default=d.threads, help="torch threads (results depend on it slightly)")
     p.add_argument("--max-minutes", type=float, default=None,
                    help="stop early past this wall time (breaks exact reproducibility)")
+    p.add_argument("--stop-at", type=int, default=None,
+                   help="stop after this many steps, the learning-rate schedule still spanning --steps "
+                        "(replays exactly a run that --max-minutes cut short: its steps_done)")
     p.add_argument("--plot", default=None, help="loss curve PNG (default: next to --out as <name>.loss.png)")
 
 
@@ -64,6 +68,8 @@ def config_from_args(a) -> TrainConfig:
     """The TrainConfig of parsed `add_arguments` options (ValueError on nonsense)."""
     if a.steps < 1 or a.batch < 1:
         raise ValueError("--steps and --batch must be at least 1")
+    if a.stop_at is not None and not 1 <= a.stop_at <= a.steps:
+        raise ValueError("--stop-at must be between 1 and --steps")
     return TrainConfig(steps=a.steps, batch=a.batch, lr=a.lr, warmup=a.warmup, class_balance=a.class_balance,
                       object_crop=a.object_crop, ce_weight=a.ce_weight, seed=a.seed, threads=a.threads,
-                      max_minutes=a.max_minutes, init=a.init)
+                      max_minutes=a.max_minutes, stop_at=a.stop_at, init=a.init)
