@@ -70,6 +70,14 @@ class FloorPlan:
             raise RuntimeError("the floor plan has no free cell")
         return self.to_world(cells[rng.integers(len(cells))])
 
+    def reachable_from(self, xy) -> np.ndarray:
+        """Bool grid of the free cells connected (8-neighbours) to `xy` (snapped to the nearest free cell)."""
+        from scipy import ndimage
+
+        start = xy if self.is_free(xy) else self.nearest_free(xy)
+        labels, _ = ndimage.label(self.free, structure=np.ones((3, 3), int))
+        return labels == labels[self.to_cell(start)]
+
     def nearest_free(self, xy) -> np.ndarray:
         cells = np.argwhere(self.free)
         world = self.origin + cells[:, ::-1] * self.resolution

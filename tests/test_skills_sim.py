@@ -65,9 +65,5 @@ def test_open_and_close_with_the_gripper(skills_env, rid):
     assert opened.success, opened.reason
     assert u.joint_positions()[rec.joint] >= open_enough(rec) - 1e-3
     closed = close_receptacle(robot, rec)
-    if rec.kind == "fridge" and not closed.success:
-        # Known weakness, measured by `hideseek bench open`: closing the heavy fridge door from
-        # wide open fails often (the fingers catch the handle on the approach). Not hidden: xfail.
-        pytest.xfail(f"fridge door close failed: {closed.reason}")
     assert closed.success, closed.reason
     assert u.joint_positions()[rec.joint] <= 0.02 * rec.joint_range[1] + 1e-3

@@ -138,3 +138,14 @@ def test_explicit_placement_and_bad_input(tmp_path):
         Habit.load(tmp_path / "missing.json")
     roundtrip = Habit.from_dict(DEFAULT_HABIT.to_dict())
     assert roundtrip.clusters == DEFAULT_HABIT.clusters
+
+
+def test_floorplan_reachable_region_stops_at_a_wall():
+    from tasks.floorplan import FloorPlan
+
+    free = np.ones((20, 30), bool)
+    free[:, 15] = False  # a wall across the room
+    plan = FloorPlan(np.zeros(2), 0.1, free)
+    reach = plan.reachable_from((0.5, 0.5))
+    assert reach[plan.to_cell((1.0, 1.0))] and not reach[plan.to_cell((2.5, 1.0))]
+    assert reach.sum() == 20 * 15

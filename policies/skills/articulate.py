@@ -23,10 +23,16 @@ from policies.skills.robot import ARM, Robot, SkillResult
 PREGRASP = 0.12  # m back from the handle along its normal
 BASE_CLEARANCE = 0.46  # m from the base centre to a moving door (with its handle) or drawer front
 MAX_JOINT_JUMP = 0.6  # rad between consecutive IK solutions along a path
-PRE_LIMIT_MARGIN = 0.2  # rad a pre-grasp solution's arm joints keep from their limits
 ARRIVED = (0.1, np.radians(20))  # m, rad: farther than this from the pre-grasp, the arm was stopped
 OPEN_FRACTION = 0.8  # "open": at least this fraction of the joint range
-TUCK = np.array([1.32, 1.40, -0.2, 1.72, 0.0, 1.66, 0.0])  # Fetch's tucked arm
+# Fetch's tucked arm, with shoulder lift and wrist 0.05 and 0.16 rad short of the keyframe's (1.40,
+# 1.66), which has a finger against the torso: a moving arm never gets there. TUCK_VIA is the
+# folded arm raised to shoulder height beside the torso: a straight joint-space move between the
+# tuck and a reach can drag the hand across the robot's own base and torso (measured in free
+# space: 2 of 4 such moves stuck on the robot itself, none of 7 by way of TUCK_VIA), but raising
+# the arm beside the torso can hit an open door there, so the via pose is the second try.
+TUCK = np.array([1.32, 1.35, -0.2, 1.72, 0.0, 1.50, 0.0])
+TUCK_VIA = np.array([1.32, 0.0, -0.2, 1.72, 0.0, 1.50, 0.0])
 TUCK_TORSO = 0.3
 DOOR_OPEN_MARGIN = 0.15  # rad past "open enough" that a door is swung to, not to its stop: from
 # a door wide open against its stop, neither a grasp nor a push of the outer face reaches to close it
@@ -198,12 +204,13 @@ def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: 
     # open parts are obstacles, this one where it is now too (as navigate_to will see it); the
     # rest of its swing is checked by _base_clear
     plan = u.current_floorplan()
+    reachable = plan.reachable_from(robot.base_pose()[:2])  # an open door can fence the robot in
     for base in candidate_bases(hold, q0, q1):
         if tried >= max_candidates:
             break
         if any(np.hypot(base[0] - e[0], base[1] - e[1]) < 0.05 and abs(base[2] - e[2]) < 0.1 for e in exclude):
             continue
-        if not plan.is_free(base[:2]) or not _base_clear(rec, np.array(base[:2]), q0):
+        if not plan.is_free(base[:2]) or not reachable[plan.to_cell(base[:2])] or not _base_clear(rec, np.array(base[:2]), q0):
             continue
         if np.linalg.norm(hold.point(q0)[:2] - base[:2]) > 1.05:
             continue
@@ -211,9 +218,7 @@ def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: 
         # IK as if the base stood there: the planar base joints are set in the model only
         seed = _with_base(here, base, root)
         pre, ok, _ = ik.solve(hold.pose(q0, PREGRASP), seed, restarts=12, rng=rng)
-        # an arm folded against a joint stop (Fetch's elbow near 2.25 rad) rolls its wrist into
-        # its own upper arm on the way there: such a pre-grasp is not reached in practice
-        if not ok or _arm_margin(ik, pre) < PRE_LIMIT_MARGIN or not _robust(ik, hold, q0, base, root, pre, strict):
+        if not ok or not _robust(ik, hold, q0, base, root, pre, strict):
             continue
         chain, prev = [], pre
         for q in qs:
@@ -282,12 +287,6 @@ def _limit_margin(ik, chain: list[np.ndarray]) -> float:
     return float(min(np.minimum(q - lo, hi - q)[m].min() for q in chain))
 
 
-def _arm_margin(ik, qpos: np.ndarray) -> float:
-    """Smallest distance (rad) of the arm joints (not the torso) to their limits."""
-    idx = [ik.index[n] for n in ARM if np.isfinite(ik.lower[ik.index[n]])]
-    return float(min(min(qpos[i] - ik.lower[i], ik.upper[i] - qpos[i]) for i in idx))
-
-
 def _with_base(qpos: np.ndarray, base, root) -> np.ndarray:
     """qpos with the planar base joints set so that the base stands at world (x, y, yaw)."""
     q = np.array(qpos, float)
@@ -340,12 +339,27 @@ def _cartesian(robot: Robot, start: np.ndarray, goal: np.ndarray, steps: int) ->
     return True
 
 
-def tuck(robot: Robot) -> None:
+def _arm_pose(robot: Robot, arm: np.ndarray, torso: float) -> np.ndarray:
     q = robot.qpos()
-    for name, v in zip(ARM, TUCK):
+    for name, v in zip(ARM, arm):
         q[robot.ik.index[name]] = v
-    q[robot.ik.index["torso_lift_joint"]] = TUCK_TORSO
-    _move_arm(robot, q)
+    q[robot.ik.index["torso_lift_joint"]] = torso
+    return q
+
+
+def tuck(robot: Robot) -> None:
+    """Fold the arm beside the torso: straight there, else by way of TUCK_VIA."""
+    goal = _arm_pose(robot, TUCK, TUCK_TORSO)
+    _move_arm(robot, goal)
+    if not _arrived(robot, goal):
+        _move_arm(robot, _arm_pose(robot, TUCK_VIA, TUCK_TORSO))
+        _move_arm(robot, goal)
+
+
+def _arrived(robot: Robot, qpos: np.ndarray, tol: float = 0.1) -> bool:
+    """Whether every arm joint is within `tol` rad of `qpos` (a stopped arm is far off)."""
+    q = robot.qpos()
+    return max(abs(q[robot.ik.index[n]] - qpos[robot.ik.index[n]]) for n in ARM) < tol
 
 
 def _joint_q(robot: Robot, rec) -> float:
@@ -400,16 +414,21 @@ def _release_and_tuck(robot: Robot, hold: Hold) -> None:
 def _to_pregrasp(robot: Robot, hold: Hold, q0: float, plan: ReachPlan) -> str:
     """Move the arm to the pre-grasp pose, solved again from where the base really stopped and
     where the part really is. The joint-space move is not collision-checked (no planner here that
-    works on this robot, see DESIGN.md): when the arm does not arrive (it hit something on the way),
-    it tucks and tries the IK branch nearest the tucked arm, whose move sweeps the least."""
+    works on this robot, see DESIGN.md): when the arm does not arrive (it hit something, or itself,
+    on the way), it tucks and tries again by way of TUCK_VIA, then with the IK branch nearest the
+    tucked arm."""
     target = hold.pose(q0, PREGRASP)
     blocked = ""
-    for nearest in (False, True):
+    # the plan's IK branch straight from the tuck, then by way of TUCK_VIA, then the branch nearest
+    # the tucked arm (its move sweeps the least) by way of TUCK_VIA
+    for nearest, via in ((False, False), (False, True), (True, True)):
         seed = _rebase(robot, plan.pregrasp) if not nearest else robot.qpos()
         pre, ok, _ = robot.ik.solve(target, seed, restarts=12 if nearest else 0,
                                     rng=np.random.default_rng(robot.steps), nearest=nearest)
         if not ok:
             continue
+        if via:
+            _move_arm(robot, _arm_pose(robot, TUCK_VIA, TUCK_TORSO))
         _move_arm(robot, pre)
         off = _pose_error(robot.ik.forward(robot.qpos()), target)
         if off[0] < ARRIVED[0] and off[1] < ARRIVED[1]:
