@@ -249,9 +249,10 @@ class KitchenSearchEnv(BaseEnv):
         """Current position of every receptacle joint, by joint name (metres or radians)."""
         return {n: float(j.qpos.reshape(-1)[0]) for n, j in self.joints.items()}
 
-    def current_floorplan(self) -> FloorPlan:
-        """The floor plan with open doors and pulled-out drawers as obstacles."""
-        q = self.joint_positions()
+    def current_floorplan(self, joints: dict[str, float] | None = None) -> FloorPlan:
+        """The floor plan with open doors and pulled-out drawers as obstacles (`joints`: positions to
+        use instead of the current ones, e.g. where a door will be)."""
+        q = {**self.joint_positions(), **(joints or {})}
         segments, seen = [], set()
         for r in self.receptacles:
             if not r.articulated or r.joint in seen or q[r.joint] < 0.02:

@@ -229,13 +229,15 @@ def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: 
                 break
             chain.append(sol)
             prev = sol
+        if rec.joint_type == "revolute" and len(chain) < len(qs):
+            chain = chain[:-1]  # stop a step short of where the door would reach the base
+        if len(chain) >= 2 and _fenced(u, rec, base, float(qs[len(chain) - 1]), int(reachable.sum())):
+            continue
         if len(chain) == len(qs):
             full.append(ReachPlan(base, pre, qs, chain, hold))
             if len(full) >= 3:
                 break
             continue
-        if rec.joint_type == "revolute" and len(chain) < len(qs):
-            chain = chain[:-1]  # stop a step short of where the door would reach the base
         if len(chain) >= 2 and (best is None or len(chain) > len(best.path_q)):
             best = ReachPlan(base, pre, qs[: len(chain)], chain, hold)
     if full:
@@ -243,6 +245,12 @@ def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: 
     if best is not None and abs(best.path_q[-1] - q0) >= 0.25 * abs(q1 - q0):
         return best
     return None
+
+
+def _fenced(u, rec, base, q_end: float, area_now: int) -> bool:
+    """Whether, with the part at `q_end`, the base would stand in a pocket of the floor (less than
+    half the free cells it reaches now): a door swung round the robot shuts it in."""
+    return u.current_floorplan({rec.joint: q_end}).reachable_from(base[:2]).sum() < 0.5 * area_now
 
 
 def _robust(ik, hold: Hold, q0: float, base, root, pre: np.ndarray, strict: bool = True) -> bool:
