@@ -19,7 +19,7 @@ class TrainConfig:
     dice_weight: float = 0.5
     # LSeg's term: per-pixel softmax cross entropy over every phrase of the step (classes and
     # distractors), so that a pixel's embedding must be nearer its own class than any other's
-    ce_weight: float = 0.0
+    ce_weight: float = 0.5
     pos_weight: float = 3.0
     # positives of class c weigh pos_weight * clip((balance_ref / freq_c) ** class_balance, 1, balance_max),
     # freq_c its share of the dataset's pixels: small objects (keys, fork: 1e-4) count up to 15x more
