@@ -8,7 +8,8 @@ approaches along a straight line, closes the gripper on the bar handle, checks t
 follows the handle's path in closed loop: each step aims at the handle's pose for the receptacle's
 *measured* joint position plus a small increment, so the hand moves with the part rather than
 against it. It releases, backs off along the handle's normal and tucks the arm. A slipped grasp
-or an unreachable path is retried from another base pose, a bounded number of times.
+or an unreachable path is retried from another base pose, a bounded number of times; a door can
+also be pushed by a point of its face (`Hold`, `push_holds`) where no grasp reaches.
 """
 from __future__ import annotations
 
@@ -90,6 +91,11 @@ def handle_hold(rec) -> Hold:
     return Hold(rec, np.array(rec.handle_local, float))
 
 
+def door_width(rec) -> float:
+    """Hinge to free edge of a door (its handle sits 6 cm in from the edge)."""
+    return abs(rec.handle_local[1] - rec.hinge_local[1]) + 0.06
+
+
 def door_thickness(rec) -> float:
     from tasks.layout import PANEL
     from tasks.receptacles import FRIDGE_DOOR
@@ -101,7 +107,7 @@ def push_holds(rec, side: float) -> list[Hold]:
     """Points of a door's face to push, at several distances from the hinge (clear of the handle):
     the outer face (side +1) to close it, the inner face (side -1) to swing an ajar door wider."""
     hinge = np.asarray(rec.hinge_local, float)
-    width = abs(rec.handle_local[1] - hinge[1]) + 0.06
+    width = door_width(rec)
     free = np.sign(rec.handle_local[1] - hinge[1])
     x = rec.front_x + PUSH_STANDOFF if side > 0 else rec.front_x - door_thickness(rec) - PUSH_STANDOFF
     z = min(PUSH_HEIGHT, float(rec.handle_local[2]))
@@ -119,7 +125,7 @@ class ReachPlan:
     pregrasp: np.ndarray  # full qpos
     path_q: np.ndarray  # joint positions along the path
     path_qpos: list[np.ndarray]  # IK solution for each
-    hold: Hold | None = None
+    hold: Hold
 
 
 def _door_segment(rec, q: float) -> tuple[np.ndarray, np.ndarray]:
@@ -182,15 +188,20 @@ def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = N
     the rest. Base poses whose approach survives the navigation error are searched first; only
     where there is none, those whose grasp alone does (a wide-open door leaves few poses).
     """
+    # open parts are obstacles, this one where it is now too (as navigate_to will see it); the
+    # rest of its swing is checked by _base_clear
+    plan = robot.u.current_floorplan()
+    reachable = plan.reachable_from(robot.base_pose()[:2])  # an open door can fence the robot in
     for strict in (True, False):
-        found = _search_bases(robot, rec, q0, q1, exclude or [], step, max_candidates, hold or handle_hold(rec), strict)
+        found = _search_bases(robot, rec, q0, q1, exclude or [], step, max_candidates, hold or handle_hold(rec),
+                              strict, plan, reachable)
         if found is not None:
             return found
     return None
 
 
 def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: float | None,
-                  max_candidates: int, hold: Hold, strict: bool) -> ReachPlan | None:
+                  max_candidates: int, hold: Hold, strict: bool, plan, reachable: np.ndarray) -> ReachPlan | None:
     u = robot.u
     ik = robot.ik
     step = step or (0.03 if rec.joint_type == "prismatic" else 0.08)
@@ -201,10 +212,6 @@ def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: 
     best: ReachPlan | None = None
     full: list[ReachPlan] = []
     tried = 0
-    # open parts are obstacles, this one where it is now too (as navigate_to will see it); the
-    # rest of its swing is checked by _base_clear
-    plan = u.current_floorplan()
-    reachable = plan.reachable_from(robot.base_pose()[:2])  # an open door can fence the robot in
     for base in candidate_bases(hold, q0, q1):
         if tried >= max_candidates:
             break
@@ -558,8 +565,7 @@ def open_enough(rec, view_distance: float = 1.0) -> float:
     lo, hi = rec.joint_range
     q = lo + OPEN_FRACTION * (hi - lo)
     if rec.joint_type == "revolute":
-        width = abs(rec.handle_local[1] - rec.hinge_local[1]) + 0.06
-        q = min(q, float(np.arctan(2 * view_distance / width)) + np.radians(3))
+        q = min(q, float(np.arctan(2 * view_distance / door_width(rec))) + np.radians(3))
     return q
 
 
