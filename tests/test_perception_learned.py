@@ -115,6 +115,14 @@ def test_stop_at_replays_a_run_cut_short(tmp_path):
     assert same and not all(torch.equal(out["cut"][k], out["longer"][k]) for k in out["cut"])
 
 
+def test_too_few_views_for_a_batch_is_a_clear_error(tmp_path):
+    from perception.relevancy.train import TrainConfig, train
+
+    _synthetic_views(tmp_path / "v.h5", n=4)
+    with pytest.raises(ValueError, match="dataset has 4"):
+        train(tmp_path / "v.h5", tmp_path / "w.pt", TrainConfig(steps=2, batch=8, model=TINY), progress=False)
+
+
 def test_views_files_must_agree(tmp_path):
     import h5py
 

@@ -103,6 +103,8 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
     classes = [n for n in names[1:] if n in P.TRAIN]
     class_idx = torch.tensor([names.index(c) for c in classes])
     N = len(rgb_all)
+    if N < cfg.batch:
+        raise ValueError(f"a batch of {cfg.batch} views needs at least that many; the dataset has {N} (lower --batch)")
     text = TextEncoder()
     vocab = sorted({p for c in classes for p in P.TRAIN[c]} | set(P.DISTRACTORS))
     text.encode(vocab)
