@@ -14,7 +14,7 @@ def register(add) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from policies.bench_open import bench_open
+    from policies.evaluation.bench_open import bench_open
     from scripts.common import write_json
 
     if args.seeds < 1:

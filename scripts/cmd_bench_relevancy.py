@@ -20,7 +20,7 @@ def register(add) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from policies.relevancy_bench import bench_relevancy
+    from policies.evaluation.relevancy_bench import bench_relevancy
     from scripts.cli import CommandError
     from scripts.common import write_json
 

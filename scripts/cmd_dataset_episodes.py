@@ -1,5 +1,5 @@
 """`hideseek dataset episodes`: interaction views of sweeps with the robot's skills (HDF5, schema in
-policies/episodes_dataset.py) plus ManiSkill's RecordEpisode trajectory of the same steps."""
+policies/datasets/episodes.py) plus ManiSkill's RecordEpisode trajectory of the same steps."""
 from __future__ import annotations
 
 import argparse
@@ -32,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {args.out} is a file; give a folder")
     recs = parse_receptacles(args.receptacles)
     habit = habit_from_args(args.habit)
-    from policies.episodes_dataset import generate
+    from policies.datasets.episodes import generate
 
     write_json(generate(args.out, args.episodes, args.layout_seed, habit, first_seed=args.first_seed,
                         receptacles=recs, width=args.width, height=args.height, trajectory=not args.no_trajectory,

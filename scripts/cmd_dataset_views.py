@@ -5,7 +5,7 @@ import argparse
 
 
 def register(add) -> None:
-    p = add("dataset", "views", "render labelled RGB-D views of random kitchens (HDF5; schema in tasks/views_dataset.py)")
+    p = add("dataset", "views", "render labelled RGB-D views of random kitchens (HDF5; schema in policies/datasets/views.py)")
     p.add_argument("--scenes", type=int, default=70, help="number of kitchens (layout seeds)")
     p.add_argument("--views", type=int, default=20, help="views per kitchen")
     p.add_argument("--first-seed", type=int, default=1000,
@@ -19,7 +19,7 @@ def register(add) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from scripts.cli import CommandError
-    from tasks.views_dataset import generate
+    from policies.datasets.views import generate
 
     if args.scenes < 1 or args.views < 1:
         raise CommandError("--scenes and --views must be at least 1")

@@ -42,9 +42,9 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     memory = out / "memory.sqlite"
 
-    from policies.agent import memory_boxes
-    from policies.closed_loop import copy_memory, explore, make_kitchen, open_memory, run_episode
-    from policies.closed_loop_plots import belief_plot, gmm_topdown_plot
+    from policies.robot.agent import memory_boxes
+    from policies.evaluation.closed_loop import copy_memory, explore, make_kitchen, open_memory, run_episode
+    from policies.evaluation.plots import belief_plot, gmm_topdown_plot
 
     say(f"building kitchen layout {args.layout_seed} (the first render compiles shaders: ~10-30 s)")
     env = make_kitchen(args.layout_seed, args.width, args.height)

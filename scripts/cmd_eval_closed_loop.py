@@ -97,8 +97,8 @@ def run(args: argparse.Namespace) -> int:
     cfg_path.write_text(json.dumps(config, indent=2) + "\n")
     backend = backend_from_args(args)
 
-    from policies.agent import AgentConfig
-    from policies.closed_loop import copy_memory, explore, make_kitchen, open_memory, run_episode
+    from policies.robot.agent import AgentConfig
+    from policies.evaluation.closed_loop import copy_memory, explore, make_kitchen, open_memory, run_episode
 
     jsonl = run_dir / "episodes.jsonl"
     rows = []

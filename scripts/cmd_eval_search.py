@@ -83,7 +83,7 @@ def _bench(habit, max_components: int) -> dict:
 def run(args: argparse.Namespace) -> int:
     from threadpoolctl import threadpool_limits
 
-    from policies.search_experiment import DEFAULT_CENTERS, SearchConfig, default_habits, load_habit, plot_projection, \
+    from policies.evaluation.search_experiment import DEFAULT_CENTERS, SearchConfig, default_habits, load_habit, plot_projection, \
         plot_success, run_sweep
     from scripts.common import write_json
 

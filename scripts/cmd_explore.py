@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     check_memory(args.memory, args.layout_seed, must_exist=False)
     backend = backend_from_args(args)
 
-    from policies.closed_loop import explore, make_kitchen, open_memory
+    from policies.evaluation.closed_loop import explore, make_kitchen, open_memory
 
     t0 = time.perf_counter()
     env = make_kitchen(args.layout_seed, args.width, args.height)

@@ -17,7 +17,7 @@ def add_kitchen_args(p: argparse.ArgumentParser) -> None:
 
 def habit_from_args(path: str | None):
     """The habit a command runs with: a file, or the default habit with keys in four drawers."""
-    from policies.closed_loop import DRAWER_HABIT
+    from policies.evaluation.closed_loop import DRAWER_HABIT
     from tasks.habits import DEFAULT_HABIT, Habit
 
     if path is not None:
@@ -49,7 +49,7 @@ def check_query(text: str, layout_seed: int | None = None) -> str:
 
 
 def check_policies(names: list[str]) -> list[str]:
-    from policies.search import POLICY_NAMES
+    from policies.robot.search import POLICY_NAMES
 
     bad = [n for n in names if n not in POLICY_NAMES]
     if bad or not names:
@@ -61,7 +61,7 @@ def check_memory(path: str | None, layout_seed: int, must_exist: bool = True) ->
     """Refuse a missing, corrupt or foreign memory before the simulator starts (minutes saved)."""
     if path is None:
         return
-    from policies.closed_loop import open_memory
+    from policies.evaluation.closed_loop import open_memory
 
     open_memory(path, layout_seed, create=not must_exist).close()
 
@@ -102,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
     placement = parse_pairs(args.place, "--place")
     backend = backend_from_args(args)
 
-    from policies.closed_loop import make_kitchen, run_episode
+    from policies.evaluation.closed_loop import make_kitchen, run_episode
 
     env = make_kitchen(args.layout_seed, args.width, args.height)
     try:

@@ -16,9 +16,9 @@ def register(add) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from policies.closed_loop import Recorder
-    from policies.skills.robot import CONTROL_MODE, Robot
-    from policies.sweep import sweep
+    from policies.evaluation.closed_loop import Recorder
+    from policies.robot.skills.robot import CONTROL_MODE, Robot
+    from policies.robot.sweep import sweep
     from scripts.common import write_json
     from tasks.make import make_env
 

@@ -10,14 +10,14 @@ pytestmark = pytest.mark.sim
 
 def _agent(env, store, policy="bayes", episode="test"):
     from perception.relevancy import get_backend
-    from policies.agent import Agent
-    from policies.skills.robot import Robot
+    from policies.robot.agent import Agent
+    from policies.robot.skills.robot import Robot
 
     return Agent(Robot(env), store, policy, get_backend("groundtruth", noise="none"), episode=episode)
 
 
 def test_finds_object_in_a_drawer_it_must_open(skills_env, tmp_path):
-    from policies.closed_loop import open_memory
+    from policies.evaluation.closed_loop import open_memory
 
     env = skills_env
     env.reset(seed=1, options={"layout_seed": 0, "placement": {"keys": "drawer_2"}})
@@ -39,8 +39,8 @@ def test_finds_object_in_a_drawer_it_must_open(skills_env, tmp_path):
 
 
 def test_memory_makes_bayes_open_fewer_than_the_worst_order(skills_env, tmp_path):
-    from policies.closed_loop import open_memory
-    from policies.sweep import stops
+    from policies.evaluation.closed_loop import open_memory
+    from policies.robot.sweep import stops
 
     env = skills_env
     env.reset(seed=2, options={"layout_seed": 0, "placement": {"keys": "drawer_3"}})
@@ -60,9 +60,9 @@ def test_memory_makes_bayes_open_fewer_than_the_worst_order(skills_env, tmp_path
 
 
 def test_a_receptacle_that_will_not_open_is_reported_and_the_search_goes_on(skills_env, tmp_path, monkeypatch):
-    import policies.agent as agent_mod
-    from policies.closed_loop import open_memory
-    from policies.skills.robot import SkillResult
+    import policies.robot.agent as agent_mod
+    from policies.evaluation.closed_loop import open_memory
+    from policies.robot.skills.robot import SkillResult
 
     real_open = agent_mod.open_receptacle
 

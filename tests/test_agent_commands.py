@@ -24,7 +24,7 @@ def test_unknown_object_and_policy(capsys):
 
 def test_corrupt_and_foreign_memory_are_refused_and_left_alone(capsys, tmp_path):
     from memory.store import ObservationStore
-    from policies.closed_loop import open_memory
+    from policies.evaluation.closed_loop import open_memory
 
     bad = tmp_path / "bad.sqlite"
     bad.write_bytes(b"not a database at all" * 10)
@@ -57,7 +57,7 @@ def test_bad_habit_reference_and_flags(capsys, tmp_path):
 
 def test_empty_memory_gives_the_prior():
     from memory.boxes import Box
-    from policies.agent import belief_from_memory
+    from policies.robot.agent import belief_from_memory
 
     boxes = [Box(f"drawer_{i}", [i, 0, 0.5], [0.2, 0.2, 0.1]) for i in range(4)]
     b, n = belief_from_memory(None, "keys", boxes)

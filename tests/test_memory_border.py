@@ -18,7 +18,7 @@ def test_memory_sources_import_nothing_forbidden():
 
 
 def test_importing_memory_and_search_loads_no_simulator():
-    code = ("import sys, memory, policies.search, policies.search_experiment; "
+    code = ("import sys, memory, policies.robot.search, policies.evaluation.search_experiment; "
             f"bad = [m for m in {FORBIDDEN[:2] + FORBIDDEN[3:]!r} if m in sys.modules]; print(bad)")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

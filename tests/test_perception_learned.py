@@ -80,7 +80,7 @@ def _synthetic_views(path, n=48, H=64, W=80, seed=0):
 
 def test_training_loop_learns_synthetic_objects(tmp_path):
     """A few dozen steps of the real training loop on planted objects find them (loads MiniLM)."""
-    from policies.relevancy_bench import PixelAP  # pure numpy
+    from policies.evaluation.relevancy_bench import PixelAP  # pure numpy
     from perception.relevancy.train import TrainConfig, train
 
     _synthetic_views(tmp_path / "a.h5", n=24, seed=0)  # two files, concatenated
@@ -138,7 +138,7 @@ def test_views_files_must_agree(tmp_path):
 
 
 def test_pixel_ap_accumulator():
-    from policies.relevancy_bench import PixelAP
+    from policies.evaluation.relevancy_bench import PixelAP
 
     acc = PixelAP()
     mask = np.zeros((10, 10), bool)
@@ -182,7 +182,7 @@ MIN_AP = {"apple": 0.8, "mug": 0.8}  # measured 0.98 and 0.99 (6 views, 2026-12)
 def table_views(camera_env):
     from perception.camera import view_from_maniskill
     from tasks.make import head_arrays
-    from tasks.views_dataset import aim_head
+    from policies.datasets.views import aim_head
 
     env = camera_env
     env.reset(seed=0, options={"layout_seed": 0, "placement": SIM_PLACEMENT})
@@ -210,7 +210,7 @@ def table_views(camera_env):
 
 @pytest.mark.sim
 def test_learned_finds_apple_and_mug_on_heldout_views(table_views):
-    from policies.relevancy_bench import PixelAP
+    from policies.evaluation.relevancy_bench import PixelAP
 
     b = get_backend("learned")
     acc = {n: PixelAP() for n in MIN_AP}

@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from policies.search import make_policy
-from policies.search_experiment import (Cluster, Habit, SearchConfig, default_habits, expected_outcomes,
+from policies.robot.search import make_policy
+from policies.evaluation.search_experiment import (Cluster, Habit, SearchConfig, default_habits, expected_outcomes,
                                         load_habit, run_sweep, run_trial, score_orders)
 
 # Far-apart places, no placement noise: every placement is found exactly at its own place.

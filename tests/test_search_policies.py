@@ -4,7 +4,7 @@ import pytest
 
 from memory.belief import Belief
 from memory.boxes import Box
-from policies.search import POLICY_NAMES, CostModel, make_policy, search
+from policies.robot.search import POLICY_NAMES, CostModel, make_policy, search
 
 PLACES = {"a": (0, 0, 0), "b": (1, 0, 0), "c": (5, 0, 0), "d": (0, 3, 0)}
 BELIEF = {"a": 0.1, "b": 0.5, "c": 0.4, "d": 0.0}

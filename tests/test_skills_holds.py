@@ -1,9 +1,9 @@
-"""Where the hand acts on a part (policies.skills.articulate.Hold): the grasped handle and the
+"""Where the hand acts on a part (policies.robot.skills.articulate.Hold): the grasped handle and the
 points of a door's faces that the robot pushes. Pure geometry, no simulator."""
 import numpy as np
 import pytest
 
-from policies.skills.articulate import (PUSH_STANDOFF, door_thickness, front_normal, handle_hold,
+from policies.robot.skills.articulate import (PUSH_STANDOFF, door_thickness, front_normal, handle_hold,
                                         push_holds)
 from tasks.layout import generate_layout
 from tasks.receptacles import layout_receptacles
@@ -68,7 +68,7 @@ class _Base:
 
 
 def test_drive_stops_when_blocked():
-    from policies.skills.navigate import STALL_STEPS, _drive_to
+    from policies.robot.skills.navigate import STALL_STEPS, _drive_to
 
     free = _Base()
     assert _drive_to(free, np.array([1.0, 0.0]), final=True) and free.steps < 200

@@ -3,10 +3,10 @@ door of each hinge side and the fridge door with the gripper, starting from the 
 import numpy as np
 import pytest
 
-from policies.skills.articulate import close_receptacle, open_enough, open_receptacle
-from policies.skills.look import look_at
-from policies.skills.navigate import grid_path, navigate_to, plan_path
-from policies.skills.robot import Robot
+from policies.robot.skills.articulate import close_receptacle, open_enough, open_receptacle
+from policies.robot.skills.look import look_at
+from policies.robot.skills.navigate import grid_path, navigate_to, plan_path
+from policies.robot.skills.robot import Robot
 from tasks.make import head_arrays
 
 pytestmark = pytest.mark.sim

@@ -1,4 +1,4 @@
-"""Training the `learned` relevancy model on a views dataset (see tasks/views_dataset.py's schema).
+"""Training the `learned` relevancy model on a views dataset (see policies/datasets/views.py's schema).
 
 Each step takes a batch of views with random scale (0.8-1.25), crop, flip and brightness jitter;
 for every labelled class one of its training phrasings (perception.relevancy.phrases.TRAIN) is

@@ -13,7 +13,7 @@ from typing import Callable
 
 import numpy as np
 
-from policies.skills.kinematics import ArmIK
+from policies.robot.skills.kinematics import ArmIK
 
 CONTROL_MODE = "pd_joint_pos"
 ARM = ("shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint", "elbow_flex_joint",

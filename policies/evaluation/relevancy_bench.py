@@ -67,7 +67,7 @@ def _mean(xs) -> float | None:
 # ----------------------------------------------------------------------------------- pixels
 def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: float = 0.5) -> dict:
     from tasks.objects import OBJECT_NAMES
-    from tasks.views_dataset import class_names, scene_views
+    from policies.datasets.views import class_names, scene_views
 
     names = class_names()
     objs = list(OBJECT_NAMES)
@@ -108,7 +108,7 @@ def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: flo
 
 # ----------------------------------------------------------------------------------- capture
 def _carry(u, joints: dict[str, float]) -> None:
-    from tasks.views_dataset import _carry_drawer_objects
+    from policies.datasets.views import _carry_drawer_objects
 
     _carry_drawer_objects(u, joints)
 
@@ -128,7 +128,7 @@ def capture(u, rid: str, target, laterals=(-0.3, 0.0, 0.3), distance: float = 0.
     """Views of `target` from base poses in front of receptacle `rid` (OpenCV `View`s with labels)."""
     from perception.camera import view_from_maniskill
     from tasks.make import head_arrays
-    from tasks.views_dataset import aim_head
+    from policies.datasets.views import aim_head
 
     rec = u.receptacle(rid)
     labels = u.segmentation_labels()

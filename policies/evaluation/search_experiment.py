@@ -24,7 +24,7 @@ import numpy as np
 from memory.belief import Belief
 from memory.boxes import Box
 from memory.gmm import LocationGMM
-from policies.search import POLICY_NAMES, CostModel, make_policy
+from policies.robot.search import POLICY_NAMES, CostModel, make_policy
 
 # The seed code's cluster centres (AI2-THOR coordinates, y up) and its two distributions.
 DEFAULT_CENTERS = ((1.2, 1.87, -1.4), (0.8, 1.87, -1.4), (0.3, 1.67, -1.7))

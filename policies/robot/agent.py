@@ -1,7 +1,7 @@
 """The closed-loop agent: belief from memory, choose a receptacle, open it with the gripper, look,
 perceive, stop when the object is seen inside, else record the miss, close it and go on.
 
-Everything physical goes through the robot's skills (`policies.skills`): navigation, opening and
+Everything physical goes through the robot's skills (`policies.robot.skills`): navigation, opening and
 closing with the gripper, head look-at; the only simulator state read directly is the ground truth,
 for scoring. Receptacles that share a door (the fridge's shelves) are opened once and seen together.
 Every sighting on the way, of the target or of anything else, is appended to the memory.
@@ -21,10 +21,10 @@ from memory.store import ObservationStore
 from perception import Query, VoxelGrid, localize, parse_query
 from policies.observe import room_bounds
 from policies.perceive import check_target, receptacles_for
-from policies.search import CostModel, make_policy
-from policies.skills.articulate import close_receptacle, open_receptacle
-from policies.skills.robot import Robot, SkillResult
-from policies.sweep import ViewRecord, capture_views, stops
+from policies.robot.search import CostModel, make_policy
+from policies.robot.skills.articulate import close_receptacle, open_receptacle
+from policies.robot.skills.robot import Robot, SkillResult
+from policies.robot.sweep import ViewRecord, capture_views, stops
 
 Log = Callable[[str], None]
 

@@ -170,9 +170,9 @@ def explore(env, store: ObservationStore, habit: Habit, days: int, layout_seed: 
     """D days of habits: each day the kitchen is reset with the objects placed by the habit, the robot
     sweeps (every receptacle, or the given ones) with its skills, perceives every object in the opened
     views and appends what it saw to the memory (episode "day-<seed>")."""
-    from policies.agent import detect, record_sightings
-    from policies.skills.robot import Robot
-    from policies.sweep import sweep
+    from policies.robot.agent import detect, record_sightings
+    from policies.robot.skills.robot import Robot
+    from policies.robot.sweep import sweep
 
     log = log or (lambda s: None)
     out = []
@@ -220,8 +220,8 @@ def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: i
                 on_search=None) -> dict:
     """One search episode on a fresh placement drawn from the habit (the same seed gives the same
     placement for every policy); writes the video if asked; returns the result as JSON."""
-    from policies.agent import Agent
-    from policies.skills.robot import Robot
+    from policies.robot.agent import Agent
+    from policies.robot.skills.robot import Robot
 
     reset_kitchen(env, seed, layout_seed, habit, placement)
     u = env.unwrapped

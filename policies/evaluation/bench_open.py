@@ -13,7 +13,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from policies.skills.articulate import close_receptacle, open_receptacle
+from policies.robot.skills.articulate import close_receptacle, open_receptacle
 
 
 def _trial(robot, rec) -> dict:
@@ -30,7 +30,7 @@ def _trial(robot, rec) -> dict:
 
 def bench_open(seeds: Sequence[int], jsonl: Path | None = None, progress: Callable[[str], None] | None = None) -> dict:
     """Run the trials over layout seeds and summarise them."""
-    from policies.skills.robot import CONTROL_MODE, Robot
+    from policies.robot.skills.robot import CONTROL_MODE, Robot
     from tasks.make import make_env
 
     done: list[dict] = []

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from policies.skills.robot import Robot, SkillResult
+from policies.robot.skills.robot import Robot, SkillResult
 
 PAN_LIMITS = (-1.57, 1.57)
 TILT_LIMITS = (-0.76, 1.45)

@@ -6,7 +6,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from policies.skills.robot import Robot, SkillResult
+from policies.robot.skills.robot import Robot, SkillResult
 
 MAX_SPEED = 0.6  # m/s
 MAX_TURN = 1.5  # rad/s

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from policies.skills.kinematics import grasp_rotation, pose_matrix
-from policies.skills.navigate import POS_TOL, YAW_TOL, back_off, navigate_to
-from policies.skills.robot import ARM, Robot, SkillResult
+from policies.robot.skills.kinematics import grasp_rotation, pose_matrix
+from policies.robot.skills.navigate import POS_TOL, YAW_TOL, back_off, navigate_to
+from policies.robot.skills.robot import ARM, Robot, SkillResult
 
 PREGRASP = 0.12  # m back from the handle along its normal
 BASE_CLEARANCE = 0.46  # m from the base centre to a moving door (with its handle) or drawer front

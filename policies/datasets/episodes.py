@@ -63,9 +63,9 @@ def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_s
              trajectory: bool = True, log: Callable[[str], None] | None = None) -> dict:
     import h5py
 
-    from policies.closed_loop import make_kitchen
-    from policies.skills.robot import Robot
-    from policies.sweep import sweep
+    from policies.evaluation.closed_loop import make_kitchen
+    from policies.robot.skills.robot import Robot
+    from policies.robot.sweep import sweep
 
     log = log or (lambda s: None)
     out = Path(out)

@@ -17,10 +17,10 @@ import numpy as np
 
 from perception import View
 from policies.observe import view_from_obs
-from policies.skills.articulate import close_receptacle, open_receptacle
-from policies.skills.look import look_at
-from policies.skills.navigate import navigate_to
-from policies.skills.robot import Robot, SkillResult
+from policies.robot.skills.articulate import close_receptacle, open_receptacle
+from policies.robot.skills.look import look_at
+from policies.robot.skills.navigate import navigate_to
+from policies.robot.skills.robot import Robot, SkillResult
 
 VIEW_DISTANCE = 1.0  # m from the front, to see an open interior whole
 HIGH = 1.2  # interiors centred above this are seen with the torso raised

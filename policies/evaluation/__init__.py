@@ -1,0 +1,1 @@
+"""Evaluation: the abstract search experiment, the closed-loop runner, benchmarks and plots."""

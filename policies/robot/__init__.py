@@ -1,0 +1,1 @@
+"""The robot: its skills, the closed-loop agent, search policies and the sweep."""
