@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from typing import Sequence
 
 # Canonical relations, Semantic Abstraction's first.
 RELATIONS: tuple[str, ...] = (
@@ -137,3 +138,28 @@ def parse_query(text: str) -> Query:
         raise QueryError(f"query {text!r}: 'open'/'closed' describes a reference, not the target")
     reference, rstate = _noun_phrase(rest, "reference", text)
     return Query(text=text, target=target, relation=relation, reference=reference, reference_state=rstate)
+
+
+# Words people use for a receptacle kind -> the receptacle id prefix.
+REFERENCE_ALIASES = {
+    "refrigerator": "fridge", "fridge": "fridge", "fridge shelf": "fridge_shelf",
+    "drawer": "drawer", "cabinet": "cabinet", "cupboard": "cabinet", "countertop": "countertop",
+    "counter": "countertop", "shelf": "shelf", "table": "table",
+}
+
+
+def receptacles_for(reference: str | None, receptacle_ids: Sequence[str]) -> list[str]:
+    """Receptacle ids a query's reference names: an exact id ("drawer_1"), or a kind ("fridge":
+    every fridge shelf); no reference means every receptacle."""
+    ids = list(receptacle_ids)
+    if reference is None:
+        return ids
+    key = reference.strip().lower()
+    if key.replace(" ", "_") in ids:
+        return [key.replace(" ", "_")]
+    prefix = REFERENCE_ALIASES.get(key, key.replace(" ", "_"))
+    found = [i for i in ids if i.startswith(prefix + "_")]
+    if not found:
+        raise ValueError(f"the query's reference {reference!r} names no receptacle in this kitchen; "
+                         f"have: {', '.join(ids)}")
+    return found

@@ -28,7 +28,8 @@ def register(add) -> None:
 def run(args: argparse.Namespace) -> int:
     import sys
 
-    from policies.perceive import backend_from_options, bench_localize
+    from perception.relevancy import backend_from_options
+    from policies.evaluation.localize_bench import bench_localize
     from scripts.cmd_perceive import parse_pairs
     from scripts.common import write_json
 

@@ -28,7 +28,7 @@ def habit_from_args(path: str | None):
 
 
 def backend_from_args(args: argparse.Namespace):
-    from policies.perceive import backend_from_options
+    from perception.relevancy import backend_from_options
 
     return backend_from_options(args.relevancy, args.noise, seed=getattr(args, "seed", 0))
 
@@ -36,7 +36,8 @@ def backend_from_args(args: argparse.Namespace):
 def check_query(text: str, layout_seed: int | None = None) -> str:
     """The query's target must be a kitchen object and its reference a receptacle of the layout."""
     from perception import parse_query
-    from policies.perceive import check_target, receptacles_for
+    from perception.query import receptacles_for
+    from policies.robot.agent import check_target
 
     q = parse_query(text)
     check_target(q)

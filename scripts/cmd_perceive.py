@@ -53,7 +53,10 @@ def run(args: argparse.Namespace) -> int:
 
     from perception import parse_query
     from perception.export import overlay_heatmap, topdown_plot, write_grid_ply
-    from policies.perceive import backend_from_options, check_target, perceive, receptacles_for
+    from perception.query import receptacles_for
+    from perception.relevancy import backend_from_options
+    from policies.evaluation.localize_bench import perceive
+    from policies.robot.agent import check_target
     from scripts.common import new_run_dir, write_json
     from tasks.layout import generate_layout
     from tasks.receptacles import layout_receptacles
@@ -83,15 +86,14 @@ def run(args: argparse.Namespace) -> int:
         query, observed, loc, record = perceive(env, args.query, backend,
                                                 open_minus_closed=args.open_minus_closed,
                                                 threshold=args.threshold)
-        print(f"hideseek perceive: {record['note']}", file=sys.stderr)
         images = []
         for i, (view, rel) in enumerate(zip(loc.views, loc.relevancy)):
             name = f"view_{i:02d}_{view.metadata.get('receptacle', 'view')}.png"
-            imageio.imwrite(out / name, overlay_heatmap(view.rgb, rel))
+            imageio.imwrite(out / name, overlay_heatmap(view.rgb, rel[0]))
             images.append(name)
         write_grid_ply(out / "cloud.ply", loc.grid, query.target)
         truth = record["ground_truth"]
-        topdown_plot(out / "topdown.png", loc.grid, query.target, detection=loc.detection,
+        topdown_plot(out / "topdown.png", loc.grid, query.target, detection=loc.detections[query.target],
                      truth=truth["position"], boxes=loc.boxes,
                      title=f"{query.text!r}: relevancy of {query.target!r} (layout {args.seed})")
         record["files"] = {"overlays": images, "cloud": "cloud.ply", "topdown": "topdown.png",

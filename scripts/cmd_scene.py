@@ -20,7 +20,8 @@ def run(args: argparse.Namespace) -> int:
     import imageio.v2 as imageio
 
     from scripts.common import write_json
-    from tasks.make import head_arrays, make_env
+    from tasks.camera import view_from_obs
+    from tasks.make import make_env
     from tasks.snapshot import depth_image, plan_image, scene_record, segmentation_image
 
     out = Path(args.out)
@@ -28,11 +29,11 @@ def run(args: argparse.Namespace) -> int:
     env = make_env(args.seed, habit=args.habit, camera_width=args.width, camera_height=args.height,
                    render_mode="rgb_array")
     obs, _ = env.reset(seed=args.seed if args.episode_seed is None else args.episode_seed)
-    head = head_arrays(obs)
+    head = view_from_obs(env, obs)
     imageio.imwrite(out / "overview.png", env.unwrapped.render_rgb_array("render_camera")[0].cpu().numpy())
-    imageio.imwrite(out / "head_rgb.png", head["rgb"])
-    imageio.imwrite(out / "head_depth.png", depth_image(head["depth_mm"]))
-    imageio.imwrite(out / "head_segmentation.png", segmentation_image(head["segmentation"]))
+    imageio.imwrite(out / "head_rgb.png", head.rgb)
+    imageio.imwrite(out / "head_depth.png", depth_image(head.depth))
+    imageio.imwrite(out / "head_segmentation.png", segmentation_image(head.segmentation))
     plan_image(env, out / "plan.png")
     record = scene_record(env)
     write_json(record, out / "scene.json")

@@ -82,6 +82,12 @@ class KitchenLayout:
             out.append((u.to_world(corners)[:, :2], u.id))
         return out
 
+    def bounds(self, height: float = 2.5) -> np.ndarray:
+        """(2, 3) world bounds of the kitchen: the room's floor rectangle up to `height` (a voxel
+        grid's extent)."""
+        lx, ly = self.room
+        return np.array([[-lx / 2, -ly / 2, -0.05], [lx / 2, ly / 2, height]])
+
     def unit(self, uid: str) -> Unit:
         for u in self.units:
             if u.id == uid:

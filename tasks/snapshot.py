@@ -8,12 +8,11 @@ import cv2
 import numpy as np
 
 
-def depth_image(depth_mm: np.ndarray, max_m: float = 5.0) -> np.ndarray:
-    """Depth as a colour image (near = warm), invalid pixels black."""
-    d = depth_mm.astype(np.float32) / 1000.0
-    u8 = np.clip(255 * (1 - d / max_m), 0, 255).astype(np.uint8)
+def depth_image(depth: np.ndarray, max_m: float = 5.0) -> np.ndarray:
+    """Depth in metres as a colour image (near = warm), invalid (0) pixels black."""
+    u8 = np.clip(255 * (1 - depth / max_m), 0, 255).astype(np.uint8)
     img = cv2.applyColorMap(u8, cv2.COLORMAP_TURBO)[..., ::-1]
-    img[depth_mm <= 0] = 0
+    img[depth <= 0] = 0
     return img
 
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tasks.make import head_arrays
+from tasks.camera import head_errors, view_from_obs
 
 
 def hold_action(env, head: tuple[float, float] | None = None) -> np.ndarray:
@@ -20,21 +20,15 @@ def hold_action(env, head: tuple[float, float] | None = None) -> np.ndarray:
 
 
 def aim_head(env, point, iterations: int = 4):
-    """Point the head camera at a world point by a few corrective steps; returns the last observation."""
-    u = env.unwrapped
-    robot = u.agent.robot
-    names = [j.name for j in robot.active_joints]
+    """Point the head camera at a world point by driving the head a few times; returns the last
+    observation (rendered)."""
+    names = [j.name for j in env.unwrapped.agent.robot.active_joints]
     obs = None
     for _ in range(iterations):
-        q = dict(zip(names, robot.get_qpos()[0].cpu().numpy()))
-        pan, tilt = q["head_pan_joint"], q["head_tilt_joint"]
-        if obs is not None:
-            ext = head_arrays(obs)["extrinsic_cv"]
-            pc = ext[:, :3] @ np.asarray(point, float) + ext[:, 3]
-            pan -= np.arctan2(pc[0], pc[2])
-            tilt += np.arctan2(pc[1], pc[2])
+        q = dict(zip(names, env.unwrapped.agent.robot.get_qpos()[0].cpu().numpy()))
+        d_pan, d_tilt = head_errors(env, point)
         for _ in range(8):
-            obs, *_ = env.step(hold_action(env, (pan, tilt)))
+            obs, *_ = env.step(hold_action(env, (q["head_pan_joint"] + d_pan, q["head_tilt_joint"] + d_tilt)))
     return obs
 
 
@@ -51,5 +45,5 @@ def drive_joint(env, joint: str, target: float, steps: int = 40) -> float:
 
 
 def pixels_of(obs, env, name: str) -> int:
-    seg = head_arrays(obs)["segmentation"]
+    seg = view_from_obs(env, obs).segmentation
     return int((seg == env.unwrapped.objects[name].per_scene_id.item()).sum())

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from perception.export import overlay_heatmap, write_ply
-from policies.perceive import backend_from_options, receptacles_for
+from perception.query import receptacles_for
+from perception.relevancy import backend_from_options
 from scripts.cli import main
 
 IDS = ["fridge_shelf_0", "fridge_shelf_1", "cabinet_0", "drawer_0", "drawer_1", "countertop_0", "shelf_0", "table_0"]

@@ -2,9 +2,11 @@
 import numpy as np
 import pytest
 
-from perception import get_backend, localize, VoxelGrid
-from policies.observe import observe_receptacle, receptacle_boxes, room_bounds, set_receptacle_open
-from policies.perceive import perceive
+from perception import get_backend
+from perception.pipeline import locate
+from policies.evaluation.localize_bench import perceive
+from tasks.camera import capture_view
+from tasks.staging import aim_head, observe_receptacle, set_open
 
 pytestmark = pytest.mark.sim
 PLACEMENT = {"apple": {"receptacle": "drawer_1", "local": [0.05, 0.0]},
@@ -21,12 +23,12 @@ def kitchen(camera_env):
 def test_drawer_carries_its_contents(kitchen):
     u = kitchen.unwrapped
     before = u.ground_truth()["apple"]["position"]
-    q = set_receptacle_open(kitchen, "drawer_1", 1.0)
+    q = set_open(kitchen, "drawer_1", 1.0)
     opened = u.ground_truth()["apple"]
     assert q == pytest.approx(u.receptacle("drawer_1").joint_range[1])
     assert opened["receptacle"] == "drawer_1"
     assert np.linalg.norm(opened["position"] - before) == pytest.approx(q, abs=1e-3)
-    set_receptacle_open(kitchen, "drawer_1", 0.0)
+    set_open(kitchen, "drawer_1", 0.0)
     assert np.allclose(u.ground_truth()["apple"]["position"], before, atol=1e-3)
 
 
@@ -51,13 +53,12 @@ def test_rendered_view_backprojects_onto_the_object(kitchen):
 def test_fused_views_locate_object_and_receptacle(kitchen):
     rv = observe_receptacle(kitchen, "cabinet_0", leave_open=True)
     gt = get_backend("groundtruth")
-    grid = VoxelGrid(["potato"], bounds=room_bounds(kitchen))
-    for v in rv.open:
-        grid.integrate_view(v, gt.relevancy(v.rgb, ["potato"], view=v))
-    det = localize(grid, "potato", receptacles=receptacle_boxes(kitchen))
+    u = kitchen.unwrapped
+    boxes = [r.box_at(u.joint_positions().get(r.joint, 0.0)) for r in u.receptacles]
+    det = locate(rv.open, ["potato"], gt, boxes, u.layout.bounds()).detections["potato"]
     assert det.found and det.receptacle == "cabinet_0"
     assert np.linalg.norm(det.position - rv.ground_truth["potato"]["position"]) < 0.05
-    set_receptacle_open(kitchen, "cabinet_0", 0.0)
+    set_open(kitchen, "cabinet_0", 0.0)
 
 
 def test_perceive_query_finds_or_reports_not_found(kitchen):
@@ -66,7 +67,19 @@ def test_perceive_query_finds_or_reports_not_found(kitchen):
     assert record["receptacles_viewed"] == ["drawer_1"] and record["opened"]
     assert record["detection"]["found"] and record["receptacle_correct"]
     assert record["error_m"] < 0.05
-    assert "direct setters" in record["note"]
+    assert record["views_taken_by"].startswith("staging")
     assert kitchen.unwrapped.joint_positions()["drawer_1"] == 0.0, "perceive leaves receptacles closed"
     _, _, loc, record = perceive(kitchen, "apple in the closed drawer_1", get_backend("groundtruth"))
     assert not record["opened"] and not record["detection"]["found"]
+
+
+def test_aimed_head_centres_the_target(kitchen):
+    """Staging aims the head from the camera link's kinematics: the target lands at the image centre."""
+    u = kitchen.unwrapped
+    target = u.receptacle("cabinet_0").box.center
+    x, y, yaw = u.receptacle("cabinet_0").standoff(1.3)
+    aim_head(kitchen, x, y, yaw, target, torso=0.2)
+    view = capture_view(kitchen)
+    p = view.camera_from_world @ np.append(target, 1.0)
+    uv = (view.K @ p[:3])[:2] / p[2]
+    assert np.allclose(uv, [view.width / 2, view.height / 2], atol=3.0)

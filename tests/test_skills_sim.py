@@ -7,7 +7,6 @@ from policies.robot.skills.articulate import close_receptacle, open_enough, open
 from policies.robot.skills.look import look_at
 from policies.robot.skills.navigate import grid_path, navigate_to, plan_path
 from policies.robot.skills.robot import Robot
-from tasks.make import head_arrays
 
 pytestmark = pytest.mark.sim
 
@@ -37,9 +36,9 @@ def test_navigate_and_look(skills_env):
     assert np.hypot(x - goal[0], y - goal[1]) < 0.06
     res = look_at(robot, rec.box.center, rec.id)
     assert res.success, res.reason
-    cam = head_arrays(robot.capture())
-    pc = cam["extrinsic_cv"][:, :3] @ rec.box.center + cam["extrinsic_cv"][:, 3]
-    u, v = (cam["intrinsic_cv"] @ pc)[:2] / pc[2]
+    view = robot.capture()
+    pc = (view.camera_from_world @ np.append(rec.box.center, 1.0))[:3]
+    u, v = (view.K @ pc)[:2] / pc[2]
     assert abs(u - 160) < 15 and abs(v - 120) < 15
     assert res.sim_steps > 0 and res.wall_seconds > 0
 

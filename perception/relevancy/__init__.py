@@ -69,6 +69,21 @@ def get_backend(name: str, **kwargs) -> RelevancyBackend:
     return _REGISTRY[name](**kwargs)
 
 
+def backend_from_options(name: str, noise: str | None = None, seed: int = 0,
+                         options: dict | None = None) -> RelevancyBackend:
+    """The backend a command line asks for: `noise` (a NoiseModel preset) and `seed` go to
+    `groundtruth` only; `options` go to any backend's constructor. Unknown names are a ValueError."""
+    if name not in available():
+        raise ValueError(f"unknown relevancy backend {name!r}; available: {', '.join(available())}")
+    kwargs = dict(options or {})
+    if name == "groundtruth":
+        kwargs.setdefault("noise", noise or "none")
+        kwargs.setdefault("seed", seed)
+    elif noise is not None:
+        raise ValueError(f"--noise applies to the groundtruth backend only, not {name!r}")
+    return get_backend(name, **kwargs)
+
+
 def check_output(maps: np.ndarray, rgb: np.ndarray, phrases: Sequence[str]) -> np.ndarray:
     """Validate a backend's output shape and return it as contiguous float32."""
     maps = np.ascontiguousarray(maps, dtype=np.float32)

@@ -17,7 +17,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from perception.pipeline import locate
 from perception.relevancy import phrases as P
+from policies.evaluation.localize_bench import bench_localize
+from tasks.staging import open_only, set_object_pose, views_towards
 
 N_BINS = 1000
 
@@ -106,106 +109,23 @@ def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: flo
             "near_miss_max_relevancy": {p: float(np.median(v)) for p, v in near.items()}}
 
 
-# ----------------------------------------------------------------------------------- capture
-def _carry(u, joints: dict[str, float]) -> None:
-    from policies.datasets.views import _carry_drawer_objects
-
-    _carry_drawer_objects(u, joints)
-
-
-def open_receptacle(u, rid: str, q: float | None = None) -> dict[str, float]:
-    """Open `rid`'s joint (default: its full range), the others closed; drawer contents ride along."""
-    rec = u.receptacle(rid)
-    joints = {j: 0.0 for j in u.joints}
-    if rec.joint:
-        joints[rec.joint] = float(rec.joint_range[1] if q is None else q)
-    u.set_joint_positions(joints)
-    _carry(u, joints)
-    return joints
-
-
-def capture(u, rid: str, target, laterals=(-0.3, 0.0, 0.3), distance: float = 0.95, torso: float = 0.3):
-    """Views of `target` from base poses in front of receptacle `rid` (OpenCV `View`s with labels)."""
-    from perception.camera import view_from_maniskill
-    from tasks.make import head_arrays
-    from policies.datasets.views import aim_head
-
-    rec = u.receptacle(rid)
-    labels = u.segmentation_labels()
-    out = []
-    poses = [rec.standoff(distance, lateral=lat) for lat in laterals]
-    poses = [p for p in poses if u.floorplan.is_free(p[:2])]
-    if not poses:  # nothing free at that distance: the nearest free spots further out or closer
-        for d in (distance + 0.2, distance - 0.15, distance + 0.4, distance + 0.6):
-            for lat in (0.0, 0.25, -0.25, 0.5, -0.5):
-                p = rec.standoff(d, lateral=lat)
-                if u.floorplan.is_free(p[:2]):
-                    poses.append(p)
-            if poses:
-                poses = poses[:max(1, len(laterals))]
-                break
-    for x, y, yaw in poses:
-        aim_head(u, x, y, yaw, target, torso=torso)
-        u.scene.update_render()
-        h = head_arrays(u.get_obs())
-        out.append(view_from_maniskill(h["rgb"], h["depth_mm"], h["intrinsic_cv"], h["extrinsic_cv"],
-                                       segmentation=h["segmentation"], labels=labels))
-    return out
-
-
-def receptacle_boxes(u, joints: dict[str, float]):
-    return [r.box_at(joints.get(r.joint, 0.0) if r.joint else 0.0) for r in u.receptacles]
-
-
-def locate_views(backend, views, phrase: str, boxes, threshold: float = 0.5):
-    from perception.fusion import fuse_views
-    from perception.localize import localize
-
-    rels = [backend.relevancy(v.rgb, [phrase], view=v) for v in views]
-    grid = fuse_views(views, rels, [phrase])
-    return localize(grid, phrase, receptacles=boxes, threshold=threshold), rels
-
-
 # ----------------------------------------------------------------------------------- localisation
+def _boxes(env, joints: dict[str, float]) -> list:
+    return [r.box_at(joints.get(r.joint, 0.0) if r.joint else 0.0) for r in env.unwrapped.receptacles]
+
+
+def _locate(backend, views, phrase: str, boxes, threshold: float = 0.5):
+    """(detection, relevancy maps) of `phrase` in staged views, through the one pipeline."""
+    loc = locate(views, [phrase], backend, boxes, threshold=threshold)
+    return loc.detections[phrase], loc.relevancy
+
+
 def localization(backend, env, seeds: Sequence[int], objects: int, threshold: float = 0.5) -> dict:
+    """The localisation benchmark (`bench localize`) with `groundtruth` scored on the same views."""
     from perception.relevancy import get_backend
 
-    gt = get_backend("groundtruth")
-    u = env.unwrapped
-    rows = []
-    for s in seeds:
-        env.reset(seed=s, options={"layout_seed": s})
-        rng = np.random.default_rng(70_000 + s)
-        truth = u.ground_truth()
-        cands = [n for n, t in truth.items() if t["receptacle"] is not None]
-        for name in rng.choice(cands, size=min(objects, len(cands)), replace=False):
-            name = str(name)
-            rid = truth[name]["receptacle"]
-            joints = open_receptacle(u, rid)
-            t = u.ground_truth()[name]
-            views = capture(u, rid, t["position"])
-            if not views:
-                continue
-            boxes = receptacle_boxes(u, joints)
-            row = {"seed": s, "object": name, "receptacle": t["receptacle"], "views": len(views)}
-            for key, b in (("learned", backend), ("groundtruth", gt)):
-                det, _ = locate_views(b, views, name, boxes, threshold)
-                err = None if det.position is None else float(np.linalg.norm(det.position - t["position"]))
-                row[key] = {"found": det.found, "error_m": err, "receptacle": det.receptacle,
-                            "receptacle_ok": det.receptacle == t["receptacle"]}
-            rows.append(row)
-    out: dict[str, Any] = {"cases": len(rows)}
-    for key in ("learned", "groundtruth"):
-        errs = [r[key]["error_m"] for r in rows if r[key]["error_m"] is not None]
-        out[key] = {"median_error_m": float(np.median(errs)) if errs else None,
-                    "receptacle_accuracy": float(np.mean([r[key]["receptacle_ok"] for r in rows])) if rows else None,
-                    "not_found_rate": float(np.mean([not r[key]["found"] for r in rows])) if rows else None}
-    la, ga = out["learned"]["receptacle_accuracy"], out["groundtruth"]["receptacle_accuracy"]
-    out["median_error_m"] = out["learned"]["median_error_m"]
-    out["receptacle_accuracy"] = la
-    out["receptacle_accuracy_ratio"] = None if not ga else la / ga
-    out["rows"] = rows
-    return out
+    return bench_localize(env, seeds, lambda s: backend, objects_per_seed=objects, threshold=threshold,
+                          reference=get_backend("groundtruth"))
 
 
 # ----------------------------------------------------------------------------------- speed
@@ -267,8 +187,6 @@ def _local_xy(u, rid: str, world_xy) -> list[float]:
 
 def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float = 0.5) -> list[dict]:
     """The seed paper's robustness probes on held-out kitchen `seed`; each a dict with `passed`."""
-    from mani_skill.utils.structs.pose import Pose
-
     from tasks.objects import get_spec
 
     u = env.unwrapped
@@ -289,12 +207,11 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
 
     # 1. potato in a bowl in a cabinet: does "bowl" light the bowl or the potato?
     reset({"bowl": {"receptacle": cab_a, "local": [0.0, 0.0]}, "potato": {"receptacle": cab_a, "local": [0.0, 0.15]}})
-    bowl = u.objects["bowl"].pose.raw_pose[0].cpu().numpy()
+    bowl = u.ground_truth()["bowl"]["position"]
     lo, _ = get_spec("potato").bounds()
-    p = bowl[:3] + np.array([0, 0, -0.03 + 0.006 - lo[2] + 0.003])
-    u.objects["potato"].set_pose(Pose.create_from_pq(p.astype(np.float32), [1, 0, 0, 0]))
-    joints = open_receptacle(u, cab_a)
-    v = capture(u, cab_a, bowl[:3], laterals=(0.0,))[0]
+    set_object_pose(env, "potato", bowl + np.array([0, 0, -0.03 + 0.006 - lo[2] + 0.003]))
+    joints = open_only(env, cab_a)
+    v = views_towards(env, cab_a, bowl[:3], laterals=(0.0,))[0]
     m = backend.relevancy(v.rgb, ["bowl", "potato"])
     mb, mp = _mask(v, "bowl"), _mask(v, "potato")
     r = {"name": "potato_in_bowl_in_cabinet", "query": "bowl / potato",
@@ -310,9 +227,9 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
     # 2. lettuce against tomato in the fridge
     reset({"lettuce": {"receptacle": "fridge_shelf_0", "local": [0.0, -0.13]},
            "tomato": {"receptacle": "fridge_shelf_0", "local": [0.0, 0.13]}})
-    joints = open_receptacle(u, "fridge_shelf_0")
+    joints = open_only(env, "fridge_shelf_0")
     tgt = u.receptacle("fridge_shelf_0").box.center
-    v = capture(u, "fridge_shelf_0", tgt, laterals=(0.0,), distance=1.1)[0]
+    v = views_towards(env, "fridge_shelf_0", tgt, laterals=(0.0,), distance=1.1)[0]
     m = backend.relevancy(v.rgb, ["lettuce", "tomato"])
     ml, mt = _mask(v, "lettuce"), _mask(v, "tomato")
     r = {"name": "lettuce_vs_tomato_in_fridge", "query": "lettuce / tomato",
@@ -331,10 +248,10 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
     top = next(r.id for r in u.receptacles if r.id.startswith("countertop"))
     cab_box = u.receptacle(cab_a).box
     reset({"bread": {"receptacle": top, "local": _local_xy(u, top, cab_box.center[:2])}})
-    joints = open_receptacle(u, top)
+    joints = open_only(env, top)
     t = u.ground_truth()["bread"]["position"]
-    views = capture(u, cab_a, t, distance=1.1, torso=0.35)
-    det, rels = locate_views(backend, views, q.target, receptacle_boxes(u, joints), threshold)
+    views = views_towards(env, cab_a, t, distance=1.1, torso=0.35)
+    det, rels = _locate(backend, views, q.target, _boxes(env, joints), threshold)
     above = False
     if det.position is not None:
         loc = cab_box.rotation.T @ (det.position - cab_box.center)
@@ -348,10 +265,10 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
 
     # 4. a transparent bottle on the countertop
     reset({"bottle": {"receptacle": top, "local": _local_xy(u, top, u.receptacle(cab_b).box.center[:2])}})
-    joints = open_receptacle(u, top)
+    joints = open_only(env, top)
     t = u.ground_truth()["bottle"]["position"]
-    views = capture(u, cab_b, t, distance=1.1, torso=0.35)
-    det, rels = locate_views(backend, views, "bottle", receptacle_boxes(u, joints), threshold)
+    views = views_towards(env, cab_b, t, distance=1.1, torso=0.35)
+    det, rels = _locate(backend, views, "bottle", _boxes(env, joints), threshold)
     acc = PixelAP(threshold)
     for vv, rr in zip(views, rels):
         acc.add(rr[0], _mask(vv, "bottle"))
@@ -364,9 +281,9 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
 
     # 5. "tomato in cabinet" when the tomato is on the table
     reset({"tomato": "table_0"})
-    joints = open_receptacle(u, cab_a)
-    views = capture(u, cab_a, u.receptacle(cab_a).box.center)
-    det, rels = locate_views(backend, views, "tomato", receptacle_boxes(u, joints), threshold)
+    joints = open_only(env, cab_a)
+    views = views_towards(env, cab_a, u.receptacle(cab_a).box.center)
+    det, rels = _locate(backend, views, "tomato", _boxes(env, joints), threshold)
     in_cab = bool(det.found and det.receptacle == cab_a)
     peak = max(float(rr.max()) for rr in rels)
     r = {"name": "tomato_in_cabinet_absent", "query": f"tomato in cabinet (tomato on table_0, {cab_a} open)",
@@ -378,12 +295,12 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
     # 6. fork in the open cabinet against fork in the closed cabinet (same viewpoints)
     reset({"fork": {"receptacle": cab_b, "local": [0.0, 0.0]}})
     t = u.ground_truth()["fork"]["position"]
-    joints = open_receptacle(u, cab_b)
-    v_open = capture(u, cab_b, t)
-    det_o, rel_o = locate_views(backend, v_open, "fork", receptacle_boxes(u, joints), threshold)
-    closed = open_receptacle(u, cab_b, 0.0)
-    v_closed = capture(u, cab_b, t)
-    det_c, rel_c = locate_views(backend, v_closed, "fork", receptacle_boxes(u, closed), threshold)
+    joints = open_only(env, cab_b)
+    v_open = views_towards(env, cab_b, t)
+    det_o, rel_o = _locate(backend, v_open, "fork", _boxes(env, joints), threshold)
+    closed = open_only(env, cab_b, 0.0)
+    v_closed = views_towards(env, cab_b, t)
+    det_c, rel_c = _locate(backend, v_closed, "fork", _boxes(env, closed), threshold)
     err = None if det_o.position is None else float(np.linalg.norm(det_o.position - t))
     r = {"name": "fork_open_vs_closed_cabinet", "query": f"fork in open / closed {cab_b}",
          "open": {"found": det_o.found, "receptacle": det_o.receptacle, "error_m": err},

@@ -18,13 +18,14 @@ from memory.belief import Belief
 from memory.boxes import Box
 from memory.gmm import LocationGMM
 from memory.store import ObservationStore
-from perception import Query, VoxelGrid, localize, parse_query
-from policies.observe import room_bounds
-from policies.perceive import check_target, receptacles_for
+from perception import Query, parse_query
+from perception.pipeline import locate
+from perception.query import receptacles_for
 from policies.robot.search import CostModel, make_policy
 from policies.robot.skills.articulate import close_receptacle, open_receptacle
 from policies.robot.skills.robot import Robot, SkillResult
 from policies.robot.sweep import ViewRecord, capture_views, stops
+from tasks.objects import OBJECT_NAMES
 
 Log = Callable[[str], None]
 
@@ -72,13 +73,11 @@ def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend, thr
     out: dict[str, Sighting | None] = {lab: None for lab in labels}
     if not seen:
         return out
-    grid = VoxelGrid(list(labels), voxel_size=voxel_size, bounds=room_bounds(env))
-    for v in seen:
-        grid.integrate_view(v.view, backend.relevancy(v.view.rgb, list(labels), view=v.view))
     q = _joint_at_views(u, seen)
     boxes = [r.box_at(q[r.id]) for r in u.receptacles]
-    for lab in labels:
-        det = localize(grid, lab, receptacles=boxes, threshold=threshold)
+    located = locate([v.view for v in seen], labels, backend, boxes, u.layout.bounds(), threshold=threshold,
+                     voxel_size=voxel_size)
+    for lab, det in located.detections.items():
         if not det.found or det.position is None:
             continue
         pos = np.asarray(det.position, float)
@@ -100,11 +99,6 @@ def record_sightings(store: ObservationStore | None, sightings: dict[str, Sighti
 
 
 # ------------------------------------------------------------------------------------ memory -> belief
-def memory_boxes(u) -> list[Box]:
-    """Every receptacle's closed interior as memory sees it."""
-    return [Box(r.id, r.box.center, r.box.half_extents, r.box.rotation, r.kind) for r in u.receptacles]
-
-
 def belief_from_memory(store: ObservationStore | None, target: str, boxes: Sequence[Box],
                        prior_weight: float = 0.05, seed: int = 0) -> tuple[Belief, int]:
     """The belief over receptacles for `target`: the GMM fitted to its sightings (mass per box) mixed
@@ -130,6 +124,13 @@ def restrict(belief: Belief, ids: Sequence[str]) -> Belief:
 
 
 # ------------------------------------------------------------------------------------ the agent
+def check_target(query: Query) -> None:
+    """The query's target must be one of the kitchen's objects."""
+    if query.target not in OBJECT_NAMES:
+        raise ValueError(f"unknown object {query.target!r} in query {query.text!r}; "
+                         f"known objects: {', '.join(OBJECT_NAMES)}")
+
+
 @dataclass
 class AgentConfig:
     threshold: float = 0.5  # relevancy a detection must reach (groundtruth's units)
@@ -216,7 +217,7 @@ class Agent:
         q = parse_query(query) if isinstance(query, str) else query
         check_target(q)
         target, cfg, u = q.target, self.config, self.u
-        boxes = memory_boxes(u)
+        boxes = [r.box for r in u.receptacles]  # closed interiors, where memory keeps sightings
         ids = [b.id for b in boxes]
         referenced = receptacles_for(q.reference, ids) if q.reference else ids
         belief, n_mem = belief_from_memory(self.store, target, boxes, cfg.prior_weight, seed)

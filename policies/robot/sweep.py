@@ -16,7 +16,6 @@ from typing import Callable, Sequence
 import numpy as np
 
 from perception import View
-from policies.observe import view_from_obs
 from policies.robot.skills.articulate import close_receptacle, open_receptacle
 from policies.robot.skills.look import look_at
 from policies.robot.skills.navigate import navigate_to
@@ -103,8 +102,7 @@ def capture_views(robot: Robot, recs: list, opened: bool, log: Callable[[str], N
         qr = q.get(r.joint, 0.0) if r.joint else 0.0
         for p in look_points(r, qr):
             look_at(robot, p, r.id)
-            obs = robot.capture()
-            view = view_from_obs(robot.env, obs, {"receptacle": r.id, "opened": opened})
+            view = robot.capture({"receptacle": r.id, "opened": opened})
             out.append(ViewRecord(view, r.id, opened, qr if r.joint else None, robot.steps * robot.dt))
             if on_view:
                 on_view(out[-1])

@@ -13,7 +13,10 @@ from typing import Callable
 
 import numpy as np
 
+from perception.camera import View
 from policies.robot.skills.kinematics import ArmIK
+from tasks.camera import capture_view
+from tasks.contacts import robot_contacts
 
 CONTROL_MODE = "pd_joint_pos"
 ARM = ("shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint", "elbow_flex_joint",
@@ -77,15 +80,7 @@ class Robot:
 
     def contacts(self, min_impulse: float = 1e-3) -> set[tuple[str, str]]:
         """(robot link, other body) pairs touching now: what blocked a motion."""
-        mine = {link._objs[0].entity: link.name for link in self.articulation.links}
-        out = set()
-        for c in self.u.scene.sub_scenes[0].get_contacts():
-            a, b = (body.entity for body in c.bodies)
-            if (a in mine) == (b in mine) or not any(np.abs(p.impulse).sum() > min_impulse for p in c.points):
-                continue
-            link, other = (a, b) if a in mine else (b, a)
-            out.add((mine[link].split("fetch_", 1)[-1], other.name.split("scene-0-", 1)[-1].lstrip("_")))
-        return out
+        return robot_contacts(self.env, min_impulse)
 
     def gripper_gap(self) -> float:
         return self.joint("l_gripper_finger_joint") + self.joint("r_gripper_finger_joint")
@@ -96,9 +91,9 @@ class Robot:
         self.arm_target = np.array([qpos_full[self.ik.index[n]] for n in ARM])
         self.torso_target = float(qpos_full[self.ik.index["torso_lift_joint"]])
 
-    def capture(self) -> dict:
-        """An observation with the head camera rendered now."""
-        return self.u.capture()
+    def capture(self, metadata: dict | None = None) -> View:
+        """The head camera's view, rendered now."""
+        return capture_view(self.env, metadata)
 
     def step(self, base: tuple[float, float] = (0.0, 0.0), n: int = 1) -> None:
         """Step `n` control steps towards the current targets with base velocity `base`."""
