@@ -3,7 +3,7 @@ cabinets, drawer stacks and the fridge, and the static surfaces.
 
 Geometry is boxes (panels): the physics stays cheap and exact, and every receptacle closes without
 gaps, so a closed receptacle hides what is inside. Joint friction and damping are set after
-`build()`, because an articulation builder's joint friction is silently dropped (DESIGN.md).
+`build()`, because an articulation builder's joint friction is silently dropped (docs/ARCHITECTURE.md).
 """
 from __future__ import annotations
 

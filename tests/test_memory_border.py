@@ -1,4 +1,4 @@
-"""memory/ stays pure: no simulator, no perception, no tasks (DESIGN.md, package borders)."""
+"""memory/ stays pure: no simulator, no perception, no tasks (docs/ARCHITECTURE.md, package borders)."""
 import ast
 import subprocess
 import sys

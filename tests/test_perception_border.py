@@ -1,9 +1,10 @@
-"""perception/ never imports the simulator, tasks or memory (DESIGN.md's package borders)."""
+"""perception/ never imports the simulator or tasks, and of memory only the shared Box
+(docs/ARCHITECTURE.md, package borders)."""
 import subprocess
 import sys
 from pathlib import Path
 
-FORBIDDEN = ("tasks", "memory", "policies", "mani_skill", "sapien")
+FORBIDDEN = ("tasks", "policies", "mani_skill", "sapien")
 
 
 def test_importing_perception_pulls_in_no_simulator():
@@ -25,3 +26,5 @@ def test_no_forbidden_import_statements():
             s = line.strip()
             for mod in FORBIDDEN:
                 assert not s.startswith((f"import {mod}", f"from {mod}")), f"{path}: {s}"
+            if s.startswith(("import memory", "from memory")):
+                assert s.startswith("from memory.boxes import "), f"{path}: {s}"

@@ -30,9 +30,10 @@ def pose_matrix(position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
 class ArmIK:
     """IK for the gripper over torso and arm joints of one robot articulation."""
 
-    def __init__(self, robot) -> None:
+    def __init__(self, robot, articulation) -> None:
+        """`robot`: ManiSkill's articulation (its qpos); `articulation`: the SAPIEN one behind it."""
         self.robot = robot
-        self.articulation = robot._objs[0]
+        self.articulation = articulation
         self.model = self.articulation.create_pinocchio_model()
         names = [j.name for j in self.articulation.get_active_joints()]
         self.joint_names = [_strip(n) for n in names]

@@ -16,7 +16,7 @@ import numpy as np
 from perception.camera import View
 from policies.robot.skills.kinematics import ArmIK
 from tasks.camera import capture_view
-from tasks.contacts import robot_contacts
+from tasks.robot_model import robot_contacts, sapien_articulation
 
 CONTROL_MODE = "pd_joint_pos"
 ARM = ("shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint", "elbow_flex_joint",
@@ -56,7 +56,7 @@ class Robot:
         if self.u.control_mode != CONTROL_MODE:
             raise ValueError(f"the skills need control_mode={CONTROL_MODE!r}, the env has {self.u.control_mode!r}")
         self.articulation = self.u.agent.robot
-        self.ik = ArmIK(self.articulation)
+        self.ik = ArmIK(self.articulation, sapien_articulation(env))
         self.dt = 1.0 / self.u.control_freq
         self.on_step = on_step
         self.steps = 0
