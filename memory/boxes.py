@@ -1,19 +1,22 @@
-"""Receptacles as memory sees them: named, oriented boxes in the world frame.
+"""The one oriented box of the project: receptacle interiors for tasks, perception and memory.
 
-The simulator's own receptacle records only need the attributes `id`, `center`, `half_extents` and
-`rotation` to be used wherever memory takes a box; `as_box` turns any such record into a `Box`.
+It lives here because memory is the lowest package: memory imports none of the others, while
+perception (never tasks) and tasks may both import memory, so a box defined here reaches every
+package without crossing a border. tasks builds receptacle interiors as `Box`es, perception
+localises into them and memory fits and weighs its belief over them; nothing converts between kinds.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 
 @dataclass(frozen=True)
 class Box:
-    """An oriented box: `rotation` maps box coordinates to world (world-from-box, 3x3)."""
+    """An oriented box in world coordinates: `rotation` maps box coordinates to world (world-from-box,
+    3x3, orthonormal); `kind` is the receptacle kind ("drawer", "fridge", ...) or "" when none."""
 
     id: str
     center: np.ndarray
@@ -31,50 +34,39 @@ class Box:
             raise ValueError(f"box {self.id!r}: non-finite geometry")
         if np.any(h < 0):
             raise ValueError(f"box {self.id!r}: negative half extents {h.tolist()}")
+        if not np.allclose(r.T @ r, np.eye(3), atol=1e-6):
+            raise ValueError(f"box {self.id!r}: rotation is not orthonormal")
+        object.__setattr__(self, "id", str(self.id))
         object.__setattr__(self, "center", c)
         object.__setattr__(self, "half_extents", h)
         object.__setattr__(self, "rotation", r)
+        object.__setattr__(self, "kind", str(self.kind or ""))
 
     @property
     def volume(self) -> float:
+        """Volume in cubic metres (the smallest of several containing boxes is the most specific)."""
         return float(np.prod(2.0 * self.half_extents))
 
-    def contains(self, points: Any) -> np.ndarray:
-        """Which of the (n, 3) world points lie inside the box (boundary included)."""
-        return contains(self, points)
+    def contains(self, points: Any, margin: float = 0.0) -> np.ndarray:
+        """(n,) bool: which of the (n, 3) world points lie inside the box grown by `margin` metres
+        on every side (boundary included)."""
+        local = (np.asarray(points, dtype=float).reshape(-1, 3) - self.center) @ self.rotation
+        return np.all(np.abs(local) <= self.half_extents + margin, axis=1)
+
+    def corners(self) -> np.ndarray:
+        """(8, 3) world corners; corner 4*i + 2*j + k has signs (-1, +1)[i, j, k] along the box axes."""
+        signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1], indexing="ij")).reshape(3, -1).T
+        return self.center + (signs * self.half_extents) @ self.rotation.T
+
+    def to_json(self) -> dict:
+        """Plain lists and strings keyed like the fields, so `Box(**box.to_json())` rebuilds it."""
+        return {"id": self.id, "kind": self.kind, "center": self.center.tolist(),
+                "half_extents": self.half_extents.tolist(), "rotation": self.rotation.tolist()}
 
 
-def contains(box: Any, points: Any) -> np.ndarray:
-    """Vectorised inside test for any box-like record; returns a bool array of shape (n,)."""
-    p = np.asarray(points, dtype=float).reshape(-1, 3)
-    local = (p - np.asarray(box.center, dtype=float)) @ np.asarray(box.rotation, dtype=float)
-    return np.all(np.abs(local) <= np.asarray(box.half_extents, dtype=float), axis=1)
-
-
-def as_box(record: Any) -> Box:
-    """A `Box` from anything with `.id, .center, .half_extents, .rotation` (and maybe `.kind`)."""
-    if isinstance(record, Box):
-        return record
-    return Box(
-        id=str(record.id),
-        center=record.center,
-        half_extents=record.half_extents,
-        rotation=getattr(record, "rotation", np.eye(3)),
-        kind=str(getattr(record, "kind", "") or ""),
-    )
-
-
-def as_boxes(records: Iterable[Any]) -> list[Box]:
-    boxes = [as_box(r) for r in records]
-    ids = [b.id for b in boxes]
-    if len(set(ids)) != len(ids):
-        raise ValueError(f"receptacle ids must be unique, got {ids}")
-    return boxes
-
-
-def containing(boxes: Sequence[Any], points: Any) -> np.ndarray:
+def containing(boxes: Sequence[Box], points: Any) -> np.ndarray:
     """(n, m) bool matrix: point i inside box j."""
     p = np.asarray(points, dtype=float).reshape(-1, 3)
     if len(boxes) == 0:
         return np.zeros((len(p), 0), dtype=bool)
-    return np.stack([contains(b, p) for b in boxes], axis=1)
+    return np.stack([b.contains(p) for b in boxes], axis=1)

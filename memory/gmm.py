@@ -85,7 +85,7 @@ class LocationGMM:
     def fit(self, X: Any, *, times: Any = None, now: float | None = None,
             sample_weight: Any = None, receptacles: Sequence[Any] | None = None,
             receptacle_ids: Sequence[str | None] | None = None) -> "LocationGMM":
-        """Fit to positions X (n, d). `receptacles` are box-like records; `receptacle_ids` names
+        """Fit to positions X (n, d). `receptacles` are `Box`es (memory.boxes); `receptacle_ids` names
         the receptacle each sighting was in (None: open surface); without ids, points are
         assigned to the boxes that contain them."""
         if self.method not in ("bic", "dirichlet"):

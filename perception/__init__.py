@@ -1,18 +1,19 @@
 """Perception: egocentric RGB-D views to relevancy maps, fused 3D relevancy, and detections.
 
-Pure numpy (torch only inside the `clip` backend). Never imports tasks, memory, ManiSkill or
-SAPIEN: views arrive as `View` records and receptacles as plain boxes.
+Pure numpy (torch only inside the `clip` backend). Never imports tasks, ManiSkill or SAPIEN:
+views arrive as `View` records and receptacles as `memory.boxes.Box`es (of memory, perception
+imports only that box).
 """
 from perception.camera import View, backproject, project, view_from_maniskill
 from perception.fusion import PointCloud, VoxelGrid, fuse_views, lift, open_minus_closed
-from perception.localize import Box, BoxLike, Detection, localize
+from perception.localize import Detection, localize
 from perception.query import Query, QueryError, parse_query
 from perception.relevancy import available, get_backend, register
 
 __all__ = [
     "View", "backproject", "project", "view_from_maniskill",
     "PointCloud", "VoxelGrid", "fuse_views", "lift", "open_minus_closed",
-    "Box", "BoxLike", "Detection", "localize",
+    "Detection", "localize",
     "Query", "QueryError", "parse_query",
     "available", "get_backend", "register",
 ]

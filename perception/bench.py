@@ -13,9 +13,10 @@ import time
 
 import numpy as np
 
+from memory.boxes import Box
 from perception.camera import intrinsics_from_fov, look_at
 from perception.fusion import VoxelGrid
-from perception.localize import Box, localize
+from perception.localize import localize
 from perception.relevancy import get_backend
 from perception.synthetic import cabinet_scene, render_boxes
 

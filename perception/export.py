@@ -11,8 +11,9 @@ from typing import Sequence
 import cv2
 import numpy as np
 
+from memory.boxes import Box
 from perception.fusion import VoxelGrid
-from perception.localize import BoxLike, Detection
+from perception.localize import Detection
 
 
 def heat_colors(values: np.ndarray, vmax: float | None = None) -> np.ndarray:
@@ -68,7 +69,7 @@ def write_grid_ply(path: str | Path, grid: VoxelGrid, label: str | int = 0) -> i
     return len(grid)
 
 
-def _box_outline(box: BoxLike) -> np.ndarray:
+def _box_outline(box: Box) -> np.ndarray:
     """(5, 2) x-y outline of a box's footprint, closed."""
     h = np.asarray(box.half_extents, dtype=np.float64)
     R = np.asarray(box.rotation, dtype=np.float64).reshape(3, 3)
@@ -80,7 +81,7 @@ def _box_outline(box: BoxLike) -> np.ndarray:
 
 def topdown_plot(path: str | Path, grid: VoxelGrid, label: str | int = 0,
                  detection: Detection | None = None, truth: Sequence[float] | None = None,
-                 boxes: Sequence[BoxLike] = (), bounds: np.ndarray | None = None, title: str = "") -> None:
+                 boxes: Sequence[Box] = (), bounds: np.ndarray | None = None, title: str = "") -> None:
     """PNG of the grid seen from above: seen voxels in grey, relevant ones coloured by relevancy
     (the brightest on top), receptacle outlines, the ground truth (x) and the detection (circle)."""
     import matplotlib

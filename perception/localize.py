@@ -2,54 +2,21 @@
 
 The position is robust: the relevancy-weighted centre of the strongest cluster (DBSCAN) among the
 top-relevancy voxels, so a few stray bright voxels elsewhere neither move it nor win. Receptacles
-arrive as plain boxes (anything with .id, .center, .half_extents, .rotation); perception never
-imports the memory package that defines them.
+arrive as `memory.boxes.Box`es, the one box type tasks, perception and memory share.
 """
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Any, Iterable, Protocol, Sequence, runtime_checkable
+from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from memory.boxes import Box
 from perception.fusion import VoxelGrid
 
 
-@runtime_checkable
-class BoxLike(Protocol):
-    """A named oriented box: centre (3,), half extents (3,), rotation 3x3 world-from-box."""
-
-    id: str
-    center: Any
-    half_extents: Any
-    rotation: Any
-
-
-@dataclass(frozen=True)
-class Box:
-    """A minimal BoxLike, for tests and tools."""
-
-    id: str
-    center: tuple[float, float, float]
-    half_extents: tuple[float, float, float]
-    rotation: Any = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
-
-
-def points_in_box(points: np.ndarray, box: BoxLike, margin: float = 0.0) -> np.ndarray:
-    """(N,) bool: which points lie inside `box` grown by `margin` metres on every side."""
-    P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    R = np.asarray(box.rotation, dtype=np.float64).reshape(3, 3)
-    local = (P - np.asarray(box.center, dtype=np.float64)) @ R  # R^T (p - c), row-wise
-    h = np.asarray(box.half_extents, dtype=np.float64) + margin
-    return np.all(np.abs(local) <= h, axis=1)
-
-
-def _volume(box: BoxLike) -> float:
-    return float(np.prod(2.0 * np.asarray(box.half_extents, dtype=np.float64)))
-
-
 def containing_receptacle(
-    position: np.ndarray, receptacles: Iterable[BoxLike], margin: float = 0.02,
+    position: np.ndarray, receptacles: Iterable[Box], margin: float = 0.02,
     support: np.ndarray | None = None,
 ) -> str | None:
     """Id of the smallest box containing `position` (within `margin`); if none does, the box
@@ -57,11 +24,11 @@ def containing_receptacle(
     boxes = list(receptacles)
     if not boxes:
         return None
-    inside = [b for b in boxes if points_in_box(position, b, margin)[0]]
+    inside = [b for b in boxes if b.contains(position, margin)[0]]
     if inside:
-        return min(inside, key=_volume).id
+        return min(inside, key=lambda b: b.volume).id
     if support is not None and len(support):
-        counts = [int(points_in_box(support, b, margin).sum()) for b in boxes]
+        counts = [int(b.contains(support, margin).sum()) for b in boxes]
         best = int(np.argmax(counts))
         if counts[best] > 0:
             return boxes[best].id
@@ -100,7 +67,7 @@ def _clusters(xyz: np.ndarray, eps: float, min_samples: int) -> np.ndarray:
 def localize(
     grid: VoxelGrid,
     label: str | int = 0,
-    receptacles: Sequence[BoxLike] = (),
+    receptacles: Sequence[Box] = (),
     threshold: float = 0.5,
     relative: float = 0.75,
     max_voxels: int = 20000,

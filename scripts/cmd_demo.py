@@ -42,7 +42,6 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     memory = out / "memory.sqlite"
 
-    from policies.robot.agent import memory_boxes
     from policies.evaluation.closed_loop import copy_memory, explore, make_kitchen, open_memory, run_episode
     from policies.evaluation.plots import belief_plot, gmm_topdown_plot
 
@@ -58,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
             days = explore(env, store, habit, args.days, args.layout_seed, backend, receptacles=recs, log=say)
             u = env.unwrapped
             gmm_png = gmm_topdown_plot(out / "gmm_topdown.png", store, [target] + [x for x in store.labels() if x != target],
-                                       memory_boxes(u), u.layout.room,
+                                       [r.box for r in u.receptacles], u.layout.room,
                                        title=f"location GMMs from memory after {args.days} days (top-down)")
             summary["memory"] = {"file": str(memory), "sightings": store.count(),
                                  f"sightings_of_{target}": len(store.positions(target)[0])}

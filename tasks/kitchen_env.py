@@ -188,8 +188,8 @@ class KitchenSearchEnv(BaseEnv):
         keep_out = []
         for r in self.receptacles:
             if r.articulated:
-                pivot = r.handle_world(0.0) if r.joint_type == "prismatic" else r._to_world(r.hinge_local)
-                reach = r.joint_range[1] if r.joint_type == "prismatic" else abs(r.handle_local[1] - r.hinge_local[1])
+                pivot = r.handle_world(0.0) if r.joint_type == "prismatic" else r.hinge_world
+                reach = r.joint_range[1] if r.joint_type == "prismatic" else r.handle_radius
                 keep_out.append((pivot[:2], reach + 0.45))
         for _ in range(500):
             xy = self.floorplan.sample_free(rng)
@@ -259,12 +259,12 @@ class KitchenSearchEnv(BaseEnv):
                 continue
             seen.add(r.joint)
             if r.joint_type == "revolute":
-                hinge = r._to_world(r.hinge_local)[:2]
+                hinge = r.hinge_world[:2]
                 edge = r.handle_world(q[r.joint])[:2]
                 segments.append((hinge, hinge + (edge - hinge) * 1.12, 0.09))  # the handle stands 8 cm off the door
             else:
                 h = r.handle_world(q[r.joint])[:2]
-                n = r._rotation()[:2, 0]
+                n = r.front_normal()[:2]
                 lat = np.array([-n[1], n[0]]) * r.local_half[1]
                 segments.append((h - lat, h + lat, 0.04))
         return self.floorplan.with_obstacles(segments) if segments else self.floorplan

@@ -1,8 +1,9 @@
 """Receptacles of a layout: stable ids, interior boxes, handles, joints and standoff poses.
 
 All of it is derived from the layout's numbers (no simulator), so planners, perception and memory
-can share one description. A receptacle's interior is an oriented box; for a drawer it rides on
-the drawer, so its world box depends on the joint position (`Receptacle.box_at`).
+can share one description. A receptacle's interior is an oriented `memory.boxes.Box`; for a drawer
+it rides on the drawer, so its world box depends on the joint position (`Receptacle.box_at`). The
+geometry the skills need (hinge, door width, front normal) is public here so none recompute it.
 """
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from memory.boxes import Box
 from tasks.layout import (
     BASE_HEIGHT,
     DRAWER_FRONT_H,
@@ -26,28 +28,10 @@ DRAWER_GAP = 0.004
 STANDOFF = 0.75  # default distance of the robot's base centre from a front
 
 
-@dataclass(frozen=True)
-class Box:
-    """An oriented box in world coordinates: centre, half extents, world-from-box rotation."""
-
-    id: str
-    center: np.ndarray
-    half_extents: np.ndarray
-    rotation: np.ndarray
-    kind: str = ""
-
-    def contains(self, points: np.ndarray, margin: float = 0.0) -> np.ndarray:
-        """Boolean mask of the points (N, 3) inside the box grown by `margin` metres."""
-        local = (np.atleast_2d(points) - self.center) @ self.rotation
-        return np.all(np.abs(local) <= self.half_extents + margin, axis=1)
-
-    def corners(self) -> np.ndarray:
-        signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1], indexing="ij")).reshape(3, -1).T
-        return self.center + (signs * self.half_extents) @ self.rotation.T
-
-    def to_json(self) -> dict:
-        return {"center": self.center.tolist(), "half_extents": self.half_extents.tolist(),
-                "rotation": self.rotation.tolist()}
+def _rz(a: float) -> np.ndarray:
+    """Rotation by `a` radians about +z."""
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 @dataclass(frozen=True)
@@ -74,19 +58,46 @@ class Receptacle:
     def articulated(self) -> bool:
         return self.joint is not None
 
-    def _rotation(self) -> np.ndarray:
-        c, s = np.cos(self.unit_pose[2]), np.sin(self.unit_pose[2])
-        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    @property
+    def rotation(self) -> np.ndarray:
+        """World-from-unit rotation (3x3): the unit's yaw about +z."""
+        return _rz(self.unit_pose[2])
 
-    def _to_world(self, p: np.ndarray) -> np.ndarray:
-        return self._rotation() @ p + np.array([self.unit_pose[0], self.unit_pose[1], 0.0])
+    def to_world(self, p: np.ndarray) -> np.ndarray:
+        """World position of `p`, given in the unit frame."""
+        return self.rotation @ p + np.array([self.unit_pose[0], self.unit_pose[1], 0.0])
+
+    @property
+    def hinge_world(self) -> np.ndarray:
+        """World position of the hinge axis point `hinge_local` (revolute joints only)."""
+        assert self.hinge_local is not None
+        return self.to_world(self.hinge_local)
+
+    @property
+    def handle_radius(self) -> float:
+        """Distance of the handle from the hinge axis (revolute joints only)."""
+        assert self.handle_local is not None and self.hinge_local is not None
+        return float(abs(self.handle_local[1] - self.hinge_local[1]))
+
+    @property
+    def door_width(self) -> float:
+        """Hinge to free edge of a door (its handle sits 6 cm in from the edge)."""
+        return self.handle_radius + 0.06
+
+    def front_normal(self, q: float = 0.0) -> np.ndarray:
+        """World outward normal of the moving front at joint position `q` (a door's turns as it opens)."""
+        return self.rotation @ _rz(self._door_angle(q))[:, 0]
+
+    def _door_angle(self, q: float) -> float:
+        """Rotation about +z of a door opened to `q` (positive q swings the free edge out of the front)."""
+        return (1.0 if self.hinge == "right" else -1.0) * q if self.joint_type == "revolute" else 0.0
 
     def box_at(self, q: float = 0.0) -> Box:
         """World interior box with the joint at `q` (a drawer's interior moves with it)."""
         c = self.local_center.copy()
         if self.joint_type == "prismatic":
             c[0] += q
-        return Box(self.id, self._to_world(c), self.local_half.copy(), self._rotation(), self.kind)
+        return Box(self.id, self.to_world(c), self.local_half.copy(), self.rotation, self.kind)
 
     @property
     def box(self) -> Box:
@@ -105,18 +116,15 @@ class Receptacle:
             h[0] += q
         elif self.joint_type == "revolute":
             assert self.hinge_local is not None
-            sign = 1.0 if self.hinge == "right" else -1.0  # opening direction about +z
-            a = sign * q
-            r = h[:2] - self.hinge_local[:2]
-            h[:2] = self.hinge_local[:2] + np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]) @ r
-        return self._to_world(h)
+            h = self.hinge_local + _rz(self._door_angle(q)) @ (h - self.hinge_local)
+        return self.to_world(h)
 
     def standoff(self, distance: float = STANDOFF, lateral: float = 0.0) -> tuple[float, float, float]:
         """A base pose (x, y, yaw) facing the front, `distance` from it, shifted `lateral` along it."""
         x, y, yaw = self.unit_pose
         # in front of a drawer's handle; in front of the middle of a door's opening
         anchor = self.handle_local if self.joint_type == "prismatic" else self.local_center
-        p = self._to_world(np.array([self.front_x + distance, anchor[1] + lateral, 0.0]))
+        p = self.to_world(np.array([self.front_x + distance, anchor[1] + lateral, 0.0]))
         return float(p[0]), float(p[1]), float(np.arctan2(np.sin(yaw + np.pi), np.cos(yaw + np.pi)))
 
     def to_json(self) -> dict:

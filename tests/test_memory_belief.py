@@ -4,24 +4,8 @@ import numpy as np
 import pytest
 
 from memory.belief import Belief, as_belief, gmm_mass
-from memory.boxes import Box, as_box, contains
+from memory.boxes import Box
 from memory.gmm import LocationGMM
-
-
-def test_box_contains_rotated_and_volume():
-    c, s = np.cos(np.pi / 4), np.sin(np.pi / 4)
-    R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-    b = Box("drawer_0", (1, 0, 0), (0.5, 0.1, 0.1), R)
-    pts = np.array([[1 + 0.3 * c, 0.3 * s, 0], [1.3, 0, 0], [1, 0, 0.2]])
-    assert contains(b, pts).tolist() == [True, False, False]
-    assert np.isclose(b.volume, 0.04)
-
-    class Record:  # what the simulator hands over: only the attributes
-        id, center, half_extents, rotation = "cab_0", np.zeros(3), np.ones(3), np.eye(3)
-
-    assert as_box(Record()).contains([[0.5, 0.5, 0.5]]).tolist() == [True]
-    with pytest.raises(ValueError):
-        Box("x", (0, 0), (1, 1, 1))
 
 
 def test_miss_update_matches_hand_computation():

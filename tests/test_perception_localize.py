@@ -2,9 +2,10 @@
 import numpy as np
 import pytest
 
+from memory.boxes import Box
 from perception.camera import intrinsics_from_fov, look_at
 from perception.fusion import VoxelGrid, fuse_views
-from perception.localize import Box, BoxLike, containing_receptacle, localize, points_in_box
+from perception.localize import containing_receptacle, localize
 from perception.relevancy import get_backend
 from perception.synthetic import cabinet_scene, render_boxes
 
@@ -25,16 +26,6 @@ def _grid(noise=None, seed=0, decoy=None):
     gt = get_backend("groundtruth", noise=noise, seed=seed)
     rels = [gt.relevancy(v.rgb, ["apple", "banana"], view=v) for v in views]
     return fuse_views(views, rels, ["apple", "banana"])
-
-
-def test_points_in_rotated_box():
-    c = np.cos(np.pi / 4)
-    R = np.array([[c, -c, 0], [c, c, 0], [0, 0, 1]])  # 45 degrees about z
-    b = Box("b", (1, 1, 0), (0.5, 0.1, 0.1), R)
-    assert isinstance(b, BoxLike)
-    pts = np.array([[1 + 0.3 * c, 1 + 0.3 * c, 0], [1.3, 1.0, 0.0], [1, 1, 0.15]])
-    np.testing.assert_array_equal(points_in_box(pts, b), [True, False, False])
-    assert points_in_box(pts[2:], b, margin=0.06)[0]
 
 
 def test_containing_receptacle_prefers_smallest_and_falls_back_to_support():

@@ -3,8 +3,7 @@ points of a door's faces that the robot pushes. Pure geometry, no simulator."""
 import numpy as np
 import pytest
 
-from policies.robot.skills.articulate import (PUSH_STANDOFF, door_thickness, front_normal, handle_hold,
-                                        push_holds)
+from policies.robot.skills.articulate import PUSH_STANDOFF, door_thickness, handle_hold, push_holds
 from tasks.layout import generate_layout
 from tasks.receptacles import layout_receptacles
 
@@ -20,7 +19,7 @@ def test_handle_hold_is_the_handle(seed):
         h = handle_hold(rec)
         for q in (0.0, 0.7, 1.5):
             assert np.allclose(h.point(q), rec.handle_world(q))
-            assert np.allclose(h.pose(q)[:3, 0], -front_normal(rec, q))  # the gripper approaches the face
+            assert np.allclose(h.pose(q)[:3, 0], -rec.front_normal(q))  # the gripper approaches the face
 
 
 @pytest.mark.parametrize("seed", [0, 3])
@@ -28,14 +27,14 @@ def test_push_points_sit_off_the_right_face(seed):
     doors = _doors(seed)
     assert any(r.kind == "fridge" for r in doors) and any(r.kind == "cabinet" for r in doors)
     for rec in doors:
-        hinge = rec._to_world(rec.hinge_local)
-        width = abs(rec.handle_local[1] - rec.hinge_local[1]) + 0.06
+        hinge = rec.hinge_world
+        width = rec.door_width
         for side in (1.0, -1.0):
             holds = push_holds(rec, side)
             assert holds and not any(h.grip for h in holds)
             for h in holds:
                 for q in (0.0, 0.6, 1.4):
-                    n = front_normal(rec, q)
+                    n = rec.front_normal(q)
                     assert np.allclose(h.normal(q), side * n)
                     off = float((h.point(q) - hinge)[:2] @ n[:2])  # the outer face passes through the hinge axis
                     want = PUSH_STANDOFF if side > 0 else -(door_thickness(rec) + PUSH_STANDOFF)

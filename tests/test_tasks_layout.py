@@ -66,7 +66,7 @@ def test_receptacle_boxes_contain_their_centres_and_drawers_move():
     assert np.linalg.norm(drawer.handle_world(0.3) - drawer.handle_world(0.0)) == pytest.approx(0.3)
     door = next(r for r in recs if r.kind == "cabinet")
     # a door's handle swings out of the front, away from the unit
-    out_dir = door._rotation() @ np.array([1.0, 0, 0])
+    out_dir = door.front_normal()
     assert (door.handle_world(1.2) - door.handle_world(0.0)) @ out_dir > 0.2
 
 

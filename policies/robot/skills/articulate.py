@@ -41,19 +41,6 @@ PUSH_OPEN_FROM = 0.35  # rad: a door this far ajar can be pushed wider from insi
 PUSH_LEAD = 0.08  # rad: how far ahead of the door's measured angle a push aims
 
 
-def _rz(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def front_normal(rec, q: float) -> np.ndarray:
-    """Outward normal (world) of the receptacle's moving front at joint position `q`."""
-    n = rec._rotation() @ np.array([1.0, 0.0, 0.0])
-    if rec.joint_type == "revolute":
-        n = _rz((1.0 if rec.hinge == "right" else -1.0) * q) @ n
-    return n
-
-
 @dataclass(frozen=True)
 class Hold:
     """Where the hand acts on the moving part: the handle bar, grasped (`grip`), or a point of a door's
@@ -74,7 +61,7 @@ class Hold:
 
     def normal(self, q: float) -> np.ndarray:
         """Outward normal of the face the hand works on (the hand approaches along its negative)."""
-        return self.side * front_normal(self.rec, q)
+        return self.side * self.rec.front_normal(q)
 
     def pose(self, q: float, back: float = 0.0) -> np.ndarray:
         n = self.normal(q)
@@ -91,11 +78,6 @@ def handle_hold(rec) -> Hold:
     return Hold(rec, np.array(rec.handle_local, float))
 
 
-def door_width(rec) -> float:
-    """Hinge to free edge of a door (its handle sits 6 cm in from the edge)."""
-    return abs(rec.handle_local[1] - rec.hinge_local[1]) + 0.06
-
-
 def door_thickness(rec) -> float:
     from tasks.layout import PANEL
     from tasks.receptacles import FRIDGE_DOOR
@@ -107,7 +89,7 @@ def push_holds(rec, side: float) -> list[Hold]:
     """Points of a door's face to push, at several distances from the hinge (clear of the handle):
     the outer face (side +1) to close it, the inner face (side -1) to swing an ajar door wider."""
     hinge = np.asarray(rec.hinge_local, float)
-    width = door_width(rec)
+    width = rec.door_width
     free = np.sign(rec.handle_local[1] - hinge[1])
     x = rec.front_x + PUSH_STANDOFF if side > 0 else rec.front_x - door_thickness(rec) - PUSH_STANDOFF
     z = min(PUSH_HEIGHT, float(rec.handle_local[2]))
@@ -129,7 +111,7 @@ class ReachPlan:
 
 
 def _door_segment(rec, q: float) -> tuple[np.ndarray, np.ndarray]:
-    hinge = rec._to_world(rec.hinge_local)[:2]
+    hinge = rec.hinge_world[:2]
     edge = rec.handle_world(q)[:2]
     d = edge - hinge
     return hinge, hinge + d / np.linalg.norm(d) * (np.linalg.norm(d) + 0.07)
@@ -147,7 +129,7 @@ def _base_clear(rec, base_xy: np.ndarray, q: float) -> bool:
         a, b = _door_segment(rec, q)
         return _seg_dist(base_xy, a, b) >= BASE_CLEARANCE
     front = rec.handle_world(q)[:2]
-    n = front_normal(rec, 0.0)[:2]
+    n = rec.front_normal()[:2]
     return float((base_xy - front) @ n) > BASE_CLEARANCE - 0.05
 
 
@@ -160,7 +142,7 @@ def _in_front(hold: Hold, base, q: float, margin: float = 0.25) -> bool:
 def candidate_bases(hold: Hold, q0: float, q1: float):
     """Base poses (x, y, yaw) around the hand's path, facing its middle, at a comfortable reach
     for Fetch's arm (about 0.65 m from the base centre) first."""
-    n = front_normal(hold.rec, 0.0)
+    n = hold.rec.front_normal()
     lateral = np.cross([0.0, 0.0, 1.0], n)
     front = hold.point(0.0)
     mid = hold.point(q0 + 0.15 * (q1 - q0))  # the part of the path done first matters most
@@ -429,7 +411,7 @@ def _release_and_tuck(robot: Robot, hold: Hold) -> None:
 def _to_pregrasp(robot: Robot, hold: Hold, q0: float, plan: ReachPlan) -> str:
     """Move the arm to the pre-grasp pose, solved again from where the base really stopped and
     where the part really is. The joint-space move is not collision-checked (no planner here that
-    works on this robot, see DESIGN.md): when the arm does not arrive (it hit something, or itself,
+    works on this robot, see docs/ARCHITECTURE.md): when the arm does not arrive (it hit something, or itself,
     on the way), it tucks and tries again by way of TUCK_VIA, then with the IK branch nearest the
     tucked arm."""
     target = hold.pose(q0, PREGRASP)
@@ -565,7 +547,7 @@ def open_enough(rec, view_distance: float = 1.0) -> float:
     lo, hi = rec.joint_range
     q = lo + OPEN_FRACTION * (hi - lo)
     if rec.joint_type == "revolute":
-        q = min(q, float(np.arctan(2 * view_distance / door_width(rec))) + np.radians(3))
+        q = min(q, float(np.arctan(2 * view_distance / rec.door_width)) + np.radians(3))
     return q
 
 
