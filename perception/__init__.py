@@ -4,14 +4,14 @@ Pure numpy (torch only inside the `clip` backend). Never imports tasks, ManiSkil
 views arrive as `View` records and receptacles as `memory.boxes.Box`es (of memory, perception
 imports only that box).
 """
-from perception.camera import View, backproject, project, view_from_maniskill
+from perception.camera import View, backproject, project
 from perception.fusion import PointCloud, VoxelGrid, fuse_views, lift, open_minus_closed
 from perception.localize import Detection, localize
 from perception.query import Query, QueryError, parse_query
 from perception.relevancy import available, get_backend, register
 
 __all__ = [
-    "View", "backproject", "project", "view_from_maniskill",
+    "View", "backproject", "project",
     "PointCloud", "VoxelGrid", "fuse_views", "lift", "open_minus_closed",
     "Detection", "localize",
     "Query", "QueryError", "parse_query",

@@ -1,9 +1,9 @@
-"""Camera geometry: the `View` record, conversion from ManiSkill's conventions, back-projection.
+"""Camera geometry: the `View` record, back-projection and projection.
 
 Everything here takes and returns plain numpy arrays. The OpenCV camera convention holds
 throughout (x right, y down, z forward; pixel (u, v) = column, row). ManiSkill's `sensor_param`
-and int16-millimetre depth are converted once, in `view_from_maniskill`, so nothing downstream
-ever sees an OpenGL pose or a millimetre.
+and int16-millimetre depth are converted once, at the simulator's border (`tasks.camera`), so
+nothing here ever sees an OpenGL pose or a millimetre.
 """
 from __future__ import annotations
 
@@ -13,10 +13,6 @@ from typing import Any, Mapping
 
 import numpy as np
 
-# int16 depth saturates at this value: a pixel reading it is "too far", not a point at 32.767 m.
-INT16_DEPTH_SATURATED = np.iinfo(np.int16).max
-# OpenGL camera (x right, y up, z backward) to OpenCV camera (x right, y down, z forward).
-GL_TO_CV = np.diag([1.0, -1.0, -1.0, 1.0])
 
 
 @dataclass
@@ -97,97 +93,6 @@ def invert_pose(T: np.ndarray) -> np.ndarray:
     out[:3, :3] = R.T
     out[:3, 3] = -R.T @ t
     return out
-
-
-def world_from_camera_from_extrinsic_cv(extrinsic_cv: np.ndarray) -> np.ndarray:
-    """ManiSkill's `extrinsic_cv` (3x4 or 4x4 camera-from-world, OpenCV) to world-from-camera 4x4."""
-    E = np.asarray(extrinsic_cv, dtype=np.float64)
-    if E.shape == (3, 4):
-        E = np.vstack([E, [0.0, 0.0, 0.0, 1.0]])
-    if E.shape != (4, 4):
-        raise ValueError(f"extrinsic_cv must be 3x4 or 4x4, got {E.shape}")
-    return invert_pose(E)
-
-
-def world_from_camera_from_cam2world_gl(cam2world_gl: np.ndarray) -> np.ndarray:
-    """ManiSkill's `cam2world_gl` (4x4, OpenGL camera axes) to world-from-camera in OpenCV axes."""
-    T = np.asarray(cam2world_gl, dtype=np.float64)
-    if T.shape != (4, 4):
-        raise ValueError(f"cam2world_gl must be 4x4, got {T.shape}")
-    return T @ GL_TO_CV
-
-
-def depth_from_mm(
-    depth_mm: np.ndarray, min_depth_m: float = 0.0, max_depth_m: float | None = None
-) -> np.ndarray:
-    """int16 millimetres to float32 metres; invalid (<= 0), saturated and out-of-range -> 0.
-
-    0 is the project's "no measurement" value, so masked pixels never become points.
-    """
-    d = np.asarray(depth_mm)
-    if d.ndim == 3 and d.shape[2] == 1:
-        d = d[..., 0]
-    raw = d.astype(np.int64) if np.issubdtype(d.dtype, np.integer) else d.astype(np.float64)
-    invalid = raw <= 0
-    if np.issubdtype(d.dtype, np.integer):
-        invalid |= raw >= INT16_DEPTH_SATURATED
-    metres = raw.astype(np.float32) / 1000.0
-    if min_depth_m > 0:
-        invalid |= metres < min_depth_m
-    if max_depth_m is not None:
-        invalid |= metres > max_depth_m
-    invalid |= ~np.isfinite(metres)
-    metres[invalid] = 0.0
-    return metres
-
-
-def view_from_maniskill(
-    rgb: np.ndarray,
-    depth_mm: np.ndarray,
-    intrinsic_cv: np.ndarray,
-    extrinsic_cv: np.ndarray | None = None,
-    segmentation: np.ndarray | None = None,
-    labels: Mapping[int, str] | None = None,
-    *,
-    cam2world_gl: np.ndarray | None = None,
-    max_depth_m: float | None = None,
-    metadata: dict[str, Any] | None = None,
-) -> View:
-    """Build a `View` from one ManiSkill camera's arrays (batch dimension already stripped).
-
-    rgb: HxWx3 uint8 (float in [0, 1] or [0, 255] is converted); depth_mm: HxW or HxWx1 int16
-    millimetres, 0 = invalid; intrinsic_cv: 3x3; extrinsic_cv: 3x4 camera-from-world (OpenCV).
-    If extrinsic_cv is missing, cam2world_gl (4x4, OpenGL axes) gives the pose instead.
-    segmentation: HxW or HxWx1 actor ids; labels: id -> object name.
-    """
-    rgb = np.asarray(rgb)
-    if rgb.ndim == 3 and rgb.shape[2] == 4:
-        rgb = rgb[..., :3]
-    if rgb.dtype != np.uint8:
-        f = rgb.astype(np.float64)
-        if f.size and np.nanmax(f) <= 1.0:
-            f = f * 255.0
-        rgb = np.clip(np.rint(f), 0, 255).astype(np.uint8)
-    if extrinsic_cv is not None:
-        pose = world_from_camera_from_extrinsic_cv(extrinsic_cv)
-    elif cam2world_gl is not None:
-        pose = world_from_camera_from_cam2world_gl(cam2world_gl)
-    else:
-        raise ValueError("view_from_maniskill needs extrinsic_cv or cam2world_gl")
-    if segmentation is not None:
-        segmentation = np.asarray(segmentation)
-        if segmentation.ndim == 3:
-            segmentation = segmentation[..., 0]
-        segmentation = segmentation.astype(np.int32)
-    return View(
-        rgb=rgb,
-        depth=depth_from_mm(depth_mm, max_depth_m=max_depth_m),
-        K=np.asarray(intrinsic_cv, dtype=np.float64),
-        world_from_camera=pose,
-        segmentation=segmentation,
-        labels=dict(labels or {}),
-        metadata=dict(metadata or {}),
-    )
 
 
 @lru_cache(maxsize=8)

@@ -1,48 +1,12 @@
-"""Camera geometry: ManiSkill conversion, depth masking, back-projection round trips."""
+"""Camera geometry: the View record, back-projection round trips."""
 import numpy as np
 import pytest
 
-from perception.camera import (
-    GL_TO_CV, View, backproject, depth_from_mm, intrinsics_from_fov, invert_pose, look_at,
-    project, view_from_maniskill, world_from_camera_from_cam2world_gl,
-)
+from perception.camera import View, backproject, intrinsics_from_fov, invert_pose, look_at, project
 
 
 def _pose():
     return look_at([0.3, -0.4, 1.3], [1.5, 0.2, 0.5])
-
-
-def test_depth_from_mm_masks_invalid_and_saturated():
-    d = np.array([[0, 1500, -3], [32767, 250, 1000]], dtype=np.int16)
-    m = depth_from_mm(d)
-    assert m.dtype == np.float32
-    np.testing.assert_allclose(m, [[0, 1.5, 0], [0, 0.25, 1.0]])
-    assert depth_from_mm(d, max_depth_m=1.2)[0, 1] == 0.0
-    assert depth_from_mm(d[..., None]).shape == (2, 3)  # HxWx1 as ManiSkill gives it
-
-
-def test_extrinsic_cv_and_cam2world_gl_agree():
-    T = _pose()  # world-from-camera, OpenCV axes
-    extrinsic_cv = invert_pose(T)[:3, :]
-    cam2world_gl = T @ np.linalg.inv(GL_TO_CV)
-    rgb = np.zeros((4, 5, 3), np.uint8)
-    depth = np.full((4, 5, 1), 1000, np.int16)
-    K = intrinsics_from_fov(5, 4, 1.0)
-    a = view_from_maniskill(rgb, depth, K, extrinsic_cv)
-    b = view_from_maniskill(rgb, depth, K, cam2world_gl=cam2world_gl)
-    np.testing.assert_allclose(a.world_from_camera, T, atol=1e-12)
-    np.testing.assert_allclose(world_from_camera_from_cam2world_gl(cam2world_gl), T, atol=1e-12)
-    np.testing.assert_allclose(b.world_from_camera, T, atol=1e-12)
-    assert a.depth.shape == (4, 5) and a.depth.dtype == np.float32
-
-
-def test_view_from_maniskill_segmentation_and_labels():
-    rgb = np.random.default_rng(0).random((4, 5, 3)).astype(np.float32)  # float in [0, 1]
-    seg = np.arange(20, dtype=np.int16).reshape(4, 5, 1)
-    v = view_from_maniskill(rgb, np.ones((4, 5), np.int16) * 800, np.eye(3), np.eye(4)[:3],
-                            segmentation=seg, labels={3: "apple"})
-    assert v.rgb.dtype == np.uint8 and v.segmentation.shape == (4, 5)
-    assert v.labels == {3: "apple"}
 
 
 def test_view_rejects_bad_shapes():
