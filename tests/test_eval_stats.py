@@ -1,0 +1,42 @@
+"""Closed-loop statistics: clustered bootstrap intervals and paired differences (no simulator)."""
+import numpy as np
+
+from policies.evaluation.stats import bootstrap_mean, paired, report
+
+
+def _rows(policy, opened, layouts, correct=True):
+    return [{"layout": l, "object": "keys", "seed": i, "policy": policy, "found": True, "correct": correct,
+             "opened": o, "searched": o, "sim_s": 1.0, "wall_s": 1.0, "skill_failures": 0, "truth_kind": "drawer"}
+            for i, (o, l) in enumerate(zip(opened, layouts))]
+
+
+def test_interval_covers_the_mean_and_clusters_widen_it():
+    rng = np.random.default_rng(0)
+    layouts = np.repeat(np.arange(10), 20)
+    # a strong per-layout effect: episodes of one kitchen move together
+    values = rng.normal(0, 1, 10)[layouts] + rng.normal(0, 0.1, layouts.size)
+    clustered = bootstrap_mean(values, layouts)
+    naive = bootstrap_mean(values, np.arange(values.size))
+    assert clustered["ci95"][0] < clustered["mean"] < clustered["ci95"][1]
+    width = lambda s: s["ci95"][1] - s["ci95"][0]  # noqa: E731
+    assert width(clustered) > 2 * width(naive)
+    assert bootstrap_mean([], [])["mean"] is None
+
+
+def test_paired_difference_is_exact_on_matched_episodes():
+    layouts = [0, 0, 1, 1, 2, 2]
+    rows = _rows("bayes", [1, 2, 1, 1, 2, 1], layouts) + _rows("random", [3, 4, 3, 3, 4, 3], layouts)
+    d = paired(rows, "bayes", "random")
+    assert d["episodes"] == 6
+    assert d["mean_opened"]["mean"] == -2.0 and d["mean_opened"]["ci95"] == [-2.0, -2.0]
+
+
+def test_wrong_finds_are_failures_and_skips_are_counted_apart():
+    rows = _rows("bayes", [1, 1], [0, 1]) + _rows("bayes", [2], [2], correct=False)
+    rows[0]["seed"], rows[1]["seed"], rows[2]["seed"] = 0, 1, 2
+    rows.append({"layout": 3, "object": "keys", "seed": 9, "policy": "bayes", "skipped": True, "reason": "no spot"})
+    out = report(rows, ["bayes"])
+    s = out["policies"]["bayes"]
+    assert s["episodes"] == 3 and out["skipped"] == 1
+    assert np.isclose(s["success_rate"]["mean"], 2 / 3) and np.isclose(s["wrong_found_rate"]["mean"], 1 / 3)
+    assert set(out["by_object"]) == {"keys"} and set(out["by_kind"]) == {"drawer"}
