@@ -1,5 +1,5 @@
 """`hideseek dataset episodes`: interaction views of sweeps with the robot's skills (HDF5, schema in
-policies/datasets/episodes.py) plus ManiSkill's RecordEpisode trajectory of the same steps."""
+policies/datasets/schema.py) plus ManiSkill's RecordEpisode trajectory of the same steps."""
 from __future__ import annotations
 
 import argparse

@@ -5,7 +5,7 @@ import argparse
 
 
 def register(add) -> None:
-    p = add("dataset", "views", "render labelled RGB-D views of random kitchens (HDF5; schema in policies/datasets/views.py)")
+    p = add("dataset", "views", "render labelled RGB-D views of random kitchens (HDF5; schema in policies/datasets/schema.py)")
     p.add_argument("--scenes", type=int, default=70, help="number of kitchens (layout seeds)")
     p.add_argument("--views", type=int, default=20, help="views per kitchen")
     p.add_argument("--first-seed", type=int, default=1000,

@@ -53,28 +53,29 @@ def test_weights_round_trip(tmp_path):
 
 
 def _synthetic_views(path, n=48, H=64, W=80, seed=0):
-    """Grey scenes with a red disc ("apple") and a blue box ("mug") at random places."""
-    import h5py
+    """Grey scenes with a red disc ("apple") and a blue box ("mug") at random places, written with
+    the datasets' one writer."""
+    from policies.datasets.schema import ViewSample, ViewsWriter
 
     rng = np.random.default_rng(seed)
     rgb = np.zeros((n, H, W, 3), np.uint8)
     lab = np.zeros((n, H, W), np.uint8)
     yy, xx = np.mgrid[:H, :W]
-    for i in range(n):
-        rgb[i] = rng.integers(90, 170)
-        cy, cx = rng.integers(10, H - 10), rng.integers(10, W - 10)
-        disc = (yy - cy) ** 2 + (xx - cx) ** 2 < rng.integers(25, 64)
-        y0, x0 = rng.integers(0, H - 12), rng.integers(0, W - 12)
-        box = np.zeros((H, W), bool)
-        box[y0:y0 + 10, x0:x0 + 8] = True
-        box &= ~disc
-        rgb[i][disc] = (200, 30, 30)
-        rgb[i][box] = (40, 80, 210)
-        lab[i][disc], lab[i][box] = 1, 2
-    with h5py.File(path, "w") as f:
-        f["rgb"], f["label"] = rgb, lab
-        f["layout_seed"] = np.full(n, 1000, np.int32)
-        f.attrs["class_names"] = json.dumps(["other", "apple", "mug"])
+    with ViewsWriter(path, W, H, ["other", "apple", "mug"], ["apple", "mug"], source="test") as w:
+        for i in range(n):
+            rgb[i] = rng.integers(90, 170)
+            cy, cx = rng.integers(10, H - 10), rng.integers(10, W - 10)
+            disc = (yy - cy) ** 2 + (xx - cx) ** 2 < rng.integers(25, 64)
+            y0, x0 = rng.integers(0, H - 12), rng.integers(0, W - 12)
+            box = np.zeros((H, W), bool)
+            box[y0:y0 + 10, x0:x0 + 8] = True
+            box &= ~disc
+            rgb[i][disc] = (200, 30, 30)
+            rgb[i][box] = (40, 80, 210)
+            lab[i][disc], lab[i][box] = 1, 2
+            w.append(ViewSample(rgb=rgb[i], depth=np.full((H, W), 1.5, np.float32), label=lab[i],
+                                segmentation=lab[i].astype(np.int32), K=np.eye(3), world_from_camera=np.eye(4),
+                                layout_seed=1000, labels={1: "apple", 2: "mug"}))
     return rgb, lab
 
 
@@ -137,6 +138,51 @@ def test_views_files_must_agree(tmp_path):
         load_views([tmp_path / "a.h5", tmp_path / "b.h5"])
 
 
+def test_views_schema_round_trip(tmp_path):
+    """What the one writer stores, its reader gives back; training reads the same schema."""
+    from perception.relevancy.train import VIEWS_SCHEMA
+    from policies.datasets.schema import SCHEMA, ViewSample, ViewsWriter, iter_views
+
+    assert VIEWS_SCHEMA == SCHEMA
+    rng = np.random.default_rng(0)
+    rows = [ViewSample(rgb=rng.integers(0, 255, (6, 8, 3), dtype=np.uint8),
+                       depth=rng.uniform(0, 4, (6, 8)).astype(np.float32), label=np.full((6, 8), k, np.uint8),
+                       segmentation=np.full((6, 8), 7 + k, np.int32), K=np.eye(3) * (k + 1),
+                       world_from_camera=np.eye(4), layout_seed=seed, labels={7 + k: f"thing{seed}"},
+                       joints={"drawer_0_joint": 0.1 * k}, ground_truth={"apple": {"position": np.zeros(3)}},
+                       metadata={"opened": bool(k)}, episode=k - 1, trajectory_step=10 * k)
+            for k, seed in enumerate((3, 3, 5))]
+    with ViewsWriter(tmp_path / "v.h5", 8, 6, ["other", "apple"], ["apple"], source="test") as w:
+        for r in rows:
+            w.append(r)
+        with pytest.raises(ValueError, match="a view of 9x6 in a file of 8x6"):
+            w.append(ViewSample(**{**rows[0].__dict__, "rgb": np.zeros((6, 9, 3), np.uint8)}))
+        w.close(layout_seeds=[3, 5])
+    back = list(iter_views(tmp_path / "v.h5"))
+    assert len(back) == 3
+    for a, b in zip(rows, back):
+        for name in ("rgb", "depth", "label", "segmentation", "K", "world_from_camera"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
+        assert (b.layout_seed, b.episode, b.trajectory_step, b.joints, b.metadata) == \
+            (a.layout_seed, a.episode, a.trajectory_step, a.joints, a.metadata)
+        assert b.ground_truth == {"apple": {"position": [0.0, 0.0, 0.0]}}
+    assert back[1].labels == {7: "thing3"} and back[2].labels == {9: "thing5"}  # each layout's own
+
+
+def test_views_of_another_schema_are_a_clear_error(tmp_path):
+    import h5py
+
+    from perception.relevancy.train import load_views
+    from policies.datasets.schema import iter_views
+
+    with h5py.File(tmp_path / "old.h5", "w") as f:
+        f["rgb"] = np.zeros((1, 4, 4, 3), np.uint8)
+        f.attrs["schema"] = "hideseek-views-v1"
+    for read in (load_views, lambda p: list(iter_views(p))):
+        with pytest.raises(ValueError, match=r"old\.h5: views schema 'hideseek-views-v1'.*hideseek dataset views"):
+            read(tmp_path / "old.h5")
+
+
 def test_pixel_ap_accumulator():
     from policies.evaluation.relevancy_bench import PixelAP
 
@@ -180,15 +226,13 @@ MIN_AP = {"apple": 0.8, "mug": 0.8}  # measured 0.98 and 0.99 (6 views, 2026-12)
 
 @pytest.fixture(scope="module")
 def table_views(camera_env):
-    from perception.camera import view_from_maniskill
-    from tasks.make import head_arrays
-    from policies.datasets.views import aim_head
+    from tasks.camera import capture_view
+    from tasks.staging import aim_head
 
     env = camera_env
     env.reset(seed=0, options={"layout_seed": 0, "placement": SIM_PLACEMENT})
     u = env.unwrapped
     table = u.receptacle("table_0").box
-    labels = u.segmentation_labels()
     views = []
     for ang in (-0.6, 0.0, 0.7):
         for dist in (1.1, 1.5):
@@ -198,11 +242,8 @@ def table_views(camera_env):
             if not u.floorplan.is_free(xy):
                 continue
             yaw = float(np.arctan2(*(table.center[:2] - xy)[::-1]))
-            aim_head(u, float(xy[0]), float(xy[1]), yaw, table.center + [0, 0, 0.2], torso=0.3)
-            u.scene.update_render()
-            h = head_arrays(u.get_obs())
-            views.append(view_from_maniskill(h["rgb"], h["depth_mm"], h["intrinsic_cv"], h["extrinsic_cv"],
-                                             segmentation=h["segmentation"], labels=labels))
+            aim_head(env, float(xy[0]), float(xy[1]), yaw, table.center + [0, 0, 0.2], torso=0.3)
+            views.append(capture_view(env))
     env.reset(seed=0, options={"layout_seed": 0})
     assert len(views) >= 3
     return views

@@ -1,4 +1,4 @@
-"""Training the `learned` relevancy model on a views dataset (see policies/datasets/views.py's schema).
+"""Training the `learned` relevancy model on views datasets (the schema: policies/datasets/schema.py).
 
 Each step takes a batch of views with random scale (0.8-1.25), crop, flip and brightness jitter;
 for every labelled class one of its training phrasings (perception.relevancy.phrases.TRAIN) is
@@ -22,11 +22,13 @@ from perception.relevancy import phrases as P
 from perception.relevancy.learned import RelevancyNet, TextEncoder, normalise_images, save_weights
 from perception.relevancy.train_config import TrainConfig
 
+VIEWS_SCHEMA = "hideseek-views-v2"  # policies/datasets/schema.py's SCHEMA (perception does not import policies)
+
 
 def load_views(paths: str | Path | Sequence[str | Path]) -> tuple[np.ndarray, np.ndarray, list[str], np.ndarray]:
-    """rgb (N,H,W,3) uint8, label (N,H,W) uint8, class names, layout seeds from views HDF5 file(s).
-
-    Several files are concatenated; they must share the class names and the image size."""
+    """rgb (N,H,W,3) uint8, label (N,H,W) uint8, class names, layout seeds from views HDF5 file(s)
+    (training needs no depth). Several files are concatenated; they must share the class names and
+    the image size."""
     import h5py
 
     parts = []
@@ -37,6 +39,9 @@ def load_views(paths: str | Path | Sequence[str | Path]) -> tuple[np.ndarray, np
         if not path.exists():
             raise FileNotFoundError(f"views dataset not found: {path} (make one with `hideseek dataset views`)")
         with h5py.File(path, "r") as f:
+            if (found := f.attrs.get("schema", "none")) != VIEWS_SCHEMA:
+                raise ValueError(f"{path}: views schema {found!r}, training reads {VIEWS_SCHEMA!r}; "
+                                 "regenerate it with `hideseek dataset views`")
             parts.append((f["rgb"][:], f["label"][:], json.loads(f.attrs["class_names"]), f["layout_seed"][:], path))
     if not parts:
         raise ValueError("no views dataset given")

@@ -3,31 +3,20 @@
 Each scene is one layout seed with a random habit (every object in one of two random receptacles
 it fits), receptacles in random open states, and views from random free-floor base poses, torso
 heights and head directions aimed at an object, a receptacle or somewhere near the kitchen. This is
-data generation, not the agent: joints, objects and the robot are set directly.
-
-HDF5 schema (one file, N views, H x W pixels; `schema` attribute = SCHEMA):
-    rgb               (N, H, W, 3) uint8
-    depth_mm          (N, H, W) int16   millimetres, 0 = invalid (ManiSkill's convention)
-    label             (N, H, W) uint8   class index per pixel into attrs["class_names"]; 0 = "other"
-    K                 (N, 3, 3) float32 OpenCV intrinsics
-    world_from_camera (N, 4, 4) float32 OpenCV camera to world
-    layout_seed       (N,) int32        the kitchen each view comes from
-    open_joints       (N,) JSON string  joint positions of the scene at that view
-attrs: class_names (JSON list: "other", the 13 objects, then furniture kinds), schema, layout_seeds
-       (those written), skipped_layout_seeds (no random habit could be placed), width, height,
-       object_names.
+data generation, not the agent: joints and the robot are staged (`tasks.staging`) and each view is
+`tasks.camera.capture_view`'s. The file is of the one views schema, documented in
+policies/datasets/schema.py (and docs/datasets.md).
 """
 from __future__ import annotations
 
-import json
 import re
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
 import numpy as np
 
-SCHEMA = "hideseek-views-v1"
+from policies.datasets.schema import ViewSample, ViewsWriter
+
 FURNITURE = ("cabinet", "drawer", "fridge", "countertop", "shelf", "table", "floor", "wall", "robot")
 TRAIN_FIRST_SEED = 1000  # training kitchens start here; evaluation uses 0.. (disjoint)
 
@@ -69,29 +58,35 @@ def label_lut(seg_labels: dict[int, str], names: list[str], robot_ids: set[int] 
     return lut
 
 
+def scene_lut(env, names: list[str]) -> np.ndarray:
+    """`label_lut` of the current kitchen, the robot's links labelled "robot"."""
+    u = env.unwrapped
+    robot_ids = {int(link.per_scene_id.reshape(-1)[0]) for link in u.agent.robot.links}
+    return label_lut(u.segmentation_labels(), names, robot_ids)
+
+
+def sample_of(view, lut: np.ndarray, env, **row) -> ViewSample:
+    """A `perception.View` just captured as a row of the views schema: class labels from `lut`,
+    joints and ground truth read from `env` now; `row` gives layout_seed and any other fields."""
+    u = env.unwrapped
+    return ViewSample(rgb=view.rgb, depth=view.depth, label=lut[np.clip(view.segmentation, 0, len(lut) - 1)],
+                      segmentation=view.segmentation, K=view.K.astype(np.float32),
+                      world_from_camera=view.world_from_camera.astype(np.float32), labels=view.labels,
+                      joints=u.joint_positions(), ground_truth=u.ground_truth(), **row)
+
+
 def random_habit(receptacles, rng: np.random.Generator) -> dict:
     """A habit dict: each object in one or two random receptacles it fits, spread widely."""
-    from tasks.habits import _fits
+    from tasks.habits import fits
     from tasks.objects import OBJECT_NAMES
 
     objects = {}
     for name in OBJECT_NAMES:
-        ok = [r for r in receptacles if _fits(name, r)]
+        ok = [r for r in receptacles if fits(name, r)]
         pick = rng.choice(len(ok), size=min(len(ok), int(rng.integers(1, 3))), replace=False)
         objects[name] = [{"receptacle": ok[i].id, "weight": float(rng.uniform(0.3, 1.0)),
                           "mean": [0.0, 0.0, 0.0], "std": 0.25} for i in pick]
     return {"objects": objects}
-
-
-@dataclass
-class ViewSample:
-    rgb: np.ndarray
-    depth_mm: np.ndarray
-    label: np.ndarray
-    K: np.ndarray
-    world_from_camera: np.ndarray
-    layout_seed: int
-    joints: dict
 
 
 def _yaw_to(xy_from, xy_to) -> float:
@@ -99,51 +94,14 @@ def _yaw_to(xy_from, xy_to) -> float:
     return float(np.arctan2(d[1], d[0]))
 
 
-def aim_head(u, x: float, y: float, yaw: float, target, torso: float, iterations: int = 4) -> tuple[float, float]:
-    """Set the base pose and turn the head at `target` from the head camera link's kinematics
-    (no rendering): the link frame has x forward, y left, z up. Returns (pan, tilt)."""
-    link = u.agent.robot.links_map["head_camera_link"]
-    pan, tilt = 0.0, 0.5
-    for _ in range(iterations):
-        u.set_robot_pose(x, y, yaw, head=(pan, tilt), torso=torso)
-        p = link.pose.raw_pose[0].cpu().numpy().astype(float)
-        from transforms3d.quaternions import quat2mat
-
-        R = quat2mat(p[3:7])
-        loc = R.T @ (np.asarray(target, float) - p[:3])
-        pan += float(np.arctan2(loc[1], loc[0]))
-        tilt += float(np.arctan2(-loc[2], np.hypot(loc[0], loc[1])))
-        pan = float(np.clip(pan, -1.57, 1.57))
-        tilt = float(np.clip(tilt, -0.76, 1.45))
-    u.set_robot_pose(x, y, yaw, head=(pan, tilt), torso=torso)
-    return pan, tilt
-
-
-def _carry_drawer_objects(u, joints: dict[str, float]) -> None:
-    """Teleporting a drawer open leaves its contents behind: move them with the drawer."""
-    import torch
-    from mani_skill.utils.structs.pose import Pose
-
-    recs = {r.id: r for r in u.receptacles}
-    for p in u.placements:
-        r = recs[p.receptacle]
-        if r.joint_type != "prismatic" or joints.get(r.joint, 0.0) == 0.0:
-            continue
-        shift = r.box_at(joints[r.joint]).center - r.box_at(0.0).center
-        obj = u.objects[p.name]
-        pose = obj.pose.raw_pose[0].cpu().numpy().astype(np.float32)
-        obj.set_pose(Pose.create_from_pq(pose[:3] + shift.astype(np.float32), pose[3:7]))
-        obj.set_linear_velocity(torch.zeros(3))
-
-
 def scene_views(env, layout_seed: int, views: int, rng: np.random.Generator, names: list[str],
                 p_open: float = 0.6) -> Iterator[ViewSample]:
     """Rebuild the kitchen for `layout_seed` with a random habit and yield `views` views of it."""
-    from perception.camera import world_from_camera_from_extrinsic_cv
+    from tasks.camera import capture_view
     from tasks.habits import PlacementError
     from tasks.layout import generate_layout
-    from tasks.make import head_arrays
     from tasks.receptacles import layout_receptacles
+    from tasks.staging import aim_head, set_joints
 
     u = env.unwrapped
     receptacles = layout_receptacles(generate_layout(layout_seed))  # the layout's, before it is built
@@ -161,10 +119,8 @@ def scene_views(env, layout_seed: int, views: int, rng: np.random.Generator, nam
         if r.joint and r.joint not in joints:
             lo, hi = r.joint_range
             joints[r.joint] = float(rng.uniform(0.3 * hi, hi)) if rng.random() < p_open else 0.0
-    u.set_joint_positions(joints)
-    _carry_drawer_objects(u, joints)
-    robot_ids = {int(l.per_scene_id.reshape(-1)[0]) for l in u.agent.robot.links}
-    lut = label_lut(u.segmentation_labels(), names, robot_ids)
+    set_joints(env, joints)
+    lut = scene_lut(env, names)
     gt = u.ground_truth()
     centres = [r.box_at(joints.get(r.joint, 0.0)).center for r in u.receptacles]
     for _ in range(views):
@@ -181,22 +137,13 @@ def scene_views(env, layout_seed: int, views: int, rng: np.random.Generator, nam
             if 0.8 <= np.hypot(*(xy - target[:2])) <= 2.2:
                 break
         yaw = _yaw_to(xy, target[:2]) + float(rng.uniform(-0.5, 0.5))
-        aim_head(u, float(xy[0]), float(xy[1]), yaw, target, torso=float(rng.uniform(0.0, 0.38)))
-        u.scene.update_render()
-        head = head_arrays(u.get_obs())
-        seg = head["segmentation"]
-        yield ViewSample(
-            rgb=head["rgb"], depth_mm=np.maximum(head["depth_mm"], 0).astype(np.int16),
-            label=lut[np.clip(seg, 0, len(lut) - 1)],
-            K=head["intrinsic_cv"].astype(np.float32),
-            world_from_camera=world_from_camera_from_extrinsic_cv(head["extrinsic_cv"]).astype(np.float32),
-            layout_seed=layout_seed, joints=joints)
+        aim_head(env, float(xy[0]), float(xy[1]), yaw, target, torso=float(rng.uniform(0.0, 0.38)))
+        yield sample_of(capture_view(env), lut, env, layout_seed=layout_seed)
 
 
 def generate(out: str | Path, scenes: int, views_per_scene: int = 20, first_seed: int = TRAIN_FIRST_SEED,
              width: int = 320, height: int = 240, seed: int = 0, progress: bool = True) -> Path:
     """Write `scenes` x `views_per_scene` views of layouts first_seed.. to `out` (a folder or .h5 path)."""
-    import h5py
     from tqdm import tqdm
 
     from tasks.habits import PlacementError
@@ -205,46 +152,23 @@ def generate(out: str | Path, scenes: int, views_per_scene: int = 20, first_seed
 
     out = Path(out)
     path = out if out.suffix in (".h5", ".hdf5") else out / "views.h5"
-    path.parent.mkdir(parents=True, exist_ok=True)
     names = class_names()
     rng = np.random.default_rng(seed)
     seeds = list(range(first_seed, first_seed + scenes))
     env = make_env(seeds[0], camera_width=width, camera_height=height, obs_mode="rgb+depth+segmentation")
     env.reset(seed=seeds[0])
-    n = scenes * views_per_scene
-    with h5py.File(path, "w") as f:
-        kw = dict(compression="lzf")
-
-        def dataset(name, shape, dtype, **more):
-            return f.create_dataset(name, (n, *shape), dtype, maxshape=(None, *shape), **more)
-
-        d_rgb = dataset("rgb", (height, width, 3), np.uint8, chunks=(1, height, width, 3), **kw)
-        d_dep = dataset("depth_mm", (height, width), np.int16, chunks=(1, height, width), **kw)
-        d_lab = dataset("label", (height, width), np.uint8, chunks=(1, height, width), **kw)
-        d_K = dataset("K", (3, 3), np.float32)
-        d_T = dataset("world_from_camera", (4, 4), np.float32)
-        d_s = dataset("layout_seed", (), np.int32)
-        d_j = dataset("open_joints", (), h5py.string_dtype())
-        i = 0
-        skipped = []
-        bar = tqdm(total=n, desc="views", unit="view", disable=not progress)
+    skipped = []
+    with ViewsWriter(path, width, height, names, OBJECT_NAMES, source="hideseek dataset views") as w:
+        bar = tqdm(total=scenes * views_per_scene, desc="views", unit="view", disable=not progress)
         for s in seeds:
             try:
                 for v in scene_views(env, s, views_per_scene, rng, names):
-                    d_rgb[i], d_dep[i], d_lab[i] = v.rgb, v.depth_mm, v.label
-                    d_K[i], d_T[i], d_s[i] = v.K, v.world_from_camera, v.layout_seed
-                    d_j[i] = json.dumps(v.joints)
-                    i += 1
+                    w.append(v)
                     bar.update(1)
             except PlacementError as e:  # one cramped kitchen must not end a long run
                 skipped.append(s)
                 bar.write(f"skipped: {e}")
         bar.close()
-        for d in (d_rgb, d_dep, d_lab, d_K, d_T, d_s, d_j):
-            d.resize(i, axis=0)
-        kept = [s for s in seeds if s not in skipped]
-        f.attrs.update(schema=SCHEMA, class_names=json.dumps(names), layout_seeds=json.dumps(kept),
-                       skipped_layout_seeds=json.dumps(skipped), width=width, height=height,
-                       object_names=json.dumps(list(OBJECT_NAMES)))
+        w.close(layout_seeds=[s for s in seeds if s not in skipped], skipped_layout_seeds=skipped)
     env.close()
     return path

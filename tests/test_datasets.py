@@ -1,0 +1,39 @@
+"""The episodes dataset (marked sim): each view's trajectory_step indexes ManiSkill's trajectory."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+
+@pytest.mark.sim
+def test_episode_views_name_their_trajectory_step(tmp_path, camera_env):
+    """Restoring env_states[trajectory_step] of the view's trajectory renders that very view."""
+    import h5py
+    from mani_skill.trajectory.utils import index_dict
+
+    from policies.datasets.episodes import generate
+    from policies.datasets.schema import iter_views
+    from tasks.camera import capture_view
+    from tasks.habits import DEFAULT_HABIT
+
+    res = generate(tmp_path, 1, 0, DEFAULT_HABIT, receptacles=["table_0"])
+    views = list(iter_views(res["views_file"]))
+    meta = json.loads((tmp_path / "trajectory.json").read_text())["episodes"][0]
+    assert len(views) == res["views"] >= 1 and {v.episode for v in views} == {0}
+
+    def load(g):
+        return {k: load(g[k]) if isinstance(g[k], h5py.Group) else g[k][:] for k in g}
+
+    with h5py.File(res["trajectory"]) as f:
+        states, n = load(f["traj_0"]["env_states"]), len(f["traj_0"]["actions"])
+    env = camera_env
+    env.reset(seed=meta["episode_seed"], options=meta["reset_kwargs"]["options"])
+    for v in views:
+        assert 0 < v.trajectory_step <= n == meta["elapsed_steps"]
+        env.unwrapped.set_state_dict(index_dict(states, v.trajectory_step))
+        again = capture_view(env)
+        assert np.abs(again.world_from_camera - v.world_from_camera).max() < 1e-4
+        assert np.abs(again.rgb.astype(int) - v.rgb).mean() < 0.5
+    env.reset(seed=0, options={"layout_seed": 0})
