@@ -99,3 +99,30 @@ def _save(fig, path) -> Path:
     fig.savefig(p)
     plt.close(fig)
     return p
+
+
+def suite_plot(path: str | Path, summary: dict) -> Path:
+    """Receptacles opened per policy, with 95% intervals: all objects, then each object."""
+    plt = _plt()
+    policies = list(summary["policies"])
+    groups = [("all", summary["policies"])] + [(o, v) for o, v in summary["by_object"].items()]
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.9 * len(groups) * max(1, len(policies)) / 2), 3.6), dpi=100)
+    width = 0.8 / max(1, len(policies))
+    for k, pol in enumerate(policies):
+        xs, ms, lo, hi = [], [], [], []
+        for g, (_, stats) in enumerate(groups):
+            s = stats.get(pol, {}).get("mean_opened")
+            if s and s["mean"] is not None:
+                xs.append(g + (k - (len(policies) - 1) / 2) * width)
+                ms.append(s["mean"])
+                lo.append(s["mean"] - s["ci95"][0])
+                hi.append(s["ci95"][1] - s["mean"])
+        ax.bar(xs, ms, width, yerr=[lo, hi], capsize=2, label=pol)
+    ax.set_xticks(range(len(groups)))
+    ax.set_xticklabels([g for g, _ in groups], rotation=30, ha="right", fontsize=8)
+    ax.set_ylabel("receptacles opened (mean, 95% CI)")
+    ax.set_title(f"{summary['suite'].get('name', 'suite')}: layouts {summary['suite']['layouts'][0]}-"
+                 f"{summary['suite']['layouts'][-1]}, relevancy {summary['suite']['relevancy']}", fontsize=9)
+    ax.legend(fontsize=8, ncol=len(policies))
+    fig.tight_layout()
+    return _save(fig, path)
