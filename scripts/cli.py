@@ -29,6 +29,7 @@ COMMAND_MODULES = [
     "scripts.cmd_demo",
     "scripts.cmd_eval_closed_loop",
     "scripts.cmd_dataset_episodes",
+    "scripts.cmd_habit",
 ]
 
 GROUP_HELP = {

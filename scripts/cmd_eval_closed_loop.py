@@ -31,16 +31,18 @@ def register(add) -> None:
 
 def summarise(rows: list[dict], policies: list[str]) -> dict:
     """Per policy: success rate, mean/median opened and searched until found, mean sim/wall seconds,
-    skill failures (totals over the episodes)."""
+    skill failures (totals over the episodes); episodes whose placement could not be made are only
+    counted (`skipped`)."""
     import numpy as np
 
     out = {}
     for pol in policies:
-        rs = [r for r in rows if r["policy"] == pol]
+        rs = [r for r in rows if r["policy"] == pol and not r.get("skipped")]
         ok = [r for r in rs if r["found"]]
         f = lambda key, rows_=ok: float(np.mean([r[key] for r in rows_])) if rows_ else None  # noqa: E731
         out[pol] = {
             "episodes": len(rs),
+            "skipped": sum(1 for r in rows if r["policy"] == pol and r.get("skipped")),
             "success_rate": len(ok) / len(rs) if rs else None,
             "correct_rate": float(np.mean([bool(r.get("correct")) for r in rs])) if rs else None,
             "mean_opened": f("opened"),
@@ -97,6 +99,13 @@ def run(args: argparse.Namespace) -> int:
     cfg_path.write_text(json.dumps(config, indent=2) + "\n")
     backend = backend_from_args(args)
 
+    from tasks.habits import PlacementError, effective_law
+    from tasks.layout import generate_layout
+    from tasks.receptacles import layout_receptacles
+
+    for d in effective_law(habit, layout_receptacles(generate_layout(args.layout_seed))).dropped:
+        print(f"habit: {d.object} in {d.receptacle} (weight {d.weight:g}) dropped: {d.reason}", flush=True)
+
     from policies.robot.agent import AgentConfig
     from policies.evaluation.closed_loop import copy_memory, explore, make_kitchen, open_memory, run_episode
 
@@ -133,11 +142,15 @@ def run(args: argparse.Namespace) -> int:
         with jsonl.open("a") as fh:
             for k, (pol, seed) in enumerate(todo):
                 mem = copy_memory(memory, run_dir / "scratch" / "memory.sqlite")
-                res = run_episode(env, mem, pol, args.query, seed, args.layout_seed, habit, backend, config=cfg)
-                row = {k2: res[k2] for k2 in ("policy", "seed", "found", "correct", "receptacle", "opened", "searched",
-                                              "skill_failures", "sim_seconds", "wall_seconds", "reason")}
-                row["truth"] = (res.get("truth") or {}).get("receptacle")
-                row["order"] = [s["chosen"] for s in res["steps"]]
+                try:
+                    res = run_episode(env, mem, pol, args.query, seed, args.layout_seed, habit, backend, config=cfg)
+                except PlacementError as e:  # this seed's placement cannot be made: skip it, the run goes on
+                    row = {"policy": pol, "seed": seed, "skipped": True, "reason": str(e)}
+                else:
+                    row = {k2: res[k2] for k2 in ("policy", "seed", "found", "correct", "receptacle", "opened",
+                                                  "searched", "skill_failures", "sim_seconds", "wall_seconds", "reason")}
+                    row["truth"] = (res.get("truth") or {}).get("receptacle")
+                    row["order"] = [s["chosen"] for s in res["steps"]]
                 fh.write(json.dumps(row) + "\n")
                 fh.flush()
                 os.fsync(fh.fileno())
@@ -145,9 +158,10 @@ def run(args: argparse.Namespace) -> int:
                 el = time.perf_counter() - t0
                 eta = el / (k + 1) * (len(todo) - k - 1)
                 bar = "#" * int(20 * (k + 1) / len(todo))
-                print(f"[{bar:<20}] {k + 1}/{len(todo)} {pol} seed {seed}: "
-                      f"{'found' if row['found'] else 'NOT found'} in {row['receptacle']} after {row['opened']} opened "
-                      f"({row['wall_seconds']:.0f} s; ETA {eta / 60:.1f} min)", flush=True)
+                what = (f"skipped ({row['reason']})" if row.get("skipped") else
+                        f"{'found' if row['found'] else 'NOT found'} in {row['receptacle']} after {row['opened']} "
+                        f"opened ({row['wall_seconds']:.0f} s)")
+                print(f"[{bar:<20}] {k + 1}/{len(todo)} {pol} seed {seed}: {what}; ETA {eta / 60:.1f} min", flush=True)
     finally:
         if env is not None:
             env.close()

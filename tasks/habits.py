@@ -7,20 +7,32 @@ objects rest on the receptacle's floor) and a noise std in metres. The JSON form
     {"objects": {"apple": [{"receptacle": "fridge_shelf_1", "weight": 0.7, "mean": [0, 0.1, 0], "std": 0.05},
                            {"receptacle": "table_0", "weight": 0.3, "mean": [0, 0, 0], "std": 0.1}], ...}}
 
-Placements never interpenetrate (discs in the receptacle's floor plane) and never leave the
-receptacle (the object's footprint stays inside the interior box; objects too tall for a
-receptacle are refused).
+Placements follow the habit's law: a cluster is drawn by weight and keeps its receptacle; a spot
+that collides or leaves the interior is redrawn in that cluster, then uniformly in the same
+receptacle, and a receptacle too crowded for its objects is packed again with uniform spots. So
+an object lands in a receptacle with the probability `effective_law` gives (what the oracle is
+told): the habit's weights after dropping the clusters whose receptacle cannot hold the object at
+all (too tall, too wide), renormalised. Placements never interpenetrate (discs in the receptacle's
+floor plane) and never leave the receptacle (the footprint stays inside the interior box).
 """
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+import math
+from dataclasses import asdict, dataclass, field
+from functools import lru_cache
 from pathlib import Path
+from typing import Any, Iterable, Sequence
 
 import numpy as np
 
 from tasks.objects import get_spec
-from tasks.receptacles import Receptacle
+from tasks.receptacles import Box, Receptacle
+
+WALL_GAP = 0.005  # metres between an object's footprint and the interior's walls
+OBJECT_GAP = 0.01  # metres between two objects' footprints
+HEAD_ROOM = 0.01  # metres above an object, below the receptacle's ceiling
+FIELDS = ("receptacle", "weight", "mean", "std")
 
 
 @dataclass(frozen=True)
@@ -28,7 +40,44 @@ class Cluster:
     receptacle: str
     weight: float
     mean: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    std: float = 0.05
+    std: float = 0.05  # inf: anywhere in the receptacle, uniformly (objects a habit does not mention)
+
+
+def _distribution(clusters: Iterable[Cluster]) -> dict[str, float]:
+    """Receptacle -> probability: the clusters' weights summed per receptacle, divided by their total."""
+    cl = list(clusters)
+    tot = sum(c.weight for c in cl)
+    out: dict[str, float] = {}
+    for c in cl:
+        out[c.receptacle] = out.get(c.receptacle, 0.0) + c.weight / tot
+    return out
+
+
+def _number(name: str, i: int, key: str, v: Any, non_negative: bool = True) -> float:
+    """A habit field as a float; anything else is a one-line ValueError naming object and field."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or (non_negative and v < 0):
+        need = "a finite number >= 0" if non_negative else "finite numbers"
+        raise ValueError(f"bad cluster for {name!r} (cluster {i}): {key!r} must be {need}, got {v!r}")
+    return float(v)
+
+
+def _cluster(name: str, i: int, c: Any) -> Cluster:
+    """One cluster of a habit file, every field checked."""
+    where = f"bad cluster for {name!r} (cluster {i})"
+    if not isinstance(c, dict):
+        raise ValueError(f"{where}: must be an object with {', '.join(FIELDS)}, got {c!r}")
+    unknown = sorted(set(c) - set(FIELDS))
+    if unknown:
+        raise ValueError(f"{where}: unknown field {unknown[0]!r}; the fields are {', '.join(FIELDS)}")
+    rid = c.get("receptacle")
+    if not isinstance(rid, str) or not rid:
+        raise ValueError(f"{where}: 'receptacle' must be a receptacle id such as \"drawer_0\", got {rid!r}")
+    mean = c.get("mean", (0.0, 0.0, 0.0))
+    if not isinstance(mean, (list, tuple)) or len(mean) != 3:
+        raise ValueError(f"{where}: 'mean' must be 3 numbers [x, y, z], got {mean!r}")
+    return Cluster(rid, _number(name, i, "weight", c.get("weight", 1.0)),
+                   tuple(_number(name, i, "mean", v, non_negative=False) for v in mean),
+                   _number(name, i, "std", c.get("std", 0.05)))
 
 
 @dataclass
@@ -42,17 +91,9 @@ class Habit:
         out: dict[str, list[Cluster]] = {}
         for name, clusters in data["objects"].items():
             get_spec(name)
-            if not clusters:
-                raise ValueError(f"habit for {name!r} has no clusters")
-            cl = []
-            for c in clusters:
-                try:
-                    cl.append(Cluster(str(c["receptacle"]), float(c.get("weight", 1.0)),
-                                      tuple(float(v) for v in c.get("mean", (0, 0, 0))), float(c.get("std", 0.05))))
-                except (KeyError, TypeError) as e:
-                    raise ValueError(f"bad cluster for {name!r}: {c!r} ({e})") from None
-                if cl[-1].weight < 0 or cl[-1].std < 0 or len(cl[-1].mean) != 3:
-                    raise ValueError(f"bad cluster for {name!r}: weight and std must be >= 0, mean has 3 numbers")
+            if not isinstance(clusters, list) or not clusters:
+                raise ValueError(f"habit for {name!r} must be a non-empty list of clusters, got {clusters!r}")
+            cl = [_cluster(name, i, c) for i, c in enumerate(clusters)]
             if sum(c.weight for c in cl) <= 0:
                 raise ValueError(f"habit for {name!r}: weights sum to zero")
             out[name] = cl
@@ -82,13 +123,9 @@ class Habit:
                                      f"does not have; it has: {', '.join(sorted(receptacle_ids))}")
 
     def distribution(self, name: str) -> dict[str, float]:
-        """The habit's probability of each receptacle for `name`."""
-        cl = self.clusters[name]
-        tot = sum(c.weight for c in cl)
-        out: dict[str, float] = {}
-        for c in cl:
-            out[c.receptacle] = out.get(c.receptacle, 0.0) + c.weight / tot
-        return out
+        """The habit's probability of each receptacle for `name`, before any layout drops a cluster
+        (placements follow `effective_law`)."""
+        return _distribution(self.clusters[name])
 
 
 def _c(r, w, m=(0.0, 0.0), s=0.05):
@@ -125,82 +162,181 @@ class Placement:
 
 
 class PlacementError(ValueError):
-    pass
+    """A placement that cannot be made (an object no receptacle of its habit holds, a receptacle too
+    crowded): a ValueError the user can fix with the habit, and one a long run skips."""
 
 
-def _fits(spec_name: str, rec: Receptacle) -> bool:
-    e = get_spec(spec_name).extents()
-    return e[2] + 0.01 <= 2 * rec.local_half[2] and get_spec(spec_name).footprint_radius() * 2 <= 2 * min(rec.local_half[:2])
+# ------------------------------------------------------------------------------------ fit and law
+@lru_cache(maxsize=None)
+def _shape(name: str) -> tuple[float, float, float]:
+    """(height, footprint radius, lowest z) of an object: read from its meshes once, placing needs them often."""
+    spec = get_spec(name)
+    lo, hi = spec.bounds()
+    return float(hi[2] - lo[2]), spec.footprint_radius(), float(lo[2])
 
 
-def _resting_position(name: str, rec: Receptacle, local_xy: np.ndarray) -> np.ndarray:
-    box = rec.box
-    lo, _ = get_spec(name).bounds()
-    local = np.array([local_xy[0], local_xy[1], -box.half_extents[2] - lo[2] + 0.003])
+def _misfit(name: str, rec: Receptacle) -> str:
+    """Why `rec` can never hold `name` ("" when it can)."""
+    height, radius, _ = _shape(name)
+    if height + HEAD_ROOM > 2 * rec.local_half[2]:
+        return f"too tall ({height:.3f} m) for {rec.id} ({2 * rec.local_half[2]:.3f} m high)"
+    if radius + WALL_GAP > min(rec.local_half[:2]):
+        return (f"too wide (footprint {2 * radius:.3f} m, {2 * (radius + WALL_GAP):.3f} m with the wall gaps) "
+                f"for {rec.id} ({2 * min(rec.local_half[:2]):.3f} m)")
+    return ""
+
+
+def fits(name: str, rec: Receptacle) -> bool:
+    """Whether receptacle `rec` can hold object `name`: head room above it, and a free spot for its
+    footprint disc away from the walls (the rule placement uses)."""
+    return not _misfit(name, rec)
+
+
+@dataclass(frozen=True)
+class DroppedCluster:
+    """A habit cluster a layout cannot honour: its receptacle cannot hold the object."""
+
+    object: str
+    receptacle: str
+    weight: float
+    reason: str
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Law:
+    """The law placements follow in one layout: per object, the habit's clusters its receptacles can
+    hold (weights as the habit gives them), and the clusters dropped because they cannot."""
+
+    clusters: dict[str, tuple[Cluster, ...]]
+    dropped: tuple[DroppedCluster, ...] = ()
+
+    def distribution(self, name: str) -> dict[str, float]:
+        """Receptacle -> probability for `name`: the kept weights divided by their own sum."""
+        return _distribution(self.clusters[name])
+
+
+def effective_law(habit: Habit, receptacles: Sequence[Receptacle], names: Iterable[str] | None = None) -> Law:
+    """The law placements of `names` (default: the habit's objects) follow among `receptacles`.
+
+    Clusters whose receptacle cannot hold the object are dropped (and reported) before any
+    sampling; objects the habit does not mention go uniformly to any receptacle they fit. An object
+    left with no cluster of positive weight is a PlacementError, so it fails before the simulator.
+    """
+    recs = {r.id: r for r in receptacles}
+    habit.check(set(recs))
+    kept: dict[str, tuple[Cluster, ...]] = {}
+    dropped: list[DroppedCluster] = []
+    for name in (habit.clusters if names is None else names):
+        cl: list[Cluster] = []
+        for c in habit.clusters.get(name) or [Cluster(r.id, 1.0, std=math.inf) for r in receptacles]:
+            why = _misfit(name, recs[c.receptacle])
+            if not why:
+                cl.append(c)
+            elif name in habit.clusters:
+                dropped.append(DroppedCluster(name, c.receptacle, c.weight, why))
+        if sum(c.weight for c in cl) <= 0:
+            reasons = "".join(f"; {d.reason}" for d in dropped if d.object == name)
+            raise PlacementError(f"{name!r} fits in none of its habit's receptacles{reasons}")
+        kept[name] = tuple(cl)
+    return Law(kept, tuple(dropped))
+
+
+# ------------------------------------------------------------------------------------ placing
+def _resting_position(name: str, box: Box, local_xy: np.ndarray) -> np.ndarray:
+    """World position of `name` resting on the floor of interior `box` at `local_xy` (interior frame)."""
+    local = np.array([local_xy[0], local_xy[1], -box.half_extents[2] - _shape(name)[2] + 0.003])
     return box.center + box.rotation @ local
 
 
+@dataclass(frozen=True)
+class _Want:
+    """One object bound for a receptacle: where its spot is drawn from first."""
+
+    name: str
+    radius: float
+    mean: tuple[float, float] | None = None  # the cluster's mean spot, or an explicit one; None: uniform
+    std: float = math.inf
+    pinned: bool = False  # `mean` is an explicit spot: tried first on every packing
+
+
+def _first_free(candidates: np.ndarray, half: np.ndarray, taken: list[tuple[np.ndarray, float]],
+                radius: float) -> np.ndarray | None:
+    """The first candidate spot (N, 2) inside `half` and clear of every taken disc, else None."""
+    ok = np.all(np.abs(candidates) <= half, axis=1)
+    for q, rq in taken:
+        ok &= np.hypot(*(candidates - q).T) >= radius + rq + OBJECT_GAP
+    i = int(np.argmax(ok))
+    return candidates[i] if ok[i] else None
+
+
+def _pack(rec: Receptacle, wants: list[_Want], rng: np.random.Generator, tries: int,
+          repacks: int) -> dict[str, np.ndarray]:
+    """Spots (interior frame) for every object bound for `rec`, inside it and apart. The first packing
+    draws each spot from its cluster (`tries` draws), then uniformly (`tries` more); when an object
+    finds no spot, the receptacle is packed again from scratch with uniform spots, largest first
+    (pinned spots first), so a crowded receptacle still gets the objects its clusters drew."""
+    for attempt in range(repacks + 1):
+        order = wants if attempt == 0 else sorted(wants, key=lambda w: (not w.pinned, -w.radius))
+        taken: list[tuple[np.ndarray, float]] = []
+        spots: dict[str, np.ndarray] = {}
+        for w in order:
+            half = rec.local_half[:2] - w.radius - WALL_GAP
+            cands = [rng.uniform(-1, 1, (tries, 2)) * half]
+            if w.pinned:
+                cands.insert(0, np.asarray(w.mean, float)[None])
+            elif w.mean is not None and attempt == 0:
+                cands.insert(0, np.asarray(w.mean, float) + rng.normal(0, w.std, (tries, 2)))
+            xy = _first_free(np.concatenate(cands), half, taken, w.radius)
+            if xy is None:
+                break
+            taken.append((xy, w.radius))
+            spots[w.name] = xy
+        else:
+            return spots
+    others = ", ".join(x.name for x in wants if x.name != w.name) or "nothing"
+    raise PlacementError(f"no free spot for {w.name!r} in {rec.id!r} beside {others} (packed {repacks + 1} times)")
+
+
 def place_objects(names: list[str], receptacles: list[Receptacle], rng: np.random.Generator,
-                  habit: Habit | None = None, explicit: dict | None = None, max_tries: int = 200) -> list[Placement]:
+                  habit: Habit | None = None, explicit: dict | None = None, max_tries: int = 200,
+                  max_repacks: int = 50) -> list[Placement]:
     """Sample a placement for every object in `names`.
 
     `explicit` maps object -> receptacle id, or -> {"receptacle": id, "local": [x, y]} (in the
-    interior frame, relative to its centre); other objects follow `habit` (default DEFAULT_HABIT;
-    objects the habit does not mention go to a random receptacle they fit in).
+    interior frame, relative to its centre); other objects follow `effective_law(habit)` (default
+    DEFAULT_HABIT): each draws a cluster and keeps its receptacle whatever the spots do (see
+    `_pack`); a receptacle that cannot take its objects after `max_repacks` packings is a
+    PlacementError naming object and receptacle.
     """
     habit = habit or DEFAULT_HABIT
     recs = {r.id: r for r in receptacles}
-    habit.check(set(recs))
     explicit = dict(explicit or {})
     for n in explicit:
         if n not in names:
             raise PlacementError(f"explicit placement names {n!r}, which is not in this kitchen's objects: {', '.join(names)}")
-    taken: dict[str, list[tuple[np.ndarray, float]]] = {}
-    out: list[Placement] = []
-
-    def free(rid: str, xy: np.ndarray, r: float) -> bool:
-        rec = recs[rid]
-        h = rec.local_half[:2] - r - 0.005
-        if np.any(np.abs(xy) > h):
-            return False
-        return all(np.hypot(*(xy - q)) >= r + rq + 0.01 for q, rq in taken.get(rid, []))
-
-    order = [n for n in names if n in explicit] + [n for n in names if n not in explicit]
-    for name in order:
-        spec = get_spec(name)
-        radius = spec.footprint_radius()
-        placed = None
-        if name in explicit:
-            e = explicit[name]
-            rid, local = (e, None) if isinstance(e, str) else (e.get("receptacle"), e.get("local"))
-            if rid not in recs:
-                raise PlacementError(f"explicit placement of {name!r} names unknown receptacle {rid!r}")
-            if not _fits(name, recs[rid]):
-                raise PlacementError(f"{name!r} does not fit in {rid!r}")
-            for t in range(max_tries):
-                xy = np.asarray(local, float)[:2] if (local is not None and t == 0) else (
-                    rng.uniform(-1, 1, 2) * (recs[rid].local_half[:2] - radius - 0.005))
-                if free(rid, xy, radius):
-                    placed = (rid, xy)
-                    break
-            if placed is None:
-                raise PlacementError(f"no free spot for {name!r} in {rid!r}")
-        else:
-            clusters = habit.clusters.get(name) or [Cluster(r.id, 1.0, std=1.0) for r in receptacles if _fits(name, r)]
-            clusters = [c for c in clusters if _fits(name, recs[c.receptacle])]
-            if not clusters:
-                raise PlacementError(f"{name!r} fits in none of its habit's receptacles")
-            w = np.array([c.weight for c in clusters], float)
-            for _ in range(max_tries):
-                c = clusters[rng.choice(len(clusters), p=w / w.sum())]
-                xy = np.asarray(c.mean[:2]) + rng.normal(0, c.std, 2)
-                if free(c.receptacle, xy, radius):
-                    placed = (c.receptacle, xy)
-                    break
-            if placed is None:
-                raise PlacementError(f"no free spot for {name!r} after {max_tries} tries")
-        rid, xy = placed
-        taken.setdefault(rid, []).append((xy, radius))
-        out.append(Placement(name, rid, _resting_position(name, recs[rid], xy), float(rng.uniform(-np.pi, np.pi))))
-    by_name = {p.name: p for p in out}
-    return [by_name[n] for n in names]
+    law = effective_law(habit, receptacles, [n for n in names if n not in explicit])
+    bound: dict[str, list[_Want]] = {}  # receptacle -> its objects, explicit ones first
+    for name in [n for n in names if n in explicit]:
+        e = explicit[name]
+        rid, local = (e, None) if isinstance(e, str) else (e.get("receptacle"), e.get("local"))
+        if rid not in recs:
+            raise PlacementError(f"explicit placement of {name!r} names unknown receptacle {rid!r}")
+        if not fits(name, recs[rid]):
+            raise PlacementError(f"{name!r} does not fit in {rid!r}: {_misfit(name, recs[rid])}")
+        mean = None if local is None else tuple(np.asarray(local, float)[:2])
+        bound.setdefault(rid, []).append(_Want(name, _shape(name)[1], mean, pinned=local is not None))
+    for name in [n for n in names if n not in explicit]:
+        cl = law.clusters[name]
+        w = np.array([c.weight for c in cl], float)
+        c = cl[rng.choice(len(cl), p=w / w.sum())]
+        mean = tuple(c.mean[:2]) if math.isfinite(c.std) else None
+        bound.setdefault(c.receptacle, []).append(_Want(name, _shape(name)[1], mean, c.std))
+    where: dict[str, tuple[str, np.ndarray]] = {}
+    for rid, wants in bound.items():
+        where.update({n: (rid, xy) for n, xy in _pack(recs[rid], wants, rng, max_tries, max_repacks).items()})
+    boxes = {rid: recs[rid].box for rid in bound}  # a Box is built per call of `.box`: once each here
+    return [Placement(n, where[n][0], _resting_position(n, boxes[where[n][0]], where[n][1]),
+                      float(rng.uniform(-np.pi, np.pi))) for n in names]

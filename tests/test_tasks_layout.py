@@ -1,11 +1,9 @@
-"""Layouts, receptacles, floor plans, objects and habits: geometry only, no simulator."""
-import json
-
+"""Layouts, receptacles, floor plans and objects: geometry only, no simulator (habits: test_habits.py)."""
 import numpy as np
 import pytest
 
 from tasks.floorplan import FloorPlan
-from tasks.habits import DEFAULT_HABIT, Habit, PlacementError, place_objects
+from tasks.habits import DEFAULT_HABIT
 from tasks.layout import generate_layout
 from tasks.objects import CATALOGUE, OBJECT_NAMES, get_spec
 from tasks.receptacles import layout_receptacles, locate
@@ -81,63 +79,6 @@ def test_objects_are_recognisable_sizes():
     assert get_spec("apple").extents()[0] == pytest.approx(0.076, abs=0.005)
     with pytest.raises(KeyError, match="unknown object"):
         get_spec("unicorn")
-
-
-@pytest.mark.parametrize("seed", range(5))
-def test_placements_stay_inside_and_apart(seed):
-    recs = layout_receptacles(generate_layout(seed))
-    by_id = {r.id: r for r in recs}
-    placements = place_objects(list(OBJECT_NAMES), recs, np.random.default_rng(seed))
-    assert [p.name for p in placements] == list(OBJECT_NAMES)
-    for p in placements:
-        assert locate(recs, p.position[None])[0] == p.receptacle
-        assert p.receptacle in DEFAULT_HABIT.distribution(p.name)
-        assert by_id[p.receptacle].box.contains(p.position[None])[0]
-    for i, p in enumerate(placements):
-        for q in placements[i + 1:]:
-            if p.receptacle == q.receptacle:
-                d = np.linalg.norm(p.position[:2] - q.position[:2])
-                assert d >= get_spec(p.name).footprint_radius() + get_spec(q.name).footprint_radius(), (p.name, q.name)
-
-
-def test_same_seed_same_placement():
-    recs = layout_receptacles(generate_layout(0))
-    a = place_objects(list(OBJECT_NAMES), recs, np.random.default_rng(3))
-    b = place_objects(list(OBJECT_NAMES), recs, np.random.default_rng(3))
-    assert all(np.allclose(x.position, y.position) for x, y in zip(a, b))
-
-
-def test_habit_frequencies_follow_weights():
-    recs = layout_receptacles(generate_layout(0))
-    habit = Habit.from_dict({"objects": {"apple": [{"receptacle": "table_0", "weight": 0.8, "std": 0.05},
-                                                   {"receptacle": "drawer_0", "weight": 0.2, "std": 0.05}]}})
-    rng = np.random.default_rng(0)
-    hits = [place_objects(["apple"], recs, rng, habit=habit)[0].receptacle for _ in range(400)]
-    assert abs(hits.count("table_0") / 400 - 0.8) < 0.06
-
-
-def test_explicit_placement_and_bad_input(tmp_path):
-    recs = layout_receptacles(generate_layout(0))
-    rng = np.random.default_rng(0)
-    p = place_objects(["apple", "keys"], recs, rng, explicit={"apple": "drawer_2", "keys": {"receptacle": "table_0", "local": [0.1, 0.0]}})
-    assert [x.receptacle for x in p] == ["drawer_2", "table_0"]
-    with pytest.raises(PlacementError, match="does not fit"):
-        place_objects(["bottle"], recs, rng, explicit={"bottle": "drawer_0"})
-    with pytest.raises(PlacementError, match="unknown receptacle"):
-        place_objects(["apple"], recs, rng, explicit={"apple": "oven_9"})
-    with pytest.raises(ValueError, match="does not have"):
-        place_objects(["apple"], recs, rng, habit=Habit.from_dict({"objects": {"apple": [{"receptacle": "oven"}]}}))
-    bad = tmp_path / "h.json"
-    bad.write_text("{not json")
-    with pytest.raises(ValueError, match="not valid JSON"):
-        Habit.load(bad)
-    bad.write_text(json.dumps({"objects": {"apple": [{"weight": 1}]}}))
-    with pytest.raises(ValueError, match="bad cluster"):
-        Habit.load(bad)
-    with pytest.raises(FileNotFoundError):
-        Habit.load(tmp_path / "missing.json")
-    roundtrip = Habit.from_dict(DEFAULT_HABIT.to_dict())
-    assert roundtrip.clusters == DEFAULT_HABIT.clusters
 
 
 def test_floorplan_reachable_region_stops_at_a_wall():

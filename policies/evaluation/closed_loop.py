@@ -18,7 +18,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from memory.store import ObservationStore
-from tasks.habits import DEFAULT_HABIT, Habit
+from tasks.habits import DEFAULT_HABIT, Habit, PlacementError, effective_law
 
 Log = Callable[[str], None]
 
@@ -156,7 +156,8 @@ class DayResult:
     skill_failures: int
     sim_seconds: float
     wall_seconds: float
-    note: str = ""
+    note: str = ""  # a skipped day: why
+    skipped: bool = False  # its placement could not be made: no sweep, nothing recorded
 
     def to_json(self) -> dict:
         d = dict(self.__dict__)
@@ -169,7 +170,8 @@ def explore(env, store: ObservationStore, habit: Habit, days: int, layout_seed: 
             log: Log | None = None, on_day: Callable[[DayResult], None] | None = None) -> list[DayResult]:
     """D days of habits: each day the kitchen is reset with the objects placed by the habit, the robot
     sweeps (every receptacle, or the given ones) with its skills, perceives every object in the opened
-    views and appends what it saw to the memory (episode "day-<seed>")."""
+    views and appends what it saw to the memory (episode "day-<seed>"). A day whose placement cannot
+    be made is skipped (a DayResult with `skipped` and the reason in `note`) and the days go on."""
     from policies.robot.agent import detect, record_sightings
     from policies.robot.skills.robot import Robot
     from policies.robot.sweep import sweep
@@ -179,7 +181,14 @@ def explore(env, store: ObservationStore, habit: Habit, days: int, layout_seed: 
     for d in range(days):
         seed = first_seed + d
         t0 = time.perf_counter()
-        reset_kitchen(env, seed, layout_seed, habit)
+        try:
+            reset_kitchen(env, seed, layout_seed, habit)
+        except PlacementError as e:
+            log(f"day {d + 1}/{days} (seed {seed}): skipped, its placement cannot be made: {e}")
+            out.append(DayResult(d, seed, [], 0, {}, {}, 0, 0.0, time.perf_counter() - t0, note=str(e), skipped=True))
+            if on_day:
+                on_day(out[-1])
+            continue
         u = env.unwrapped
         truth = {k: v["receptacle"] for k, v in u.ground_truth().items()}
         robot = Robot(env)
@@ -209,9 +218,11 @@ class Episode:
     result: dict = field(default_factory=dict)
 
 
-def habit_truth(habit: Habit, ids: Sequence[str]) -> dict[str, dict[str, float]]:
-    """Per object in the habit, the true probability of each receptacle (the oracle's knowledge)."""
-    return {name: {i: habit.distribution(name).get(i, 0.0) for i in ids} for name in habit.clusters}
+def habit_truth(habit: Habit, receptacles: Sequence, names: Sequence[str]) -> dict[str, dict[str, float]]:
+    """Per object, the true probability of each receptacle (the oracle's knowledge): the law the
+    placements follow in this layout (`effective_law`), not the habit's raw weights."""
+    law = effective_law(habit, receptacles, names)
+    return {n: {r.id: law.distribution(n).get(r.id, 0.0) for r in receptacles} for n in names}
 
 
 def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: int, layout_seed: int,
@@ -219,7 +230,8 @@ def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: i
                 placement: dict | None = None, log: Log | None = None, config=None,
                 on_search=None) -> dict:
     """One search episode on a fresh placement drawn from the habit (the same seed gives the same
-    placement for every policy); writes the video if asked; returns the result as JSON."""
+    placement for every policy); writes the video if asked; returns the result as JSON. A placement
+    that cannot be made raises tasks.habits.PlacementError (a caller running many skips the episode)."""
     from policies.robot.agent import Agent
     from policies.robot.skills.robot import Robot
 
@@ -231,7 +243,7 @@ def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: i
         robot = Robot(env, on_step=rec.on_step if rec else None)
         ids = [r.id for r in u.receptacles]
         agent = Agent(robot, store, policy, backend, episode=f"find-{policy}-{seed}", config=config,
-                      truth=habit_truth(habit, ids), log=log, on_search=on_search,
+                      truth=habit_truth(habit, u.receptacles, u.object_names), log=log, on_search=on_search,
                       on_view=(lambda v: setattr(rec, "inset", v.view.rgb)) if rec else None)
         if store is not None:
             foreign = check_memory_kitchen(store, ids)

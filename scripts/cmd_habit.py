@@ -1,0 +1,42 @@
+"""`hideseek habit check`: does a layout's placements follow the habit's law? N placements without the
+simulator; per object and receptacle the habit's weight, the effective weight (clusters the layout
+cannot hold dropped, renormalised: what the oracle is told) and the realised frequency."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def register(add) -> None:
+    p = add("habit", "check", "place the objects N times (no simulator) and compare where they land with the "
+                              "habit's law; print JSON")
+    p.add_argument("--habit", default=None, help="habit JSON (default: the one the closed-loop commands use, "
+                                                 "the four-drawer habit for keys plus the default habit)")
+    p.add_argument("--layout-seed", type=int, default=0, help="the kitchen layout (default 0)")
+    p.add_argument("--samples", type=int, default=2000, help="placements, seeds 0 .. N-1 (default 2000)")
+    p.add_argument("--json", default=None, help="also write the JSON here")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import time
+
+    from scripts.cmd_find import habit_from_args
+    from scripts.common import write_json
+    from tasks.habit_check import check_habit
+
+    t0 = time.perf_counter()
+    res = check_habit(habit_from_args(args.habit), args.layout_seed, args.samples)
+    out = res.to_json()
+    out["wall_s"] = round(time.perf_counter() - t0, 2)
+    for d in res.dropped:
+        print(f"dropped: {d.object} in {d.receptacle} (weight {d.weight:g}): {d.reason}", file=sys.stderr)
+    print(f"{'object':<9} {'receptacle':<15} {'habit':>6} {'effect':>6} {'real':>6} {'diff':>7}", file=sys.stderr)
+    for r in res.rows:
+        hab = "-" if r.habit_weight is None else f"{r.habit_weight:.3f}"
+        print(f"{r.object:<9} {r.receptacle:<15} {hab:>6} {r.effective_weight:6.3f} {r.frequency:6.3f} "
+              f"{r.deviation:+7.3f}", file=sys.stderr)
+    print(f"layout {res.layout_seed}: max |realised - effective| {res.max_abs_deviation:.4f} over {res.samples} "
+          f"placements, {res.failed} failed, {len(res.dropped)} clusters dropped", file=sys.stderr)
+    write_json(out, args.json)
+    return 0

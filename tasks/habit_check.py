@@ -1,0 +1,84 @@
+"""Does a layout's placements follow its habit's law? Place the objects N times without the simulator
+(seeds 0..N-1, the sampler the environment uses) and compare where each object lands with the
+habit's weights and with `effective_law`, the law the sampler follows and the oracle is told.
+"""
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from tasks.habits import DroppedCluster, Habit, PlacementError, effective_law, place_objects
+from tasks.layout import generate_layout
+from tasks.objects import OBJECT_NAMES
+from tasks.receptacles import layout_receptacles
+
+
+@dataclass(frozen=True)
+class LawRow:
+    """One object in one receptacle: the habit's weight (None for an object the habit does not
+    mention: it goes uniformly to any receptacle it fits), the effective weight, the realised
+    frequency over the placements made, their difference and its binomial standard error."""
+
+    object: str
+    receptacle: str
+    habit_weight: float | None
+    effective_weight: float
+    frequency: float
+    deviation: float
+    stderr: float
+
+    def to_json(self) -> dict:
+        return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in asdict(self).items()}
+
+
+@dataclass
+class HabitCheck:
+    layout_seed: int
+    samples: int
+    failed: int  # placements that raised PlacementError (left out of the frequencies)
+    failures: dict[str, int]  # their messages, counted
+    dropped: list[DroppedCluster]
+    rows: list[LawRow]
+
+    @property
+    def max_abs_deviation(self) -> float:
+        """Largest |realised frequency - effective weight| over every object and receptacle."""
+        return max((abs(r.deviation) for r in self.rows), default=0.0)
+
+    def to_json(self) -> dict:
+        return {"layout_seed": self.layout_seed, "samples": self.samples,
+                "max_abs_deviation": round(self.max_abs_deviation, 4), "failed": self.failed,
+                "failures": self.failures, "dropped": [d.to_json() for d in self.dropped],
+                "rows": [r.to_json() for r in self.rows]}
+
+
+def check_habit(habit: Habit, layout_seed: int, samples: int,
+                names: tuple[str, ...] = OBJECT_NAMES) -> HabitCheck:
+    """Place `names` with seeds 0..samples-1 in layout `layout_seed`; rows per object and receptacle."""
+    if samples < 1:
+        raise ValueError(f"samples must be at least 1, got {samples}")
+    receptacles = layout_receptacles(generate_layout(layout_seed))
+    law = effective_law(habit, receptacles, names)
+    counts: dict[str, Counter] = {n: Counter() for n in names}
+    failures: Counter = Counter()
+    for seed in range(samples):
+        try:
+            placed = place_objects(list(names), receptacles, np.random.default_rng(seed), habit=habit)
+        except PlacementError as e:
+            failures[str(e)] += 1
+            continue
+        for p in placed:
+            counts[p.name][p.receptacle] += 1
+    made = samples - sum(failures.values())
+    rows = []
+    for name in names:
+        eff = law.distribution(name)
+        hab = habit.distribution(name) if name in habit.clusters else None
+        for rid in dict.fromkeys([*(hab or {}), *eff, *counts[name]]):
+            e = eff.get(rid, 0.0)
+            f = counts[name][rid] / made if made else 0.0
+            rows.append(LawRow(name, rid, None if hab is None else hab.get(rid, 0.0), e, f, f - e,
+                               float(np.sqrt(e * (1 - e) / max(made, 1)))))
+    return HabitCheck(layout_seed, samples, samples - made, dict(failures), list(law.dropped), rows)
