@@ -1,172 +1,109 @@
-"""`hideseek eval closed-loop`: the same search episodes (seeds, placements) for each policy, with the
-robot's skills; per policy success rate, receptacles opened, sim and wall seconds, skill failures.
-
-Resumable: finished episodes are appended, one JSON line each, to `<run-dir>/episodes.jsonl`; run the
-same command again and it continues where it stopped (the trained memory is reused too).
+"""`hideseek eval closed-loop`: a suite of closed-loop search episodes (layouts x objects x seeds,
+every policy on the same placements), with the robot's skills, in process or on Ray; statistics with
+95% intervals clustered by layout, paired differences, a plot. Resumable: run the same command again.
 """
 from __future__ import annotations
 
 import argparse
+import sys
+
+DEFAULTS = {"layouts": "0", "objects": "keys", "episodes": 1, "policies": "random,gmm-sample,bayes,oracle", "train_days": 10, "relevancy": "groundtruth",
+            "first_seed": 0}
 
 
 def register(add) -> None:
-    p = add("eval", "closed-loop", "closed-loop search episodes per policy on the same placements; "
-                                   "resumable (JSONL of finished episodes)")
-    p.add_argument("--episodes", type=int, default=10, help="episodes per policy (default 10)")
-    p.add_argument("--policies", default="random,gmm-sample,bayes,oracle", help="comma-separated policies")
-    p.add_argument("--query", default="keys", help='what to find (default "keys")')
-    p.add_argument("--train-days", type=int, default=10, help="days of habits that build the memory (default 10)")
-    p.add_argument("--train-receptacles", default=None,
-                   help="partial training sweep: comma-separated ids (default: every receptacle the query's "
-                        "habit names)")
-    p.add_argument("--first-seed", type=int, default=0, help="episode seeds are first-seed .. first-seed + N - 1")
-    p.add_argument("--max-searches", type=int, default=None, help="give up after this many searches (default: all)")
-    p.add_argument("--run-dir", default=None, help="where the memory and episodes.jsonl live (default: beside --json)")
+    p = add("eval", "closed-loop", "closed-loop search episodes of a suite (layouts x objects x seeds) for each "
+                                   "policy on the same placements; resumable; in process or on Ray")
+    p.add_argument("--suite", default=None, metavar="FILE|NAME",
+                   help="a suite JSON, or a shipped one: hideseek-smoke, hideseek-v1 (flags below override its fields)")
+    p.add_argument("--layouts", default=None, help='kitchens: seeds and ranges such as "100-119" or "100,105" '
+                                                   f'(default {DEFAULTS["layouts"]})')
+    p.add_argument("--layout-seed", type=int, default=None, help="one kitchen (the same as --layouts S)")
+    p.add_argument("--objects", default=None, help='comma-separated objects (or queries such as "keys in drawer"), '
+                                                   f'or "all" (default {DEFAULTS["objects"]})')
+    p.add_argument("--query", default=None, help=argparse.SUPPRESS)  # old spelling of --objects
+    p.add_argument("--episodes", type=int, default=None, help=f"seeds per (layout, object) (default {DEFAULTS['episodes']})")
+    p.add_argument("--policies", default=None, help=f"comma-separated (default {DEFAULTS['policies']})")
+    p.add_argument("--train-days", type=int, default=None,
+                   help=f"days of habits (full sweeps) that build each layout's memory (default {DEFAULTS['train_days']})")
+    p.add_argument("--first-seed", type=int, default=None, help="episode seeds are first-seed .. first-seed + episodes - 1 "
+                                                                "(default 0)")
+    p.add_argument("--max-searches", type=int, default=None, help="give up after this many searches (default: every "
+                                                                  "receptacle)")
+    p.add_argument("--habit", default=None, help="habit JSON (default: the default habit, tasks/habits.py)")
+    p.add_argument("--relevancy", default=None, help=f"relevancy backend (default {DEFAULTS['relevancy']})")
+    p.add_argument("--noise", default=None, help="groundtruth noise preset: none (default) or default")
+    p.add_argument("--width", type=int, default=None, help="head camera width (default 320)")
+    p.add_argument("--height", type=int, default=None, help="head camera height (default 240)")
+    p.add_argument("--workers", type=int, default=None, help="Ray workers (default: every core; 1 runs in this "
+                                                             "process, without Ray)")
+    p.add_argument("--address", default=None, help="join a running Ray cluster (default: $RAY_ADDRESS, else a local one)")
+    p.add_argument("--run-dir", default=None, help="where memories and episodes.jsonl live (default: beside --json)")
     p.add_argument("--json", default=None, help="summary JSON (default <run-dir>/summary.json)")
-    from scripts.cmd_find import add_kitchen_args
-
-    add_kitchen_args(p)
     p.set_defaults(func=run)
 
 
-def summarise(rows: list[dict], policies: list[str]) -> dict:
-    """Per policy: success rate, mean/median opened and searched until found, mean sim/wall seconds,
-    skill failures (totals over the episodes); episodes whose placement could not be made are only
-    counted (`skipped`)."""
-    import numpy as np
+def suite_from_args(args: argparse.Namespace):
+    """The suite: a file (or shipped name) with the flags given on top; without one, the flags."""
+    from policies.evaluation.suite import Suite
 
-    out = {}
-    for pol in policies:
-        rs = [r for r in rows if r["policy"] == pol and not r.get("skipped")]
-        ok = [r for r in rs if r["found"]]
-        f = lambda key, rows_=ok: float(np.mean([r[key] for r in rows_])) if rows_ else None  # noqa: E731
-        out[pol] = {
-            "episodes": len(rs),
-            "skipped": sum(1 for r in rows if r["policy"] == pol and r.get("skipped")),
-            "success_rate": len(ok) / len(rs) if rs else None,
-            "correct_rate": float(np.mean([bool(r.get("correct")) for r in rs])) if rs else None,
-            "mean_opened": f("opened"),
-            "median_opened": float(np.median([r["opened"] for r in ok])) if ok else None,
-            "mean_searched": f("searched"),
-            "mean_sim_s": f("sim_seconds"),
-            "mean_wall_s": float(np.mean([r["wall_seconds"] for r in rs])) if rs else None,
-            "skill_failures": int(sum(r["skill_failures"] for r in rs)),
-        }
-    return out
+    if args.query is not None:
+        print("hideseek: warning: --query is deprecated for eval closed-loop; use --objects", file=sys.stderr)
+        if args.objects is not None:
+            raise ValueError("give --objects or the old --query, not both")
+        args.objects = args.query
+    if args.layout_seed is not None:
+        if args.layouts is not None:
+            raise ValueError("give --layouts or --layout-seed, not both")
+        args.layouts = str(args.layout_seed)
+    fields = {"layouts": args.layouts, "objects": args.objects, "episodes": args.episodes, "policies": args.policies,
+              "train_days": args.train_days, "first_seed": args.first_seed, "max_searches": args.max_searches,
+              "habit": args.habit, "relevancy": args.relevancy, "noise": args.noise}
+    given = {k: v for k, v in fields.items() if v is not None}
+    if args.width is not None or args.height is not None:
+        given["camera"] = (args.width or 320, args.height or 240)
+    if args.suite:
+        base = Suite.load(args.suite).to_json()
+        return Suite(**{**base, **given, "name": base["name"] if not given else base["name"] + "+flags"})
+    return Suite(**{**DEFAULTS, **given})
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
     import os
     import time
     from pathlib import Path
 
-    from scripts.cmd_explore import parse_receptacles
-    from scripts.cmd_find import backend_from_args, check_policies, check_query, habit_from_args
+    from perception.relevancy import backend_from_options
+    from policies.evaluation.runner import check_address, run_suite, summary
     from scripts.common import write_json
 
-    if args.episodes < 1:
-        raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
-    if args.train_days < 0:
-        raise ValueError(f"--train-days must be >= 0, got {args.train_days}")
-    target = check_query(args.query, args.layout_seed)
-    policies = check_policies([s.strip() for s in args.policies.split(",") if s.strip()])
-    habit = habit_from_args(args.habit)
-    recs = parse_receptacles(args.train_receptacles)
-    if recs is None and target in habit.clusters:
-        recs = sorted(habit.distribution(target))
+    suite = suite_from_args(args)
+    backend_from_options(suite.relevancy, suite.noise)  # a bad backend fails before anything starts
+    if suite.habit is not None:
+        from tasks.habits import Habit
+
+        Habit.load(suite.habit)
+    address = args.address or os.environ.get("RAY_ADDRESS")
+    if address:
+        check_address(address)
+    workers = args.workers if args.workers is not None else (None if address else os.cpu_count() or 1)
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers must be at least 1, got {workers}")
     if args.run_dir:
         run_dir = Path(args.run_dir)
     elif args.json:
-        run_dir = Path(args.json).with_suffix("")
-        run_dir = run_dir.parent / (run_dir.name + "_run")
+        stem = Path(args.json).with_suffix("")
+        run_dir = stem.parent / (stem.name + "_run")
     else:
         raise ValueError("give --json OUT or --run-dir DIR (where finished episodes are kept)")
-    summary_path = Path(args.json) if args.json else run_dir / "summary.json"
-    config = {"query": args.query, "policies": policies, "episodes": args.episodes, "first_seed": args.first_seed,
-              "train_days": args.train_days, "train_receptacles": recs, "layout_seed": args.layout_seed,
-              "habit": habit.to_dict(), "relevancy": args.relevancy, "noise": args.noise,
-              "camera": [args.width, args.height], "max_searches": args.max_searches}
-    run_dir.mkdir(parents=True, exist_ok=True)
-    cfg_path = run_dir / "config.json"
-    if cfg_path.exists():
-        old = json.loads(cfg_path.read_text())
-        same = {k: old.get(k) for k in config if k not in ("episodes", "policies")} == \
-               {k: v for k, v in config.items() if k not in ("episodes", "policies")}
-        if not same:
-            raise ValueError(f"{run_dir} holds episodes of another configuration; use another --run-dir "
-                             "(or the same flags to resume)")
-    cfg_path.write_text(json.dumps(config, indent=2) + "\n")
-    backend = backend_from_args(args)
-
-    from tasks.habits import PlacementError, effective_law
-    from tasks.layout import generate_layout
-    from tasks.receptacles import layout_receptacles
-
-    for d in effective_law(habit, layout_receptacles(generate_layout(args.layout_seed))).dropped:
-        print(f"habit: {d.object} in {d.receptacle} (weight {d.weight:g}) dropped: {d.reason}", flush=True)
-
-    from policies.robot.agent import AgentConfig
-    from policies.evaluation.closed_loop import copy_memory, explore, make_kitchen, open_memory, run_episode
-
-    jsonl = run_dir / "episodes.jsonl"
-    rows = []
-    if jsonl.exists():
-        for line in jsonl.read_text().splitlines():
-            try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError:
-                pass  # a line cut by a kill: that episode runs again
-    done = {(r["policy"], r["seed"]) for r in rows}
-    todo = [(pol, s) for s in range(args.first_seed, args.first_seed + args.episodes) for pol in policies
-            if (pol, s) not in done]
     t0 = time.perf_counter()
-    print(f"{len(done)} episodes already in {jsonl}; {len(todo)} to run", flush=True)
-    memory = run_dir / "memory.sqlite"
-    trained = run_dir / "trained.json"
-    # nothing left to run: summarise the finished episodes without building the kitchen
-    env = make_kitchen(args.layout_seed, args.width, args.height) if (todo or not trained.exists()) else None
-    try:
-        if not trained.exists():
-            if memory.exists():  # a training run cut short: start it over in a fresh file
-                os.replace(memory, run_dir / f"memory.partial-{int(time.time())}.sqlite")
-            store = open_memory(memory, args.layout_seed)
-            try:
-                days = explore(env, store, habit, args.train_days, args.layout_seed, backend,
-                               first_seed=100000 + args.first_seed, receptacles=recs,
-                               log=lambda s: print(f"train: {s}", flush=True))
-            finally:
-                store.close()
-            trained.write_text(json.dumps([d.to_json() for d in days], indent=1) + "\n")
-        cfg = AgentConfig(max_searches=args.max_searches)
-        with jsonl.open("a") as fh:
-            for k, (pol, seed) in enumerate(todo):
-                mem = copy_memory(memory, run_dir / "scratch" / "memory.sqlite")
-                try:
-                    res = run_episode(env, mem, pol, args.query, seed, args.layout_seed, habit, backend, config=cfg)
-                except PlacementError as e:  # this seed's placement cannot be made: skip it, the run goes on
-                    row = {"policy": pol, "seed": seed, "skipped": True, "reason": str(e)}
-                else:
-                    row = {k2: res[k2] for k2 in ("policy", "seed", "found", "correct", "receptacle", "opened",
-                                                  "searched", "skill_failures", "sim_seconds", "wall_seconds", "reason")}
-                    row["truth"] = (res.get("truth") or {}).get("receptacle")
-                    row["order"] = [s["chosen"] for s in res["steps"]]
-                fh.write(json.dumps(row) + "\n")
-                fh.flush()
-                os.fsync(fh.fileno())
-                rows.append(row)
-                el = time.perf_counter() - t0
-                eta = el / (k + 1) * (len(todo) - k - 1)
-                bar = "#" * int(20 * (k + 1) / len(todo))
-                what = (f"skipped ({row['reason']})" if row.get("skipped") else
-                        f"{'found' if row['found'] else 'NOT found'} in {row['receptacle']} after {row['opened']} "
-                        f"opened ({row['wall_seconds']:.0f} s)")
-                print(f"[{bar:<20}] {k + 1}/{len(todo)} {pol} seed {seed}: {what}; ETA {eta / 60:.1f} min", flush=True)
-    finally:
-        if env is not None:
-            env.close()
-    rows = [r for r in rows if r["policy"] in policies and args.first_seed <= r["seed"] < args.first_seed + args.episodes]
-    out = {"policies": summarise(rows, policies), "episodes": args.episodes, "config": config,
-           "run_dir": str(run_dir), "episodes_file": str(jsonl), "wall_s": round(time.perf_counter() - t0, 1)}
-    write_json(out, summary_path)
+    records = run_suite(suite, run_dir, workers=workers, address=address,
+                        log=lambda s: print(s, file=sys.stderr, flush=True))
+    out = summary(suite, records, run_dir, time.perf_counter() - t0, workers or 0)
+    path = Path(args.json) if args.json else run_dir / "summary.json"
+    write_json(out, path)
+    from policies.evaluation.plots import suite_plot
+
+    suite_plot(path.with_suffix(".png"), out)
+    print(f"wrote {path} and {path.with_suffix('.png')}", file=sys.stderr)
     return 0

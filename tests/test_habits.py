@@ -234,7 +234,8 @@ def test_an_episode_whose_placement_cannot_be_made_is_skipped(tmp_path, monkeypa
 
     monkeypatch.setattr(cl, "make_kitchen", lambda *a, **k: _Unplaceable(bad={1}))
     monkeypatch.setattr(cl, "run_episode", fake_episode)
-    args = ["eval", "closed-loop", "--episodes", "3", "--train-days", "0", "--policies", "random,oracle",
+    args = ["eval", "closed-loop", "--layouts", "0", "--objects", "keys", "--episodes", "3", "--train-days", "0",
+            "--policies", "random,oracle", "--workers", "1",
             "--run-dir", str(tmp_path / "run"), "--json", str(tmp_path / "summary.json")]
     assert main(args) == 0
     rows = [json.loads(s) for s in (tmp_path / "run" / "episodes.jsonl").read_text().splitlines()]
@@ -243,7 +244,7 @@ def test_an_episode_whose_placement_cannot_be_made_is_skipped(tmp_path, monkeypa
     assert "'phone'" in skipped[0]["reason"]
     summary = json.loads((tmp_path / "summary.json").read_text())["policies"]
     assert summary["random"]["episodes"] == 2 and summary["random"]["skipped"] == 1
-    assert summary["oracle"]["success_rate"] == 1.0
+    assert summary["oracle"]["success_rate"]["mean"] == 1.0
     capsys.readouterr()
     assert main(args) == 0  # resumed: the skipped seed is not tried again
-    assert "0 to run" in capsys.readouterr().out
+    assert "0 to run" in capsys.readouterr().err

@@ -93,8 +93,10 @@ def report(rows: Sequence[dict], policies: Sequence[str], pairs: Sequence[tuple[
            seed: int = 0) -> dict:
     """The whole statistics block of a suite's summary: policies, paired, by_object, by_kind."""
     done = [r for r in rows if not r.get("skipped")]
+    skipped = {p: sum(1 for r in rows if r.get("skipped") and r["policy"] == p) for p in policies}
     return {
-        "policies": {p: summarise([r for r in done if r["policy"] == p], seed) for p in policies},
+        "policies": {p: summarise([r for r in done if r["policy"] == p], seed) | {"skipped": skipped[p]}
+                     for p in policies},
         "paired": {f"{a}-{b}": paired(done, a, b, seed=seed) for a, b in pairs if a in policies and b in policies},
         "by_object": grouped(done, "object", policies, seed=seed),
         "by_kind": grouped(done, "truth_kind", policies, seed=seed),

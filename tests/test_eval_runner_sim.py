@@ -1,0 +1,23 @@
+"""The benchmark runner on the real kitchen: one worker in process and two Ray workers give the
+same episode records (timings apart)."""
+import pytest
+
+from policies.evaluation.runner import RECORD_TIMINGS, run_suite
+from policies.evaluation.suite import Suite
+
+pytestmark = pytest.mark.sim
+ray = pytest.importorskip("ray")
+
+
+def test_records_identical_for_one_and_two_workers(tmp_path):
+    suite = Suite(layouts="100", objects=["keys"], episodes=1, policies=["random", "bayes"], train_days=0,
+                  max_searches=1)  # one search each: the test is about the executors, not the search
+    one = run_suite(suite, tmp_path / "one", workers=1, progress=False)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        two = run_suite(suite, tmp_path / "two", workers=2, progress=False)
+    finally:
+        ray.shutdown()
+    strip = lambda rs: [{k: v for k, v in r.items() if k not in RECORD_TIMINGS} for r in rs]  # noqa: E731
+    assert len(one) == 2 and not any(r.get("skipped") for r in one)
+    assert strip(one) == strip(two)
