@@ -4,18 +4,24 @@ The layout (room, cabinets, drawers, fridge, surfaces) comes from `layout_seed`;
 placement and the robot's start come from the episode seed and the habit. Changing the layout
 seed at reset (`options={"layout_seed": s}`) rebuilds the scene.
 
-Ground truth for the rest of the system: `env.receptacles` (stable ids, interior boxes, joints,
-handles, standoff poses), `env.ground_truth()` (object poses and the receptacle each is in, also in
-`info["ground_truth"]`), `env.joint_positions()` and `env.segmentation_labels()`.
+Ground truth for the rest of the system, on request (not in `info`, which every step would pay for):
+`env.receptacles` (stable ids, interior boxes, joints, handles, standoff poses), `env.ground_truth()`
+(object poses and the receptacle each is in), `env.joint_positions()` and `env.segmentation_labels()`.
+
+Other programs make it as `gym.make(GYM_ID)` ("tasks.kitchen_env:KitchenSearch-v1"), which imports
+this module first; trajectories record that id, so ManiSkill's `replay_trajectory` replays them.
 """
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import sapien
 import torch
+from gymnasium.envs.registration import EnvSpec
+from gymnasium.utils import seeding
 from mani_skill.agents.base_agent import Keyframe
 from mani_skill.agents.registration import register_agent
 from mani_skill.agents.robots.fetch import FETCH_WHEELS_COLLISION_BIT, FETCH_BASE_COLLISION_BIT, Fetch
@@ -34,7 +40,17 @@ from tasks.layout import KitchenLayout, generate_layout
 from tasks.objects import OBJECT_NAMES, get_spec, mesh_file
 from tasks.receptacles import Receptacle, layout_receptacles, locate
 
+ENV_ID = "KitchenSearch-v1"
+GYM_ID = f"{__name__}:{ENV_ID}"  # gymnasium imports the module of a "module:id" before making it
+# A whole-kitchen sweep by the scripted robot is ~650 s of simulated time, 13000 steps at 20 Hz. Truncation
+# only flags `truncated` (stepping goes on; the skills' Robot steps past it and ignores the flag).
+MAX_EPISODE_STEPS = 20000
 HEAD_FOVY = 0.785  # 45 degrees vertical, about 58 horizontal at 4:3, like Fetch's Primesense head camera
+HEAD_NEAR, HEAD_FAR = 0.05, 8.0  # m: the head camera's clipping planes, also the depth range of "in view"
+OPEN_FRACTION = 0.5  # success: a door or drawer is open past this fraction of its range
+# m, fail: a target out of every receptacle with its centre lower than this is on the floor (the tallest
+# object, the bottle, stands with its centre at 0.125 m; receptacle floors are 0.118 m and higher)
+FLOOR_Z = 0.13
 
 
 @register_agent()
@@ -52,42 +68,99 @@ class KitchenFetch(Fetch):
     @property
     def _sensor_configs(self):
         return [CameraConfig(uid="fetch_head", pose=Pose.create_from_pq([0, 0, 0], [1, 0, 0, 0]), width=640, height=480,
-                             fov=HEAD_FOVY, near=0.05, far=8.0, entity_uid="head_camera_link")]
+                             fov=HEAD_FOVY, near=HEAD_NEAR, far=HEAD_FAR, entity_uid="head_camera_link")]
 
 
-@register_env("KitchenSearch-v1", max_episode_steps=100000)
+@register_env(ENV_ID, max_episode_steps=MAX_EPISODE_STEPS)
 class KitchenSearchEnv(BaseEnv):
     """An articulated kitchen to search for hidden objects in.
 
-    Args beyond BaseEnv's: `layout_seed` (the kitchen), `objects` (names, default all 13),
-    `habit` (a Habit, a dict in the JSON form or a path; default DEFAULT_HABIT),
-    `camera_width` / `camera_height` of the head camera (default 640x480).
+    **Task:** find the target object (`target`): bring it into the head camera's view, which for an
+    object in a drawer, a cabinet or the fridge means opening that first.
+
+    **Randomizations:**
+    - the kitchen (room, units, receptacles, colours) from `layout_seed`; the `layout_seed` reset
+      option rebuilds the scene
+    - from the episode seed: each object's receptacle and spot in it, drawn from the habit (`habit`
+      kwarg or reset option; the `placement` reset option pins objects), and the robot's start: a free
+      floor spot out of every door's swing and drawer's travel, facing the receptacles +-0.4 rad
+      (the `robot_pose` reset option gives (x, y, yaw) instead). Doors and drawers start closed.
+
+    **Success:** the target's centre is inside a receptacle that is open (a surface; a door or drawer
+    past OPEN_FRACTION of its range) and inside the head camera's view frustum (its field of view,
+    HEAD_NEAR to HEAD_FAR m). Geometry only, no render: occlusion (by a door edge, another object or
+    the arm) is not checked.
+
+    **Fail:** the target is out of every receptacle and on the floor (its centre below FLOOR_Z).
+
+    **Observations:** ManiSkill's `agent` (qpos, qvel) and camera parts, and `extra`: `target`, a
+    one-hot over `object_names`, and in state obs modes `target_pose` (position, quaternion wxyz: like
+    ManiSkill's tasks, object poses only where the mode is privileged state). With `sensors_enabled`
+    False the cameras are not rendered: `sensor_data` holds blank images (zeros: no colour, depth or
+    ids) and `sensor_param` the last render's parameters, so every observation has one structure.
+
+    Args beyond BaseEnv's: `layout_seed` (the kitchen), `objects` (names, default all 13), `target`
+    (default the first object; a reset option overrides it for the episode), `habit` (a Habit, a dict
+    in the JSON form or a path; default DEFAULT_HABIT), `camera_width` / `camera_height` of the head
+    camera (default 640x480). One environment per process (`num_envs` 1).
+
+    Episodes draw from gymnasium's `np_random`, seeded with ManiSkill's episode seed whenever ManiSkill
+    sets one (a seeded reset): a seeded episode replays exactly from its recorded seed.
     """
 
     SUPPORTED_ROBOTS = ["kitchen_fetch", "fetch"]
     agent: Fetch
+    _spec: EnvSpec | None = None
 
     def __init__(self, *args, robot_uids: str = "kitchen_fetch", layout_seed: int = 0,
-                 objects: list[str] | tuple[str, ...] | None = None, habit: Habit | dict | str | Path | None = None,
-                 camera_width: int = 640, camera_height: int = 480, obs_mode: str = "rgb+depth+segmentation",
-                 **kwargs):
-        self.layout_seed = int(layout_seed)
+                 objects: list[str] | tuple[str, ...] | None = None, target: str | None = None,
+                 habit: Habit | dict | str | Path | None = None, camera_width: int = 640, camera_height: int = 480,
+                 obs_mode: str = "rgb+depth+segmentation", num_envs: int = 1, **kwargs):
+        if num_envs != 1:
+            raise ValueError(f"{ENV_ID} runs one environment per process, not num_envs={num_envs} "
+                             "(vectorise with gymnasium's AsyncVectorEnv)")
         self.object_names: tuple[str, ...] = tuple(objects) if objects is not None else OBJECT_NAMES
         for n in self.object_names:
             get_spec(n)
+        self.default_target = self._check_target(target if target is not None else self.object_names[0])
+        self.target = self.default_target
         self.habit = _as_habit(habit) or DEFAULT_HABIT
         if camera_width < 16 or camera_height < 16:
             raise ValueError("camera_width and camera_height must be at least 16 pixels")
         sensor_configs = dict(kwargs.pop("sensor_configs", {}) or {})
         sensor_configs.setdefault("fetch_head", dict(width=int(camera_width), height=int(camera_height)))
-        self.layout: KitchenLayout = generate_layout(self.layout_seed)
-        self.receptacles: list[Receptacle] = layout_receptacles(self.layout)
-        self.floorplan = FloorPlan.from_layout(self.layout)
+        tan_y = float(np.tan(HEAD_FOVY / 2))
+        self._head_tan = (tan_y * camera_width / camera_height, tan_y)  # half-angle tangents, across and up
+        self._set_layout(int(layout_seed))
         self.placements: list[Placement] = []
         # When False, steps skip rendering the cameras (the skills step a lot and look rarely);
         # `capture()` renders them on demand.
         self.sensors_enabled = True
-        super().__init__(*args, robot_uids=robot_uids, obs_mode=obs_mode, sensor_configs=sensor_configs, **kwargs)
+        super().__init__(*args, robot_uids=robot_uids, obs_mode=obs_mode, sensor_configs=sensor_configs,
+                         num_envs=num_envs, **kwargs)
+
+    # Trajectories record `spec.id` and ManiSkill's replay_trajectory makes the env from it, in a fresh
+    # process. Gymnasium >= 1.0 loads no plugin entry points, but makes a "module:id" after importing the
+    # module: so the id this env reports is GYM_ID, whichever id it was made with.
+    @property
+    def spec(self) -> EnvSpec | None:
+        return self._spec
+
+    @spec.setter
+    def spec(self, spec: EnvSpec | None) -> None:
+        self._spec = spec if spec is None or spec.id == GYM_ID else dataclasses.replace(spec, id=GYM_ID)
+
+    def _set_layout(self, layout_seed: int) -> None:
+        """The kitchen of `layout_seed`: layout, receptacles and floor plan (the scene is built from them)."""
+        self.layout_seed = layout_seed
+        self.layout: KitchenLayout = generate_layout(layout_seed)
+        self.receptacles: list[Receptacle] = layout_receptacles(self.layout)
+        self.floorplan = FloorPlan.from_layout(self.layout)
+
+    def _check_target(self, name: str) -> str:
+        if name not in self.object_names:
+            raise ValueError(f"target {name!r} is not one of the objects: {', '.join(self.object_names)}")
+        return name
 
     # ------------------------------------------------------------------ configuration
     @property
@@ -121,6 +194,8 @@ class KitchenSearchEnv(BaseEnv):
                 self.scene.add_point_light([x, y, 2.3], [1.2, 1.2, 1.1], shadow=False)
 
     def _load_scene(self, options: dict):
+        if "layout_seed" in options:
+            self._set_layout(int(options["layout_seed"]))
         scene = self.scene
         wood = sapien.physx.PhysxMaterial(static_friction=0.6, dynamic_friction=0.5, restitution=0.0)
         room = build_room(scene, self.layout, wood)
@@ -149,39 +224,50 @@ class KitchenSearchEnv(BaseEnv):
 
     # ------------------------------------------------------------------ episodes
     def reset(self, seed=None, options=None):
+        # BaseEnv.reset rebuilds the scene only when options["reconfigure"] is set, and has no hook to
+        # decide that: a new `layout_seed` asks for it here (`_load_scene` builds that kitchen).
         options = dict(options or {})
         if "layout_seed" in options and int(options["layout_seed"]) != self.layout_seed:
-            self.layout_seed = int(options["layout_seed"])
-            self.layout = generate_layout(self.layout_seed)
-            self.receptacles = layout_receptacles(self.layout)
-            self.floorplan = FloorPlan.from_layout(self.layout)
             options["reconfigure"] = True
         return super().reset(seed=seed, options=options)
 
+    def _set_episode_rng(self, seed, env_idx: torch.Tensor):
+        # gymnasium's np_random, which episodes draw from, is seeded whenever ManiSkill seeds its own
+        # episode RNG (a seeded reset, or enhanced_determinism) with the episode seed trajectories record.
+        super()._set_episode_rng(seed, env_idx)
+        if seed is not None or self._enhanced_determinism:
+            self._np_random, self._np_random_seed = seeding.np_random(int(self._episode_seed[0]))
+
     def _initialize_episode(self, env_idx: torch.Tensor, options: dict):
-        rng = np.random.default_rng(int(self._episode_seed[0]))
-        habit = _as_habit(options.get("habit")) or self.habit
-        self.placements = place_objects(list(self.object_names), self.receptacles, rng, habit=habit,
-                                        explicit=options.get("placement"))
-        for art in self.articulations.values():
-            art.set_qpos(torch.zeros_like(art.get_qpos()))
-            art.set_qvel(torch.zeros_like(art.get_qvel()))
-        for p in self.placements:
-            obj = self.objects[p.name]
-            obj.set_pose(Pose.create_from_pq(p.position.astype(np.float32), euler2quat(0, 0, p.yaw)))
-            obj.set_linear_velocity(torch.zeros(3))
-            obj.set_angular_velocity(torch.zeros(3))
-        if "robot_pose" in options:
-            x, y, yaw = map(float, options["robot_pose"])
-            if not self.floorplan.is_free((x, y)):
-                raise ValueError(f"robot_pose ({x:.2f}, {y:.2f}) is not on free floor")
-        else:
-            x, y = self._sample_start(rng)
-            # face the kitchen's receptacles, roughly: a start view that shows something
-            c = np.mean([r.box.center[:2] for r in self.receptacles], axis=0)
-            yaw = float(np.arctan2(c[1] - y, c[0] - x) + rng.uniform(-0.4, 0.4))
-        self.agent.reset(self.agent.keyframes["tuck" if "tuck" in self.agent.keyframes else "rest"].qpos)
-        self.agent.robot.set_pose(sapien.Pose(p=[x, y, 0.0], q=euler2quat(0, 0, yaw)))
+        # one environment (num_envs 1): one placement, applied to the envs being reset
+        with torch.device(self.device):
+            b = len(env_idx)
+            rng = self.np_random
+            self.target = self._check_target(options.get("target", self.default_target))
+            habit = _as_habit(options.get("habit")) or self.habit
+            self.placements = place_objects(list(self.object_names), self.receptacles, rng, habit=habit,
+                                            explicit=options.get("placement"))
+            for art in self.articulations.values():
+                art.set_qpos(torch.zeros((b, art.max_dof)))
+                art.set_qvel(torch.zeros((b, art.max_dof)))
+            for p in self.placements:
+                obj = self.objects[p.name]
+                obj.set_pose(Pose.create_from_pq(torch.tensor(p.position, dtype=torch.float32).repeat(b, 1),
+                                                 torch.tensor(euler2quat(0, 0, p.yaw), dtype=torch.float32)))
+                obj.set_linear_velocity(torch.zeros((b, 3)))
+                obj.set_angular_velocity(torch.zeros((b, 3)))
+            if "robot_pose" in options:
+                x, y, yaw = map(float, options["robot_pose"])
+                if not self.floorplan.is_free((x, y)):
+                    raise ValueError(f"robot_pose ({x:.2f}, {y:.2f}) is not on free floor")
+            else:
+                x, y = self._sample_start(rng)
+                # face the kitchen's receptacles, roughly: a start view that shows something
+                c = np.mean([r.box.center[:2] for r in self.receptacles], axis=0)
+                yaw = float(np.arctan2(c[1] - y, c[0] - x) + rng.uniform(-0.4, 0.4))
+            self.agent.reset(self.agent.keyframes["tuck" if "tuck" in self.agent.keyframes else "rest"].qpos)
+            self.agent.robot.set_pose(Pose.create_from_pq(torch.tensor([[x, y, 0.0]]).repeat(b, 1),
+                                                          torch.tensor(euler2quat(0, 0, yaw), dtype=torch.float32)))
 
     def _sample_start(self, rng: np.random.Generator) -> np.ndarray:
         """A free floor spot out of every door's swing and every drawer's travel."""
@@ -198,10 +284,27 @@ class KitchenSearchEnv(BaseEnv):
         return self.floorplan.sample_free(rng)
 
     # ------------------------------------------------------------------ observations
-    def get_obs(self, info: dict | None = None, unflattened: bool = False):
-        if not self.sensors_enabled and self._obs_mode not in ("state", "state_dict", "none"):
-            return {}
-        return super().get_obs(info, unflattened)
+    def _get_obs_extra(self, info: dict) -> dict:
+        target = torch.zeros((self.num_envs, len(self.object_names)), device=self.device)
+        target[:, self.object_names.index(self.target)] = 1.0
+        obs = dict(target=target)
+        if "state" in self.obs_mode:
+            obs.update(target_pose=self.objects[self.target].pose.raw_pose.clone())
+        return obs
+
+    def _get_obs_with_sensor_data(self, info: dict, apply_texture_transforms: bool = True) -> dict:
+        """BaseEnv's, or with `sensors_enabled` False (no render) blank images and the last render's
+        camera parameters. Parameters are copies: ManiSkill hands out its cached intrinsics tensor, and
+        gymnasium wants new data in every observation."""
+        if self.sensors_enabled:
+            obs = super()._get_obs_with_sensor_data(info, apply_texture_transforms)
+            obs["sensor_param"] = _tree_map(torch.clone, obs["sensor_param"])
+            self._last_sensor_param = _tree_map(torch.clone, obs["sensor_param"])
+            self._last_sensor_data = obs["sensor_data"]  # for the blank images' shapes and types
+            return obs
+        return dict(agent=self._get_obs_agent(), extra=self._get_obs_extra(info),
+                    sensor_param=_tree_map(torch.clone, self._last_sensor_param),
+                    sensor_data=_tree_map(torch.zeros_like, self._last_sensor_data))
 
     def capture(self) -> dict:
         """A full observation with freshly rendered sensor data, whatever `sensors_enabled` says."""
@@ -301,13 +404,40 @@ class KitchenSearchEnv(BaseEnv):
         return out
 
     def evaluate(self) -> dict:
-        return {"ground_truth": self.ground_truth()}
+        """`success` and `fail` as the class docstring defines them, as (num_envs,) bool tensors. Geometry
+        of the one env only, and containment (about 50 us a receptacle) only where it can decide."""
+        p = self.objects[self.target].pose.p[0].cpu().numpy().astype(float)
+        q = self.joint_positions()
+        opened = [r for r in self.receptacles if self._is_open(r, q)]
+        success = self._in_head_view(p) and locate(opened, p, q)[0] is not None
+        fail = p[2] < FLOOR_Z and locate(self.receptacles, p, q)[0] is None
+        return dict(success=torch.tensor([bool(success)], device=self.device),
+                    fail=torch.tensor([bool(fail)], device=self.device))
+
+    @staticmethod
+    def _is_open(r: Receptacle, q: dict[str, float]) -> bool:
+        if not r.articulated:
+            return True
+        lo, hi = r.joint_range
+        return q[r.joint] >= lo + OPEN_FRACTION * (hi - lo)
+
+    def _in_head_view(self, p: np.ndarray) -> bool:
+        """Whether world point `p` is inside the head camera's view frustum (SAPIEN's camera looks along
+        its link's +x, +z up)."""
+        x, y, z = (self.agent.head_camera_link.pose.sp.inv().to_transformation_matrix() @ np.append(p, 1.0))[:3]
+        tan_x, tan_y = self._head_tan
+        return bool(HEAD_NEAR <= x <= HEAD_FAR and abs(y) <= x * tan_x and abs(z) <= x * tan_y)
 
     def compute_dense_reward(self, obs: Any, action: torch.Tensor, info: dict):
         return torch.zeros(self.num_envs, device=self.device)
 
     def compute_normalized_dense_reward(self, obs: Any, action: torch.Tensor, info: dict):
         return self.compute_dense_reward(obs, action, info)
+
+
+def _tree_map(fn, tree):
+    """`fn` applied to every tensor of a nested dict."""
+    return {k: _tree_map(fn, v) for k, v in tree.items()} if isinstance(tree, dict) else fn(tree)
 
 
 def _strip_scene_prefix(name: str) -> str:

@@ -9,13 +9,13 @@ import numpy as np
 
 
 def make_env(layout_seed: int = 0, **kwargs: Any) -> gym.Env:
-    """`gym.make("KitchenSearch-v1")` with the CPU simulator and renderer (set HIDESEEK_RENDER_BACKEND=gpu
-    on a machine with a GPU Vulkan driver)."""
-    import tasks  # noqa: F401  (registers the environment)
+    """`gym.make(GYM_ID)` (KitchenSearch-v1) with the CPU simulator and renderer (set
+    HIDESEEK_RENDER_BACKEND=gpu on a machine with a GPU Vulkan driver)."""
+    from tasks.kitchen_env import GYM_ID
 
     kwargs.setdefault("render_backend", os.environ.get("HIDESEEK_RENDER_BACKEND", "cpu"))
     kwargs.setdefault("sim_backend", "physx_cpu")
-    return gym.make("KitchenSearch-v1", layout_seed=layout_seed, **kwargs)
+    return gym.make(GYM_ID, layout_seed=layout_seed, **kwargs)
 
 
 def _np(x) -> np.ndarray:

@@ -37,7 +37,7 @@ def test_kitchen_builds_settles_and_opens(state_env, seed):
 def test_ground_truth_in_info_and_explicit_placement(state_env):
     env = state_env
     _, info = env.reset(seed=1, options={"layout_seed": 0, "placement": {"apple": "drawer_1", "keys": "fridge_shelf_0"}})
-    gt = info["ground_truth"]
+    gt = env.unwrapped.ground_truth()
     assert gt["apple"]["receptacle"] == "drawer_1" and gt["keys"]["receptacle"] == "fridge_shelf_0"
     assert set(gt) == set(env.unwrapped.object_names)
     x, y, yaw = env.unwrapped.robot_pose()
