@@ -14,17 +14,20 @@ def register(add) -> None:
     p.add_argument("--receptacles", default=None, help="partial sweep: comma-separated ids (default: all)")
     p.add_argument("--no-trajectory", action="store_true", help="skip ManiSkill's RecordEpisode trajectory")
     from scripts.cmd_find import add_kitchen_args
+    from scripts.common import add_executor_args
 
     add_kitchen_args(p)
+    add_executor_args(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    import sys
     from pathlib import Path
 
     from scripts.cmd_explore import parse_receptacles
     from scripts.cmd_find import habit_from_args
-    from scripts.common import write_json
+    from scripts.common import executor_from_args, write_json
 
     if args.episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
@@ -32,9 +35,10 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {args.out} is a file; give a folder")
     recs = parse_receptacles(args.receptacles)
     habit = habit_from_args(args.habit)
+    workers, address = executor_from_args(args)
     from policies.datasets.episodes import generate
 
     write_json(generate(args.out, args.episodes, args.layout_seed, habit, first_seed=args.first_seed,
                         receptacles=recs, width=args.width, height=args.height, trajectory=not args.no_trajectory,
-                        log=lambda s: print(s, flush=True)), None)
+                        log=lambda s: print(s, file=sys.stderr, flush=True), workers=workers, address=address), None)
     return 0

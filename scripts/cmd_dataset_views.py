@@ -13,6 +13,9 @@ def register(add) -> None:
     p.add_argument("--width", type=int, default=320)
     p.add_argument("--height", type=int, default=240)
     p.add_argument("--seed", type=int, default=0, help="seed of habits, open states and camera poses")
+    from scripts.common import add_executor_args
+
+    add_executor_args(p)
     p.add_argument("--out", required=True, help="output folder (writes views.h5) or .h5 path")
     p.set_defaults(func=run)
 
@@ -23,8 +26,11 @@ def run(args: argparse.Namespace) -> int:
 
     if args.scenes < 1 or args.views < 1:
         raise CommandError("--scenes and --views must be at least 1")
+    from scripts.common import executor_from_args
+
+    workers, address = executor_from_args(args)
     path = generate(args.out, args.scenes, args.views, first_seed=args.first_seed, width=args.width,
-                    height=args.height, seed=args.seed)
+                    height=args.height, seed=args.seed, workers=workers, address=address)
     import json
 
     import h5py

@@ -35,9 +35,9 @@ def register(add) -> None:
     p.add_argument("--noise", default=None, help="groundtruth noise preset: none (default) or default")
     p.add_argument("--width", type=int, default=None, help="head camera width (default 320)")
     p.add_argument("--height", type=int, default=None, help="head camera height (default 240)")
-    p.add_argument("--workers", type=int, default=None, help="Ray workers (default: every core; 1 runs in this "
-                                                             "process, without Ray)")
-    p.add_argument("--address", default=None, help="join a running Ray cluster (default: $RAY_ADDRESS, else a local one)")
+    from scripts.common import add_executor_args
+
+    add_executor_args(p)
     p.add_argument("--run-dir", default=None, help="where memories and episodes.jsonl live (default: beside --json)")
     p.add_argument("--json", default=None, help="summary JSON (default <run-dir>/summary.json)")
     p.set_defaults(func=run)
@@ -69,13 +69,12 @@ def suite_from_args(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    import os
     import time
     from pathlib import Path
 
     from perception.relevancy import backend_from_options
-    from policies.evaluation.runner import check_address, run_suite, summary
-    from scripts.common import write_json
+    from policies.evaluation.runner import run_suite, summary
+    from scripts.common import executor_from_args, write_json
 
     suite = suite_from_args(args)
     backend_from_options(suite.relevancy, suite.noise)  # a bad backend fails before anything starts
@@ -83,12 +82,7 @@ def run(args: argparse.Namespace) -> int:
         from tasks.habits import Habit
 
         Habit.load(suite.habit)
-    address = args.address or os.environ.get("RAY_ADDRESS")
-    if address:
-        check_address(address)
-    workers = args.workers if args.workers is not None else (None if address else os.cpu_count() or 1)
-    if workers is not None and workers < 1:
-        raise ValueError(f"--workers must be at least 1, got {workers}")
+    workers, address = executor_from_args(args)
     if args.run_dir:
         run_dir = Path(args.run_dir)
     elif args.json:

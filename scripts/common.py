@@ -43,3 +43,26 @@ def new_run_dir(kind: str, root: str | Path = "runs") -> Path:
         d = Path(root) / f"{kind}-{stamp}-{n}"
     d.mkdir(parents=True)
     return d
+
+
+def add_executor_args(p) -> None:
+    """--workers and --address: where the work of a long command runs (policies/evaluation/runner.py)."""
+    p.add_argument("--workers", type=int, default=None,
+                   help="Ray workers (default: every core; 1 runs in this process, without Ray)")
+    p.add_argument("--address", default=None, help="join a running Ray cluster (default: $RAY_ADDRESS, else a local one)")
+
+
+def executor_from_args(args) -> tuple[int | None, str | None]:
+    """(workers, address) from the flags, checked before anything starts: workers >= 1, and a cluster
+    address that answers. Workers default to every core locally, to the cluster's CPUs on one."""
+    import os
+
+    from policies.evaluation.runner import check_address
+
+    address = args.address or os.environ.get("RAY_ADDRESS")
+    if address:
+        check_address(address)
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be at least 1, got {args.workers}")
+    workers = args.workers if args.workers is not None else (None if address else os.cpu_count() or 1)
+    return workers, address

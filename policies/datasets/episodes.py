@@ -13,11 +13,14 @@ looked into, whether it was opened, the receptacle's joint position (None: a sur
 """
 from __future__ import annotations
 
+import json
+import shutil
+import tempfile
 import time
 from pathlib import Path
 from typing import Callable, Sequence
 
-from policies.datasets.schema import SCHEMA, ViewsWriter
+from policies.datasets.schema import SCHEMA
 
 
 def _qpos_obs_env(env):
@@ -40,49 +43,127 @@ def _qpos_obs_env(env):
     return QposObservation(env)
 
 
+class _KeepOpen:
+    """What RecordEpisode wraps per episode: the worker's kitchen, left open when the recording closes."""
+
+    def __new__(cls, env):
+        import gymnasium as gym
+
+        class KeepOpen(gym.Wrapper):
+            def close(self):
+                pass
+
+        return KeepOpen(env)
+
+
+class EpisodesWorker:
+    """Sweeps one episode a task with the robot's skills, keeping its kitchen between episodes (the
+    `hideseek dataset episodes` work, in process or as a Ray actor). Returns the views and the
+    episode's own trajectory files, so no file system need be shared with the caller."""
+
+    def __init__(self, layout_seed: int, habit: dict, receptacles: Sequence[str] | None, width: int, height: int,
+                 trajectory: bool) -> None:
+        from tasks.habits import Habit
+
+        self.layout_seed, self.habit, self.receptacles = layout_seed, Habit.from_dict(habit), receptacles
+        self.width, self.height, self.trajectory = width, height, trajectory
+        self.base = None
+        self.tmp = Path(tempfile.mkdtemp(prefix="hideseek-episodes-"))
+
+    def episode(self, e: int, seed: int) -> dict:
+        from policies.datasets.views import class_names, sample_of, scene_lut
+        from policies.evaluation.closed_loop import make_kitchen
+        from policies.robot.skills.robot import Robot
+        from policies.robot.sweep import ViewRecord, sweep
+
+        if self.base is None:
+            self.base = make_kitchen(self.layout_seed, self.width, self.height)
+        env, d = self.base, self.tmp / f"ep_{e}"
+        shutil.rmtree(d, ignore_errors=True)
+        if self.trajectory:
+            from mani_skill.utils.wrappers.record import RecordEpisode
+
+            env = RecordEpisode(_qpos_obs_env(_KeepOpen(self.base)), str(d), save_trajectory=True,
+                                trajectory_name="trajectory", save_video=False, record_reward=False,
+                                record_env_state=True, source_type="hideseek",
+                                source_desc="sweeps with the robot's skills (hideseek dataset episodes)")
+        # a fresh scene every episode: the same episode whichever worker ran what before it
+        env.reset(seed=seed, options={"layout_seed": self.layout_seed, "habit": self.habit.to_dict(), "reconfigure": True})
+        self.habit.check({r.id for r in self.base.unwrapped.receptacles})
+        robot = Robot(env)  # its step counter starts at this reset, as the trajectory's steps do
+        names = class_names()
+        lut = scene_lut(env, names)
+        samples = []
+
+        def write(v: ViewRecord) -> None:
+            samples.append(sample_of(v.view, lut, env, layout_seed=self.layout_seed, episode=e,
+                                     trajectory_step=robot.steps,
+                                     metadata={"seed": seed, "receptacle": v.receptacle, "opened": v.opened,
+                                               "joint_position": v.joint_position, "sim_time": v.sim_time}))
+
+        res = sweep(robot, receptacle_ids=self.receptacles, closed_views=True, on_view=write)
+        out = {"e": e, "seed": seed, "samples": samples, "steps": robot.steps,
+               "skill_failures": sum(not s.success for s in res.skills), "wall_s": res.wall_seconds}
+        if self.trajectory:
+            env.close()  # writes the trajectory; the kitchen stays open
+            out["trajectory"] = (d / "trajectory.h5").read_bytes()
+            out["trajectory_json"] = (d / "trajectory.json").read_text()
+        return out
+
+
 def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_seed: int = 0,
              receptacles: Sequence[str] | None = None, width: int = 320, height: int = 240,
-             trajectory: bool = True, log: Callable[[str], None] | None = None) -> dict:
-    """Sweep `episodes` episodes (reset seeds first_seed..) and write out/views.h5 (+ trajectory)."""
-    from policies.datasets.views import class_names, sample_of, scene_lut
-    from policies.evaluation.closed_loop import make_kitchen
-    from policies.robot.skills.robot import Robot
-    from policies.robot.sweep import ViewRecord, sweep
+             trajectory: bool = True, log: Callable[[str], None] | None = None, workers: int = 1,
+             address: str | None = None) -> dict:
+    """Sweep `episodes` episodes (reset seeds first_seed..) and write out/views.h5 (+ trajectory).
+
+    Each episode is one task of the benchmark's executor (`workers`, `address`); finished episodes
+    are kept in out/parts/ until all are done (the same command resumes), then merged: views in
+    episode order, trajectories with ManiSkill's merge_trajectories (traj_<episode>)."""
+    from mani_skill.trajectory.merge_trajectory import merge_trajectories
+
+    from policies.datasets.schema import merge_views, write_views
+    from policies.datasets.views import class_names
+    from policies.evaluation.runner import make_executor
+    from tasks.objects import OBJECT_NAMES
 
     log = log or (lambda s: None)
-    out = Path(out)
-    base = make_kitchen(layout_seed, width, height)
-    env = base
-    if trajectory:
-        from mani_skill.utils.wrappers.record import RecordEpisode
-
-        env = RecordEpisode(_qpos_obs_env(base), str(out), save_trajectory=True, trajectory_name="trajectory", save_video=False,
-                            record_reward=False, record_env_state=True, source_type="hideseek",
-                            source_desc="sweeps with the robot's skills (hideseek dataset episodes)")
-    u = base.unwrapped
+    out, t0 = Path(out), time.perf_counter()
+    parts = out / "parts"
+    parts.mkdir(parents=True, exist_ok=True)
+    config = {"episodes": episodes, "layout_seed": layout_seed, "habit": habit.to_dict(), "first_seed": first_seed,
+              "receptacles": list(receptacles) if receptacles else None, "width": width, "height": height,
+              "trajectory": trajectory}
+    cfg = parts / "config.json"
+    if cfg.exists() and json.loads(cfg.read_text()) != config:
+        raise ValueError(f"{parts} holds a cut-short run with other settings; remove it or use the same flags")
+    cfg.write_text(json.dumps(config))
     names = class_names()
-    t0 = time.perf_counter()
-    with ViewsWriter(out / "views.h5", width, height, names, u.object_names, source="hideseek dataset episodes") as w:
-        for e in range(episodes):
-            seed = first_seed + e
-            env.reset(seed=seed, options={"layout_seed": layout_seed, "habit": habit.to_dict()})
-            habit.check({r.id for r in u.receptacles})
-            robot = Robot(env)  # its step counter starts at this reset, as the trajectory's steps do
-            lut = scene_lut(env, names)
-            n0 = len(w)
-
-            def write(v: ViewRecord) -> None:
-                w.append(sample_of(v.view, lut, env, layout_seed=layout_seed, episode=e, trajectory_step=robot.steps,
-                                   metadata={"seed": seed, "receptacle": v.receptacle, "opened": v.opened,
-                                             "joint_position": v.joint_position, "sim_time": v.sim_time}))
-
-            res = sweep(robot, receptacle_ids=receptacles, closed_views=True, on_view=write)
-            log(f"episode {e + 1}/{episodes} (seed {seed}): {len(w) - n0} views, {robot.steps} steps, "
-                f"{sum(not s.success for s in res.skills)} skill failures, {res.wall_seconds:.0f} s")
-        n = len(w)
-        w.close(layout_seed=layout_seed, habit=habit.to_dict(), episodes=episodes,
-                trajectory="trajectory.h5" if trajectory else "")
-    env.close()
+    todo = [e for e in range(episodes) if not (parts / f"ep_{e}" / "done.json").exists()]
+    log(f"{episodes - len(todo)} episodes already in {parts}; {len(todo)} to run")
+    if todo:
+        ex = make_executor(EpisodesWorker, (layout_seed, habit.to_dict(), receptacles, width, height, trajectory),
+                           workers, address)
+        try:
+            for _, r in ex.run(("episode", (e, first_seed + e)) for e in todo):
+                d = parts / f"ep_{r['e']}"
+                d.mkdir(exist_ok=True)
+                write_views(d / "views.h5", r["samples"], width, height, names, OBJECT_NAMES, "part")
+                if trajectory:
+                    (d / "trajectory.h5").write_bytes(r["trajectory"])
+                    (d / "trajectory.json").write_text(r["trajectory_json"])
+                (d / "done.json").write_text(json.dumps({k: r[k] for k in ("seed", "steps", "skill_failures", "wall_s")}))
+                log(f"episode {r['e'] + 1}/{episodes} (seed {r['seed']}): {len(r['samples'])} views, {r['steps']} steps, "
+                    f"{r['skill_failures']} skill failures, {r['wall_s']:.0f} s")
+        finally:
+            ex.close()
+    eps = [parts / f"ep_{e}" for e in range(episodes)]
+    n = merge_views([d / "views.h5" for d in eps], out / "views.h5", width, height, names, OBJECT_NAMES,
+                    "hideseek dataset episodes", layout_seed=layout_seed, habit=habit.to_dict(), episodes=episodes,
+                    trajectory="trajectory.h5" if trajectory else "")
+    if trajectory:
+        merge_trajectories(str(out / "trajectory.h5"), [str(d / "trajectory.h5") for d in eps])
+    shutil.rmtree(parts)
     return {"out": str(out), "views": n, "episodes": episodes, "views_file": str(out / "views.h5"),
             "trajectory": str(out / "trajectory.h5") if trajectory else None, "schema": SCHEMA,
             "wall_s": round(time.perf_counter() - t0, 1)}

@@ -135,6 +135,28 @@ class ViewsWriter:
         self.file = None
 
 
+def write_views(path: str | Path, samples: list[ViewSample], width: int, height: int, class_names: list[str],
+                object_names: list[str], source: str, **attrs) -> Path:
+    """One views.h5 of `samples` (a part of a dataset, or a whole one)."""
+    with ViewsWriter(path, width, height, class_names, object_names, source) as w:
+        for v in samples:
+            w.append(v)
+        w.close(**attrs)
+    return Path(path)
+
+
+def merge_views(parts: list[Path], path: str | Path, width: int, height: int, class_names: list[str],
+                object_names: list[str], source: str, **attrs) -> int:
+    """Concatenate views.h5 parts, in the order given, into one file; returns the number of views."""
+    with ViewsWriter(path, width, height, class_names, object_names, source) as w:
+        for part in parts:
+            for v in iter_views(part):
+                w.append(v)
+        n = len(w)
+        w.close(**attrs)
+    return n
+
+
 def _check_schema(f, path: str | Path) -> None:
     """A one-line ValueError unless the open HDF5 file `f` is of SCHEMA."""
     found = f.attrs.get("schema", "none")

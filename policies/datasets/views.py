@@ -15,7 +15,7 @@ from typing import Iterator
 
 import numpy as np
 
-from policies.datasets.schema import ViewSample, ViewsWriter
+from policies.datasets.schema import ViewSample
 
 FURNITURE = ("cabinet", "drawer", "fridge", "countertop", "shelf", "table", "floor", "wall", "robot")
 TRAIN_FIRST_SEED = 1000  # training kitchens start here; evaluation uses 0.. (disjoint)
@@ -141,34 +141,79 @@ def scene_views(env, layout_seed: int, views: int, rng: np.random.Generator, nam
         yield sample_of(capture_view(env), lut, env, layout_seed=layout_seed)
 
 
+class ViewsWorker:
+    """Renders the views of one kitchen a task, keeping its environment between kitchens (the
+    `hideseek dataset views` work, in process or as a Ray actor). A kitchen's random draws come
+    from (seed, layout seed) alone, so a file is the same for any number of workers."""
+
+    def __init__(self, width: int, height: int, seed: int, views_per_scene: int) -> None:
+        self.width, self.height, self.seed, self.views = width, height, seed, views_per_scene
+        self.env = None
+
+    def scene(self, layout_seed: int) -> dict:
+        from tasks.habits import PlacementError
+        from tasks.make import make_env
+
+        if self.env is None:
+            self.env = make_env(layout_seed, camera_width=self.width, camera_height=self.height,
+                                obs_mode="rgb+depth+segmentation")
+        rng = np.random.default_rng([self.seed, layout_seed])
+        try:
+            return {"layout_seed": layout_seed, "samples": list(scene_views(self.env, layout_seed, self.views, rng,
+                                                                            class_names()))}
+        except PlacementError as e:  # one cramped kitchen must not end a long run
+            return {"layout_seed": layout_seed, "skipped": str(e)}
+
+
 def generate(out: str | Path, scenes: int, views_per_scene: int = 20, first_seed: int = TRAIN_FIRST_SEED,
-             width: int = 320, height: int = 240, seed: int = 0, progress: bool = True) -> Path:
-    """Write `scenes` x `views_per_scene` views of layouts first_seed.. to `out` (a folder or .h5 path)."""
+             width: int = 320, height: int = 240, seed: int = 0, progress: bool = True, workers: int = 1,
+             address: str | None = None) -> Path:
+    """Write `scenes` x `views_per_scene` views of layouts first_seed.. to `out` (a folder or .h5 path).
+
+    Each kitchen is one task of the benchmark's executor (`workers`, `address`: see
+    policies/evaluation/runner.py); finished kitchens are kept in `<file>.parts/` until all are
+    done, so the same command resumes a run cut short."""
+    import json
+    import shutil
+
     from tqdm import tqdm
 
-    from tasks.habits import PlacementError
-    from tasks.make import make_env
+    from policies.datasets.schema import merge_views, write_views
+    from policies.evaluation.runner import make_executor
     from tasks.objects import OBJECT_NAMES
 
     out = Path(out)
     path = out if out.suffix in (".h5", ".hdf5") else out / "views.h5"
-    names = class_names()
-    rng = np.random.default_rng(seed)
-    seeds = list(range(first_seed, first_seed + scenes))
-    env = make_env(seeds[0], camera_width=width, camera_height=height, obs_mode="rgb+depth+segmentation")
-    env.reset(seed=seeds[0])
-    skipped = []
-    with ViewsWriter(path, width, height, names, OBJECT_NAMES, source="hideseek dataset views") as w:
-        bar = tqdm(total=scenes * views_per_scene, desc="views", unit="view", disable=not progress)
-        for s in seeds:
-            try:
-                for v in scene_views(env, s, views_per_scene, rng, names):
-                    w.append(v)
-                    bar.update(1)
-            except PlacementError as e:  # one cramped kitchen must not end a long run
-                skipped.append(s)
-                bar.write(f"skipped: {e}")
-        bar.close()
-        w.close(layout_seeds=[s for s in seeds if s not in skipped], skipped_layout_seeds=skipped)
-    env.close()
+    parts = path.with_name(path.name + ".parts")
+    parts.mkdir(parents=True, exist_ok=True)
+    config = {"scenes": scenes, "views": views_per_scene, "first_seed": first_seed, "width": width,
+              "height": height, "seed": seed}
+    cfg = parts / "config.json"
+    if cfg.exists() and json.loads(cfg.read_text()) != config:
+        raise ValueError(f"{parts} holds a cut-short run with other settings; remove it or use the same flags")
+    cfg.write_text(json.dumps(config))
+    names, seeds = class_names(), list(range(first_seed, first_seed + scenes))
+    done = lambda s: (parts / f"{s}.h5").exists() or (parts / f"{s}.skipped").exists()  # noqa: E731
+    todo = [s for s in seeds if not done(s)]
+    bar = tqdm(total=len(seeds), initial=len(seeds) - len(todo), desc="kitchens", unit="kitchen", disable=not progress)
+    if todo:
+        ex = make_executor(ViewsWorker, (width, height, seed, views_per_scene), workers, address)
+        try:
+            for _, res in ex.run(("scene", (s,)) for s in todo):
+                s = res["layout_seed"]
+                if "skipped" in res:
+                    (parts / f"{s}.skipped").write_text(res["skipped"])
+                    bar.write(f"skipped: {res['skipped']}")
+                else:
+                    write_views(parts / f"{s}.tmp.h5", res["samples"], width, height, names, OBJECT_NAMES, "part")
+                    (parts / f"{s}.tmp.h5").rename(parts / f"{s}.h5")  # a part is there whole or not at all
+                bar.update(1)
+        finally:
+            ex.close()
+    bar.close()
+    skipped = [s for s in seeds if (parts / f"{s}.skipped").exists()]
+    merge_views([parts / f"{s}.h5" for s in seeds if s not in skipped], path, width, height, names, OBJECT_NAMES,
+                "hideseek dataset views", layout_seeds=[s for s in seeds if s not in skipped],
+                skipped_layout_seeds=skipped)
+    shutil.rmtree(parts)
     return path
