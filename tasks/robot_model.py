@@ -10,6 +10,11 @@ def sapien_articulation(env):
     return env.unwrapped.agent.robot._objs[0]
 
 
+def robot_segmentation_ids(env) -> set[int]:
+    """Segmentation ids of the robot's links (to label its pixels "robot")."""
+    return {int(link.per_scene_id.reshape(-1)[0]) for link in env.unwrapped.agent.robot.links}
+
+
 def robot_contacts(env, min_impulse: float = 1e-3) -> set[tuple[str, str]]:
     """(robot link, other body) pairs in contact now with an impulse above `min_impulse`, by the
     names people know them by (no scene prefixes)."""

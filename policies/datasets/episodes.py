@@ -25,12 +25,14 @@ from policies.datasets.schema import SCHEMA
 
 def _qpos_obs_env(env):
     """The env with the robot's qpos as its observation: the skills step without rendering (the
-    camera observation is empty between captures), and RecordEpisode needs one layout every step."""
+    camera images are blank between captures), and a trajectory needs no images at every step."""
     import gymnasium as gym
+
+    from tasks.robot_model import sapien_articulation
 
     class QposObservation(gym.Wrapper):
         def _obs(self):
-            return self.env.unwrapped.agent.robot.get_qpos()
+            return sapien_articulation(self.env).get_qpos()[None]  # (1, n): one env
 
         def reset(self, **kw):
             _, info = self.env.reset(**kw)

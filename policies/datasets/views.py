@@ -60,9 +60,9 @@ def label_lut(seg_labels: dict[int, str], names: list[str], robot_ids: set[int] 
 
 def scene_lut(env, names: list[str]) -> np.ndarray:
     """`label_lut` of the current kitchen, the robot's links labelled "robot"."""
-    u = env.unwrapped
-    robot_ids = {int(link.per_scene_id.reshape(-1)[0]) for link in u.agent.robot.links}
-    return label_lut(u.segmentation_labels(), names, robot_ids)
+    from tasks.robot_model import robot_segmentation_ids
+
+    return label_lut(env.unwrapped.segmentation_labels(), names, robot_segmentation_ids(env))
 
 
 def sample_of(view, lut: np.ndarray, env, **row) -> ViewSample:

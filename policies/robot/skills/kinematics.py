@@ -30,9 +30,8 @@ def pose_matrix(position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
 class ArmIK:
     """IK for the gripper over torso and arm joints of one robot articulation."""
 
-    def __init__(self, robot, articulation) -> None:
-        """`robot`: ManiSkill's articulation (its qpos); `articulation`: the SAPIEN one behind it."""
-        self.robot = robot
+    def __init__(self, articulation) -> None:
+        """`articulation`: the robot's SAPIEN articulation (`tasks.robot_model.sapien_articulation`)."""
         self.articulation = articulation
         self.model = self.articulation.create_pinocchio_model()
         names = [j.name for j in self.articulation.get_active_joints()]
@@ -45,7 +44,7 @@ class ArmIK:
         self.lower, self.upper = lim[:, 0], lim[:, 1]
 
     def qpos(self) -> np.ndarray:
-        return self.robot.get_qpos()[0].cpu().numpy().astype(np.float64)
+        return np.asarray(self.articulation.get_qpos(), dtype=np.float64)
 
     def forward(self, qpos: np.ndarray) -> np.ndarray:
         """World pose (4x4) of the gripper for a full qpos."""

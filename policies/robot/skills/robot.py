@@ -55,8 +55,7 @@ class Robot:
         self.u = env.unwrapped
         if self.u.control_mode != CONTROL_MODE:
             raise ValueError(f"the skills need control_mode={CONTROL_MODE!r}, the env has {self.u.control_mode!r}")
-        self.articulation = self.u.agent.robot
-        self.ik = ArmIK(self.articulation, sapien_articulation(env))
+        self.ik = ArmIK(sapien_articulation(env))
         self.dt = 1.0 / self.u.control_freq
         self.on_step = on_step
         self.steps = 0
