@@ -28,6 +28,7 @@ COMMAND_MODULES = [
     "scripts.cmd_find",
     "scripts.cmd_demo",
     "scripts.cmd_eval_closed_loop",
+    "scripts.cmd_eval_table",
     "scripts.cmd_dataset_episodes",
     "scripts.cmd_habit",
 ]
@@ -37,6 +38,7 @@ GROUP_HELP = {
     "eval": "evaluate search policies",
     "dataset": "generate datasets of views",
     "train": "train models",
+    "habit": "check habits against the placements they produce",
 }
 
 

@@ -1,0 +1,27 @@
+"""`hideseek eval table`: markdown tables from `eval closed-loop` summaries (what docs/results.md holds)."""
+from __future__ import annotations
+
+import argparse
+
+
+def register(add) -> None:
+    p = add("eval", "table", "markdown tables (policies, paired differences, per object) from eval closed-loop "
+                             "summary JSON files")
+    p.add_argument("summaries", nargs="+", metavar="SUMMARY.json", help="summaries written by eval closed-loop --json")
+    p.add_argument("--out", default=None, help="write the markdown here (default: print it)")
+    p.add_argument("--title", default=None, help="a heading above the tables")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from policies.evaluation.tables import tables
+
+    text = (f"# {args.title}\n\n" if args.title else "") + tables(args.summaries)
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(text)
+    else:
+        print(text, end="")
+    return 0
