@@ -28,13 +28,14 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from scripts.cmd_explore import parse_receptacles
-    from scripts.cmd_find import backend_from_args, check_policies, check_query, habit_from_args
+    from policies.robot.search import check_policy_names
+    from scripts.cmd_find import backend_from_args, check_query, habit_from_args
     from scripts.common import dumps, new_run_dir
 
     t0 = time.perf_counter()
     say = lambda s: print(f"[{time.perf_counter() - t0:6.1f} s] {s}", flush=True)  # noqa: E731
     target = check_query(args.query, args.layout_seed)
-    policies = check_policies([s.strip() for s in args.policies.split(",") if s.strip()])
+    policies = check_policy_names([s.strip() for s in args.policies.split(",") if s.strip()])
     recs = None if args.receptacles == "all" else parse_receptacles(args.receptacles)
     habit = habit_from_args(args.habit)
     backend = backend_from_args(args)

@@ -49,15 +49,6 @@ def check_query(text: str, layout_seed: int | None = None) -> str:
     return q.target
 
 
-def check_policies(names: list[str]) -> list[str]:
-    from policies.robot.search import POLICY_NAMES
-
-    bad = [n for n in names if n not in POLICY_NAMES]
-    if bad or not names:
-        raise ValueError(f"unknown search policy {', '.join(bad) or '(none)'}; choose from {', '.join(POLICY_NAMES)}")
-    return names
-
-
 def check_memory(path: str | None, layout_seed: int, must_exist: bool = True) -> None:
     """Refuse a missing, corrupt or foreign memory before the simulator starts (minutes saved)."""
     if path is None:
@@ -97,7 +88,9 @@ def run(args: argparse.Namespace) -> int:
 
     query = _strip_query(args.query)
     check_query(query, args.layout_seed)
-    check_policies([args.policy])
+    from policies.robot.search import check_policy_names
+
+    check_policy_names([args.policy])
     habit = habit_from_args(args.habit)
     check_memory(args.memory, args.layout_seed)
     placement = parse_pairs(args.place, "--place")

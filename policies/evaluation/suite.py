@@ -85,15 +85,12 @@ class Suite:
     name: str = "custom"
 
     def __post_init__(self) -> None:
-        from policies.robot.search import POLICY_NAMES
+        from policies.robot.search import check_policy_names
 
         self.layouts = parse_layouts(self.layouts)
         self.objects = parse_objects(self.objects)
-        self.policies = [p.strip() for p in (self.policies.split(",") if isinstance(self.policies, str)
-                                             else self.policies) if p.strip()]
-        bad = [p for p in self.policies if p not in POLICY_NAMES]
-        if bad or not self.policies:
-            raise ValueError(f"unknown search policy {', '.join(bad) or '(none)'}; choose from {', '.join(POLICY_NAMES)}")
+        self.policies = check_policy_names([p.strip() for p in (self.policies.split(",") if isinstance(
+            self.policies, str) else self.policies) if p.strip()])
         if self.episodes < 1:
             raise ValueError(f"episodes must be at least 1, got {self.episodes}")
         if self.train_days < 0:

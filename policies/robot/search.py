@@ -255,6 +255,15 @@ POLICIES: dict[str, type[SearchPolicy]] = {
     c.name: c for c in (RandomPolicy, GMMSamplePolicy, GMMMapPolicy, BayesPolicy, OraclePolicy)}
 
 
+def check_policy_names(names: Sequence[str]) -> list[str]:
+    """`names` if every one is a policy (and there is one), else a ValueError listing the choices."""
+    names = list(names)
+    bad = [n for n in names if n not in POLICY_NAMES]
+    if bad or not names:
+        raise ValueError(f"unknown search policy {', '.join(bad) or '(none)'}; choose from {', '.join(POLICY_NAMES)}")
+    return names
+
+
 def make_policy(name: str, places: Any, *, cost: CostModel | None = None,
                 q: float | Mapping[str, float] = 1.0,
                 truth: Belief | Mapping[str, float] | None = None) -> SearchPolicy:
