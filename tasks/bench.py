@@ -14,10 +14,12 @@ CONFIGS = [
 
 
 def bench_sim(layout_seed: int = 0, steps: int = 30, resets: int = 3) -> dict:
-    """Times one process's gym.make, resets after the first, and steps, per camera configuration."""
+    """Times one process's gym.make, resets after the first, and steps, per camera configuration;
+    then what keeping a built kitchen between episodes saves (`bench_reuse`, run first: it needs a
+    fresh process)."""
     from tasks.make import make_env
 
-    out: dict = {"layout_seed": layout_seed, "steps": steps, "configs": {}}
+    out: dict = {"layout_seed": layout_seed, "steps": steps, "actor_reuse": bench_reuse(), "configs": {}}
     for name, obs_mode, w, h in CONFIGS:
         t = time.perf_counter()
         env = make_env(layout_seed, obs_mode=obs_mode, camera_width=w, camera_height=h)
@@ -47,3 +49,28 @@ def bench_sim(layout_seed: int = 0, steps: int = 30, resets: int = 3) -> dict:
             "step_ms_p90": round(1000 * float(np.percentile(times, 90)), 2),
         }
     return out
+
+
+def bench_reuse(layout_seed: int = 100, repeats: int = 3) -> dict:
+    """What a worker that keeps its kitchen saves per episode: a fresh process's first kitchen (make,
+    reset, first head-camera render: shader compilation) against the fresh scene every later episode
+    resets to (reset with `reconfigure`, one render)."""
+    from tasks.camera import capture_view
+    from tasks.make import make_env
+
+    t = time.perf_counter()
+    env = make_env(layout_seed, control_mode="pd_joint_pos", camera_width=320, camera_height=240,
+                   render_mode="rgb_array")
+    env.reset(seed=0)
+    capture_view(env)
+    first = time.perf_counter() - t
+    again = []
+    for k in range(repeats):
+        t = time.perf_counter()
+        env.reset(seed=k + 1, options={"layout_seed": layout_seed, "reconfigure": True})
+        capture_view(env)
+        again.append(time.perf_counter() - t)
+    env.close()
+    reuse = float(np.median(again))
+    return {"layout_seed": layout_seed, "first_kitchen_s": round(first, 3), "fresh_scene_s_median": round(reuse, 3),
+            "saved_per_episode_s": round(first - reuse, 3)}

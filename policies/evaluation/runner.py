@@ -27,7 +27,13 @@ from typing import Any, Callable, Iterable, Iterator
 
 from policies.evaluation.suite import Suite
 
-TRAIN_SEED_OFFSET = 100000  # training days use episode seeds 100000 + first_seed + day
+TRAIN_SEED_OFFSET = 100000  # training day d of layout L resets with seed 100000 + 1000 L + first_seed + d
+
+
+def reset_seed(layout: int, seed: int) -> int:
+    """The reset seed of episode `seed` in `layout`: placements draw receptacles from the seed alone,
+    so without the layout in it every kitchen would hide the objects in the same receptacles."""
+    return 1000 * int(layout) + int(seed)
 RECORD_TIMINGS = ("wall_s",)  # the only fields that may differ between runs of the same suite
 
 
@@ -71,7 +77,7 @@ class KitchenWorker:
         store = open_memory(path, layout)
         try:
             days = explore(env, store, self._habit(), self.suite.train_days, layout, self.backend,
-                           first_seed=TRAIN_SEED_OFFSET + self.suite.first_seed)
+                           first_seed=TRAIN_SEED_OFFSET + 1000 * layout + self.suite.first_seed)
         finally:
             store.close()
         return {"layout": layout, "days": [d.to_json() for d in days], "memory": path.read_bytes()}
@@ -88,10 +94,11 @@ class KitchenWorker:
         for p in (path, Path(str(path) + ".kitchen.json"), Path(str(path) + "-wal"), Path(str(path) + "-shm")):
             p.unlink(missing_ok=True)
         path.write_bytes(memory)
-        key = {"layout": layout, "object": parse_query(query).target, "query": query, "seed": seed, "policy": policy}
+        key = {"layout": layout, "object": parse_query(query).target, "query": query, "seed": seed,
+               "reset_seed": reset_seed(layout, seed), "policy": policy}
         try:
-            res = run_episode(env, path, policy, query, seed, layout, self._habit(), self.backend,
-                              config=AgentConfig(max_searches=self.suite.max_searches))
+            res = run_episode(env, path, policy, query, reset_seed(layout, seed), layout, self._habit(), self.backend,
+                              config=AgentConfig(max_searches=self.suite.max_searches, prior=self.suite.prior))
         except PlacementError as e:  # this seed's placement cannot be made: skipped, the run goes on
             return {**key, "skipped": True, "reason": str(e)}
         truth = (res.get("truth") or {}).get("receptacle")
@@ -208,8 +215,8 @@ def prepare_run_dir(run_dir: Path, suite: Suite) -> None:
     run_dir.mkdir(parents=True, exist_ok=True)
     cfg = run_dir / "config.json"
     mine = {k: v for k, v in suite.to_json().items() if k != "name"}
-    if cfg.exists():
-        old = {k: v for k, v in json.loads(cfg.read_text()).items() if k != "name"}
+    if cfg.exists():  # read as a suite: a field added since the run began takes its default
+        old = {k: v for k, v in Suite.load(cfg).to_json().items() if k != "name"}
         if old != mine:
             diff = sorted(k for k in set(old) | set(mine) if old.get(k) != mine.get(k))
             raise ValueError(f"{run_dir} holds a run of another suite (differs in {', '.join(diff)}); "
