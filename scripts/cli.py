@@ -29,6 +29,7 @@ COMMAND_MODULES = [
     "scripts.cmd_demo",
     "scripts.cmd_eval_closed_loop",
     "scripts.cmd_eval_table",
+    "scripts.cmd_eval_prior",
     "scripts.cmd_dataset_episodes",
     "scripts.cmd_habit",
 ]
@@ -70,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(run(args) or 0)
     except (CommandError, ValueError, FileNotFoundError, KeyError) as exc:
-        if os.environ.get("HIDESEEK_DEBUG"):
+        if os.environ.get("HIDESEEK_DEBUG", "0") not in ("", "0"):
             raise
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"hideseek: error: {msg}", file=sys.stderr)

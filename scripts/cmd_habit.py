@@ -10,8 +10,9 @@ import sys
 def register(add) -> None:
     p = add("habit", "check", "place the objects N times (no simulator) and compare where they land with the "
                               "habit's law; print JSON")
-    p.add_argument("--habit", default=None, help="habit JSON (default: the one the closed-loop commands use, "
-                                                 "the four-drawer habit for keys plus the default habit)")
+    p.add_argument("--habit", default=None, help="habit JSON (default: the one find, explore and demo use, "
+                                                 "the default habit with keys in four drawers; eval closed-loop "
+                                                 "suites use the default habit itself)")
     p.add_argument("--layout-seed", type=int, default=0, help="the kitchen layout (default 0)")
     p.add_argument("--samples", type=int, default=2000, help="placements, seeds 0 .. N-1 (default 2000)")
     p.add_argument("--json", default=None, help="also write the JSON here")

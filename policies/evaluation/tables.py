@@ -1,5 +1,5 @@
 """Markdown tables from the JSON that runs write, so that the numbers in docs/ are produced, not
-typed: `hideseek eval table SUMMARY.json ... --out docs/results/closed_loop.md`."""
+typed: `hideseek eval table SUMMARY.json ... --out docs/results.md`."""
 from __future__ import annotations
 
 import json
