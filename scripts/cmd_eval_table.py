@@ -10,6 +10,10 @@ def register(add) -> None:
     p.add_argument("summaries", nargs="+", metavar="SUMMARY.json", help="summaries written by eval closed-loop --json")
     p.add_argument("--out", default=None, help="write the markdown here (default: print it)")
     p.add_argument("--title", default=None, help="a heading above the tables")
+    p.add_argument("--scaling", action="store_true",
+                   help="one throughput table instead: the same suite run with different --workers")
+    p.add_argument("--estimate", default=None, metavar="SUITE",
+                   help="with --scaling: what this suite (file or shipped name) would take on 1, 2 and 64 cores")
     p.set_defaults(func=run)
 
 
@@ -18,7 +22,7 @@ def run(args: argparse.Namespace) -> int:
 
     from policies.evaluation.tables import tables
 
-    text = (f"# {args.title}\n\n" if args.title else "") + tables(args.summaries)
+    text = (f"# {args.title}\n\n" if args.title else "") + tables(args.summaries, scaling=args.scaling, estimate=args.estimate)
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(text)

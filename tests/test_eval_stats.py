@@ -40,3 +40,22 @@ def test_wrong_finds_are_failures_and_skips_are_counted_apart():
     assert s["episodes"] == 3 and out["skipped"] == 1
     assert np.isclose(s["success_rate"]["mean"], 2 / 3) and np.isclose(s["wrong_found_rate"]["mean"], 1 / 3)
     assert set(out["by_object"]) == {"keys"} and set(out["by_kind"]) == {"drawer"}
+
+
+def test_tables_render_from_a_summary():
+    from policies.evaluation.suite import Suite
+    from policies.evaluation.tables import estimate_table, scaling_table, suite_tables
+
+    rows = _rows("bayes", [1, 2], [0, 1]) + _rows("random", [3, 4], [0, 1])
+    for r in rows:
+        r["wall_s"] = 10.0
+    summary = {"suite": Suite(layouts="0-1", objects="keys", policies="random,bayes").to_json(), "episodes": rows,
+               **report(rows, ["random", "bayes"], [("bayes", "random")]), "workers": 1, "wall_s": 100.0,
+               "training": {"0": [{"wall_seconds": 60.0}], "1": [{"wall_seconds": 60.0}]}}
+    text = suite_tables(summary, "s.json")
+    assert "| bayes | 2 | 100.0%" in text and "| bayes-random | 2 | -2.00 [-2.00, -2.00]" in text
+    two = {**summary, "workers": 2, "wall_s": 50.0}
+    assert "| 2 | 4 | 50 | 288 | 1.00 |" in scaling_table([("a", summary), ("b", two)])
+    est = estimate_table(summary, Suite(layouts="0-3", objects="keys", policies="random,bayes", train_days=2), (1, 4))
+    # 1 core: 4 layouts x 2 days x 60 s + 4 x 2 episodes x 10 s = 560 s; 4 cores: 120 s + 20 s
+    assert "| 1 | 0.13 h | 0.02 h | 0.16 h |" in est and "| 4 | 0.03 h | 0.01 h | 0.04 h |" in est

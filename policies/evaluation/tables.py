@@ -47,18 +47,76 @@ def suite_tables(summary: dict, source: str = "") -> str:
     return out
 
 
-def tables(paths: Sequence[str | Path]) -> str:
-    """Tables for several summaries, one section each."""
+def scaling_table(summaries: Sequence[tuple[str, dict]]) -> str:
+    """Episodes per hour of the same suite run with different worker counts, and the scaling
+    efficiency rate(n) / (n x rate(1)) against the one-worker run (training included in the wall time)."""
+    rows = []
+    for src, s in summaries:
+        n = len([r for r in s["episodes"] if not r.get("skipped")])
+        rows.append((int(s.get("workers") or 0), n, float(s["wall_s"]), 3600.0 * n / float(s["wall_s"]), src))
+    base = next((r for r in rows if r[0] == 1), None)
+    out = ("| workers | episodes | wall s | episodes / hour | scaling efficiency | summary |\n"
+           "|---|---|---|---|---|---|\n")
+    for w, n, wall, rate, src in sorted(rows):
+        eff = f"{rate / (w * base[3]):.2f}" if base and w else "–"
+        out += f"| {w} | {n} | {wall:.0f} | {rate:.0f} | {eff} | `{src}` |\n"
+    return out
+
+
+def estimate_table(summary: dict, suite, cores: Sequence[int] = (1, 2, 64)) -> str:
+    """What `suite` would take on `cores` workers, from the measured per-day and per-episode wall
+    times of `summary` (by policy): the runner trains every layout first (at most one worker per
+    layout), then runs the episodes on all workers; no scaling loss is assumed beyond that."""
+    import math
+
+    days = [d["wall_seconds"] for lay in summary["training"].values() for d in lay if not d.get("skipped")]
+    per_day = sum(days) / max(1, len(days))
+    per_ep: dict[str, list[float]] = {}
+    for r in summary["episodes"]:
+        if not r.get("skipped"):
+            per_ep.setdefault(r["policy"], []).append(r["wall_s"])
+    mean_ep = {p: sum(v) / len(v) for p, v in per_ep.items()}
+    n_lay, n_obj = len(suite.layouts), len(suite.objects)
+    ep_s = sum(n_lay * n_obj * suite.episodes * mean_ep.get(p, max(mean_ep.values())) for p in suite.policies)
+    train_s = n_lay * suite.train_days * per_day
+    out = (f"Estimate for `{suite.name}` ({n_lay} layouts x {n_obj} objects x {suite.episodes} episodes x "
+           f"{len(suite.policies)} policies, {suite.train_days} training days) from the measured {per_day:.0f} s per "
+           f"training day and {', '.join(f'{p} {v:.1f} s' for p, v in mean_ep.items())} per episode:\n\n"
+           "| cores | training | episodes | total |\n|---|---|---|---|\n")
+    for c in cores:
+        t_train = math.ceil(n_lay / min(c, n_lay)) * suite.train_days * per_day
+        t_eps = ep_s / c
+        out += f"| {c} | {t_train / 3600:.2f} h | {t_eps / 3600:.2f} h | {(t_train + t_eps) / 3600:.2f} h |\n"
+    return out
+
+
+def load_summary(p: str | Path) -> dict:
+    """An `eval closed-loop` summary JSON, or a one-line error naming the file."""
+    p = Path(p)
+    if not p.exists():
+        raise FileNotFoundError(f"summary not found: {p}")
+    try:
+        summary = json.loads(p.read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{p} is not valid JSON: {e}") from None
+    if "suite" not in summary or "policies" not in summary:
+        raise ValueError(f"{p} is not an `eval closed-loop` summary (no 'suite' and 'policies' keys)")
+    return summary
+
+
+def tables(paths: Sequence[str | Path], scaling: bool = False, estimate: str | None = None) -> str:
+    """Tables for several summaries, one section each; with `scaling`, one throughput table of them
+    all instead (the same suite run with different worker counts), and with `estimate` (a suite),
+    what that suite would take, from the first summary's measured costs."""
+    if scaling:
+        from policies.evaluation.suite import Suite
+
+        loaded = [(str(p), load_summary(p)) for p in paths]
+        text = scaling_table(loaded)
+        if estimate:
+            text += "\n" + estimate_table(loaded[0][1], Suite.load(estimate))
+        return text
     parts = []
     for p in paths:
-        p = Path(p)
-        if not p.exists():
-            raise FileNotFoundError(f"summary not found: {p}")
-        try:
-            summary = json.loads(p.read_text())
-        except json.JSONDecodeError as e:
-            raise ValueError(f"{p} is not valid JSON: {e}") from None
-        if "suite" not in summary or "policies" not in summary:
-            raise ValueError(f"{p} is not an `eval closed-loop` summary (no 'suite' and 'policies' keys)")
-        parts.append(suite_tables(summary, str(p)))
+        parts.append(suite_tables(load_summary(p), str(p)))
     return "\n".join(parts)
