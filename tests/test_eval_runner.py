@@ -111,3 +111,20 @@ def test_a_worker_killed_mid_episode_is_retried(tmp_path, local_ray):
     keys = [(r["layout"], r["query"], r["seed"], r["policy"]) for r in written]
     assert len(keys) == len(set(keys)) == 24, "an episode was lost or written twice"
     assert recs == run_suite(suite, tmp_path / "ref", workers=1, worker_cls=FakeWorker, progress=False)
+
+
+@pytest.mark.parametrize("flags,message", [
+    (["--objects", "keys,unicorn"], "unknown object 'unicorn'"),
+    (["--layouts", ""], "bad layouts"),
+    (["--layouts", "100-"], "bad layouts"),
+    (["--workers", "0"], "--workers must be at least 1"),
+    (["--address", "127.0.0.1:1"], "no Ray cluster answers"),
+    (["--suite", "no-such-suite"], "suite file not found"),
+])
+def test_bad_closed_loop_input_is_one_line_before_anything_starts(tmp_path, capsys, flags, message):
+    from scripts.cli import main
+
+    assert main(["eval", "closed-loop", *flags, "--run-dir", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "run").exists(), "nothing is written for bad input"
