@@ -62,7 +62,8 @@ class LocationGMM:
         prunes unneeded components itself and is steadier on a handful of points.
     reg_covar: added to every covariance diagonal (m^2): the floor on placement spread, so one
         sighting is a blob of about sqrt(reg_covar) metres, not a spike.
-    half_life: if given (seconds), older observations count less (needs `times` in `fit`).
+    half_life: if given (days, the store's clock), older observations count less (needs `times`
+        in `fit`; `now` defaults to the newest time). `memory.recall` uses it.
     receptacle_init: when receptacles are given to `fit`, also try one component per receptacle
         the object was seen in, started at those receptacles (compared by BIC with the rest).
     """

@@ -4,11 +4,16 @@ Two kinds of rows: sightings (object label, world xyz, receptacle id or null, sc
 view) and misses ("searched this receptacle, object not found"). Every `add_*` call is its own
 committed transaction, so a process killed mid-write loses nothing that was already committed.
 Rows are never updated or deleted (triggers refuse it): memory forgets by weighting, not erasing.
+
+The clock: `time` is simulated days, a float. Day d of habits (`explore`) writes time d; a search
+on day d writes d + its simulated seconds / 86400 (`clock`), so events of one day keep their order
+and a half-life (`memory.recall`) is a number of days. A new day starts, unless told otherwise, on
+the first whole day after everything recorded (`next_day`): training days 0..D-1, searches on day D.
 """
 from __future__ import annotations
 
+import math
 import sqlite3
-import time as _time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Sequence
@@ -17,6 +22,7 @@ import numpy as np
 
 SCHEMA_VERSION = 1
 APPLICATION_ID = 0x48534B31  # "HSK1": marks a file as a hideseek memory
+SECONDS_PER_DAY = 86400.0
 
 _SCHEMA = """
 CREATE TABLE observations (
@@ -70,6 +76,11 @@ class Miss:
     time: float
     episode: str
     label: str | None = None
+
+
+def clock(day: float, seconds: float = 0.0) -> float:
+    """The store's time of an event `seconds` of simulated time into `day` (days, a float)."""
+    return float(day) + float(seconds) / SECONDS_PER_DAY
 
 
 def _where(clauses: list[tuple[str, object]]) -> tuple[str, list[object]]:
@@ -145,13 +156,12 @@ class ObservationStore:
         *,
         receptacle_id: str | None = None,
         score: float = 1.0,
-        time: float | None = None,
+        time: float = 0.0,
         episode: str | int = "0",
         view_id: str | int | None = None,
     ) -> int:
-        """Append one sighting and commit it; returns its row id."""
-        return self.add_observations([Observation(label, tuple(xyz), receptacle_id, score,
-                                                  _time.time() if time is None else time,
+        """Append one sighting (at `time`, in days) and commit it; returns its row id."""
+        return self.add_observations([Observation(label, tuple(xyz), receptacle_id, score, time,
                                                   str(episode), view_id)])[0]
 
     def add_observations(self, observations: Iterable[Observation]) -> list[int]:
@@ -169,14 +179,13 @@ class ObservationStore:
             "INSERT INTO observations(label, x, y, z, receptacle_id, score, time, episode, view_id)"
             " VALUES (?,?,?,?,?,?,?,?,?)", rows)
 
-    def add_miss(self, receptacle_id: str, *, time: float | None = None, episode: str | int = "0",
+    def add_miss(self, receptacle_id: str, *, time: float = 0.0, episode: str | int = "0",
                  label: str | None = None) -> int:
-        """Append one "searched here, not found" event and commit it."""
+        """Append one "searched here, not found" event (at `time`, in days) and commit it."""
         if not receptacle_id:
             raise ValueError("a miss needs a receptacle id")
         return self._insert("INSERT INTO misses(label, receptacle_id, time, episode) VALUES (?,?,?,?)",
-                            [(label, receptacle_id, float(_time.time() if time is None else time),
-                              str(episode))])[0]
+                            [(label, receptacle_id, float(time), str(episode))])[0]
 
     def _insert(self, sql: str, rows: list[tuple]) -> list[int]:
         con = self._con
@@ -227,3 +236,11 @@ class ObservationStore:
 
     def count(self) -> int:
         return int(self._con.execute("SELECT COUNT(*) FROM observations").fetchone()[0])
+
+    def next_day(self) -> float:
+        """The first whole day after every sighting and miss recorded (0 for an empty memory): when
+        a new day of habits or a new search starts by default."""
+        latest = self._con.execute(
+            "SELECT MAX(t) FROM (SELECT MAX(time) AS t FROM observations UNION ALL SELECT MAX(time) FROM misses)"
+        ).fetchone()[0]
+        return 0.0 if latest is None else float(math.floor(latest) + 1)

@@ -17,8 +17,9 @@ def register(add) -> None:
     p.add_argument("--no-video", action="store_true", help="skip the videos (faster)")
     p.add_argument("--video-every", type=int, default=5, help="a video frame every N control steps (default 5)")
     p.add_argument("--out", default=None, help="output folder (default runs/demo-<time>)")
-    from scripts.cmd_find import add_kitchen_args
+    from scripts.cmd_find import add_kitchen_args, add_prior_arg
 
+    add_prior_arg(p)
     add_kitchen_args(p)
     p.set_defaults(func=run)
 
@@ -45,12 +46,13 @@ def run(args: argparse.Namespace) -> int:
 
     from policies.evaluation.closed_loop import copy_memory, explore, make_kitchen, open_memory, run_episode
     from policies.evaluation.plots import belief_plot, gmm_topdown_plot
+    from policies.robot.agent import AgentConfig
 
     say(f"building kitchen layout {args.layout_seed} (the first render compiles shaders: ~10-30 s)")
     env = make_kitchen(args.layout_seed, args.width, args.height)
     summary: dict = {"out": str(out), "query": args.query, "seed": args.seed, "layout_seed": args.layout_seed,
                      "habit": {target: habit.distribution(target)} if target in habit.clusters else None,
-                     "relevancy": args.relevancy, "episodes": {}}
+                     "relevancy": args.relevancy, "prior": args.prior, "episodes": {}}
     try:
         say(f"{args.days} days of habits: the robot sweeps {', '.join(recs) if recs else 'every receptacle'} each day")
         store = open_memory(memory, args.layout_seed)
@@ -72,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
             mem = copy_memory(memory, out / f"memory_{pol}.sqlite")
             res = run_episode(env, mem, pol, args.query, args.seed, args.layout_seed, habit, backend,
                               video=None if args.no_video else out / f"find_{pol}.mp4", video_every=args.video_every,
-                              log=say)
+                              log=say, config=AgentConfig(prior=args.prior))
             res["belief_plot"] = str(belief_plot(out / f"belief_{pol}.png", res,
                                                  title=f"{pol}: belief before each search for the {target}"))
             (out / f"find_{pol}.json").write_text(dumps(res) + "\n")

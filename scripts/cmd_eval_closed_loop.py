@@ -35,8 +35,10 @@ def register(add) -> None:
     p.add_argument("--noise", default=None, help="groundtruth noise preset: none (default) or default")
     p.add_argument("--width", type=int, default=None, help="head camera width (default 320)")
     p.add_argument("--height", type=int, default=None, help="head camera height (default 240)")
+    from scripts.cmd_find import add_prior_arg
     from scripts.common import add_executor_args
 
+    add_prior_arg(p, default=None)
     add_executor_args(p)
     p.add_argument("--run-dir", default=None, help="where memories and episodes.jsonl live (default: beside --json)")
     p.add_argument("--json", default=None, help="summary JSON (default <run-dir>/summary.json)")
@@ -58,7 +60,7 @@ def suite_from_args(args: argparse.Namespace):
         args.layouts = str(args.layout_seed)
     fields = {"layouts": args.layouts, "objects": args.objects, "episodes": args.episodes, "policies": args.policies,
               "train_days": args.train_days, "first_seed": args.first_seed, "max_searches": args.max_searches,
-              "habit": args.habit, "relevancy": args.relevancy, "noise": args.noise}
+              "habit": args.habit, "relevancy": args.relevancy, "noise": args.noise, "prior": args.prior}
     given = {k: v for k, v in fields.items() if v is not None}
     if args.width is not None or args.height is not None:
         given["camera"] = (args.width or 320, args.height or 240)

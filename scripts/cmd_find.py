@@ -15,6 +15,15 @@ def add_kitchen_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--height", type=int, default=240, help="head camera height (default 240)")
 
 
+def add_prior_arg(p: argparse.ArgumentParser, default: str | None = "uniform") -> None:
+    """--prior: what the search starts from before the memory has evidence of the object."""
+    from perception.text import PRIORS
+
+    p.add_argument("--prior", default=default, choices=PRIORS,
+                   help="uniform (default) or semantic: a belief from the object's name alone (MiniLM against "
+                        "a description of each receptacle kind), mixed with the memory by its evidence")
+
+
 def habit_from_args(path: str | None):
     """The habit a command runs with: a file, or the default habit with keys in four drawers."""
     from policies.evaluation.closed_loop import DRAWER_HABIT
@@ -70,6 +79,7 @@ def register(add) -> None:
     p.add_argument("--video", default=None, help="write an MP4 of the follow camera here")
     p.add_argument("--video-every", type=int, default=4, help="a video frame every N control steps (default 4)")
     p.add_argument("--json", default=None, help="write the result here too (it is always printed)")
+    add_prior_arg(p)
     add_kitchen_args(p)
     p.set_defaults(func=run)
 
@@ -97,12 +107,14 @@ def run(args: argparse.Namespace) -> int:
     backend = backend_from_args(args)
 
     from policies.evaluation.closed_loop import make_kitchen, run_episode
+    from policies.robot.agent import AgentConfig
 
     env = make_kitchen(args.layout_seed, args.width, args.height)
     try:
         log = lambda s: print(s, flush=True)  # noqa: E731
         result = run_episode(env, args.memory, args.policy, query, args.seed, args.layout_seed, habit, backend,
-                             video=args.video, video_every=args.video_every, placement=placement, log=log)
+                             video=args.video, video_every=args.video_every, placement=placement, log=log,
+                             config=AgentConfig(prior=args.prior))
     finally:
         env.close()
     write_json(result, args.json)

@@ -19,8 +19,9 @@ import torch
 import torch.nn.functional as F
 
 from perception.relevancy import phrases as P
-from perception.relevancy.learned import RelevancyNet, TextEncoder, normalise_images, save_weights
+from perception.relevancy.learned import RelevancyNet, normalise_images, save_weights
 from perception.relevancy.train_config import TrainConfig
+from perception.text import TextEncoder
 
 VIEWS_SCHEMA = "hideseek-views-v2"  # policies/datasets/schema.py's SCHEMA (perception does not import policies)
 

@@ -172,14 +172,17 @@ def explore(env, store: ObservationStore, habit: Habit, days: int, layout_seed: 
             log: Log | None = None, on_day: Callable[[DayResult], None] | None = None) -> list[DayResult]:
     """D days of habits: each day the kitchen is reset with the objects placed by the habit, the robot
     sweeps (every receptacle, or the given ones) with its skills, perceives every object in the opened
-    views and appends what it saw to the memory (episode "day-<seed>"). A day whose placement cannot
-    be made is skipped (a DayResult with `skipped` and the reason in `note`) and the days go on."""
+    views and appends what it saw to the memory (episode "day-<seed>", time: the day on the memory's
+    clock, which continues after what the memory holds: a fresh memory gets days 0 .. D-1). A day
+    whose placement cannot be made is skipped (a DayResult with `skipped` and the reason in `note`),
+    its day passes, and the days go on."""
     from policies.robot.agent import detect, record_sightings
     from policies.robot.skills.robot import Robot
     from policies.robot.sweep import sweep
 
     log = log or (lambda s: None)
     out = []
+    first_day = store.next_day()
     for d in range(days):
         seed = first_seed + d
         t0 = time.perf_counter()
@@ -198,7 +201,7 @@ def explore(env, store: ObservationStore, habit: Habit, days: int, layout_seed: 
         res = sweep(robot, receptacle_ids=receptacles, closed_views=False,
                     on_stop=lambda name, k, n: log(f"  stop {k + 1}/{n}: {name}"), log=log)
         found = detect(env, res.views, list(u.object_names), backend, threshold)
-        record_sightings(store, found, f"day-{seed}", float(seed), view_id=f"day-{seed}")
+        record_sightings(store, found, f"day-{seed}", first_day + d, view_id=f"day-{seed}")
         day = DayResult(d, seed, res.order, len(res.views), {k: (s.receptacle if s else None) for k, s in found.items()
                                                              if s is not None}, truth,
                         sum(not s.success for s in res.skills), res.sim_seconds, time.perf_counter() - t0)

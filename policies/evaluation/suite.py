@@ -4,13 +4,15 @@ A suite is a JSON file (or the same fields as `eval closed-loop` flags):
 
     {"name": "hideseek-v1", "layouts": "100-119", "objects": "all", "episodes": 1,
      "policies": ["random", "gmm-sample", "bayes", "oracle"], "train_days": 10,
-     "habit": null, "relevancy": "groundtruth", "first_seed": 0}
+     "habit": null, "relevancy": "groundtruth", "first_seed": 0, "prior": "uniform"}
 
 `layouts` is a list of ints or a string of ranges and ints ("100-104,110"); `objects` a list of
 object names or queries ("keys in drawer"), or "all" (the 13 objects); `habit` a habit file path
-or null (the default habit). Every (layout, object, seed) is searched once by every policy, on the
-same placement; each layout's memory is trained once, by `train_days` full sweeps, and shared by
-its objects and policies. Suites shipped with the package live in `policies/evaluation/suites/`.
+or null (the default habit); `prior` what the agent starts from before its memory has evidence
+("uniform", or "semantic": the language prior; policies.robot.agent.AgentConfig). Every (layout,
+object, seed) is searched once by every policy, on the same placement; each layout's memory is
+trained once, by `train_days` full sweeps, and shared by its objects and policies. Suites shipped
+with the package live in `policies/evaluation/suites/`.
 """
 from __future__ import annotations
 
@@ -82,9 +84,11 @@ class Suite:
     first_seed: int = 0
     max_searches: int | None = None
     camera: tuple[int, int] = (320, 240)
+    prior: str = "uniform"
     name: str = "custom"
 
     def __post_init__(self) -> None:
+        from perception.text import PRIORS
         from policies.robot.search import check_policy_names
 
         self.layouts = parse_layouts(self.layouts)
@@ -98,6 +102,8 @@ class Suite:
         if self.max_searches is not None and self.max_searches < 1:
             raise ValueError(f"max_searches must be at least 1 (or absent: every receptacle), got {self.max_searches}")
         self.camera = tuple(int(v) for v in self.camera)
+        if self.prior not in PRIORS:
+            raise ValueError(f"unknown prior {self.prior!r}; use {' or '.join(PRIORS)}")
 
     @classmethod
     def load(cls, path: str | Path) -> "Suite":

@@ -4,7 +4,9 @@ perceive, stop when the object is seen inside, else record the miss, close it an
 Everything physical goes through the robot's skills (`policies.robot.skills`): navigation, opening and
 closing with the gripper, head look-at; the only simulator state read directly is the ground truth,
 for scoring. Receptacles that share a door (the fridge's shelves) are opened once and seen together.
-Every sighting on the way, of the target or of anything else, is appended to the memory.
+Every sighting on the way, of the target or of anything else, is appended to the memory, and every
+miss too, at the memory's clock (`memory.store`: days; a search runs on `day`, by default the day
+after everything the memory holds).
 """
 from __future__ import annotations
 
@@ -16,11 +18,12 @@ import numpy as np
 
 from memory.belief import Belief
 from memory.boxes import Box
-from memory.gmm import LocationGMM
-from memory.store import ObservationStore
+from memory.recall import belief_for
+from memory.store import ObservationStore, clock
 from perception import Query, parse_query
 from perception.pipeline import locate
 from perception.query import receptacles_for
+from perception.text import PRIORS, language_prior
 from policies.robot.search import CostModel, make_policy
 from policies.robot.skills.articulate import close_receptacle, open_receptacle
 from policies.robot.skills.robot import Robot, SkillResult
@@ -87,11 +90,12 @@ def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend, thr
 
 
 def record_sightings(store: ObservationStore | None, sightings: dict[str, Sighting | None], episode: str,
-                     sim_time: float, view_id: str | None = None) -> int:
-    """Append every sighting to the memory in one transaction; returns how many."""
+                     time: float, view_id: str | None = None) -> int:
+    """Append every sighting to the memory in one transaction, at `time` (the store's clock, days);
+    returns how many."""
     from memory.store import Observation
 
-    rows = [Observation(s.label, tuple(float(v) for v in s.position), s.receptacle, s.score, sim_time, episode, view_id)
+    rows = [Observation(s.label, tuple(float(v) for v in s.position), s.receptacle, s.score, time, episode, view_id)
             for s in sightings.values() if s is not None]
     if store is not None and rows:
         store.add_observations(rows)
@@ -100,18 +104,16 @@ def record_sightings(store: ObservationStore | None, sightings: dict[str, Sighti
 
 # ------------------------------------------------------------------------------------ memory -> belief
 def belief_from_memory(store: ObservationStore | None, target: str, boxes: Sequence[Box],
-                       prior_weight: float = 0.05, seed: int = 0) -> tuple[Belief, int]:
-    """The belief over receptacles for `target`: the GMM fitted to its sightings (mass per box) mixed
-    with a uniform prior; no sightings (or no memory) gives the prior alone. Returns (belief, n)."""
-    if store is None:
-        return Belief.uniform([b.id for b in boxes]), 0
-    xyz, _, rids = store.positions(target)
-    if len(xyz) == 0:
-        return Belief.uniform([b.id for b in boxes]), 0
-    known = {b.id for b in boxes}
-    rids = [r if r in known else None for r in rids]
-    gmm = LocationGMM(max_components=6, random_state=seed).fit(xyz, receptacles=boxes, receptacle_ids=rids)
-    return Belief.from_gmm(gmm, boxes, prior_weight=prior_weight, rng=seed), len(xyz)
+                       config: AgentConfig | None = None, now: float | None = None,
+                       seed: int = 0) -> tuple[Belief, int]:
+    """The belief over receptacles for `target` at `now` (days): `memory.recall.belief_for` with the
+    config's forgetting (half_life None: a static memory, misses not read back) and prior (uniform:
+    none; semantic: the language prior of `perception.text`). Returns (belief, sightings used)."""
+    cfg = config or AgentConfig()
+    prior = language_prior(target, boxes) if cfg.prior == "semantic" else None
+    belief, evidence = belief_for(store, target, boxes, now=now, half_life=cfg.half_life, miss_weight=cfg.q,
+                                  prior=prior, prior_weight=cfg.prior_weight, seed=seed)
+    return belief, evidence.sightings
 
 
 def restrict(belief: Belief, ids: Sequence[str]) -> Belief:
@@ -136,9 +138,15 @@ class AgentConfig:
     threshold: float = 0.5  # relevancy a detection must reach (groundtruth's units)
     voxel_size: float = 0.02
     prior_weight: float = 0.05  # belief = (1 - w) GMM mass + w uniform
+    prior: str = "uniform"  # or "semantic": the language prior, mixed by evidence (memory.recall)
+    half_life: float | None = None  # days a sighting takes to count half; None: a static memory
     q: float = 0.95  # probability that looking into the right receptacle finds the object
     max_searches: int | None = None  # default: every stop once
     record_others: bool = True  # detections of other objects go into memory too
+
+    def __post_init__(self) -> None:
+        if self.prior not in PRIORS:
+            raise ValueError(f"unknown prior {self.prior!r}; use {' or '.join(PRIORS)}")
 
 
 @dataclass
@@ -195,10 +203,11 @@ class Agent:
     def __init__(self, robot: Robot, store: ObservationStore | None, policy: str, backend, *,
                  episode: str = "0", config: AgentConfig | None = None, truth: dict[str, dict[str, float]] | None = None,
                  log: Log | None = None, on_search: Callable[[SearchStep], None] | None = None,
-                 on_view: Callable[[ViewRecord], None] | None = None) -> None:
+                 on_view: Callable[[ViewRecord], None] | None = None, day: float | None = None) -> None:
         self.robot, self.u = robot, robot.u
         self.on_view = on_view
         self.store = store
+        self.day = float(day) if day is not None else store.next_day() if store is not None else 0.0
         self.policy_name = policy
         self.backend = backend
         self.episode = str(episode)
@@ -207,6 +216,10 @@ class Agent:
         self.log = log or (lambda s: None)
         self.on_search = on_search
         self.groups = {r.id: g for g in stops(list(self.u.receptacles)) for r in g}
+
+    def _now(self) -> float:
+        """The memory's clock now: the agent's day plus the robot's simulated seconds."""
+        return clock(self.day, self.robot.steps * self.robot.dt)
 
     def _position(self) -> np.ndarray:
         x, y, _ = self.robot.base_pose()
@@ -220,7 +233,7 @@ class Agent:
         boxes = [r.box for r in u.receptacles]  # closed interiors, where memory keeps sightings
         ids = [b.id for b in boxes]
         referenced = receptacles_for(q.reference, ids) if q.reference else ids
-        belief, n_mem = belief_from_memory(self.store, target, boxes, cfg.prior_weight, seed)
+        belief, n_mem = belief_from_memory(self.store, target, boxes, cfg, self._now(), seed)
         truth = self.truth.get(target) or {i: 1.0 for i in ids}
         truth = {i: float(truth.get(i, 0.0)) for i in ids}
         if sum(truth.values()) <= 0:
@@ -236,7 +249,8 @@ class Agent:
         searched: set[str] = set()
         unopenable: list[str] = []
         limit = cfg.max_searches or len(set(self.groups[i][0].joint or i for i in ids))
-        self.log(f"find {target!r} ({self.policy_name}): memory has {n_mem} sightings of it")
+        self.log(f"find {target!r} ({self.policy_name}, day {self.day:g}): memory has {n_mem} sightings of it"
+                 + (" (semantic prior)" if cfg.prior == "semantic" else ""))
         while res.searched < limit:
             left = [i for i in ids if i not in searched]
             if not left:
@@ -261,7 +275,7 @@ class Agent:
                 for rid in step.seen:
                     belief.update_miss(rid, cfg.q)
                     if self.store is not None:
-                        self.store.add_miss(rid, time=self.robot.steps * self.robot.dt, episode=self.episode, label=target)
+                        self.store.add_miss(rid, time=self._now(), episode=self.episode, label=target)
         res.sim_seconds = (self.robot.steps - s0) * self.robot.dt
         res.wall_seconds = time.perf_counter() - t0
         if res.found:
@@ -295,11 +309,11 @@ class Agent:
             views = capture_views(robot, group, opened=True, on_view=self.on_view)
             step.views = len(views)
             found = detect(robot.env, views, labels, self.backend, cfg.threshold, cfg.voxel_size) if views else {}
-            sim_t = robot.steps * robot.dt
+            now = self._now()
             if cfg.record_others:
-                res.recorded += record_sightings(self.store, found, self.episode, sim_t, view_id=f"{self.episode}:{chosen}")
+                res.recorded += record_sightings(self.store, found, self.episode, now, view_id=f"{self.episode}:{chosen}")
             else:
-                res.recorded += record_sightings(self.store, {target: found.get(target)}, self.episode, sim_t)
+                res.recorded += record_sightings(self.store, {target: found.get(target)}, self.episode, now)
             s = found.get(target)
             step.others = [x.to_json() for k, x in found.items() if x is not None and k != target]
             if s is not None:
