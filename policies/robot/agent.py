@@ -141,6 +141,11 @@ class AgentConfig:
     prior: str = "uniform"  # or "semantic": the language prior, mixed by evidence (memory.recall)
     half_life: float | None = None  # days a sighting takes to count half; None: a static memory
     q: float = 0.95  # probability that looking into the right receptacle finds the object
+    # sim seconds the search policies charge for opening, looking into and closing a door or drawer
+    # (`bench open`: an open takes about 20 s of sim time, median, on layouts 0-9; a close about as
+    # long), and for looking at a surface; travel is charged at 0.5 m/s
+    open_time_s: float = 40.0
+    look_time_s: float = 2.0
     max_searches: int | None = None  # default: every stop once
     record_others: bool = True  # detections of other objects go into memory too
 
@@ -238,7 +243,10 @@ class Agent:
         truth = {i: float(truth.get(i, 0.0)) for i in ids}
         if sum(truth.values()) <= 0:
             truth = {i: 1.0 for i in ids}
-        policy = make_policy(self.policy_name, boxes, cost=CostModel(), q=cfg.q, truth=truth)
+        # what a search costs: travel, plus opening and closing a door or drawer (a surface is only looked at)
+        cost = CostModel(open_time=cfg.open_time_s,
+                         open_times={r.id: cfg.look_time_s for r in u.receptacles if not r.articulated})
+        policy = make_policy(self.policy_name, boxes, cost=cost, q=cfg.q, truth=truth)
         rng = np.random.default_rng(seed)
         labels = list(u.object_names) if cfg.record_others else [target]
         if target not in labels:
