@@ -66,7 +66,7 @@ def suite_from_args(args: argparse.Namespace):
         given["camera"] = (args.width or 320, args.height or 240)
     if args.suite:
         base = Suite.load(args.suite).to_json()
-        return Suite(**{**base, **given, "name": base["name"] if not given else base["name"] + "+flags"})
+        return Suite(**{**base, **given})  # the name stays; the summary records every field
     return Suite(**{**DEFAULTS, **given})
 
 
