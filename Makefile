@@ -10,7 +10,7 @@ STAMP := $(VENV)/.hideseek-installed
 TORCH_SPEC ?= torch==2.13.0
 PYTEST_ARGS ?=
 
-.PHONY: all setup system venv demo test test-fast test-sim clean help
+.PHONY: all setup system venv demo test test-fast test-sim docs-results clean help
 all: help
 help:
 	@echo "make demo | make test | make test-fast (no simulator) | make test-sim | make setup | make clean"
@@ -41,6 +41,18 @@ test-fast: venv
 
 test-sim: setup
 	$(PY) -m pytest -q -m sim $(PYTEST_ARGS)
+
+# docs/results.md from the run JSON it reports (the commands that make those runs: docs/closed_loop.md)
+RESULTS ?= runs/smoke
+docs-results: venv
+	@{ echo "# Results"; echo; \
+	  echo "Produced by \`make docs-results\` from the run JSON under \`$(RESULTS)/\` and \`runs/final/\`; the commands"; \
+	  echo "that make those runs are in [closed_loop.md](closed_loop.md#results)."; echo; \
+	  $(VENV)/bin/hideseek eval table $(RESULTS)/final_gt_w2.json $(RESULTS)/final_learned_w2.json; echo; \
+	  echo "## Throughput"; echo; \
+	  $(VENV)/bin/hideseek eval table --scaling $(RESULTS)/final_gt_w1.json $(RESULTS)/final_gt_w2.json \
+	    --estimate hideseek-v1 --reuse runs/final/bench_sim.json; } > docs/results.md
+	@echo "wrote docs/results.md"
 
 clean:
 	rm -rf $(VENV) *.egg-info .pytest_cache

@@ -14,6 +14,8 @@ def register(add) -> None:
                    help="one throughput table instead: the same suite run with different --workers")
     p.add_argument("--estimate", default=None, metavar="SUITE",
                    help="with --scaling: what this suite (file or shipped name) would take on 1, 2 and 64 cores")
+    p.add_argument("--reuse", default=None, metavar="BENCH_SIM.json",
+                   help="with --scaling: what a worker keeping its kitchen saves, from `bench sim --json` output")
     p.set_defaults(func=run)
 
 
@@ -22,7 +24,7 @@ def run(args: argparse.Namespace) -> int:
 
     from policies.evaluation.tables import tables
 
-    text = (f"# {args.title}\n\n" if args.title else "") + tables(args.summaries, scaling=args.scaling, estimate=args.estimate)
+    text = (f"# {args.title}\n\n" if args.title else "") + tables(args.summaries, scaling=args.scaling, estimate=args.estimate, reuse=args.reuse)
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(text)

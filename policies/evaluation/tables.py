@@ -104,7 +104,21 @@ def load_summary(p: str | Path) -> dict:
     return summary
 
 
-def tables(paths: Sequence[str | Path], scaling: bool = False, estimate: str | None = None) -> str:
+def reuse_line(bench_sim: str | Path) -> str:
+    """What keeping a built kitchen saves per episode, from `hideseek bench sim --json` output."""
+    p = Path(bench_sim)
+    if not p.exists():
+        raise FileNotFoundError(f"bench sim JSON not found: {p}")
+    r = json.loads(p.read_text()).get("actor_reuse")
+    if not r:
+        raise ValueError(f"{p} has no 'actor_reuse' (written by `hideseek bench sim --json`)")
+    return (f"A worker that keeps its kitchen saves {r['saved_per_episode_s']:.1f} s per episode: a process's "
+            f"first kitchen takes {r['first_kitchen_s']:.1f} s (build, reset, first render), the fresh scene of a "
+            f"later episode {r['fresh_scene_s_median']:.2f} s (from `{p}`).\n")
+
+
+def tables(paths: Sequence[str | Path], scaling: bool = False, estimate: str | None = None,
+           reuse: str | Path | None = None) -> str:
     """Tables for several summaries, one section each; with `scaling`, one throughput table of them
     all instead (the same suite run with different worker counts), and with `estimate` (a suite),
     what that suite would take, from the first summary's measured costs."""
@@ -115,6 +129,8 @@ def tables(paths: Sequence[str | Path], scaling: bool = False, estimate: str | N
         text = scaling_table(loaded)
         if estimate:
             text += "\n" + estimate_table(loaded[0][1], Suite.load(estimate))
+        if reuse:
+            text += "\n" + reuse_line(reuse)
         return text
     parts = []
     for p in paths:
