@@ -48,7 +48,14 @@ class CommandError(Exception):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        ver = version("hideseek")
+    except PackageNotFoundError:  # run from a source tree that is not installed
+        ver = "unknown (not installed)"
     parser = argparse.ArgumentParser(prog="hideseek", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"hideseek {ver}")
     top = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     groups: dict[str, argparse._SubParsersAction] = {}
 

@@ -24,13 +24,18 @@ def dumps(obj: Any) -> str:
 
 
 def write_json(obj: Any, path: str | Path | None) -> None:
-    """Print `obj` as JSON and, if `path` is given, also write it there."""
+    """`obj` as JSON into `path`, or onto stdout when no path is given (so that `| jq` works; logs
+    and progress go to stderr)."""
+    import sys
+
     text = dumps(obj)
-    print(text)
-    if path:
-        p = Path(path)
-        p.parent.mkdir(parents=True, exist_ok=True)
-        p.write_text(text + "\n")
+    if not path:
+        print(text)
+        return
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(text + "\n")
+    print(f"wrote {p}", file=sys.stderr)
 
 
 def new_run_dir(kind: str, root: str | Path = "runs") -> Path:

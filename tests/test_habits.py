@@ -191,7 +191,9 @@ def test_habit_check_command(tmp_path, capsys):
     assert {"max_abs_deviation", "rows", "dropped", "failed", "samples"} <= set(res) and res["samples"] == 40
     assert {"object", "receptacle", "habit_weight", "effective_weight", "frequency", "deviation"} <= set(res["rows"][0])
     assert res["max_abs_deviation"] == pytest.approx(max(abs(r["deviation"]) for r in res["rows"]), abs=1e-3)
-    assert json.loads(capsys.readouterr().out)["samples"] == 40  # the JSON on stdout too
+    assert capsys.readouterr().out == ""  # with --json the JSON goes to the file only
+    assert main(["habit", "check", "--layout-seed", "3", "--samples", "40"]) == 0
+    assert json.loads(capsys.readouterr().out)["samples"] == 40  # without it, to stdout
     assert main(["habit", "check", "--samples", "0"]) == 2
     assert "samples must be at least 1" in capsys.readouterr().err
 

@@ -167,7 +167,7 @@ class DayResult:
         return d
 
 
-def explore(env, store: ObservationStore, habit: Habit, days: int, layout_seed: int, backend, *,
+def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout_seed: int, backend, *,
             first_seed: int = 1000, receptacles: Sequence[str] | None = None, threshold: float = 0.5,
             log: Log | None = None, on_day: Callable[[DayResult], None] | None = None) -> list[DayResult]:
     """D days of habits: each day the kitchen is reset with the objects placed by the habit, the robot
@@ -182,7 +182,7 @@ def explore(env, store: ObservationStore, habit: Habit, days: int, layout_seed: 
 
     log = log or (lambda s: None)
     out = []
-    first_day = store.next_day()
+    first_day = store.next_day() if store is not None else 0.0  # no store: the days are only perceived
     for d in range(days):
         seed = first_seed + d
         t0 = time.perf_counter()
