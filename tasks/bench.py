@@ -54,7 +54,7 @@ def bench_sim(layout_seed: int = 0, steps: int = 30, resets: int = 3) -> dict:
 def bench_reuse(layout_seed: int = 100, repeats: int = 3) -> dict:
     """What a worker that keeps its kitchen saves per episode: a fresh process's first kitchen (make,
     reset, first head-camera render: shader compilation) against the fresh scene every later episode
-    resets to (reset with `reconfigure`, one render)."""
+    resets to (a seeded reset, one render)."""
     from tasks.camera import capture_view
     from tasks.make import make_env
 
@@ -67,7 +67,7 @@ def bench_reuse(layout_seed: int = 100, repeats: int = 3) -> dict:
     again = []
     for k in range(repeats):
         t = time.perf_counter()
-        env.reset(seed=k + 1, options={"layout_seed": layout_seed, "reconfigure": True})
+        env.reset(seed=k + 1, options={"layout_seed": layout_seed})  # a seeded reset: a fresh scene
         capture_view(env)
         again.append(time.perf_counter() - t)
     env.close()

@@ -225,9 +225,11 @@ class KitchenSearchEnv(BaseEnv):
     # ------------------------------------------------------------------ episodes
     def reset(self, seed=None, options=None):
         # BaseEnv.reset rebuilds the scene only when options["reconfigure"] is set, and has no hook to
-        # decide that: a new `layout_seed` asks for it here (`_load_scene` builds that kitchen).
+        # decide that: a new `layout_seed` asks for it here (`_load_scene` builds that kitchen). A seeded
+        # reset rebuilds it too (a quarter of a second): PhysX keeps contact and solver state across
+        # resets, so without a fresh scene the same seed gave episodes that differ after what ran before.
         options = dict(options or {})
-        if "layout_seed" in options and int(options["layout_seed"]) != self.layout_seed:
+        if seed is not None or ("layout_seed" in options and int(options["layout_seed"]) != self.layout_seed):
             options["reconfigure"] = True
         return super().reset(seed=seed, options=options)
 

@@ -89,8 +89,8 @@ class EpisodesWorker:
                                 trajectory_name="trajectory", save_video=False, record_reward=False,
                                 record_env_state=True, source_type="hideseek",
                                 source_desc="sweeps with the robot's skills (hideseek dataset episodes)")
-        # a fresh scene every episode: the same episode whichever worker ran what before it
-        env.reset(seed=seed, options={"layout_seed": self.layout_seed, "habit": self.habit.to_dict(), "reconfigure": True})
+        # a seeded reset is a fresh scene: the same episode whichever worker ran what before it
+        env.reset(seed=seed, options={"layout_seed": self.layout_seed, "habit": self.habit.to_dict()})
         self.habit.check({r.id for r in self.base.unwrapped.receptacles})
         robot = Robot(env)  # its step counter starts at this reset, as the trajectory's steps do
         names = class_names()

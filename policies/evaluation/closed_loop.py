@@ -96,9 +96,8 @@ def make_kitchen(layout_seed: int, width: int = 320, height: int = 240):
 
 
 def reset_kitchen(env, seed: int, layout_seed: int, habit: Habit, placement: dict | None = None) -> None:
-    # a fresh scene every episode (a quarter of a second): the physics keeps no history from the
-    # previous one, so an episode's record is the same whichever worker ran what before it
-    opts = {"layout_seed": layout_seed, "habit": habit, "reconfigure": True}
+    # a seeded reset is a fresh scene: the record is the same whichever worker ran what before it
+    opts = {"layout_seed": layout_seed, "habit": habit}
     if placement:
         opts["placement"] = placement
     env.reset(seed=seed, options=opts)

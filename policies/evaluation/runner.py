@@ -3,7 +3,7 @@ in this process or on Ray, resumably.
 
 Work is done by `KitchenWorker`s, each keeping one built kitchen and its relevancy backend between
 tasks (the first build of a process costs seconds: shader compilation, meshes). Every task resets
-the kitchen with `reconfigure` (a fresh scene, a quarter of a second), so a record does not depend
+the kitchen with a seed, which builds a fresh scene (a quarter of a second), so a record does not depend
 on what the worker did before: records are identical for any number of workers, apart from wall
 times. With `workers=1` and no address the work runs in this process and Ray is not needed.
 On Ray, workers are actors that restart when their process dies, and the task they were running is
