@@ -32,23 +32,33 @@ def register(add) -> None:
     p.add_argument("--centers", default=None, metavar="X,Y,Z;X,Y,Z;X,Y,Z",
                    help="the three cluster centres of distributions one and two (default: the seed code's)")
     p.add_argument("--std", type=float, default=0.05, help="placement noise per axis, m (default 0.05)")
-    p.add_argument("--sizes", default="1,2,5,10,20,50,100,200,500", help="training sizes")
-    p.add_argument("--policies", default="random,gmm-sample,gmm-map,bayes,oracle")
-    p.add_argument("--test-size", type=int, default=100_000, help="test placements per point")
-    p.add_argument("--repeats", type=int, default=10, help="seeded repeats per point (95%% interval)")
+    p.add_argument("--sizes", default="1,2,5,10,20,50,100,200,500", help="training sizes (default %(default)s)")
+    p.add_argument("--policies", default="random,gmm-sample,gmm-map,bayes,ideal,oracle",
+                   help="rows to report (default %(default)s); ideal: the ideal learner, which knows the "
+                        "places and counts which one each training placement came from (this experiment only)")
+    p.add_argument("--test-size", type=int, default=100_000, help="test placements per point (default %(default)s)")
+    p.add_argument("--repeats", type=int, default=None,
+                   help="fixed seeded repeats per point (default: adaptive, see --target-half-width)")
+    p.add_argument("--target-half-width", type=float, default=0.02,
+                   help="adaptive repeats: run more until every 95%% interval of first-try success, and of "
+                        "each gap to the ideal learner, is within +- this (default %(default)s)")
+    p.add_argument("--min-repeats", type=int, default=20, help="adaptive repeats: at least (default %(default)s)")
+    p.add_argument("--max-repeats", type=int, default=1000, help="adaptive repeats: at most (default %(default)s)")
     p.add_argument("--radius", type=float, default=0.3, help="success radius, m (default 0.3)")
-    p.add_argument("--start", default="0,0,0", metavar="X,Y,Z", help="robot start point")
-    p.add_argument("--speed", type=float, default=0.5, help="travel speed for bayes' cost, m/s")
-    p.add_argument("--open-time", type=float, default=2.0, help="opening time per place for bayes' cost, s")
+    p.add_argument("--start", default="0,0,0", metavar="X,Y,Z", help="robot start point (default %(default)s)")
+    p.add_argument("--speed", type=float, default=0.5, help="travel speed for bayes' cost, m/s (default %(default)s)")
+    p.add_argument("--open-time", type=float, default=2.0, help="opening time per place for bayes' cost, s (default %(default)s)")
     p.add_argument("--model", default="bic", choices=["bic", "receptacles", "dirichlet"],
-                   help="location model: EM+BIC (paper), + receptacle-started candidate, Dirichlet process")
-    p.add_argument("--max-components", type=int, default=6, help="K: BIC compares k = 1..K")
+                   help="location model: EM+BIC (paper), + receptacle-started candidate, Dirichlet process (default %(default)s)")
+    p.add_argument("--max-components", type=int, default=6, help="K: BIC compares k = 1..K (default %(default)s)")
     p.add_argument("--prior-weight", type=float, default=0.05,
-                   help="belief mass spread uniformly over all places (never-seen receptacles)")
+                   help="belief mass spread uniformly over all places (never-seen receptacles; default %(default)s)")
     p.add_argument("--projection-size", type=int, default=100,
-                   help="training size whose first repeat the projection plot shows")
-    p.add_argument("--seed", type=int, default=0)
+                   help="training size whose first repeat the projection plot shows (default %(default)s)")
+    p.add_argument("--seed", type=int, default=0, help="seeds every trial (default %(default)s)")
     p.add_argument("--json", metavar="OUT", help="write the JSON summary here too")
+    p.add_argument("--table", metavar="OUT.md", help="write the markdown tables (first-try success with the gaps "
+                   "to the ideal learner, expected checks) rendered from the JSON summary here")
     p.add_argument("--plots", metavar="DIR", help="write PNG plots into this folder")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run)
@@ -83,8 +93,8 @@ def _bench(habit, max_components: int) -> dict:
 def run(args: argparse.Namespace) -> int:
     from threadpoolctl import threadpool_limits
 
-    from policies.evaluation.search_experiment import DEFAULT_CENTERS, SearchConfig, default_habits, load_habit, plot_projection, \
-        plot_success, run_sweep
+    from policies.evaluation.search_experiment import DEFAULT_CENTERS, SearchConfig, bound_table, default_habits, \
+        load_habit, plot_projection, plot_success, run_sweep
     from scripts.common import write_json
 
     if args.habit:
@@ -100,7 +110,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--std must be >= 0")
     cfg = SearchConfig(
         sizes=_ints(args.sizes, "--sizes"), policies=tuple(p.strip() for p in args.policies.split(",")),
-        test_size=args.test_size, repeats=args.repeats, radius=args.radius,
+        test_size=args.test_size, repeats=args.repeats, target_half_width=args.target_half_width,
+        min_repeats=args.min_repeats, max_repeats=args.max_repeats, radius=args.radius,
         start=_floats(args.start, 3, "--start"), speed=args.speed, open_time=args.open_time,
         model=args.model, max_components=args.max_components, prior_weight=args.prior_weight,
         seed=args.seed)
@@ -120,5 +131,9 @@ def run(args: argparse.Namespace) -> int:
             plots.append(plot_projection(summary, d / "search_projection.png", cfg.radius))
     summary.pop("_kept")
     summary["plots"] = [str(p) for p in plots]
+    if args.table:
+        Path(args.table).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.table).write_text(bound_table(summary) + "\n"
+                                    + bound_table(summary, metric="expected_checks"))
     write_json(summary, args.json)
     return 0
