@@ -37,6 +37,11 @@ def run(args: argparse.Namespace) -> int:
     if args.days < 1:
         raise ValueError(f"--days must be at least 1, got {args.days}")
     recs = parse_receptacles(args.receptacles)
+    if recs:
+        from tasks.layout import generate_layout
+        from tasks.receptacles import check_ids, layout_receptacles
+
+        check_ids(recs, layout_receptacles(generate_layout(args.layout_seed)), "--receptacles")
     habit = habit_from_args(args.habit)
     check_memory(args.memory, args.layout_seed, must_exist=False)
     backend = backend_from_args(args)
@@ -45,12 +50,6 @@ def run(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     env = make_kitchen(args.layout_seed, args.width, args.height)
-    ids = {r.id for r in env.unwrapped.receptacles}
-    if recs:
-        bad = [r for r in recs if r not in ids]
-        if bad:
-            env.close()
-            raise ValueError(f"--receptacles: this kitchen has no {', '.join(bad)}; it has {', '.join(sorted(ids))}")
     store = open_memory(args.memory, args.layout_seed)
     try:
         before = store.count()

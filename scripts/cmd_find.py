@@ -60,11 +60,13 @@ def check_query(text: str, layout_seed: int | None = None) -> str:
 
 def check_memory(path: str | None, layout_seed: int, must_exist: bool = True) -> None:
     """Refuse a missing, corrupt or foreign memory before the simulator starts (minutes saved)."""
-    if path is None:
-        return
+    from pathlib import Path
+
+    if path is None or (not must_exist and not Path(path).exists()):
+        return  # nothing to check, and nothing is created before the command can run
     from policies.evaluation.closed_loop import open_memory
 
-    open_memory(path, layout_seed, create=not must_exist).close()
+    open_memory(path, layout_seed, create=False).close()
 
 
 def register(add) -> None:

@@ -59,18 +59,15 @@ def run(args: argparse.Namespace) -> int:
     from policies.robot.agent import check_target
     from scripts.common import new_run_dir, write_json
     from tasks.layout import generate_layout
-    from tasks.receptacles import layout_receptacles
+    from tasks.receptacles import check_ids, layout_receptacles
 
     # everything that can be wrong with the request fails before the simulator starts
     query = parse_query(args.query)
     check_target(query)
-    receptacle_ids = [r.id for r in layout_receptacles(generate_layout(args.seed))]
-    receptacles_for(query.reference, receptacle_ids)
+    receptacles = layout_receptacles(generate_layout(args.seed))
+    receptacles_for(query.reference, [r.id for r in receptacles])
     place = parse_pairs(args.place, "--place")
-    for obj, rid in place.items():
-        if rid not in receptacle_ids:
-            raise ValueError(f"--place {obj}={rid}: no receptacle {rid!r} in layout {args.seed}; "
-                             f"have: {', '.join(receptacle_ids)}")
+    check_ids(place.values(), receptacles, "--place")
     backend = backend_from_options(args.relevancy, args.noise, args.seed,
                                    parse_pairs(args.backend_arg, "--backend-arg", as_json=True))
 

@@ -217,6 +217,18 @@ def layout_receptacles(layout: KitchenLayout) -> list[Receptacle]:
     return out
 
 
+def check_ids(ids, receptacles: list[Receptacle], what: str = "receptacle") -> list[str]:
+    """`ids` (a list) if each names one of `receptacles`, else a ValueError naming the unknown ones
+    (`what` says where they came from, e.g. a flag) and listing the kitchen's: checked from the
+    layout alone, before any simulator starts."""
+    ids = list(ids)
+    known = [r.id for r in receptacles]
+    bad = [i for i in ids if i not in known]
+    if bad:
+        raise ValueError(f"{what}: this kitchen has no {', '.join(bad)}; it has {', '.join(known)}")
+    return ids
+
+
 def locate(receptacles: list[Receptacle], points: np.ndarray, q: dict[str, float] | None = None,
            margin: float = 0.01) -> list[str | None]:
     """For each point (N, 3), the id of the receptacle whose interior (joints at `q`) contains it, else None."""

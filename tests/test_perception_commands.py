@@ -17,13 +17,17 @@ IDS = ["fridge_shelf_0", "fridge_shelf_1", "cabinet_0", "drawer_0", "drawer_1", 
     (["perceive", "--query", "apple in garage"], "names no receptacle"),
     (["perceive", "--query", "apple", "--relevancy", "nope"], "unknown relevancy backend 'nope'"),
     (["perceive", "--query", "apple", "--place", "apple"], "KEY=VALUE"),
+    (["perceive", "--query", "apple", "--place", "apple=drawer_99"], "--place: this kitchen has no drawer_99"),
+    (["explore", "--memory", "m.sqlite", "--receptacles", "drawer_0,oven_1"], "--receptacles: this kitchen has no oven_1"),
     (["bench", "localize", "--relevancy", "nope"], "unknown relevancy backend"),
     (["bench", "localize", "--relevancy", "clip", "--noise", "default"], "groundtruth backend only"),
     (["train", "relevancy", "--data", "nowhere.h5", "--out", "w.pt"], "views dataset not found"),
     (["train", "relevancy", "--data", "nowhere.h5", "--out", "w.pt", "--steps", "0"], "at least 1"),
 ])
-def test_bad_input_is_one_line(capsys, argv, words):
+def test_bad_input_is_one_line(capsys, tmp_path, monkeypatch, argv, words):
+    monkeypatch.chdir(tmp_path)
     assert main(argv) == 2
+    assert not any(tmp_path.iterdir()), "bad input writes nothing"
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and words in err, err
 
