@@ -40,7 +40,7 @@ def belief_plot(path: str | Path, result: dict, title: str = "") -> Path:
     if not steps:
         axes[0, 0].text(0.5, 0.5, "no search steps", ha="center")
     fig.suptitle(title or f"{result.get('policy')}: belief over receptacles before each search", fontsize=10)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _outline(box) -> np.ndarray:
@@ -87,16 +87,16 @@ def gmm_topdown_plot(path: str | Path, store, labels: Sequence[str], boxes: Sequ
     ax.set_ylabel("y (m)")
     ax.legend(fontsize=7, loc="upper right")
     ax.set_title(title or "location GMM from memory (top-down)", fontsize=10)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
-def _save(fig, path) -> Path:
+def save_figure(fig, path, dpi: int | None = None) -> Path:
     """Lay out, write (making the folder) and close a figure."""
     plt = _plt()
     fig.tight_layout()
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(p)
+    fig.savefig(p, dpi=dpi)
     plt.close(fig)
     return p
 
@@ -124,5 +124,5 @@ def suite_plot(path: str | Path, summary: dict) -> Path:
     ax.set_title(f"{summary['suite'].get('name', 'suite')}: layouts {summary['suite']['layouts'][0]}-"
                  f"{summary['suite']['layouts'][-1]}, relevancy {summary['suite']['relevancy']}", fontsize=9)
     ax.legend(fontsize=8, ncol=len(policies))
-    fig.tight_layout()
-    return _save(fig, path)
+
+    return save_figure(fig, path)

@@ -41,6 +41,7 @@ import numpy as np
 from memory.belief import Belief
 from memory.boxes import Box
 from memory.gmm import LocationGMM
+from policies.evaluation.plots import save_figure
 from policies.robot.search import POLICY_NAMES, CostModel, make_policy
 
 # The seed code's cluster centres (AI2-THOR coordinates, y up) and its two distributions.
@@ -515,12 +516,7 @@ def plot_success(summary: dict[str, Any], path: str | Path, metric: str = "first
     axes[0][0].set_ylabel({"first_try_success": "first-try success",
                            "expected_checks": "expected places checked"}.get(metric, metric))
     axes[0][-1].legend(fontsize=7, loc="best")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=80)
 
 
 def plot_projection(summary: dict[str, Any], path: str | Path, radius: float = 0.3) -> Path:
@@ -557,9 +553,4 @@ def plot_projection(summary: dict[str, Any], path: str | Path, radius: float = 0
         ax.set_ylabel(f"{names[b]} (m)")
         ax.set_title(f"distribution {dname}: GMM k={gmm.n_components_} (2-sigma)")
         ax.legend(fontsize=7, loc="best")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=80)
