@@ -42,6 +42,12 @@ class KitchenWorker:
     """Trains memories and runs episodes of one suite, keeping its kitchen between tasks."""
 
     def __init__(self, suite: dict) -> None:
+        import torch
+
+        # one worker, one core (what a Ray actor asks for): lavapipe would otherwise render with a
+        # thread per core and torch compute with two, and N workers would fight over N cores
+        os.environ.setdefault("LP_NUM_THREADS", "1")
+        torch.set_num_threads(1)
         self.suite = Suite(**suite)
         self.env = None
         self.backend = None
