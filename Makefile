@@ -50,7 +50,7 @@ docs-results: venv
 	  echo "that make those runs are in [closed_loop.md](closed_loop.md#results)."; echo; \
 	  $(VENV)/bin/hideseek eval table $(RESULTS)/final_gt_w2.json $(RESULTS)/final_learned_w2.json; echo; \
 	  echo "## Throughput"; echo; \
-	  $(VENV)/bin/hideseek eval table --scaling $(RESULTS)/final_gt_w1.json $(RESULTS)/final_gt_w2.json \
+	  $(VENV)/bin/hideseek eval table --scaling $(RESULTS)/scale_w1.json $(RESULTS)/scale_w2.json \
 	    --estimate hideseek-v1 --reuse runs/final/bench_sim.json; } > docs/results.md
 	@echo "wrote docs/results.md"
 
