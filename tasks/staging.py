@@ -106,7 +106,8 @@ def viewpoints(env, rid: str, distance: float | None = None,
     out = []
     for lat in offsets:
         target = box.center + box.rotation @ np.array([0.0, lat, 0.0])
-        anchor_y = rec.handle_local[1] if rec.handle_local is not None else rec.local_center[1]
+        # Receptacle.standoff anchors a drawer at its handle and a door at its opening's middle
+        anchor_y = rec.handle_local[1] if rec.joint_type == "prismatic" else rec.local_center[1]
         out.append((rec.standoff(distance, lateral=float(rec.local_center[1] - anchor_y + lat)), target, torso))
     return out
 

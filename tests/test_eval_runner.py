@@ -21,7 +21,7 @@ class FakeWorker:
     """Records that depend only on the task; `kill_marker` makes the first episode call of the
     whole run kill its own process (as `kill -9` would)."""
 
-    def __init__(self, suite: dict, kill_marker: str | None = None) -> None:
+    def __init__(self, suite: dict, habit: dict | None = None, kill_marker: str | None = None) -> None:
         self.kill_marker = kill_marker
 
     def train(self, layout: int) -> dict:
@@ -39,8 +39,8 @@ class FakeWorker:
 
 def killing_worker(marker: Path) -> type:
     class KillingWorker(FakeWorker):
-        def __init__(self, suite: dict) -> None:
-            super().__init__(suite, kill_marker=str(marker))
+        def __init__(self, suite: dict, habit: dict | None = None) -> None:
+            super().__init__(suite, habit, kill_marker=str(marker))
 
     return KillingWorker
 

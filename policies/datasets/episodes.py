@@ -77,6 +77,7 @@ class EpisodesWorker:
         from policies.evaluation.closed_loop import make_kitchen
         from policies.robot.skills.robot import Robot
         from policies.robot.sweep import ViewRecord, sweep
+        from tasks.habits import PlacementError
 
         if self.base is None:
             self.base = make_kitchen(self.layout_seed, self.width, self.height)
@@ -90,8 +91,10 @@ class EpisodesWorker:
                                 record_env_state=True, source_type="hideseek",
                                 source_desc="sweeps with the robot's skills (hideseek dataset episodes)")
         # a seeded reset is a fresh scene: the same episode whichever worker ran what before it
-        env.reset(seed=seed, options={"layout_seed": self.layout_seed, "habit": self.habit.to_dict()})
-        self.habit.check({r.id for r in self.base.unwrapped.receptacles})
+        try:
+            env.reset(seed=seed, options={"layout_seed": self.layout_seed, "habit": self.habit.to_dict()})
+        except PlacementError as err:  # this seed's placement cannot be made: skipped, the run goes on
+            return {"e": e, "seed": seed, "skipped": str(err)}
         robot = Robot(env)  # its step counter starts at this reset, as the trajectory's steps do
         names = class_names()
         lut = scene_lut(env, names)
@@ -150,6 +153,10 @@ def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_s
             for _, r in ex.run(("episode", (e, first_seed + e)) for e in todo):
                 d = parts / f"ep_{r['e']}"
                 d.mkdir(exist_ok=True)
+                if "skipped" in r:
+                    (d / "done.json").write_text(json.dumps({"seed": r["seed"], "skipped": r["skipped"]}))
+                    log(f"episode {r['e'] + 1}/{episodes} (seed {r['seed']}): skipped: {r['skipped']}")
+                    continue
                 write_views(d / "views.h5", r["samples"], width, height, names, OBJECT_NAMES, "part")
                 if trajectory:
                     (d / "trajectory.h5").write_bytes(r["trajectory"])
@@ -159,13 +166,16 @@ def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_s
                     f"{r['skill_failures']} skill failures, {r['wall_s']:.0f} s")
         finally:
             ex.close()
-    eps = [parts / f"ep_{e}" for e in range(episodes)]
+    done = {e: json.loads((parts / f"ep_{e}" / "done.json").read_text()) for e in range(episodes)}
+    eps = [parts / f"ep_{e}" for e in range(episodes) if "skipped" not in done[e]]
+    skipped = episodes - len(eps)
+    # a skipped episode has no trajectory: views are renumbered to the merged trajectory's traj_<k>
     n = merge_views([d / "views.h5" for d in eps], out / "views.h5", width, height, names, OBJECT_NAMES,
-                    "hideseek dataset episodes", layout_seed=layout_seed, habit=habit.to_dict(), episodes=episodes,
-                    trajectory="trajectory.h5" if trajectory else "")
+                    "hideseek dataset episodes", renumber_episodes=True, layout_seed=layout_seed,
+                    habit=habit.to_dict(), episodes=episodes, trajectory="trajectory.h5" if trajectory else "")
     if trajectory:
         merge_trajectories(str(out / "trajectory.h5"), [str(d / "trajectory.h5") for d in eps])
     shutil.rmtree(parts)
-    return {"out": str(out), "views": n, "episodes": episodes, "views_file": str(out / "views.h5"),
+    return {"out": str(out), "views": n, "episodes": episodes, "skipped": skipped, "views_file": str(out / "views.h5"),
             "trajectory": str(out / "trajectory.h5") if trajectory else None, "schema": SCHEMA,
             "wall_s": round(time.perf_counter() - t0, 1)}

@@ -146,11 +146,14 @@ def write_views(path: str | Path, samples: list[ViewSample], width: int, height:
 
 
 def merge_views(parts: list[Path], path: str | Path, width: int, height: int, class_names: list[str],
-                object_names: list[str], source: str, **attrs) -> int:
-    """Concatenate views.h5 parts, in the order given, into one file; returns the number of views."""
+                object_names: list[str], source: str, renumber_episodes: bool = False, **attrs) -> int:
+    """Concatenate views.h5 parts, in the order given, into one file; with `renumber_episodes`,
+    part k's views get episode k (the merged trajectory's traj_<k>). Returns the number of views."""
     with ViewsWriter(path, width, height, class_names, object_names, source) as w:
-        for part in parts:
+        for k, part in enumerate(parts):
             for v in iter_views(part):
+                if renumber_episodes:
+                    v.episode = k
                 w.append(v)
         n = len(w)
         w.close(**attrs)

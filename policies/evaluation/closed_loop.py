@@ -95,20 +95,23 @@ def make_kitchen(layout_seed: int, width: int = 320, height: int = 240):
                     render_mode="rgb_array")
 
 
-def reset_kitchen(env, seed: int, layout_seed: int, habit: Habit, placement: dict | None = None) -> None:
-    # a seeded reset is a fresh scene: the record is the same whichever worker ran what before it
+def reset_kitchen(env, seed: int, layout_seed: int, habit: Habit, placement: dict | None = None,
+                  target: str | None = None) -> None:
+    """Reset to episode `seed` of `layout_seed` (a seeded reset is a fresh scene: the record is the
+    same whichever worker ran what before it); `target`: the object the env's evaluate() scores."""
     opts = {"layout_seed": layout_seed, "habit": habit}
     if placement:
         opts["placement"] = placement
+    if target:
+        opts["target"] = target
     env.reset(seed=seed, options=opts)
-    habit.check({r.id for r in env.unwrapped.receptacles})
 
 
 # ------------------------------------------------------------------------------------ video
 class Recorder:
     """Frames of the follow camera every `every` steps (the head view inset when one is given)."""
 
-    def __init__(self, env, every: int = 4, size: tuple[int, int] | None = None) -> None:
+    def __init__(self, env, every: int = 4) -> None:
         self.u = env.unwrapped
         self.every = max(1, int(every))
         self.frames: list[np.ndarray] = []
@@ -213,15 +216,6 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
 
 
 # ------------------------------------------------------------------------------------ one episode
-@dataclass
-class Episode:
-    seed: int
-    layout_seed: int
-    query: str
-    placement: dict
-    result: dict = field(default_factory=dict)
-
-
 def habit_truth(habit: Habit, receptacles: Sequence, names: Sequence[str]) -> dict[str, dict[str, float]]:
     """Per object, the true probability of each receptacle (the oracle's knowledge): the law the
     placements follow in this layout (`effective_law`), not the habit's raw weights."""
@@ -239,7 +233,9 @@ def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: i
     from policies.robot.agent import Agent
     from policies.robot.skills.robot import Robot
 
-    reset_kitchen(env, seed, layout_seed, habit, placement)
+    from perception import parse_query
+
+    reset_kitchen(env, seed, layout_seed, habit, placement, target=parse_query(query).target)
     u = env.unwrapped
     store = open_memory(memory, layout_seed) if memory else None
     rec = Recorder(env, every=video_every) if video else None

@@ -21,7 +21,6 @@ import json
 import os
 import socket
 import tempfile
-import time
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
 
@@ -41,7 +40,9 @@ RECORD_TIMINGS = ("wall_s",)  # the only fields that may differ between runs of 
 class KitchenWorker:
     """Trains memories and runs episodes of one suite, keeping its kitchen between tasks."""
 
-    def __init__(self, suite: dict) -> None:
+    def __init__(self, suite: dict, habit: dict | None = None) -> None:
+        """`suite`: Suite.to_json(); `habit`: the habit's JSON form (read by the driver, so that a
+        worker on another machine needs no file of it; None: the suite's own)."""
         import torch
 
         # one worker, one core (what a Ray actor asks for): lavapipe would otherwise render with a
@@ -49,6 +50,7 @@ class KitchenWorker:
         os.environ.setdefault("LP_NUM_THREADS", "1")
         torch.set_num_threads(1)
         self.suite = Suite(**suite)
+        self.habit_json = habit
         self.env = None
         self.backend = None
         self.tmp = Path(tempfile.mkdtemp(prefix="hideseek-worker-"))
@@ -66,10 +68,20 @@ class KitchenWorker:
             self.backend = backend_from_options(self.suite.relevancy, self.suite.noise, seed=0)
         return self.env
 
+    def _backend(self, seed: int):
+        """The relevancy backend for one task: a noisy groundtruth is seeded by the task, so that its
+        draws do not depend on what the worker ran before; a noiseless backend is shared."""
+        from perception.relevancy import backend_from_options
+
+        if self.suite.noise in (None, "none"):
+            return self.backend
+        return backend_from_options(self.suite.relevancy, self.suite.noise, seed=seed)
+
     def _habit(self):
         from policies.evaluation.closed_loop import load_habit
+        from tasks.habits import Habit
 
-        return load_habit(self.suite.habit)
+        return Habit.from_dict(self.habit_json) if self.habit_json is not None else load_habit(self.suite.habit)
 
     def train(self, layout: int) -> dict:
         """Days of habits in `layout` (full sweeps, every object perceived) into a fresh memory;
@@ -82,8 +94,9 @@ class KitchenWorker:
             p.unlink(missing_ok=True)
         store = open_memory(path, layout)
         try:
-            days = explore(env, store, self._habit(), self.suite.train_days, layout, self.backend,
-                           first_seed=TRAIN_SEED_OFFSET + 1000 * layout + self.suite.first_seed)
+            first = TRAIN_SEED_OFFSET + 1000 * layout + self.suite.first_seed
+            days = explore(env, store, self._habit(), self.suite.train_days, layout, self._backend(first),
+                           first_seed=first)
         finally:
             store.close()
         return {"layout": layout, "days": [d.to_json() for d in days], "memory": path.read_bytes()}
@@ -103,7 +116,8 @@ class KitchenWorker:
         key = {"layout": layout, "object": parse_query(query).target, "query": query, "seed": seed,
                "reset_seed": reset_seed(layout, seed), "policy": policy}
         try:
-            res = run_episode(env, path, policy, query, reset_seed(layout, seed), layout, self._habit(), self.backend,
+            res = run_episode(env, path, policy, query, reset_seed(layout, seed), layout, self._habit(),
+                              self._backend(reset_seed(layout, seed)),
                               config=AgentConfig(max_searches=self.suite.max_searches, prior=self.suite.prior))
         except PlacementError as e:  # this seed's placement cannot be made: skipped, the run goes on
             return {**key, "skipped": True, "reason": str(e)}
@@ -248,7 +262,9 @@ def run_suite(suite: Suite, run_dir: str | Path, workers: int | None = 1, addres
     log(f"{len(rows)} episodes already in {jsonl}; {len(todo_eps)} to run; {len(untrained)} layouts to train")
     if not todo_eps:
         return [rows[k] for k in _suite_keys(suite) if k in rows]
-    ex = make_executor(worker_cls, (suite.to_json(),), workers, address)
+    from policies.evaluation.closed_loop import load_habit
+
+    ex = make_executor(worker_cls, (suite.to_json(), load_habit(suite.habit).to_dict()), workers, address)
     if on_executor:
         on_executor(ex)
     try:
