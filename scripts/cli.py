@@ -35,7 +35,7 @@ COMMAND_MODULES = [
 ]
 
 GROUP_HELP = {
-    "bench": "measure speed and accuracy, print JSON",
+    "bench": "measure speed and accuracy, as JSON",
     "eval": "evaluate search policies",
     "dataset": "generate datasets of views",
     "train": "train models",

@@ -21,7 +21,7 @@ def register(add) -> None:
     p.add_argument("--threshold", type=float, default=0.5)
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
-    p.add_argument("--json", default=None, help="also write the JSON here")
+    p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
     p.set_defaults(func=run)
 
 

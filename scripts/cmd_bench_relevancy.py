@@ -15,7 +15,7 @@ def register(add) -> None:
     p.add_argument("--weights", default=None, help="learned weights file (default: the shipped one)")
     p.add_argument("--threshold", type=float, default=0.5, help="relevancy threshold for IoU and detections")
     p.add_argument("--probe-dir", default=None, help="write the probes' images here (e.g. docs/relevancy_probes)")
-    p.add_argument("--json", default=None, help="also write the JSON here")
+    p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
     p.set_defaults(func=run)
 
 

@@ -8,7 +8,7 @@ def register(add) -> None:
     p = add("bench", "sim", "gym.make, reset and step times with and without the head camera")
     p.add_argument("--seed", type=int, default=0, help="layout seed")
     p.add_argument("--steps", type=int, default=30, help="timed steps per configuration")
-    p.add_argument("--json", default=None, help="also write the JSON here")
+    p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
     p.set_defaults(func=run)
 
 

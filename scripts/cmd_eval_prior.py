@@ -9,11 +9,11 @@ def register(add) -> None:
     from policies.evaluation.prior_eval import DEFAULT_LAYOUTS
 
     p = add("eval", "prior", "the language prior at cold start: expected receptacles opened until found "
-                             "(uniform, semantic, oracle) per object, exact, no simulator; print JSON")
+                             "(uniform, semantic, oracle) per object, exact, no simulator; JSON")
     p.add_argument("--layouts", default=DEFAULT_LAYOUTS, help=f'kitchens: seeds and ranges such as "100-104" '
                                                             f"(default {DEFAULT_LAYOUTS}, held out)")
     p.add_argument("--habit", default=None, help="habit JSON (default: the default habit, tasks/habits.py)")
-    p.add_argument("--json", default=None, help="also write the JSON here")
+    p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
     p.add_argument("--table", default=None, metavar="OUT.md", help="write the markdown tables (docs/prior.md) here")
     p.set_defaults(func=run)
 

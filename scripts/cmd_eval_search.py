@@ -56,7 +56,7 @@ def register(add) -> None:
     p.add_argument("--projection-size", type=int, default=100,
                    help="training size whose first repeat the projection plot shows (default %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="seeds every trial (default %(default)s)")
-    p.add_argument("--json", metavar="OUT", help="write the JSON summary here too")
+    p.add_argument("--json", metavar="OUT", help="write the JSON summary here (default: print it on stdout)")
     p.add_argument("--table", metavar="OUT.md", help="write the markdown tables (first-try success with the gaps "
                    "to the ideal learner, expected checks) rendered from the JSON summary here")
     p.add_argument("--plots", metavar="DIR", help="write PNG plots into this folder")

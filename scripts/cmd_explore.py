@@ -12,7 +12,7 @@ def register(add) -> None:
     p.add_argument("--first-seed", type=int, default=1000, help="seed of day 1 (day d uses first-seed + d - 1)")
     p.add_argument("--receptacles", default=None,
                    help="partial sweep: comma-separated receptacle ids (default: every receptacle)")
-    p.add_argument("--json", default=None, help="write the per-day summary here too")
+    p.add_argument("--json", default=None, help="write the per-day summary here (default: print it on stdout)")
     from scripts.cmd_find import add_kitchen_args
 
     add_kitchen_args(p)

@@ -80,7 +80,7 @@ def register(add) -> None:
                    help="put an object in a receptacle instead of drawing it from the habit; repeatable")
     p.add_argument("--video", default=None, help="write an MP4 of the follow camera here")
     p.add_argument("--video-every", type=int, default=4, help="a video frame every N control steps (default 4)")
-    p.add_argument("--json", default=None, help="write the result here too (it is always printed)")
+    p.add_argument("--json", default=None, help="write the result here (default: print it on stdout)")
     add_prior_arg(p)
     add_kitchen_args(p)
     p.set_defaults(func=run)

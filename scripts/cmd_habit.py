@@ -9,13 +9,13 @@ import sys
 
 def register(add) -> None:
     p = add("habit", "check", "place the objects N times (no simulator) and compare where they land with the "
-                              "habit's law; print JSON")
+                              "habit's law; JSON")
     p.add_argument("--habit", default=None, help="habit JSON (default: the one find, explore and demo use, "
                                                  "the default habit with keys in four drawers; eval closed-loop "
                                                  "suites use the default habit itself)")
     p.add_argument("--layout-seed", type=int, default=0, help="the kitchen layout (default 0)")
     p.add_argument("--samples", type=int, default=2000, help="placements, seeds 0 .. N-1 (default 2000)")
-    p.add_argument("--json", default=None, help="also write the JSON here")
+    p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
     p.set_defaults(func=run)
 
 

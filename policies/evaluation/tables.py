@@ -122,6 +122,8 @@ def tables(paths: Sequence[str | Path], scaling: bool = False, estimate: str | N
     """Tables for several summaries, one section each; with `scaling`, one throughput table of them
     all instead (the same suite run with different worker counts), and with `estimate` (a suite),
     what that suite would take, from the first summary's measured costs."""
+    if (estimate or reuse) and not scaling:
+        raise ValueError("--estimate and --reuse go with --scaling")
     if scaling:
         from policies.evaluation.suite import Suite
 
