@@ -217,6 +217,11 @@ def layout_receptacles(layout: KitchenLayout) -> list[Receptacle]:
     return out
 
 
+def boxes_at(receptacles: list[Receptacle], joints: dict[str, float]) -> list:
+    """Every receptacle's interior box with its joint at `joints[joint name]` (absent: closed)."""
+    return [r.box_at(joints.get(r.joint, 0.0) if r.joint else 0.0) for r in receptacles]
+
+
 def check_ids(ids, receptacles: list[Receptacle], what: str = "receptacle") -> list[str]:
     """`ids` (a list) if each names one of `receptacles`, else a ValueError naming the unknown ones
     (`what` says where they came from, e.g. a flag) and listing the kitchen's: checked from the

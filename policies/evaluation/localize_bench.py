@@ -21,15 +21,14 @@ from policies.robot.agent import check_target
 from tasks.habits import PlacementError, fits
 from tasks.layout import generate_layout
 from tasks.objects import OBJECT_NAMES
-from tasks.receptacles import layout_receptacles
+from tasks.receptacles import boxes_at, layout_receptacles
 from tasks.staging import ReceptacleViews, observe_receptacle
 
 
 def boxes_as_observed(env, observed: Sequence[ReceptacleViews]) -> list:
     """Receptacle boxes with each observed receptacle's joint where it was when its views were taken."""
     u = env.unwrapped
-    q = {u.receptacle(rv.receptacle).joint: rv.joint_open for rv in observed}
-    return [r.box_at(q.get(r.joint, 0.0)) for r in u.receptacles]
+    return boxes_at(u.receptacles, {u.receptacle(rv.receptacle).joint: rv.joint_open for rv in observed})
 
 
 def locate_observed(env, observed: Sequence[ReceptacleViews], target: str, backend: RelevancyBackend,

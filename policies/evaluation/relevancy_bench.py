@@ -20,6 +20,7 @@ import numpy as np
 from perception.pipeline import locate
 from perception.relevancy import phrases as P
 from policies.evaluation.localize_bench import bench_localize
+from tasks.receptacles import boxes_at
 from tasks.staging import open_only, set_object_pose, views_towards
 
 N_BINS = 1000
@@ -110,10 +111,6 @@ def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: flo
 
 
 # ----------------------------------------------------------------------------------- localisation
-def _boxes(env, joints: dict[str, float]) -> list:
-    return [r.box_at(joints.get(r.joint, 0.0) if r.joint else 0.0) for r in env.unwrapped.receptacles]
-
-
 def _locate(backend, views, phrase: str, boxes, threshold: float = 0.5):
     """(detection, relevancy maps) of `phrase` in staged views, through the one pipeline."""
     loc = locate(views, [phrase], backend, boxes, threshold=threshold)
@@ -185,6 +182,20 @@ def _local_xy(u, rid: str, world_xy) -> list[float]:
     return [float(v) for v in (b.rotation.T @ d)[:2]]
 
 
+def _pair_probe(name: str, view, a: str, b: str, backend, threshold: float, png, note: str) -> dict:
+    """Two objects in one view: each phrase must clear the threshold on its own object (mean over
+    its pixels) and be higher there than on the other object."""
+    m = backend.relevancy(view.rgb, [a, b])
+    ma, mb = _mask(view, a), _mask(view, b)
+    r = {"name": name, "query": f"{a} / {b}", f"{a}_on_{a}": _mean_on(m[0], ma), f"{a}_on_{b}": _mean_on(m[0], mb),
+         f"{b}_on_{b}": _mean_on(m[1], mb), f"{b}_on_{a}": _mean_on(m[1], ma)}
+    r["passed"] = bool(r[f"{a}_on_{a}"] > max(threshold, r[f"{a}_on_{b}"])
+                       and r[f"{b}_on_{b}"] > max(threshold, r[f"{b}_on_{a}"]))
+    r["note"] = note
+    r["image"] = _save_probe(png(name), view, m, [a, b])
+    return r
+
+
 def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float = 0.5) -> list[dict]:
     """The seed paper's robustness probes on held-out kitchen `seed`; each a dict with `passed`."""
     from tasks.objects import get_spec
@@ -210,36 +221,20 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
     bowl = u.ground_truth()["bowl"]["position"]
     lo, _ = get_spec("potato").bounds()
     set_object_pose(env, "potato", bowl + np.array([0, 0, -0.03 + 0.006 - lo[2] + 0.003]))
-    joints = open_only(env, cab_a)
+    open_only(env, cab_a)
     v = views_towards(env, cab_a, bowl[:3], laterals=(0.0,))[0]
-    m = backend.relevancy(v.rgb, ["bowl", "potato"])
-    mb, mp = _mask(v, "bowl"), _mask(v, "potato")
-    r = {"name": "potato_in_bowl_in_cabinet", "query": "bowl / potato",
-         "bowl_on_bowl": _mean_on(m[0], mb), "bowl_on_potato": _mean_on(m[0], mp),
-         "potato_on_potato": _mean_on(m[1], mp), "potato_on_bowl": _mean_on(m[1], mb)}
-    r["passed"] = bool(r["bowl_on_bowl"] > max(threshold, r["bowl_on_potato"])
-                       and r["potato_on_potato"] > max(threshold, r["potato_on_bowl"]))
-    r["note"] = ('"bowl" clears the threshold on the bowl (mean over its pixels) and is higher there than on '
-                 'the potato in it; "potato" the other way round')
-    r["image"] = _save_probe(png(r["name"]), v, m, ["bowl", "potato"])
-    res.append(r)
+    res.append(_pair_probe("potato_in_bowl_in_cabinet", v, "bowl", "potato", backend, threshold, png,
+                           '"bowl" clears the threshold on the bowl (mean over its pixels) and is higher there '
+                           'than on the potato in it; "potato" the other way round'))
 
     # 2. lettuce against tomato in the fridge
     reset({"lettuce": {"receptacle": "fridge_shelf_0", "local": [0.0, -0.13]},
            "tomato": {"receptacle": "fridge_shelf_0", "local": [0.0, 0.13]}})
-    joints = open_only(env, "fridge_shelf_0")
+    open_only(env, "fridge_shelf_0")
     tgt = u.receptacle("fridge_shelf_0").box.center
     v = views_towards(env, "fridge_shelf_0", tgt, laterals=(0.0,), distance=1.1)[0]
-    m = backend.relevancy(v.rgb, ["lettuce", "tomato"])
-    ml, mt = _mask(v, "lettuce"), _mask(v, "tomato")
-    r = {"name": "lettuce_vs_tomato_in_fridge", "query": "lettuce / tomato",
-         "lettuce_on_lettuce": _mean_on(m[0], ml), "lettuce_on_tomato": _mean_on(m[0], mt),
-         "tomato_on_tomato": _mean_on(m[1], mt), "tomato_on_lettuce": _mean_on(m[1], ml)}
-    r["passed"] = bool(r["lettuce_on_lettuce"] > max(threshold, r["lettuce_on_tomato"])
-                       and r["tomato_on_tomato"] > max(threshold, r["tomato_on_lettuce"]))
-    r["note"] = "each phrase clears the threshold on its own object and is higher there than on the other"
-    r["image"] = _save_probe(png(r["name"]), v, m, ["lettuce", "tomato"])
-    res.append(r)
+    res.append(_pair_probe("lettuce_vs_tomato_in_fridge", v, "lettuce", "tomato", backend, threshold, png,
+                           "each phrase clears the threshold on its own object and is higher there than on the other"))
 
     # 3. "bread above cabinet": bread on the countertop over a cabinet
     from perception.query import parse_query
@@ -251,7 +246,7 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
     joints = open_only(env, top)
     t = u.ground_truth()["bread"]["position"]
     views = views_towards(env, cab_a, t, distance=1.1, torso=0.35)
-    det, rels = _locate(backend, views, q.target, _boxes(env, joints), threshold)
+    det, rels = _locate(backend, views, q.target, boxes_at(u.receptacles, joints), threshold)
     above = False
     if det.position is not None:
         loc = cab_box.rotation.T @ (det.position - cab_box.center)
@@ -268,7 +263,7 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
     joints = open_only(env, top)
     t = u.ground_truth()["bottle"]["position"]
     views = views_towards(env, cab_b, t, distance=1.1, torso=0.35)
-    det, rels = _locate(backend, views, "bottle", _boxes(env, joints), threshold)
+    det, rels = _locate(backend, views, "bottle", boxes_at(u.receptacles, joints), threshold)
     acc = PixelAP(threshold)
     for vv, rr in zip(views, rels):
         acc.add(rr[0], _mask(vv, "bottle"))
@@ -283,7 +278,7 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
     reset({"tomato": "table_0"})
     joints = open_only(env, cab_a)
     views = views_towards(env, cab_a, u.receptacle(cab_a).box.center)
-    det, rels = _locate(backend, views, "tomato", _boxes(env, joints), threshold)
+    det, rels = _locate(backend, views, "tomato", boxes_at(u.receptacles, joints), threshold)
     in_cab = bool(det.found and det.receptacle == cab_a)
     peak = max(float(rr.max()) for rr in rels)
     r = {"name": "tomato_in_cabinet_absent", "query": f"tomato in cabinet (tomato on table_0, {cab_a} open)",
@@ -297,10 +292,10 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
     t = u.ground_truth()["fork"]["position"]
     joints = open_only(env, cab_b)
     v_open = views_towards(env, cab_b, t)
-    det_o, rel_o = _locate(backend, v_open, "fork", _boxes(env, joints), threshold)
+    det_o, rel_o = _locate(backend, v_open, "fork", boxes_at(u.receptacles, joints), threshold)
     closed = open_only(env, cab_b, 0.0)
     v_closed = views_towards(env, cab_b, t)
-    det_c, rel_c = _locate(backend, v_closed, "fork", _boxes(env, closed), threshold)
+    det_c, rel_c = _locate(backend, v_closed, "fork", boxes_at(u.receptacles, closed), threshold)
     err = None if det_o.position is None else float(np.linalg.norm(det_o.position - t))
     r = {"name": "fork_open_vs_closed_cabinet", "query": f"fork in open / closed {cab_b}",
          "open": {"found": det_o.found, "receptacle": det_o.receptacle, "error_m": err},
