@@ -33,6 +33,9 @@ def register(add) -> None:
     p.add_argument("--habit", default=None, help="habit JSON (default: the default habit, tasks/habits.py)")
     p.add_argument("--relevancy", default=None, help=f"relevancy backend (default {DEFAULTS['relevancy']})")
     p.add_argument("--noise", default=None, help="groundtruth noise preset: none (default) or default")
+    p.add_argument("--scenario", default=None, choices=("static", "moved", "drift"),
+                   help="how the habit changes after training (default: the suite's, else static; "
+                        "docs/closed_loop.md, Moved objects)")
     p.add_argument("--width", type=int, default=None, help="head camera width (default 320)")
     p.add_argument("--height", type=int, default=None, help="head camera height (default 240)")
     from scripts.cmd_find import add_prior_arg
@@ -64,6 +67,8 @@ def suite_from_args(args: argparse.Namespace):
     given = {k: v for k, v in fields.items() if v is not None}
     if args.width is not None or args.height is not None:
         given["camera"] = (args.width or 320, args.height or 240)
+    if args.scenario is not None:  # the kind only: the suite's other scenario fields stay
+        given["scenario"] = {**(Suite.load(args.suite).to_json()["scenario"] if args.suite else {}), "kind": args.scenario}
     if args.suite:
         base = Suite.load(args.suite).to_json()
         return Suite(**{**base, **given})  # the name stays; the summary records every field

@@ -171,11 +171,13 @@ class DayResult:
 
 def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout_seed: int, backend, *,
             first_seed: int = 1000, receptacles: Sequence[str] | None = None, threshold: float = 0.5,
-            log: Log | None = None, on_day: Callable[[DayResult], None] | None = None) -> list[DayResult]:
+            log: Log | None = None, on_day: Callable[[DayResult], None] | None = None,
+            first_day: float | None = None) -> list[DayResult]:
     """D days of habits: each day the kitchen is reset with the objects placed by the habit, the robot
     sweeps (every receptacle, or the given ones) with its skills, perceives every object in the opened
     views and appends what it saw to the memory (episode "day-<seed>", time: the day on the memory's
-    clock, which continues after what the memory holds: a fresh memory gets days 0 .. D-1). A day
+    clock, which continues after what the memory holds: a fresh memory gets days 0 .. D-1; `first_day`
+    sets the first day's time instead, such as an evening after that day's search). A day
     whose placement cannot be made is skipped (a DayResult with `skipped` and the reason in `note`),
     its day passes, and the days go on."""
     from policies.robot.agent import detect, record_sightings
@@ -184,7 +186,8 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
 
     log = log or (lambda s: None)
     out = []
-    first_day = store.next_day() if store is not None else 0.0  # no store: the days are only perceived
+    if first_day is None:  # no store: the days are only perceived
+        first_day = store.next_day() if store is not None else 0.0
     for d in range(days):
         seed = first_seed + d
         t0 = time.perf_counter()
@@ -226,10 +229,11 @@ def habit_truth(habit: Habit, receptacles: Sequence, names: Sequence[str]) -> di
 def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: int, layout_seed: int,
                 habit: Habit, backend, *, video: str | Path | None = None, video_every: int = 4,
                 placement: dict | None = None, log: Log | None = None, config=None,
-                on_search=None) -> dict:
+                on_search=None, day: float | None = None) -> dict:
     """One search episode on a fresh placement drawn from the habit (the same seed gives the same
-    placement for every policy); writes the video if asked; returns the result as JSON. A placement
-    that cannot be made raises tasks.habits.PlacementError (a caller running many skips the episode)."""
+    placement for every policy); writes the video if asked; returns the result as JSON. `day`: the
+    memory day it runs on (None: the day after everything the memory holds). A placement that cannot
+    be made raises tasks.habits.PlacementError (a caller running many skips the episode)."""
     from policies.robot.agent import Agent
     from policies.robot.skills.robot import Robot
 
@@ -244,7 +248,7 @@ def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: i
         ids = [r.id for r in u.receptacles]
         agent = Agent(robot, store, policy, backend, episode=f"find-{policy}-{seed}", config=config,
                       truth=habit_truth(habit, u.receptacles, u.object_names), log=log, on_search=on_search,
-                      on_view=(lambda v: setattr(rec, "inset", v.view.rgb)) if rec else None)
+                      on_view=(lambda v: setattr(rec, "inset", v.view.rgb)) if rec else None, day=day)
         if store is not None:
             foreign = check_memory_kitchen(store, ids)
             if foreign and log:

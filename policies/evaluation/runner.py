@@ -10,10 +10,18 @@ On Ray, workers are actors that restart when their process dies, and the task th
 retried (`max_restarts`, `max_task_retries`): an episode killed midway is run again, and only the
 driver writes results, so nothing is written twice.
 
+In a dynamic scenario (`Scenario`: moved, drift) the memory must chain over the days, so a task is
+a whole sequence: for one (layout, object, seed, policy), the days after training in order, each
+day's search on the memory the previous days left, then that day's sweep appended to it. The sweeps
+do not depend on the memory (a seeded reset is the same scene whatever the memory holds), so each
+(layout, seed) day is swept once, by a `days` task, and its sightings are appended by every
+sequence of that layout and seed: what a sweep inside every sequence would have written.
+
 Files under the run folder: `config.json` (the suite; a different suite in the same folder is
-refused), `layouts/<seed>/memory.sqlite` and `trained.json` (the training days), `episodes.jsonl`
-(one finished episode a line, flushed as it finishes). Running the same command again continues
-where it stopped.
+refused), `layouts/<seed>/memory.sqlite` and `trained.json` (the training days), in a dynamic
+scenario `layouts/<seed>/after-<episode seed>.json` (the sweeps of the days after training),
+`episodes.jsonl` (one finished episode a line, flushed as it finishes; a sequence's episodes are
+written together). Running the same command again continues where it stopped.
 """
 from __future__ import annotations
 
@@ -24,15 +32,25 @@ import tempfile
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
 
-from policies.evaluation.suite import Suite
+from policies.evaluation.suite import Suite, policy_half_life, split_policy
 
 TRAIN_SEED_OFFSET = 100000  # training day d of layout L resets with seed 100000 + 1000 L + first_seed + d
+DAY_SEED_OFFSET = 5_000_000  # memory day t after training, sequence seed s: 5e6 + 10000 L + 100 t + s
+SWEEP_AT = 0.5  # a day after training: its search in the morning, its sweep at midday (memory days)
 
 
 def reset_seed(layout: int, seed: int) -> int:
     """The reset seed of episode `seed` in `layout`: placements draw receptacles from the seed alone,
     so without the layout in it every kitchen would hide the objects in the same receptacles."""
     return 1000 * int(layout) + int(seed)
+
+
+def day_seed(layout: int, seed: int, day: int) -> int:
+    """The reset seed of memory day `day` (after training) of sequence `seed` in `layout`, in a
+    dynamic scenario: the day's search and sweep share it (the same placement)."""
+    return DAY_SEED_OFFSET + 10000 * int(layout) + 100 * int(day) + int(seed)
+
+
 RECORD_TIMINGS = ("wall_s",)  # the only fields that may differ between runs of the same suite
 
 
@@ -83,42 +101,116 @@ class KitchenWorker:
 
         return Habit.from_dict(self.habit_json) if self.habit_json is not None else load_habit(self.suite.habit)
 
+    def _day_habit(self, layout: int, day: int):
+        """The habit of memory day `day` in `layout` under the suite's scenario."""
+        return self.suite.scenario.habit_on(self._habit(), layout, day, self.suite.train_days, self.suite.objects)
+
+    def _fresh(self, name: str) -> Path:
+        path = self.tmp / name
+        for p in (path, Path(str(path) + ".kitchen.json"), Path(str(path) + "-wal"), Path(str(path) + "-shm")):
+            p.unlink(missing_ok=True)
+        return path
+
     def train(self, layout: int) -> dict:
         """Days of habits in `layout` (full sweeps, every object perceived) into a fresh memory;
-        returns the days and the memory file's bytes (so that no file system is shared)."""
+        returns the days and the memory file's bytes (so that no file system is shared). In a
+        dynamic scenario each day is swept under that day's habit."""
         from policies.evaluation.closed_loop import explore, open_memory
 
         env = self._kitchen(layout)
-        path = self.tmp / f"train-{layout}.sqlite"
-        for p in (path, Path(str(path) + ".kitchen.json")):
-            p.unlink(missing_ok=True)
+        path = self._fresh(f"train-{layout}.sqlite")
         store = open_memory(path, layout)
         try:
             first = TRAIN_SEED_OFFSET + 1000 * layout + self.suite.first_seed
-            days = explore(env, store, self._habit(), self.suite.train_days, layout, self._backend(first),
-                           first_seed=first)
+            if not self.suite.scenario.dynamic:
+                days = explore(env, store, self._habit(), self.suite.train_days, layout, self._backend(first),
+                               first_seed=first)
+            else:
+                days = []
+                for d in range(self.suite.train_days):
+                    days += explore(env, store, self._day_habit(layout, d), 1, layout, self._backend(first + d),
+                                    first_seed=first + d, first_day=float(d))
+                    days[-1].day = d
         finally:
             store.close()
         return {"layout": layout, "days": [d.to_json() for d in days], "memory": path.read_bytes()}
 
+    def days(self, layout: int, seed: int) -> dict:
+        """The sweeps of the days after training of sequence `seed` in `layout` (dynamic scenarios):
+        per day, the sweep's DayResult and the sightings it recorded, at the day's SWEEP_AT."""
+        from policies.evaluation.closed_loop import explore, open_memory
+
+        env = self._kitchen(layout)
+        out = []
+        for k in range(self.suite.scenario.days):
+            t = self.suite.train_days + k
+            rs = day_seed(layout, seed, t)
+            store = open_memory(self._fresh("sweep.sqlite"), layout)
+            try:
+                day = explore(env, store, self._day_habit(layout, t), 1, layout, self._backend(rs), first_seed=rs,
+                              first_day=t + SWEEP_AT)[0]
+                rows = [{"label": o.label, "xyz": list(o.xyz), "receptacle_id": o.receptacle_id, "score": o.score,
+                         "time": o.time, "episode": o.episode, "view_id": o.view_id} for o in store.observations()]
+            finally:
+                store.close()
+            out.append({"day": k + 1, "memory_day": t, "sweep": {**day.to_json(), "day": t}, "sightings": rows})
+        return {"layout": layout, "seed": seed, "days": out}
+
+    def _config(self, policy: str):
+        """The agent's configuration for a policy spec: its @memory sets the half-life."""
+        from policies.robot.agent import AgentConfig
+
+        kw = {"max_searches": self.suite.max_searches, "prior": self.suite.prior}
+        given, half_life = policy_half_life(policy)
+        if given:
+            kw["half_life"] = half_life
+        return AgentConfig(**kw)
+
     def episode(self, layout: int, query: str, seed: int, policy: str, memory: bytes) -> dict:
         """One search episode on a private copy of the layout's memory; returns its record."""
+        path = self._fresh("episode.sqlite")
+        path.write_bytes(memory)
+        return self._search(layout, query, seed, policy, path, self._habit(), reset_seed(layout, seed))
+
+    def sequence(self, layout: int, query: str, seed: int, policy: str, memory: bytes,
+                 days: list[dict] | None) -> list[dict]:
+        """The days after training in order, on one copy of the layout's memory (dynamic scenarios):
+        each day's search, then that day's sweep sightings (`days`, from `days()`; None: no sweeps)
+        appended; returns one record per day."""
+        from memory.store import Observation
+        from policies.evaluation.closed_loop import open_memory
+
+        path = self._fresh("sequence.sqlite")
+        path.write_bytes(memory)
+        out = []
+        for k in range(self.suite.scenario.days):
+            t = self.suite.train_days + k
+            rec = self._search(layout, query, seed, policy, path, self._day_habit(layout, t), day_seed(layout, seed, t),
+                               day=t)
+            out.append({**rec, "day": k + 1, "memory_day": t})
+            if days:
+                store = open_memory(path, layout)
+                try:
+                    store.add_observations([Observation(r["label"], tuple(r["xyz"]), r["receptacle_id"], r["score"],
+                                                        r["time"], r["episode"], r["view_id"])
+                                            for r in days[k]["sightings"]])
+                finally:
+                    store.close()
+        return out
+
+    def _search(self, layout: int, query: str, seed: int, policy: str, path: Path, habit, reset: int,
+                day: float | None = None) -> dict:
+        """One search on the memory at `path` (it keeps what the search wrote); returns its record."""
         from perception import parse_query
         from policies.evaluation.closed_loop import run_episode
-        from policies.robot.agent import AgentConfig
         from tasks.habits import PlacementError
 
         env = self._kitchen(layout)
-        path = self.tmp / "episode.sqlite"
-        for p in (path, Path(str(path) + ".kitchen.json"), Path(str(path) + "-wal"), Path(str(path) + "-shm")):
-            p.unlink(missing_ok=True)
-        path.write_bytes(memory)
         key = {"layout": layout, "object": parse_query(query).target, "query": query, "seed": seed,
-               "reset_seed": reset_seed(layout, seed), "policy": policy}
+               "reset_seed": reset, "policy": policy}
         try:
-            res = run_episode(env, path, policy, query, reset_seed(layout, seed), layout, self._habit(),
-                              self._backend(reset_seed(layout, seed)),
-                              config=AgentConfig(max_searches=self.suite.max_searches, prior=self.suite.prior))
+            res = run_episode(env, path, split_policy(policy)[0], query, reset, layout, habit, self._backend(reset),
+                              config=self._config(policy), day=day)
         except PlacementError as e:  # this seed's placement cannot be made: skipped, the run goes on
             return {**key, "skipped": True, "reason": str(e)}
         truth = (res.get("truth") or {}).get("receptacle")
@@ -227,7 +319,8 @@ def _read_jsonl(path: Path) -> list[dict]:
 
 
 def record_key(r: dict) -> tuple:
-    return (r["layout"], r["query"], r["seed"], r["policy"])
+    """(layout, query, seed, policy, day): day None in the static scenario."""
+    return (r["layout"], r["query"], r["seed"], r["policy"], r.get("day"))
 
 
 def prepare_run_dir(run_dir: Path, suite: Suite) -> None:
@@ -255,64 +348,133 @@ def run_suite(suite: Suite, run_dir: str | Path, workers: int | None = 1, addres
     log = log or (lambda s: None)
     jsonl = run_dir / "episodes.jsonl"
     rows = {record_key(r): r for r in _read_jsonl(jsonl)}
-    todo_eps = [(lay, q, s, p) for lay, q, s in suite.episode_keys() for p in suite.policies
-                if (lay, q, s, p) not in rows]
-    need = sorted({k[0] for k in todo_eps})
+    dynamic = suite.scenario.dynamic
+    after = suite.days_after()
+    todo = [(lay, q, s, p) for lay, q, s in suite.episode_keys() for p in suite.policies
+            if any((lay, q, s, p, d) not in rows for d in after)]  # a sequence runs again whole
+    need = sorted({k[0] for k in todo})
     untrained = [lay for lay in need if not (run_dir / "layouts" / str(lay) / "trained.json").exists()]
-    log(f"{len(rows)} episodes already in {jsonl}; {len(todo_eps)} to run; {len(untrained)} layouts to train")
-    if not todo_eps:
+    unswept = sorted({(lay, s) for lay, _, s, _ in todo if not _after_path(run_dir, lay, s).exists()}) \
+        if dynamic and suite.scenario.sweeps else []
+    log(f"{len(rows)} episodes already in {jsonl}; {len(todo) * len(after)} to run; {len(untrained)} layouts to train"
+        + (f"; {len(unswept)} sequences of days to sweep" if unswept else ""))
+    if not todo:
         return [rows[k] for k in _suite_keys(suite) if k in rows]
     from policies.evaluation.closed_loop import load_habit
 
-    ex = make_executor(worker_cls, (suite.to_json(), load_habit(suite.habit).to_dict()), workers, address)
+    habit = load_habit(suite.habit)
+    if dynamic:  # a move with nowhere to go fails here, before any simulator starts
+        for lay in need:
+            for t in range(suite.train_days + suite.scenario.days):
+                suite.scenario.habit_on(habit, lay, t, suite.train_days, suite.objects)
+    ex = make_executor(worker_cls, (suite.to_json(), habit.to_dict()), workers, address)
     if on_executor:
         on_executor(ex)
     try:
-        for (_, (lay,)), res in ex.run(("train", (lay,)) for lay in untrained):
-            d = run_dir / "layouts" / str(lay)
+        prep = [("train", (lay,)) for lay in untrained] + [("days", key) for key in unswept]
+        for (name, args), res in ex.run(prep):
+            d = run_dir / "layouts" / str(args[0])
             d.mkdir(parents=True, exist_ok=True)
+            if name == "days":
+                _after_path(run_dir, *args).write_text(json.dumps(res, indent=1) + "\n")
+                log(f"swept the days after training of layout {args[0]}, seed {args[1]}")
+                continue
             (d / "memory.sqlite").write_bytes(res["memory"])
             (d / "trained.json").write_text(json.dumps(res["days"], indent=1) + "\n")
-            log(f"trained layout {lay}: {sum(not x['skipped'] for x in res['days'])} days")
+            log(f"trained layout {args[0]}: {sum(not x['skipped'] for x in res['days'])} days")
         memories = {lay: (run_dir / "layouts" / str(lay) / "memory.sqlite").read_bytes() for lay in need}
+        sweeps = {(lay, s): json.loads(_after_path(run_dir, lay, s).read_text())["days"]
+                  for lay, s in {(k[0], k[2]) for k in todo}} if dynamic and suite.scenario.sweeps else {}
         if isinstance(ex, RayPool):  # one copy in the object store per layout, not one per episode
             memories = {lay: ex.ray.put(m) for lay, m in memories.items()}
-        calls = (("episode", (lay, q, s, p, memories[lay])) for lay, q, s, p in todo_eps)
-        bar = tqdm(total=len(todo_eps), desc="episodes", unit="ep", disable=not progress, dynamic_ncols=True)
+            sweeps = {k: ex.ray.put(v) for k, v in sweeps.items()}
+        if dynamic:
+            calls = (("sequence", (lay, q, s, p, memories[lay], sweeps.get((lay, s)))) for lay, q, s, p in todo)
+        else:
+            calls = (("episode", (lay, q, s, p, memories[lay])) for lay, q, s, p in todo)
+        bar = tqdm(total=len(todo) * len(after), desc="episodes", unit="ep", disable=not progress, dynamic_ncols=True)
         ok: dict[str, list[bool]] = {}
         with jsonl.open("a") as fh:
             if jsonl.stat().st_size and not jsonl.read_bytes().endswith(b"\n"):
                 fh.write("\n")  # a line cut by a kill stays alone (and unread), not glued to the next
-            for _, rec in ex.run(calls):
-                fh.write(json.dumps(rec) + "\n")
+            for _, res in ex.run(calls):
+                recs = res if isinstance(res, list) else [res]
+                fh.write("".join(json.dumps(rec) + "\n" for rec in recs))
                 fh.flush()
                 os.fsync(fh.fileno())
-                rows[record_key(rec)] = rec
-                if not rec.get("skipped"):
-                    ok.setdefault(rec["policy"], []).append(rec["correct"])
+                for rec in recs:
+                    rows[record_key(rec)] = rec
+                    if not rec.get("skipped"):
+                        ok.setdefault(rec["policy"], []).append(rec["correct"])
                 bar.set_postfix_str(" ".join(f"{p} {sum(v)}/{len(v)}" for p, v in ok.items()))
-                bar.update(1)
+                bar.update(len(recs))
         bar.close()
     finally:
         ex.close()
     return [rows[k] for k in _suite_keys(suite) if k in rows]
 
 
+def _after_path(run_dir: Path, layout: int, seed: int) -> Path:
+    return run_dir / "layouts" / str(layout) / f"after-{seed}.json"
+
+
 def _suite_keys(suite: Suite) -> list[tuple]:
-    return [(lay, q, s, p) for lay, q, s in suite.episode_keys() for p in suite.policies]
+    return [(lay, q, s, p, d) for lay, q, s in suite.episode_keys() for p in suite.policies for d in suite.days_after()]
 
 
 def summary(suite: Suite, records: list[dict], run_dir: Path, wall_s: float, workers: int) -> dict:
     """The suite's summary JSON: statistics per policy, paired differences, per object and kind,
     the training days, and every episode record."""
     from policies.evaluation.stats import report
-    from policies.evaluation.suite import PAIRS
 
     trained = {}
     for lay in suite.layouts:
         p = run_dir / "layouts" / str(lay) / "trained.json"
         if p.exists():
             trained[str(lay)] = json.loads(p.read_text())
-    return {"suite": suite.to_json(), **report(records, suite.policies, PAIRS), "training": trained,
-            "episodes": records, "run_dir": str(run_dir), "workers": workers, "wall_s": round(wall_s, 1),
+    out = {"suite": suite.to_json(), **report(records, suite.policies, suite.pair_list()), "training": trained}
+    if suite.scenario.dynamic:
+        out["by_day"] = by_day(records, suite)
+        out["changes"] = habit_changes(suite)
+    return {**out, "episodes": records, "run_dir": str(run_dir), "workers": workers, "wall_s": round(wall_s, 1),
             "success": "found in the receptacle that holds the target (a find elsewhere is wrong_found)"}
+
+
+def by_day(records: list[dict], suite: Suite) -> dict:
+    """Per day after training: each policy's statistics, the paired differences, and each policy's
+    mean opened over the oracle's (None where the oracle opened nothing)."""
+    from policies.evaluation.stats import paired, summarise
+
+    out = {}
+    for d in suite.days_after():
+        rows = [r for r in records if r.get("day") == d and not r.get("skipped")]
+        pol = {p: summarise([r for r in rows if r["policy"] == p]) for p in suite.policies}
+        oracle = (pol.get("oracle") or {}).get("mean_opened", {}).get("mean")
+        out[str(d)] = {"policies": pol,
+                       "paired": {f"{a}-{b}": paired(rows, a, b) for a, b in suite.pair_list()
+                                  if a in suite.policies and b in suite.policies},
+                       "opened_over_oracle": {p: (s["mean_opened"]["mean"] / oracle if oracle and s["mean_opened"]["mean"]
+                                                  is not None else None) for p, s in pol.items()}}
+    return out
+
+
+def habit_changes(suite: Suite) -> dict:
+    """What the scenario did to the habit, per layout and object: the receptacle probabilities the
+    placements follow (what the oracle knows) on the last training day and on each day after."""
+    from policies.evaluation.closed_loop import load_habit
+    from policies.evaluation.suite import layout_receptacles_of
+    from perception import parse_query
+    from tasks.habits import effective_law
+
+    base = load_habit(suite.habit)
+    names = list(dict.fromkeys(parse_query(o).target for o in suite.objects))
+    out: dict = {}
+    for lay in suite.layouts:
+        recs = layout_receptacles_of(lay)
+        days = [suite.train_days - 1] + [suite.train_days + k for k in range(suite.scenario.days)]
+        laws = {t: effective_law(suite.scenario.habit_on(base, lay, t, suite.train_days, suite.objects), recs, names)
+                for t in days}
+        out[str(lay)] = {n: {"before": {r: round(p, 4) for r, p in laws[days[0]].distribution(n).items()},
+                             "after": [{r: round(p, 4) for r, p in laws[t].distribution(n).items()} for t in days[1:]]}
+                         for n in names}
+    return out

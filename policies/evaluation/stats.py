@@ -57,12 +57,13 @@ def summarise(rows: Sequence[dict], seed: int = 0) -> dict:
 
 
 def episode_key(r: dict) -> tuple:
-    return (r["layout"], r["object"], r["seed"])
+    """(layout, object, seed), and the day after training where a dynamic scenario gives one."""
+    return (r["layout"], r["object"], r["seed"]) + ((r["day"],) if r.get("day") is not None else ())
 
 
 def paired(rows: Sequence[dict], a: str, b: str, metrics: Iterable[str] = ("mean_opened", "success_rate"),
            seed: int = 0) -> dict:
-    """a − b on the episodes both policies ran (matched by layout, object, seed), per metric
+    """a − b on the episodes both policies ran (matched by layout, object, seed, day), per metric
     {mean, ci95, n} with the layout-clustered bootstrap."""
     by = {p: {episode_key(r): r for r in rows if r["policy"] == p} for p in (a, b)}
     common = sorted(set(by[a]) & set(by[b]), key=str)

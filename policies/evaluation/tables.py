@@ -44,6 +44,36 @@ def suite_tables(summary: dict, source: str = "") -> str:
             s = per.get(p)
             cells.append("–" if not s else f"{100 * s['success_rate']['mean']:.0f}% / {s['mean_opened']['mean']:.2f}")
         out += f"| {obj} | " + " | ".join(cells) + " |\n"
+    if summary.get("by_day"):
+        out += "\n" + day_tables(summary)
+    return out
+
+
+def day_tables(summary: dict) -> str:
+    """A dynamic scenario's days after training: success and opened per policy and day (opened over
+    the oracle's in parentheses), then the paired differences per day."""
+    sc = summary["suite"].get("scenario", {})
+    days = summary["by_day"]
+    pols = list(summary["policies"])
+    out = (f"Per day after training ({sc.get('kind')}, seed {sc.get('seed')}), success / mean opened [95%] "
+           "(× oracle's opened):\n\n| day | " + " | ".join(pols) + " |\n|---|" + "---|" * len(pols) + "\n")
+    for d, per in days.items():
+        cells = []
+        for p in pols:
+            s = per["policies"].get(p)
+            if not s or s["mean_opened"]["mean"] is None:
+                cells.append("–")
+                continue
+            ratio = per.get("opened_over_oracle", {}).get(p)
+            cells.append(f"{100 * s['success_rate']['mean']:.0f}% / {_ci(s['mean_opened'])}"
+                         + (f" (×{ratio:.2f})" if ratio is not None and p != "oracle" else ""))
+        out += f"| {d} | " + " | ".join(cells) + " |\n"
+    pairs = list(next(iter(days.values()))["paired"]) if days else []
+    if pairs:
+        out += "\nPaired differences per day, opened (a − b) [95%]:\n\n| day | " + " | ".join(pairs) + " |\n|---|" \
+            + "---|" * len(pairs) + "\n"
+        for d, per in days.items():
+            out += f"| {d} | " + " | ".join(_ci(per["paired"][k]["mean_opened"]) for k in pairs) + " |\n"
     return out
 
 
