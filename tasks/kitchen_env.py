@@ -176,10 +176,10 @@ class KitchenSearchEnv(BaseEnv):
         lx, ly = self.layout.room
         eye = [-lx / 2 + 0.25, -ly / 2 + 0.25, 2.25]
         pose = sapien_utils.look_at(eye, [lx / 4, ly / 8, 0.55])
-        # "follow" rides on the base, behind and above it, looking where the robot works
-        follow = sapien_utils.look_at([-1.5, 1.1, 2.1], [0.8, -0.2, 0.6])
+        # "follow", the video's camera, is placed in the room each frame (tasks.follow_camera.aim)
+        follow = sapien_utils.look_at([-lx / 2 + 0.3, 0.0, 2.2], [lx / 4, 0.0, 0.6])
         return [CameraConfig("render_camera", pose, 640, 480, 1.2, 0.05, 20),
-                CameraConfig("follow", follow, 640, 480, 1.1, 0.05, 20, mount=self.agent.base_link)]
+                CameraConfig("follow", follow, 640, 480, 1.1, 0.05, 20)]
 
     # ------------------------------------------------------------------ scene
     def _load_agent(self, options: dict):

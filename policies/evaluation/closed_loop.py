@@ -18,6 +18,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from memory.store import ObservationStore
+from policies.evaluation.video import Recorder  # noqa: F401  (the video's home; imported from here too)
 from tasks.habits import DEFAULT_HABIT, Habit, PlacementError, effective_law
 
 Log = Callable[[str], None]
@@ -105,47 +106,6 @@ def reset_kitchen(env, seed: int, layout_seed: int, habit: Habit, placement: dic
     if target:
         opts["target"] = target
     env.reset(seed=seed, options=opts)
-
-
-# ------------------------------------------------------------------------------------ video
-class Recorder:
-    """Frames of the follow camera every `every` steps (the head view inset when one is given)."""
-
-    def __init__(self, env, every: int = 4) -> None:
-        self.u = env.unwrapped
-        self.every = max(1, int(every))
-        self.frames: list[np.ndarray] = []
-        self.inset: np.ndarray | None = None
-        self.caption = ""
-        self._n = 0
-
-    def on_step(self) -> None:
-        self._n += 1
-        if self._n % self.every == 0:
-            self.frame()
-
-    def frame(self) -> None:
-        img = self.u.render_rgb_array("follow")
-        img = img[0] if getattr(img, "ndim", 3) == 4 else img
-        img = img.cpu().numpy() if hasattr(img, "cpu") else np.asarray(img)
-        img = np.ascontiguousarray(img[..., :3]).astype(np.uint8)
-        if self.inset is not None:
-            h, w = img.shape[:2]
-            ins = self.inset
-            s = max(1, int(np.ceil(ins.shape[0] / (h // 3))))
-            ins = ins[::s, ::s]
-            img[8:8 + ins.shape[0], w - 8 - ins.shape[1]:w - 8] = ins[: h - 8, : w - 16]
-        self.frames.append(img)
-
-    def write(self, path: str | Path, fps: int = 10) -> Path | None:
-        if not self.frames:
-            return None
-        import imageio.v2 as imageio
-
-        p = Path(path)
-        p.parent.mkdir(parents=True, exist_ok=True)
-        imageio.mimwrite(p, self.frames, fps=fps, macro_block_size=8)
-        return p
 
 
 # ------------------------------------------------------------------------------------ explore
@@ -242,13 +202,15 @@ def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: i
     reset_kitchen(env, seed, layout_seed, habit, placement, target=parse_query(query).target)
     u = env.unwrapped
     store = open_memory(memory, layout_seed) if memory else None
-    rec = Recorder(env, every=video_every) if video else None
+    rec = Recorder(env, every=video_every, title=f"{query} ({policy})") if video else None
     try:
         robot = Robot(env, on_step=rec.on_step if rec else None)
         ids = [r.id for r in u.receptacles]
         agent = Agent(robot, store, policy, backend, episode=f"find-{policy}-{seed}", config=config,
                       truth=habit_truth(habit, u.receptacles, u.object_names), log=log, on_search=on_search,
                       on_view=(lambda v: setattr(rec, "inset", v.view.rgb)) if rec else None, day=day)
+        if rec is not None:
+            rec.attach(agent)
         if store is not None:
             foreign = check_memory_kitchen(store, ids)
             if foreign and log:
@@ -258,7 +220,21 @@ def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: i
         if store is not None:
             store.close()
     result.update({"seed": seed, "layout_seed": layout_seed})
+    in_memory_frame(result)
     if rec is not None:
         p = rec.write(video)
         result["video"] = str(p) if p else None
+        result["follow_camera"] = rec.stats()
+        result["follow_camera_robot_visible_fraction"] = result["follow_camera"]["follow_camera_robot_visible_fraction"]
+    return result
+
+
+def in_memory_frame(result: dict) -> dict:
+    """One frame for a result's positions, the memory frame (every receptacle closed): `position` is
+    the detection moved back with its drawer, as `truth.position` (placed with everything closed)
+    is; where it was seen, the drawer open, is kept as `seen_at`."""
+    det = next((s["detection"] for s in reversed(result.get("steps", [])) if s.get("found") and s.get("detection")), None)
+    if det is not None:
+        result["position"], result["seen_at"] = det["position"], det["seen_at"]
+    result["position_frame"] = "memory"
     return result
