@@ -10,7 +10,7 @@ STAMP := $(VENV)/.hideseek-installed
 TORCH_SPEC ?= torch==2.13.0
 PYTEST_ARGS ?=
 
-.PHONY: all setup system venv demo test test-fast test-sim docs-results clean help
+.PHONY: all setup system chromium venv demo test test-fast test-sim docs-results clean help
 all: help
 help:
 	@echo "make demo | make test | make test-fast (no simulator) | make test-sim | make setup | make clean"
@@ -19,6 +19,10 @@ setup: system venv
 
 system:
 	@bash tools/install-vulkan.sh
+
+# headless Chromium for the report test (tests/test_report.py); only the tests need it
+chromium:
+	@bash tools/install-chromium.sh
 
 venv: $(STAMP)
 
@@ -33,10 +37,10 @@ $(STAMP): pyproject.toml
 demo: setup
 	$(VENV)/bin/hideseek demo
 
-test: setup
+test: setup chromium
 	$(PY) -m pytest -q $(PYTEST_ARGS)
 
-test-fast: venv
+test-fast: venv chromium
 	$(PY) -m pytest -q -m "not sim" $(PYTEST_ARGS)
 
 test-sim: setup

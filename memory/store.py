@@ -211,16 +211,12 @@ class ObservationStore:
             + where + " ORDER BY time, id", args).fetchall()
         return [Observation(r[0], (r[1], r[2], r[3]), r[4], r[5], r[6], r[7], r[8]) for r in rows]
 
-    def positions(self, label: str, *, since: float | None = None, until: float | None = None,
-                  scores: bool = False) -> tuple:
-        """(xyz (n, 3), times (n,), receptacle ids) of one label's sightings: what the GMM fits;
-        with `scores`, their scores (n,) too (a sighting stored without one counts as 1)."""
+    def positions(self, label: str, *, since: float | None = None, until: float | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, list[str | None]]:
+        """(xyz (n, 3), times (n,), receptacle ids) of one label's sightings: what the GMM fits."""
         obs = self.observations(label, since=since, until=until)
         xyz = np.array([o.xyz for o in obs], dtype=float).reshape(-1, 3)
-        out = (xyz, np.array([o.time for o in obs], dtype=float), [o.receptacle_id for o in obs])
-        if scores:
-            out += (np.array([1.0 if o.score is None else o.score for o in obs], dtype=float),)
-        return out
+        return xyz, np.array([o.time for o in obs], dtype=float), [o.receptacle_id for o in obs]
 
     def misses(self, *, episode: str | int | None = None, label: str | None = None,
                since: float | None = None, until: float | None = None) -> list[Miss]:
@@ -248,28 +244,3 @@ class ObservationStore:
             "SELECT MAX(t) FROM (SELECT MAX(time) AS t FROM observations UNION ALL SELECT MAX(time) FROM misses)"
         ).fetchone()[0]
         return 0.0 if latest is None else float(math.floor(latest) + 1)
-
-
-def check_file(path: str | Path) -> None:
-    """Refuse a memory file that SQLite cannot read whole: a ValueError naming the file and the
-    first problem `PRAGMA quick_check` finds (a damaged page, a torn write), before anything uses
-    it. The file is opened read-only, nothing is written beside it; a missing file is a
-    FileNotFoundError."""
-    p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"no memory file at {p}")
-    # immutable: no lock, no -wal/-shm files created; with a -wal beside it, read-only through the WAL
-    wal = p.with_name(p.name + "-wal").exists()
-    try:
-        con = sqlite3.connect(f"{p.resolve().as_uri()}?{'mode=ro' if wal else 'immutable=1'}", uri=True)
-        try:
-            rows = con.execute("PRAGMA quick_check").fetchall()
-        finally:
-            con.close()
-    except sqlite3.DatabaseError as exc:
-        what = "is damaged" if "malformed" in str(exc) else "is not a hideseek memory"
-        raise ValueError(f"memory {p} {what} ({exc}); it was left as it is") from None
-    problems = [str(r[0]) for r in rows if str(r[0]) != "ok"]
-    if problems:
-        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
-        raise ValueError(f"memory {p} is damaged (quick_check: {problems[0]}{more}); it was left as it is")

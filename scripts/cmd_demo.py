@@ -86,6 +86,12 @@ def run(args: argparse.Namespace) -> int:
         env.close()
     summary["wall_s"] = round(time.perf_counter() - t0, 1)
     (out / "summary.json").write_text(dumps(summary) + "\n")
+    import json
+
+    from policies.evaluation.report import report_beside
+
+    report_beside(out / "summary.json", summary,
+                  episodes={pol: json.loads((out / f"find_{pol}.json").read_text()) for pol in summary["episodes"]})
     say("done")
     print()
     for pol, e in summary["episodes"].items():
@@ -93,6 +99,6 @@ def run(args: argparse.Namespace) -> int:
               f"({' -> '.join(e['order'])}); {e['sim_seconds']:.0f} s simulated, {e['wall_seconds']:.0f} s wall")
     print(f"\nwritten to {out}/:")
     for p in sorted(out.iterdir()):
-        if p.suffix in (".json", ".png", ".mp4", ".sqlite"):
+        if p.suffix in (".json", ".png", ".mp4", ".sqlite", ".html"):
             print(f"  {p}")
     return 0

@@ -107,4 +107,7 @@ def run(args: argparse.Namespace) -> int:
 
     suite_plot(path.with_suffix(".png"), out)
     print(f"wrote {path} and {path.with_suffix('.png')}", file=sys.stderr)
+    from policies.evaluation.report import report_beside
+
+    report_beside(path, out, plot=path.with_suffix(".png"))
     return 0

@@ -136,4 +136,7 @@ def run(args: argparse.Namespace) -> int:
         Path(args.table).write_text(bound_table(summary) + "\n"
                                     + bound_table(summary, metric="expected_checks"))
     write_json(summary, args.json)
+    from policies.evaluation.report import report_beside
+
+    report_beside(args.json or args.plots, summary)
     return 0

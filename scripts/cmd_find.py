@@ -120,4 +120,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         env.close()
     write_json(result, args.json)
+    from policies.evaluation.report import report_beside
+
+    report_beside(args.json or args.video, result)
     return 0 if result["found"] else 1

@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
     imageio.imwrite(out / "overview.png", env.unwrapped.render_rgb_array("render_camera")[0].cpu().numpy())
     imageio.imwrite(out / "head_rgb.png", head.rgb)
     imageio.imwrite(out / "head_depth.png", depth_image(head.depth))
-    imageio.imwrite(out / "head_segmentation.png", segmentation_image(head.segmentation))
+    imageio.imwrite(out / "head_segmentation.png", segmentation_image(head.segmentation, head.labels))
     plan_image(env, out / "plan.png")
     record = scene_record(env)
     write_json(record, out / "scene.json")

@@ -16,12 +16,29 @@ def depth_image(depth: np.ndarray, max_m: float = 5.0) -> np.ndarray:
     return img
 
 
-def segmentation_image(seg: np.ndarray) -> np.ndarray:
-    """Each segment id in its own stable colour."""
+def segmentation_image(seg: np.ndarray, labels: dict[int, str] | None = None, max_entries: int = 24) -> np.ndarray:
+    """Each segment id in its own stable colour; with `labels` (id -> name), a legend beside the image:
+    colour -> name for the ids in the picture, largest first (at most `max_entries`)."""
     rng = np.random.default_rng(0)
-    palette = rng.integers(40, 255, size=(int(seg.max()) + 1, 3), dtype=np.uint8)
+    palette = rng.integers(40, 255, size=(max(int(seg.max()), max(labels or {0: ""})) + 1, 3), dtype=np.uint8)
     palette[0] = 0
-    return palette[seg]
+    img = palette[seg]
+    if labels is None:
+        return img
+    ids, counts = np.unique(seg, return_counts=True)
+    order = [int(i) for i in ids[np.argsort(-counts)]][:max_entries]
+    h = img.shape[0]
+    row = max(12, min(20, h // max(1, len(order))))
+    legend = np.full((h, 210, 3), 255, np.uint8)
+    for k, i in enumerate(order):
+        y = 4 + k * row
+        if y + row > h:
+            break
+        legend[y:y + row - 4, 6:6 + row - 4] = palette[i]
+        name = labels.get(i, "nothing" if i == 0 else f"id {i}")
+        cv2.putText(legend, name[:28], (row + 8, y + row - 7), cv2.FONT_HERSHEY_SIMPLEX, 0.38, (20, 20, 20), 1,
+                    cv2.LINE_AA)
+    return np.concatenate([img, legend], axis=1)
 
 
 def plan_image(env, path: Path) -> None:
@@ -40,10 +57,18 @@ def plan_image(env, path: Path) -> None:
     ax.imshow(fp.free, origin="lower", extent=ext, cmap="Greys_r", alpha=0.25, vmin=0, vmax=1)
     for corners, uid in u.layout.footprints():
         ax.fill(*np.vstack([corners, corners[:1]]).T, alpha=0.35, label=None)
-        ax.text(*corners.mean(0), uid, fontsize=7, ha="center")
+    places: list[tuple[np.ndarray, list[str]]] = []  # the ids the CLI takes; stacked ones share a place
     for r in u.receptacles:
         c = r.box.corners()[[0, 2, 6, 4, 0], :2]
         ax.plot(*c.T, lw=0.8, color="k" if r.articulated else "tab:green")
+        centre = np.asarray(r.box.center)[:2]
+        near = next((pl for pl in places if np.linalg.norm(pl[0] - centre) < 0.2), None)
+        if near is None:
+            places.append((centre, [r.id]))
+        else:
+            near[1].append(r.id)
+    for centre, ids in places:
+        ax.text(*centre, "\n".join(ids), fontsize=6, ha="center", va="center")
     for name, g in u.ground_truth().items():
         ax.plot(*g["position"][:2], "o", ms=4, color="tab:red")
         ax.text(g["position"][0], g["position"][1] + 0.04, name, fontsize=6, color="tab:red")

@@ -126,3 +126,62 @@ def suite_plot(path: str | Path, summary: dict) -> Path:
     ax.legend(fontsize=8, ncol=len(policies))
 
     return save_figure(fig, path)
+
+
+def search_map_plot(path: str | Path, result: dict, title: str = "") -> Path:
+    """An episode from above: the kitchen's units and receptacles with their ids (the ones the CLI
+    takes), the receptacles searched numbered in order and joined, where the object really was (star)
+    and where it was detected (cross), both in the memory frame (every receptacle closed)."""
+    from tasks.layout import generate_layout
+    from tasks.receptacles import layout_receptacles
+
+    plt = _plt()
+    layout = generate_layout(int(result["layout_seed"]))
+    recs = {r.id: r for r in layout_receptacles(layout)}
+    lx, ly = layout.room
+    fig, ax = plt.subplots(figsize=(7.0, 7.0 * ly / lx), dpi=100)
+    for corners, _ in layout.footprints():
+        ax.fill(*np.vstack([corners, corners[:1]]).T, color="0.88", zorder=1)
+    steps = result.get("steps", [])
+    searched = {s["chosen"] for s in steps}
+    labels: list[tuple[np.ndarray, list[str]]] = []  # stacked drawers and shelves share one place
+    for rid, r in recs.items():
+        o = _outline(r.box)
+        ax.plot(o[:, 0], o[:, 1], color="0.45" if rid not in searched else "tab:red", lw=0.8, zorder=2,
+                ls="-" if r.articulated else ":")
+        c = np.asarray(r.box.center)[:2]
+        near = next((lab for lab in labels if np.linalg.norm(lab[0] - c) < 0.2), None)
+        if near is None:
+            labels.append((c, [rid]))
+        else:
+            near[1].append(rid)
+    for c, ids in labels:
+        ax.text(float(c[0]) - 0.32, float(c[1]), "\n".join(ids), fontsize=6, color="0.25", ha="right", va="center",
+                zorder=3)
+    pts = [np.asarray(recs[s["chosen"]].box.center)[:2] for s in steps if s["chosen"] in recs]
+    if pts:
+        xy = np.array(pts)
+        for k in range(1, len(xy)):  # a second search at the same place sits beside the first
+            n_before = sum(np.linalg.norm(xy[j] - xy[k]) < 0.1 for j in range(k))
+            xy[k, 1] += 0.14 * n_before
+        ax.plot(xy[:, 0], xy[:, 1], "-", color="tab:red", lw=1.2, alpha=0.6, zorder=4)
+        for k, (x, y) in enumerate(xy):
+            ax.scatter([x], [y], s=160, color="tab:red", zorder=5)
+            ax.text(x, y, str(k + 1), color="white", fontsize=8, ha="center", va="center", weight="bold", zorder=6)
+    truth = (result.get("truth") or {}).get("position")
+    if truth:
+        ax.scatter([truth[0]], [truth[1]], marker="*", s=180, color="gold", edgecolor="k", zorder=7,
+                   label=f"{result.get('target', 'object')}: truth ({result['truth'].get('receptacle')})")
+    if result.get("position"):
+        p = result["position"]
+        ax.scatter([p[0]], [p[1]], marker="x", s=80, color="k", zorder=8,
+                   label=f"detected ({result.get('receptacle')})")
+    ax.set_xlim(-lx / 2, lx / 2)
+    ax.set_ylim(-ly / 2, ly / 2)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    if truth or result.get("position"):
+        ax.legend(fontsize=7, loc="lower left")
+    ax.set_title(title or f"layout {result['layout_seed']}: search order ({result.get('policy')})", fontsize=10)
+    return save_figure(fig, path)
