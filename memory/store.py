@@ -244,3 +244,28 @@ class ObservationStore:
             "SELECT MAX(t) FROM (SELECT MAX(time) AS t FROM observations UNION ALL SELECT MAX(time) FROM misses)"
         ).fetchone()[0]
         return 0.0 if latest is None else float(math.floor(latest) + 1)
+
+
+def check_file(path: str | Path) -> None:
+    """Refuse a memory file that SQLite cannot read whole: a ValueError naming the file and the
+    first problem `PRAGMA quick_check` finds (a damaged page, a torn write), before anything uses
+    it. The file is opened read-only, nothing is written beside it; a missing file is a
+    FileNotFoundError."""
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"no memory file at {p}")
+    # immutable: no lock, no -wal/-shm files created; with a -wal beside it, read-only through the WAL
+    wal = p.with_name(p.name + "-wal").exists()
+    try:
+        con = sqlite3.connect(f"{p.resolve().as_uri()}?{'mode=ro' if wal else 'immutable=1'}", uri=True)
+        try:
+            rows = con.execute("PRAGMA quick_check").fetchall()
+        finally:
+            con.close()
+    except sqlite3.DatabaseError as exc:
+        what = "is damaged" if "malformed" in str(exc) else "is not a hideseek memory"
+        raise ValueError(f"memory {p} {what} ({exc}); it was left as it is") from None
+    problems = [str(r[0]) for r in rows if str(r[0]) != "ok"]
+    if problems:
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise ValueError(f"memory {p} is damaged (quick_check: {problems[0]}{more}); it was left as it is")

@@ -108,7 +108,10 @@ class Habit:
             data = json.loads(p.read_text())
         except json.JSONDecodeError as e:
             raise ValueError(f"habit file {p} is not valid JSON: {e}") from None
-        return cls.from_dict(data)
+        try:
+            return cls.from_dict(data)
+        except (ValueError, KeyError) as e:  # one line naming the file, then the object and the field
+            raise ValueError(f"habit file {p}: {e.args[0] if e.args else e}") from None
 
     def to_dict(self) -> dict:
         return {"objects": {n: [{"receptacle": c.receptacle, "weight": c.weight, "mean": list(c.mean), "std": c.std}
