@@ -119,12 +119,13 @@ class EpisodesWorker:
 def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_seed: int = 0,
              receptacles: Sequence[str] | None = None, width: int = 320, height: int = 240,
              trajectory: bool = True, log: Callable[[str], None] | None = None, workers: int = 1,
-             address: str | None = None) -> dict:
+             address: str | None = None, on_episode: Callable[[int, int], None] | None = None) -> dict:
     """Sweep `episodes` episodes (reset seeds first_seed..) and write out/views.h5 (+ trajectory).
 
     Each episode is one task of the benchmark's executor (`workers`, `address`); finished episodes
     are kept in out/parts/ until all are done (the same command resumes), then merged: views in
-    episode order, trajectories with ManiSkill's merge_trajectories (traj_<episode>)."""
+    episode order, trajectories with ManiSkill's merge_trajectories (traj_<episode>). `on_episode(done,
+    episodes)` is called as episodes finish (a progress bar)."""
     from mani_skill.trajectory.merge_trajectory import merge_trajectories
 
     from policies.datasets.schema import merge_views, write_views
@@ -146,6 +147,9 @@ def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_s
     names = class_names()
     todo = [e for e in range(episodes) if not (parts / f"ep_{e}" / "done.json").exists()]
     log(f"{episodes - len(todo)} episodes already in {parts}; {len(todo)} to run")
+    tick = on_episode or (lambda done, total: None)
+    finished = episodes - len(todo)
+    tick(finished, episodes)
     if todo:
         ex = make_executor(EpisodesWorker, (layout_seed, habit.to_dict(), receptacles, width, height, trajectory),
                            workers, address)
@@ -156,6 +160,8 @@ def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_s
                 if "skipped" in r:
                     (d / "done.json").write_text(json.dumps({"seed": r["seed"], "skipped": r["skipped"]}))
                     log(f"episode {r['e'] + 1}/{episodes} (seed {r['seed']}): skipped: {r['skipped']}")
+                    finished += 1
+                    tick(finished, episodes)
                     continue
                 write_views(d / "views.h5", r["samples"], width, height, names, OBJECT_NAMES, "part")
                 if trajectory:
@@ -164,6 +170,8 @@ def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_s
                 (d / "done.json").write_text(json.dumps({k: r[k] for k in ("seed", "steps", "skill_failures", "wall_s")}))
                 log(f"episode {r['e'] + 1}/{episodes} (seed {r['seed']}): {len(r['samples'])} views, {r['steps']} steps, "
                     f"{r['skill_failures']} skill failures, {r['wall_s']:.0f} s")
+                finished += 1
+                tick(finished, episodes)
         finally:
             ex.close()
     done = {e: json.loads((parts / f"ep_{e}" / "done.json").read_text()) for e in range(episodes)}

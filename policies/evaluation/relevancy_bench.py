@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -321,7 +321,10 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
 # ----------------------------------------------------------------------------------- all
 def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, objects: int = 4,
                     backend: str = "learned", weights: str | None = None, threshold: float = 0.5,
-                    probe_dir: str | None = None, width: int = 320, height: int = 240, threads: int = 1) -> dict:
+                    probe_dir: str | None = None, width: int = 320, height: int = 240, threads: int = 1,
+                    progress: Callable[[Sequence[int], str], Sequence[int]] | None = None) -> dict:
+    """The whole bench on layouts first_seed..first_seed+scenes-1; `progress(seeds, what)` may wrap
+    the seeds of each pass (the command line draws a bar with it)."""
     from perception.relevancy import get_backend
     from tasks.make import make_env
 
@@ -336,8 +339,9 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
     out: dict[str, Any] = {"backend": backend, "layout_seeds": [seeds[0], seeds[-1]],
                            "train_layout_seeds": getattr(b, "meta", {}).get("train_layout_seeds"),
                            "image": [height, width], "threshold": threshold}
-    out.update(pixel_metrics(b, env, seeds, views, threshold))
-    out["localization"] = localization(b, env, seeds, objects, threshold)
+    wrap = progress or (lambda s, what: s)
+    out.update(pixel_metrics(b, env, wrap(seeds, "pixel metrics"), views, threshold))
+    out["localization"] = localization(b, env, wrap(seeds, "localisation"), objects, threshold)
     out.update(speed(b))
     try:
         pr = probes(b, env, seeds[0], probe_dir, threshold)
