@@ -47,6 +47,26 @@ class CommandError(Exception):
     """An error the user can fix (bad flag, missing file): printed as one line, exit status 2."""
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (`hideseek: error: <command>: ...`, exit 2), like every other
+    bad-input error of the command line, instead of usage plus message."""
+
+    def error(self, message: str):
+        where = self.prog.removeprefix("hideseek").strip()
+        self.exit(2, f"hideseek: error: {where + ': ' if where else ''}{message} (see {self.prog} --help)\n")
+
+
+def _show_defaults(parser: argparse.ArgumentParser) -> None:
+    """Give every option without help text a line with its default (HelpFormatter shows the others')."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                _show_defaults(sub)
+        elif action.help is None and action.option_strings and action.default not in (None, [], argparse.SUPPRESS) \
+                and action.default is not False:
+            action.help = "(default: %(default)s)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     from importlib.metadata import PackageNotFoundError, version
 
@@ -54,26 +74,33 @@ def build_parser() -> argparse.ArgumentParser:
         ver = version("hideseek")
     except PackageNotFoundError:  # run from a source tree that is not installed
         ver = "unknown (not installed)"
-    parser = argparse.ArgumentParser(prog="hideseek", description=__doc__.splitlines()[0])
+    from scripts.common import HelpFormatter
+
+    parser = Parser(prog="hideseek", description=__doc__.splitlines()[0], formatter_class=HelpFormatter,
+                    epilog="exit status: 0 found/ok, 1 not found, 2 bad input, 130 interrupted (Ctrl-C)")
     parser.add_argument("--version", action="version", version=f"hideseek {ver}")
     top = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     groups: dict[str, argparse._SubParsersAction] = {}
 
     def add(group: str | None, name: str, help: str) -> argparse.ArgumentParser:
         if group is None:
-            return top.add_parser(name, help=help, description=help)
+            return top.add_parser(name, help=help, description=help, formatter_class=HelpFormatter)
         if group not in groups:
-            g = top.add_parser(group, help=GROUP_HELP.get(group, group))
+            g = top.add_parser(group, help=GROUP_HELP.get(group, group), formatter_class=HelpFormatter)
             groups[group] = g.add_subparsers(dest="subcommand", required=True, metavar="SUBCOMMAND")
-        return groups[group].add_parser(name, help=help, description=help)
+        return groups[group].add_parser(name, help=help, description=help, formatter_class=HelpFormatter)
 
     for module in COMMAND_MODULES:
         importlib.import_module(module).register(add)
+    _show_defaults(parser)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:  # --help, --version (0) or a bad flag (2, one line already printed)
+        return int(exc.code or 0) if not isinstance(exc.code, str) else 2
     run: Callable[[argparse.Namespace], int | None] = args.func
     try:
         return int(run(args) or 0)
@@ -83,8 +110,8 @@ def main(argv: list[str] | None = None) -> int:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"hideseek: error: {msg}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("hideseek: interrupted", file=sys.stderr)
+    except KeyboardInterrupt:  # the long commands wrote what was done first (JSON with "interrupted": true)
+        print("\nhideseek: interrupted", file=sys.stderr)
         return 130
 
 

@@ -6,22 +6,32 @@ from pathlib import Path
 
 
 def register(add) -> None:
-    p = add("bench", "open", "open and close every drawer and door of N kitchens with the robot's skills")
-    p.add_argument("--seeds", type=int, default=10, help="number of layout seeds")
-    p.add_argument("--first-seed", type=int, default=0, help="first layout seed")
-    p.add_argument("--json", default=None, help="write the summary here (trials go to the same name .jsonl)")
+    from scripts.common import add_layouts_arg
+
+    p = add("bench", "open", "open and close every drawer and door of some kitchens with the robot's skills")
+    add_layouts_arg(p, "0-9", old_count="--seeds", old_first="--first-seed")
+    p.add_argument("--json", default=None, help="write the summary here (trials go to the same name .jsonl; "
+                                                "default: print it on stdout)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from policies.evaluation.bench_open import bench_open
-    from scripts.common import write_json
+    import json
 
-    if args.seeds < 1:
-        raise ValueError("--seeds must be at least 1")
+    from policies.evaluation.bench_open import bench_open, summarise
+    from scripts.common import layouts_from_args, progress, say, write_json, write_partial
+
+    seeds = layouts_from_args(args)
     jsonl = Path(args.json).with_suffix(".jsonl") if args.json else None
     if jsonl is not None:
         jsonl.parent.mkdir(parents=True, exist_ok=True)
-    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    write_json(bench_open(seeds, jsonl, progress=print), args.json)
+    trials: list[str] = []
+    try:
+        res = bench_open(progress(seeds, "kitchens", unit="kitchen"), jsonl,
+                         progress=lambda line: (trials.append(line), say(line)))
+    except KeyboardInterrupt:  # the finished trials, from the .jsonl they were appended to
+        done = [json.loads(x) for x in jsonl.read_text().splitlines() if x.strip()] if jsonl and jsonl.exists() else []
+        write_partial(summarise(done) if done else {"trials": len(trials)}, args.json)
+        raise
+    write_json(res, args.json)
     return 0

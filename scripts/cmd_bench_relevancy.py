@@ -7,11 +7,17 @@ import argparse
 def register(add) -> None:
     p = add("bench", "relevancy", "pixel AP/IoU per object, held-out phrasings, localisation vs groundtruth, "
                                   "speed and the seed paper's robustness probes, on held-out kitchens")
-    p.add_argument("--scenes", type=int, default=10, help="held-out kitchens (layout seeds)")
-    p.add_argument("--first-seed", type=int, default=0, help="first held-out layout seed (training used 1000+)")
+    from scripts.common import add_layouts_arg, add_relevancy_args, deprecated
+
+    add_layouts_arg(p, "0-9", help="held-out kitchens, one range below 1000 (training used 1000+)",
+                    old_count="--scenes", old_first="--first-seed")
     p.add_argument("--views", type=int, default=12, help="views per kitchen for the pixel metrics")
-    p.add_argument("--objects", type=int, default=4, help="objects localised per kitchen")
-    p.add_argument("--backend", default="learned", help="relevancy backend under test")
+    p.add_argument("--objects-per-layout", type=int, default=4, help="objects localised per kitchen")
+    deprecated(p, "--objects", "--objects-per-layout", type=int)
+    add_relevancy_args(p, "learned", noise=False)
+    from perception.relevancy import available
+
+    deprecated(p, "--backend", "--relevancy", choices=available())
     p.add_argument("--weights", default=None, help="learned weights file (default: the shipped one)")
     p.add_argument("--threshold", type=float, default=0.5, help="relevancy threshold for IoU and detections")
     p.add_argument("--probe-dir", default=None, help="write the probes' images here (e.g. docs/relevancy_probes)")
@@ -22,12 +28,27 @@ def register(add) -> None:
 def run(args: argparse.Namespace) -> int:
     from policies.evaluation.relevancy_bench import bench_relevancy
     from scripts.cli import CommandError
-    from scripts.common import write_json
+    from scripts.common import (check_at_least, check_relevancy, contiguous, layouts_from_args, progress, write_json,
+                                write_partial)
 
-    if args.first_seed < 1000 <= args.first_seed + args.scenes - 1 or args.first_seed >= 1000:
-        raise CommandError("held-out seeds must stay below 1000 (training kitchens are 1000+)")
-    res = bench_relevancy(scenes=args.scenes, first_seed=args.first_seed, views=args.views, objects=args.objects,
-                          backend=args.backend, weights=args.weights, threshold=args.threshold,
-                          probe_dir=args.probe_dir)
+    layouts = layouts_from_args(args)
+    first, scenes = contiguous(layouts)
+    if layouts[-1] >= 1000:
+        raise CommandError("--layouts: held-out layouts must stay below 1000 (training kitchens are 1000+)")
+    check_at_least(args.views, "--views")
+    check_at_least(args.objects_per_layout, "--objects-per-layout")
+    check_relevancy(args.relevancy)
+    if args.weights is not None:
+        from pathlib import Path
+
+        if not Path(args.weights).is_file():
+            raise CommandError(f"--weights: no weights file at {args.weights}")
+    try:
+        res = bench_relevancy(scenes=scenes, first_seed=first, views=args.views, objects=args.objects_per_layout,
+                              backend=args.relevancy, weights=args.weights, threshold=args.threshold,
+                              probe_dir=args.probe_dir, progress=lambda s, what: progress(s, what, unit="kitchen"))
+    except KeyboardInterrupt:
+        write_partial({"relevancy": args.relevancy, "layouts": layouts}, args.json)
+        raise
     write_json(res, args.json)
     return 0

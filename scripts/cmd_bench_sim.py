@@ -6,7 +6,10 @@ import argparse
 
 def register(add) -> None:
     p = add("bench", "sim", "gym.make, reset and step times with and without the head camera")
-    p.add_argument("--seed", type=int, default=0, help="layout seed")
+    from scripts.common import deprecated
+
+    p.add_argument("--layout-seed", type=int, default=0, help="the kitchen: one layout seed")
+    deprecated(p, "--seed", "--layout-seed", type=int, note="it was the kitchen here; bench sim has no episode seed")
     p.add_argument("--steps", type=int, default=30, help="timed steps per configuration")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
     p.set_defaults(func=run)
@@ -18,5 +21,5 @@ def run(args: argparse.Namespace) -> int:
 
     if args.steps < 1:
         raise ValueError("--steps must be at least 1")
-    write_json(bench_sim(args.seed, args.steps), args.json)
+    write_json(bench_sim(args.layout_seed, args.steps), args.json)
     return 0

@@ -10,35 +10,54 @@ def register(add) -> None:
                                    "extrinsics, receptacle states, object ground truth) to HDF5 + ManiSkill trajectory")
     p.add_argument("--episodes", type=int, default=1, help="episodes (one sweep each; default 1)")
     p.add_argument("--out", required=True, help="output folder (views.h5, trajectory.h5, trajectory.json)")
-    p.add_argument("--first-seed", type=int, default=0, help="reset seed of the first episode")
+    p.add_argument("--seed", type=int, default=0, help="episode seed of the first episode (episode e uses seed + e)")
+    p.add_argument("--json", default=None, help="write the summary here (default: print it on stdout)")
     p.add_argument("--receptacles", default=None, help="partial sweep: comma-separated ids (default: all)")
     p.add_argument("--no-trajectory", action="store_true", help="skip ManiSkill's RecordEpisode trajectory")
     from scripts.cmd_find import add_kitchen_args
-    from scripts.common import add_executor_args
+    from scripts.common import add_executor_args, deprecated
 
     add_kitchen_args(p)
     add_executor_args(p)
+    deprecated(p, "--first-seed", "--seed", type=int)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    import sys
     from pathlib import Path
 
     from scripts.cmd_explore import parse_receptacles
     from scripts.cmd_find import habit_from_args
-    from scripts.common import executor_from_args, write_json
+    from scripts.common import executor_from_args, progress, say, write_json, write_partial
 
     if args.episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise ValueError(f"--out {args.out} is a file; give a folder")
     recs = parse_receptacles(args.receptacles)
-    habit = habit_from_args(args.habit)
+    if recs:
+        from tasks.layout import generate_layout
+        from tasks.receptacles import check_ids, layout_receptacles
+
+        check_ids(recs, layout_receptacles(generate_layout(args.layout_seed)), "--receptacles")
+    habit = habit_from_args(args.habit, args.layout_seed)
     workers, address = executor_from_args(args)
     from policies.datasets.episodes import generate
 
-    write_json(generate(args.out, args.episodes, args.layout_seed, habit, first_seed=args.first_seed,
-                        receptacles=recs, width=args.width, height=args.height, trajectory=not args.no_trajectory,
-                        log=lambda s: print(s, file=sys.stderr, flush=True), workers=workers, address=address), None)
+    with progress(None, "episodes", total=args.episodes, unit="ep") as bar:
+        def tick(done: int, total: int) -> None:
+            bar.n = done
+            bar.refresh()
+
+        try:
+            res = generate(args.out, args.episodes, args.layout_seed, habit, first_seed=args.seed,
+                           receptacles=recs, width=args.width, height=args.height, trajectory=not args.no_trajectory,
+                           log=say, workers=workers, address=address, on_episode=tick)
+        except KeyboardInterrupt:  # finished episodes stay in <out>/parts: the same command resumes
+            parts = Path(args.out) / "parts"
+            done = len(list(parts.glob("ep_*/done.json"))) if parts.exists() else 0
+            write_partial({"out": args.out, "episodes": args.episodes, "done": done, "parts": str(parts),
+                           "resume": "run the same command again"}, args.json)
+            raise
+    write_json(res, args.json)
     return 0

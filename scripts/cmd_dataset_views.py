@@ -6,37 +6,50 @@ import argparse
 
 def register(add) -> None:
     p = add("dataset", "views", "render labelled RGB-D views of random kitchens (HDF5; schema in policies/datasets/schema.py)")
-    p.add_argument("--scenes", type=int, default=70, help="number of kitchens (layout seeds)")
+    from scripts.common import add_executor_args, add_layouts_arg
+
+    add_layouts_arg(p, "1000-1069", help="kitchens, one range (training uses 1000+, evaluation 0..: keep them "
+                                         "disjoint)", old_count="--scenes", old_first="--first-seed")
     p.add_argument("--views", type=int, default=20, help="views per kitchen")
-    p.add_argument("--first-seed", type=int, default=1000,
-                   help="first layout seed (training uses 1000+, evaluation 0..: keep them disjoint)")
     p.add_argument("--width", type=int, default=320)
     p.add_argument("--height", type=int, default=240)
     p.add_argument("--seed", type=int, default=0, help="seed of habits, open states and camera poses")
-    from scripts.common import add_executor_args
-
     add_executor_args(p)
     p.add_argument("--out", required=True, help="output folder (writes views.h5) or .h5 path")
+    p.add_argument("--json", default=None, help="write the summary here (default: print it on stdout)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from scripts.cli import CommandError
-    from policies.datasets.views import generate
-
-    if args.scenes < 1 or args.views < 1:
-        raise CommandError("--scenes and --views must be at least 1")
-    from scripts.common import executor_from_args
-
-    workers, address = executor_from_args(args)
-    path = generate(args.out, args.scenes, args.views, first_seed=args.first_seed, width=args.width,
-                    height=args.height, seed=args.seed, workers=workers, address=address)
     import json
+    from pathlib import Path
 
+    from policies.datasets.views import generate
+    from scripts.common import (check_at_least, contiguous, executor_from_args, layouts_from_args, say, write_json,
+                                write_partial)
+
+    first, scenes = contiguous(layouts_from_args(args))
+    check_at_least(args.views, "--views")
+    check_at_least(args.width, "--width")
+    check_at_least(args.height, "--height")
+    workers, address = executor_from_args(args)
+    try:
+        path = generate(args.out, scenes, args.views, first_seed=first, width=args.width,
+                        height=args.height, seed=args.seed, workers=workers, address=address)
+    except KeyboardInterrupt:  # finished kitchens stay in <file>.parts: the same command resumes
+        out = Path(args.out)
+        parts = (out if out.suffix in (".h5", ".hdf5") else out / "views.h5")
+        parts = parts.with_name(parts.name + ".parts")
+        write_partial({"out": args.out, "layouts": [first, first + scenes - 1], "parts": str(parts),
+                       "done": len(list(parts.glob("*.h5"))) + len(list(parts.glob("*.skipped"))) if parts.exists() else 0,
+                       "resume": "run the same command again"}, args.json)
+        raise
     import h5py
 
     with h5py.File(path, "r") as f:
         n, skipped = len(f["rgb"]), json.loads(f.attrs["skipped_layout_seeds"])
-    print(f"wrote {n} views of layout seeds {args.first_seed}..{args.first_seed + args.scenes - 1} to {path}"
-          + (f" (skipped layouts {skipped}: no random habit could be placed)" if skipped else ""))
+    say(f"wrote {n} views of layout seeds {first}..{first + scenes - 1} to {path}"
+        + (f" (skipped layouts {skipped}: no random habit could be placed)" if skipped else ""))
+    write_json({"out": str(path), "views": n, "layouts": [first, first + scenes - 1], "skipped_layouts": skipped,
+                "seed": args.seed, "image": [args.height, args.width]}, args.json)
     return 0

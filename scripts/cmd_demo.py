@@ -31,14 +31,21 @@ def run(args: argparse.Namespace) -> int:
     from scripts.cmd_explore import parse_receptacles
     from policies.robot.search import check_policy_names
     from scripts.cmd_find import backend_from_args, check_query, habit_from_args
-    from scripts.common import dumps, new_run_dir
+    from scripts.common import check_at_least, dumps, new_run_dir, progress, say as log, stage
 
     t0 = time.perf_counter()
-    say = lambda s: print(f"[{time.perf_counter() - t0:6.1f} s] {s}", flush=True)  # noqa: E731
+    say = lambda s: log(f"[{time.perf_counter() - t0:6.1f} s] {s}")  # noqa: E731  (stderr)
+    check_at_least(args.days, "--days")
+    check_at_least(args.video_every, "--video-every")
     target = check_query(args.query, args.layout_seed)
     policies = check_policy_names([s.strip() for s in args.policies.split(",") if s.strip()])
     recs = None if args.receptacles == "all" else parse_receptacles(args.receptacles)
-    habit = habit_from_args(args.habit)
+    if recs:
+        from tasks.layout import generate_layout
+        from tasks.receptacles import check_ids, layout_receptacles
+
+        check_ids(recs, layout_receptacles(generate_layout(args.layout_seed)), "--receptacles")
+    habit = habit_from_args(args.habit, args.layout_seed)
     backend = backend_from_args(args)
     out = Path(args.out) if args.out else new_run_dir("demo")
     out.mkdir(parents=True, exist_ok=True)
@@ -48,8 +55,8 @@ def run(args: argparse.Namespace) -> int:
     from policies.evaluation.plots import belief_plot, gmm_topdown_plot
     from policies.robot.agent import AgentConfig
 
-    say(f"building kitchen layout {args.layout_seed} (the first render compiles shaders: ~10-30 s)")
-    env = make_kitchen(args.layout_seed, args.width, args.height)
+    with stage(f"building kitchen layout {args.layout_seed}"):
+        env = make_kitchen(args.layout_seed, args.width, args.height)
     summary: dict = {"out": str(out), "query": args.query, "seed": args.seed, "layout_seed": args.layout_seed,
                      "habit": {target: habit.distribution(target)} if target in habit.clusters else None,
                      "relevancy": args.relevancy, "prior": args.prior, "episodes": {}}
@@ -57,7 +64,9 @@ def run(args: argparse.Namespace) -> int:
         say(f"{args.days} days of habits: the robot sweeps {', '.join(recs) if recs else 'every receptacle'} each day")
         store = open_memory(memory, args.layout_seed)
         try:
-            days = explore(env, store, habit, args.days, args.layout_seed, backend, receptacles=recs, log=say)
+            with progress(None, "days", total=args.days, unit="day") as bar:
+                days = explore(env, store, habit, args.days, args.layout_seed, backend, receptacles=recs, log=say,
+                               on_day=lambda d: bar.update(1))
             u = env.unwrapped
             gmm_png = gmm_topdown_plot(out / "gmm_topdown.png", store, [target] + [x for x in store.labels() if x != target],
                                        [r.box for r in u.receptacles], u.layout.room,
@@ -82,6 +91,11 @@ def run(args: argparse.Namespace) -> int:
                                                                  "searched", "skill_failures", "sim_seconds",
                                                                  "wall_seconds", "video", "belief_plot")}
             summary["episodes"][pol]["order"] = [s["chosen"] for s in res["steps"]]
+    except KeyboardInterrupt:  # what is done so far: the days, the finished episodes
+        summary.update(interrupted=True, wall_s=round(time.perf_counter() - t0, 1))
+        (out / "summary.json").write_text(dumps(summary) + "\n")
+        say(f"interrupted: what was done is in {out / 'summary.json'}")
+        raise
     finally:
         env.close()
     summary["wall_s"] = round(time.perf_counter() - t0, 1)
@@ -93,12 +107,11 @@ def run(args: argparse.Namespace) -> int:
     report_beside(out / "summary.json", summary,
                   episodes={pol: json.loads((out / f"find_{pol}.json").read_text()) for pol in summary["episodes"]})
     say("done")
-    print()
+    lines = [""]
     for pol, e in summary["episodes"].items():
-        print(f"  {pol:>10}: {'found' if e['found'] else 'NOT found'} after opening {e['opened']} "
-              f"({' -> '.join(e['order'])}); {e['sim_seconds']:.0f} s simulated, {e['wall_seconds']:.0f} s wall")
-    print(f"\nwritten to {out}/:")
-    for p in sorted(out.iterdir()):
-        if p.suffix in (".json", ".png", ".mp4", ".sqlite", ".html"):
-            print(f"  {p}")
+        lines.append(f"  {pol:>10}: {'found' if e['found'] else 'NOT found'} after opening {e['opened']} "
+                     f"({' -> '.join(e['order'])}); {e['sim_seconds']:.0f} s simulated, {e['wall_seconds']:.0f} s wall")
+    lines.append(f"\nwritten to {out}/:")
+    lines += [f"  {p}" for p in sorted(out.iterdir()) if p.suffix in (".json", ".png", ".mp4", ".sqlite", ".html")]
+    log("\n".join(lines))
     return 0

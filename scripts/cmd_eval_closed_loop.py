@@ -21,25 +21,30 @@ def register(add) -> None:
     p.add_argument("--layout-seed", type=int, default=None, help="one kitchen (the same as --layouts S)")
     p.add_argument("--objects", default=None, help='comma-separated objects (or queries such as "keys in drawer"), '
                                                    f'or "all" (default {DEFAULTS["objects"]})')
-    p.add_argument("--query", default=None, help=argparse.SUPPRESS)  # old spelling of --objects
     p.add_argument("--episodes", type=int, default=None, help=f"seeds per (layout, object) (default {DEFAULTS['episodes']})")
     p.add_argument("--policies", default=None, help=f"comma-separated (default {DEFAULTS['policies']})")
     p.add_argument("--train-days", type=int, default=None,
                    help=f"days of habits (full sweeps) that build each layout's memory (default {DEFAULTS['train_days']})")
-    p.add_argument("--first-seed", type=int, default=None, help="episode seeds are first-seed .. first-seed + episodes - 1 "
-                                                                "(default 0)")
-    p.add_argument("--max-searches", type=int, default=None, help="give up after this many searches (default: every "
-                                                                  "receptacle)")
+    p.add_argument("--seed", type=int, default=None, help="episode seeds are seed .. seed + episodes - 1 (default 0)")
+    p.add_argument("--max-searches", type=int, default=None, help="give up after this many searches, at least 1 "
+                                                                  "(default: every receptacle)")
     p.add_argument("--habit", default=None, help="habit JSON (default: the default habit, tasks/habits.py)")
-    p.add_argument("--relevancy", default=None, help=f"relevancy backend (default {DEFAULTS['relevancy']})")
-    p.add_argument("--noise", default=None, help="groundtruth noise preset: none (default) or default")
+    from perception.relevancy import available
+
+    p.add_argument("--relevancy", default=None, choices=available(),
+                   help=f"relevancy backend (default {DEFAULTS['relevancy']})")
+    p.add_argument("--noise", default=None, choices=["none", "default"],
+                   help="groundtruth noise preset (default: none)")
     p.add_argument("--scenario", default=None, choices=("static", "moved", "drift"),
                    help="how the habit changes after training (default: the suite's, else static; "
                         "docs/closed_loop.md, Moved objects)")
     p.add_argument("--width", type=int, default=None, help="head camera width (default 320)")
     p.add_argument("--height", type=int, default=None, help="head camera height (default 240)")
     from scripts.cmd_find import add_prior_arg
-    from scripts.common import add_executor_args
+    from scripts.common import add_executor_args, deprecated
+
+    deprecated(p, "--query", "--objects", dest="_old_query")
+    deprecated(p, "--first-seed", "--seed", type=int)
 
     add_prior_arg(p, default=None)
     add_executor_args(p)
@@ -52,17 +57,19 @@ def suite_from_args(args: argparse.Namespace):
     """The suite: a file (or shipped name) with the flags given on top; without one, the flags."""
     from policies.evaluation.suite import Suite
 
-    if args.query is not None:
-        print("hideseek: warning: --query is deprecated for eval closed-loop; use --objects", file=sys.stderr)
+    old_query = getattr(args, "_old_query", None)
+    if old_query is not None:
         if args.objects is not None:
             raise ValueError("give --objects or the old --query, not both")
-        args.objects = args.query
+        args.objects = old_query
+    if args.max_searches is not None and args.max_searches < 1:
+        raise ValueError(f"--max-searches must be at least 1 (omit it to search every receptacle), got {args.max_searches}")
     if args.layout_seed is not None:
         if args.layouts is not None:
             raise ValueError("give --layouts or --layout-seed, not both")
         args.layouts = str(args.layout_seed)
     fields = {"layouts": args.layouts, "objects": args.objects, "episodes": args.episodes, "policies": args.policies,
-              "train_days": args.train_days, "first_seed": args.first_seed, "max_searches": args.max_searches,
+              "train_days": args.train_days, "first_seed": args.seed, "max_searches": args.max_searches,
               "habit": args.habit, "relevancy": args.relevancy, "noise": args.noise, "prior": args.prior}
     given = {k: v for k, v in fields.items() if v is not None}
     if args.width is not None or args.height is not None:
@@ -81,14 +88,17 @@ def run(args: argparse.Namespace) -> int:
 
     from perception.relevancy import backend_from_options
     from policies.evaluation.runner import run_suite, summary
-    from scripts.common import executor_from_args, write_json
+    from scripts.common import check_relevancy, executor_from_args, say, write_json, write_partial
 
     suite = suite_from_args(args)
+    check_relevancy(suite.relevancy)
     backend_from_options(suite.relevancy, suite.noise)  # a bad backend fails before anything starts
+    if suite.max_searches is not None and suite.max_searches < 1:
+        raise ValueError(f"max_searches must be at least 1, got {suite.max_searches}")
     if suite.habit is not None:
-        from tasks.habits import Habit
+        from scripts.cmd_find import habit_from_args
 
-        Habit.load(suite.habit)
+        habit_from_args(suite.habit, list(suite.layouts))  # every kitchen of the suite has its receptacles
     workers, address = executor_from_args(args)
     if args.run_dir:
         run_dir = Path(args.run_dir)
@@ -98,10 +108,13 @@ def run(args: argparse.Namespace) -> int:
     else:
         raise ValueError("give --json OUT or --run-dir DIR (where finished episodes are kept)")
     t0 = time.perf_counter()
-    records = run_suite(suite, run_dir, workers=workers, address=address,
-                        log=lambda s: print(s, file=sys.stderr, flush=True))
-    out = summary(suite, records, run_dir, time.perf_counter() - t0, workers or 0)
     path = Path(args.json) if args.json else run_dir / "summary.json"
+    try:
+        records = run_suite(suite, run_dir, workers=workers, address=address, log=say)
+    except KeyboardInterrupt:  # the finished episodes (kept in episodes.jsonl: the same command resumes)
+        write_partial(_partial(suite, run_dir, time.perf_counter() - t0, workers or 0), path)
+        raise
+    out = summary(suite, records, run_dir, time.perf_counter() - t0, workers or 0)
     write_json(out, path)
     from policies.evaluation.plots import suite_plot
 
@@ -111,3 +124,24 @@ def run(args: argparse.Namespace) -> int:
 
     report_beside(path, out, plot=path.with_suffix(".png"))
     return 0
+
+
+def _partial(suite, run_dir, wall_s: float, workers: int) -> dict:
+    """The summary of the episodes finished so far (what an interrupted run kept)."""
+    import json
+
+    from policies.evaluation.runner import summary
+
+    jsonl = run_dir / "episodes.jsonl"
+    records = []
+    for line in (jsonl.read_text().splitlines() if jsonl.exists() else []):
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:
+            pass  # a line cut by the interruption
+    try:
+        out = summary(suite, records, run_dir, wall_s, workers)
+    except Exception as e:  # noqa: BLE001 - too few episodes for the statistics: the records alone
+        out = {"suite": suite.to_json(), "episodes": records, "run_dir": str(run_dir), "statistics_error": str(e)}
+    out["resume"] = "run the same command again: finished episodes are kept in " + str(jsonl)
+    return out

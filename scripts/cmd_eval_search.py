@@ -2,9 +2,30 @@
 from __future__ import annotations
 
 import argparse
-import sys
 import time
+from dataclasses import replace
 from pathlib import Path
+
+
+MAX_TEST_SIZE = 10_000_000  # test placements per trial: about 200 bytes each (points, distances, hits)
+
+
+def check_test_size(n: int, places: int) -> None:
+    """--test-size within 1 .. MAX_TEST_SIZE and within half the memory this machine has free, refused
+    up front (a MemoryError deep in numpy is no answer)."""
+    import os
+
+    if n < 1:
+        raise ValueError(f"--test-size must be at least 1, got {n}")
+    per = 64 + 48 * max(places, 1)  # bytes per test placement at the peak of a trial
+    try:
+        free = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        free = None
+    limit = MAX_TEST_SIZE if free is None else min(MAX_TEST_SIZE, free // 2 // per)
+    if n > limit:
+        raise ValueError(f"--test-size {n:,} is too large: at most {limit:,} (about {per} bytes per test placement; "
+                         f"{'the fixed bound' if limit == MAX_TEST_SIZE else 'half the free memory'})")
 
 
 def _floats(text: str, n: int | None = None, what: str = "value") -> tuple[float, ...]:
@@ -36,7 +57,8 @@ def register(add) -> None:
     p.add_argument("--policies", default="random,gmm-sample,gmm-map,bayes,ideal,oracle",
                    help="rows to report (default %(default)s); ideal: the ideal learner, which knows the "
                         "places and counts which one each training placement came from (this experiment only)")
-    p.add_argument("--test-size", type=int, default=100_000, help="test placements per point (default %(default)s)")
+    p.add_argument("--test-size", type=int, default=100_000, help=f"test placements per point, 1 .. {MAX_TEST_SIZE:,} "
+                                                                  "(default %(default)s)")
     p.add_argument("--repeats", type=int, default=None,
                    help="fixed seeded repeats per point (default: adaptive, see --target-half-width)")
     p.add_argument("--target-half-width", type=float, default=0.02,
@@ -62,6 +84,26 @@ def register(add) -> None:
     p.add_argument("--plots", metavar="DIR", help="write PNG plots into this folder")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run)
+
+
+def _merge(parts: list[dict], cfg, habits) -> dict:
+    """run_sweep's summaries of one training size each, as one summary of the sizes done (rows in
+    run_sweep's own order: distribution, then size)."""
+    from dataclasses import asdict
+
+    names = [h.name for h in habits]
+    sizes = [int(s) for s in cfg.sizes]
+    key = lambda r: (names.index(r["distribution"]), sizes.index(r["train_size"]))  # noqa: E731
+    config = asdict(cfg)
+    config["habits"] = parts[0]["config"]["habits"]
+    timing: dict = {"gmm_fit_ms_by_size": {}}
+    kept: dict = {}
+    for p in parts:
+        timing["gmm_fit_ms_by_size"].update(p["timing"]["gmm_fit_ms_by_size"])
+        kept.update(p["_kept"])
+    return {"results": sorted((r for p in parts for r in p["results"]), key=key),
+            "points": sorted((r for p in parts for r in p["points"]), key=key),
+            "config": config, "wall_s": sum(p["wall_s"] for p in parts), "timing": timing, "_kept": kept}
 
 
 def _bench(habit, max_components: int) -> dict:
@@ -95,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
 
     from policies.evaluation.search_experiment import DEFAULT_CENTERS, SearchConfig, bound_table, default_habits, \
         load_habit, plot_projection, plot_success, run_sweep
-    from scripts.common import write_json
+    from scripts.common import progress as bar, say, write_json, write_partial
 
     if args.habit:
         if args.centers:
@@ -108,6 +150,7 @@ def run(args: argparse.Namespace) -> int:
         habits = default_habits(centers or DEFAULT_CENTERS, args.std)
     if args.std < 0:
         raise ValueError("--std must be >= 0")
+    check_test_size(args.test_size, max(len(h.clusters) for h in habits))
     cfg = SearchConfig(
         sizes=_ints(args.sizes, "--sizes"), policies=tuple(p.strip() for p in args.policies.split(",")),
         test_size=args.test_size, repeats=args.repeats, target_half_width=args.target_half_width,
@@ -115,11 +158,25 @@ def run(args: argparse.Namespace) -> int:
         start=_floats(args.start, 3, "--start"), speed=args.speed, open_time=args.open_time,
         model=args.model, max_components=args.max_components, prior_weight=args.prior_weight,
         seed=args.seed)
-    progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    progress = None if args.quiet else say
     # Tiny matrices: BLAS threads only add overhead (and fight other jobs on a 2-core machine).
     cpu0 = time.process_time()
     with threadpool_limits(1):
-        summary = run_sweep(habits, cfg, keep_size=args.projection_size, progress=progress)
+        parts: list[dict] = []
+        try:  # one training size at a time (trials are seeded by habit, size and repeat: the same numbers)
+            sizes = cfg.sizes if args.quiet else bar(list(cfg.sizes), "training sizes", unit="size")
+            for size in sizes:
+                parts.append(run_sweep(habits, replace(cfg, sizes=(size,)), keep_size=args.projection_size,
+                                       progress=progress))
+        except KeyboardInterrupt:
+            if parts:
+                part = _merge(parts, cfg, habits)
+                part.pop("_kept")
+                write_partial(part, args.json)
+            else:
+                write_partial({"results": [], "points": []}, args.json)
+            raise
+        summary = _merge(parts, cfg, habits)
         summary["timing"]["sweep_cpu_s"] = time.process_time() - cpu0
         summary["timing"].update(_bench(habits[0], cfg.max_components))
     plots = []

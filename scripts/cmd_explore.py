@@ -9,13 +9,15 @@ def register(add) -> None:
                              "sweeps the kitchen with its skills, perceives and appends what it saw to the memory")
     p.add_argument("--memory", required=True, help="memory file (SQLite); created if missing, appended to if not")
     p.add_argument("--days", type=int, default=3, help="days to simulate (default 3)")
-    p.add_argument("--first-seed", type=int, default=1000, help="seed of day 1 (day d uses first-seed + d - 1)")
+    p.add_argument("--seed", type=int, default=1000, help="episode seed of day 1 (day d uses seed + d - 1)")
     p.add_argument("--receptacles", default=None,
                    help="partial sweep: comma-separated receptacle ids (default: every receptacle)")
     p.add_argument("--json", default=None, help="write the per-day summary here (default: print it on stdout)")
     from scripts.cmd_find import add_kitchen_args
+    from scripts.common import deprecated
 
     add_kitchen_args(p)
+    deprecated(p, "--first-seed", "--seed", type=int)
     p.set_defaults(func=run)
 
 
@@ -30,9 +32,10 @@ def parse_receptacles(text: str | None) -> list[str] | None:
 
 def run(args: argparse.Namespace) -> int:
     import time
+    from pathlib import Path
 
     from scripts.cmd_find import backend_from_args, check_memory, habit_from_args
-    from scripts.common import write_json
+    from scripts.common import progress, say, stage, write_json, write_partial
 
     if args.days < 1:
         raise ValueError(f"--days must be at least 1, got {args.days}")
@@ -42,24 +45,60 @@ def run(args: argparse.Namespace) -> int:
         from tasks.receptacles import check_ids, layout_receptacles
 
         check_ids(recs, layout_receptacles(generate_layout(args.layout_seed)), "--receptacles")
-    habit = habit_from_args(args.habit)
+    habit = habit_from_args(args.habit, args.layout_seed)
     check_memory(args.memory, args.layout_seed, must_exist=False)
     backend = backend_from_args(args)
 
     from policies.evaluation.closed_loop import explore, make_kitchen, open_memory
 
     t0 = time.perf_counter()
-    env = make_kitchen(args.layout_seed, args.width, args.height)
-    store = open_memory(args.memory, args.layout_seed)
+    created = not Path(args.memory).exists()
+    with stage(f"building kitchen layout {args.layout_seed}"):
+        env = make_kitchen(args.layout_seed, args.width, args.height)
+    days: list = []
+    out = {"memory": args.memory, "layout_seed": args.layout_seed}
     try:
-        before = store.count()
-        days = explore(env, store, habit, args.days, args.layout_seed, backend, first_seed=args.first_seed,
-                       receptacles=recs, log=lambda s: print(s, flush=True))
-        after = store.count()
+        store = open_memory(args.memory, args.layout_seed)
+        try:
+            out["sightings_before"] = store.count()
+            with progress(None, "days", total=args.days, unit="day") as b:  # the days as they finish, with an ETA
+                explore(env, store, habit, args.days, args.layout_seed, backend, first_seed=args.seed,
+                        receptacles=recs, log=say, on_day=lambda d: (days.append(d), b.update(1)))
+            out["sightings_after"] = store.count()
+        except BaseException:
+            out["sightings_after"] = store.count()
+            raise
+        finally:
+            store.close()
+    except KeyboardInterrupt:
+        _forget_if_empty(args.memory, created)
+        write_partial({**out, "days": [d.to_json() for d in days], "wall_s": round(time.perf_counter() - t0, 1)},
+                      args.json)
+        raise
+    except BaseException:
+        _forget_if_empty(args.memory, created)  # a failed explore leaves no empty memory behind
+        raise
     finally:
-        store.close()
         env.close()
-    write_json({"memory": args.memory, "layout_seed": args.layout_seed, "sightings_before": before,
-                "sightings_after": after, "days": [d.to_json() for d in days],
-                "wall_s": round(time.perf_counter() - t0, 1)}, args.json)
+    write_json({**out, "days": [d.to_json() for d in days], "wall_s": round(time.perf_counter() - t0, 1)}, args.json)
     return 0
+
+
+def _forget_if_empty(path: str, created: bool) -> None:
+    """Remove a memory file this run created and filled with nothing (and its kitchen note)."""
+    from pathlib import Path
+
+    from memory.store import ObservationStore
+    from policies.evaluation.closed_loop import meta_path
+
+    p = Path(path)
+    if not created or not p.exists():
+        return
+    try:
+        with ObservationStore(p, create=False) as s:
+            if s.count():
+                return
+    except Exception:  # noqa: BLE001 - unreadable and ours: gone as well
+        pass
+    for f in (p, meta_path(p), p.with_name(p.name + "-wal"), p.with_name(p.name + "-shm")):
+        f.unlink(missing_ok=True)

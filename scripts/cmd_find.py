@@ -6,11 +6,12 @@ import argparse
 
 def add_kitchen_args(p: argparse.ArgumentParser) -> None:
     """Flags every closed-loop command shares: the kitchen, the habit, perception."""
-    p.add_argument("--layout-seed", type=int, default=0, help="the kitchen layout (default 0)")
+    from scripts.common import add_relevancy_args
+
+    p.add_argument("--layout-seed", type=int, default=0, help="the kitchen: one layout seed (default 0)")
     p.add_argument("--habit", default=None, help="habit JSON (tasks/habits.py); default: the four-drawer "
                                                  "habit for keys plus the default habit for the rest")
-    p.add_argument("--relevancy", default="groundtruth", help="relevancy backend (default: groundtruth, the oracle)")
-    p.add_argument("--noise", default=None, help="groundtruth noise preset: none (default) or default")
+    add_relevancy_args(p, "groundtruth")
     p.add_argument("--width", type=int, default=320, help="head camera width (default 320)")
     p.add_argument("--height", type=int, default=240, help="head camera height (default 240)")
 
@@ -24,22 +25,43 @@ def add_prior_arg(p: argparse.ArgumentParser, default: str | None = "uniform") -
                         "a description of each receptacle kind), mixed with the memory by its evidence")
 
 
-def habit_from_args(path: str | None):
-    """The habit a command runs with: a file, or the default habit with keys in four drawers."""
+def habit_from_args(path: str | None, layout_seeds: int | list[int] | None = None):
+    """The habit a command runs with: a file, or the default habit with keys in four drawers.
+    With `layout_seeds`, a habit file is checked against those kitchens before any simulator
+    starts: every receptacle it names exists there and can hold its object."""
     from policies.evaluation.closed_loop import DRAWER_HABIT
     from tasks.habits import DEFAULT_HABIT, Habit
 
     if path is not None:
-        return Habit.load(path)
+        h = Habit.load(path)
+        if layout_seeds is not None:
+            check_habit_layouts(h, path, [layout_seeds] if isinstance(layout_seeds, int) else layout_seeds)
+        return h
     h = Habit(dict(DEFAULT_HABIT.clusters))
     h.clusters.update(Habit.from_dict(DRAWER_HABIT).clusters)
     return h
 
 
+def check_habit_layouts(habit, path: str, layout_seeds: list[int]) -> None:
+    """A habit file that names a receptacle a kitchen lacks (or one too small for its object) is a
+    ValueError naming the file and the layout: from the layouts alone, no simulator."""
+    from tasks.habits import effective_law
+    from tasks.layout import generate_layout
+    from tasks.receptacles import layout_receptacles
+
+    for seed in layout_seeds:
+        try:
+            effective_law(habit, layout_receptacles(generate_layout(seed)))
+        except ValueError as e:
+            raise ValueError(f"habit file {path}, kitchen layout {seed}: {e}") from None
+
+
 def backend_from_args(args: argparse.Namespace):
     from perception.relevancy import backend_from_options
+    from scripts.common import check_relevancy
 
-    return backend_from_options(args.relevancy, args.noise, seed=getattr(args, "seed", 0))
+    check_relevancy(args.relevancy)
+    return backend_from_options(args.relevancy, args.noise, seed=getattr(args, "seed", 0) or 0)
 
 
 def check_query(text: str, layout_seed: int | None = None) -> str:
@@ -58,23 +80,48 @@ def check_query(text: str, layout_seed: int | None = None) -> str:
     return q.target
 
 
+def check_placement(placement: dict, layout_seed: int, flag: str = "--place") -> None:
+    """--place OBJECT=RECEPTACLE: a known object, and a receptacle of this kitchen (from the layout)."""
+    if not placement:
+        return
+    from tasks.layout import generate_layout
+    from tasks.objects import OBJECT_NAMES
+    from tasks.receptacles import check_ids, layout_receptacles
+
+    bad = [o for o in placement if o not in OBJECT_NAMES]
+    if bad:
+        raise ValueError(f"{flag}: unknown object {bad[0]!r}; the objects are {', '.join(OBJECT_NAMES)}")
+    check_ids(placement.values(), layout_receptacles(generate_layout(layout_seed)), flag)
+
+
 def check_memory(path: str | None, layout_seed: int, must_exist: bool = True) -> None:
     """Refuse a missing, corrupt or foreign memory before the simulator starts (minutes saved)."""
     from pathlib import Path
 
     if path is None or (not must_exist and not Path(path).exists()):
         return  # nothing to check, and nothing is created before the command can run
+    from memory.store import check_file
     from policies.evaluation.closed_loop import open_memory
 
+    if Path(path).is_file():
+        try:
+            check_file(path)  # PRAGMA quick_check: a damaged page fails here, not mid-episode
+        except ValueError as e:
+            raise ValueError(f"--memory: {e}") from None
     open_memory(path, layout_seed, create=False).close()
 
 
 def register(add) -> None:
     p = add(None, "find", "one search episode: belief from memory, open the predicted receptacles with the gripper "
                           "until the object is seen inside; JSON result, optional MP4")
-    p.add_argument("query", help='what to find: "keys", "find the apple", "apple in fridge"')
+    from policies.robot.search import POLICY_NAMES
+
+    p.add_argument("query", nargs="?", default=None, metavar="QUERY",
+                   help='what to find: "keys", "find the apple", "apple in fridge" (or give --query)')
+    p.add_argument("--query", dest="query_flag", default=None, metavar="QUERY",
+                   help="what to find, as the other commands take it (the same as the positional QUERY)")
     p.add_argument("--memory", default=None, help="memory file (SQLite) from `hideseek explore`; omit to search by the prior")
-    p.add_argument("--policy", default="bayes", help="random, gmm-sample, gmm-map, bayes or oracle (default bayes)")
+    p.add_argument("--policy", default="bayes", choices=POLICY_NAMES, help="search policy")
     p.add_argument("--seed", type=int, default=0, help="episode seed: the placement drawn from the habit")
     p.add_argument("--place", action="append", default=[], metavar="OBJECT=RECEPTACLE",
                    help="put an object in a receptacle instead of drawing it from the habit; repeatable")
@@ -96,26 +143,29 @@ def _strip_query(text: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from scripts.cmd_perceive import parse_pairs
-    from scripts.common import write_json
+    from scripts.common import say, stage, write_json
 
-    query = _strip_query(args.query)
+    if (args.query is None) == (args.query_flag is None):
+        raise ValueError("give the query once: `hideseek find keys` or `hideseek find --query keys`")
+    query = _strip_query(args.query if args.query is not None else args.query_flag)
     check_query(query, args.layout_seed)
     from policies.robot.search import check_policy_names
 
     check_policy_names([args.policy])
-    habit = habit_from_args(args.habit)
+    habit = habit_from_args(args.habit, args.layout_seed)
     check_memory(args.memory, args.layout_seed)
     placement = parse_pairs(args.place, "--place")
+    check_placement(placement, args.layout_seed)
     backend = backend_from_args(args)
 
     from policies.evaluation.closed_loop import make_kitchen, run_episode
     from policies.robot.agent import AgentConfig
 
-    env = make_kitchen(args.layout_seed, args.width, args.height)
+    with stage(f"building kitchen layout {args.layout_seed}"):
+        env = make_kitchen(args.layout_seed, args.width, args.height)
     try:
-        log = lambda s: print(s, flush=True)  # noqa: E731
         result = run_episode(env, args.memory, args.policy, query, args.seed, args.layout_seed, habit, backend,
-                             video=args.video, video_every=args.video_every, placement=placement, log=log,
+                             video=args.video, video_every=args.video_every, placement=placement, log=say,
                              config=AgentConfig(prior=args.prior))
     finally:
         env.close()

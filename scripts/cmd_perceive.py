@@ -11,12 +11,11 @@ from pathlib import Path
 def register(add) -> None:
     p = add(None, "perceive", "look into the receptacles a query names, fuse relevancy, locate the object; "
                               "write heatmap overlays, the fused cloud (PLY), a top-down plot and a JSON detection")
-    p.add_argument("--seed", type=int, default=0, help="layout seed (the kitchen); also the episode seed")
-    p.add_argument("--episode-seed", type=int, default=None, help="placement seed (default: --seed)")
+    from scripts.common import add_kitchen_episode_args, add_relevancy_args
+
+    add_kitchen_episode_args(p)
     p.add_argument("--query", required=True, help='e.g. "apple", "apple in fridge", "fork in the open cabinet"')
-    p.add_argument("--relevancy", default=DEFAULT_BACKEND,
-                   help=f"relevancy backend, one of perception.available() (default: {DEFAULT_BACKEND})")
-    p.add_argument("--noise", default=None, help="groundtruth noise preset: none (default) or default")
+    add_relevancy_args(p, DEFAULT_BACKEND)
     p.add_argument("--backend-arg", action="append", default=[], metavar="KEY=VALUE",
                    help="constructor argument for the backend (value parsed as JSON if it can be); repeatable")
     p.add_argument("--place", action="append", default=[], metavar="OBJECT=RECEPTACLE",
@@ -47,8 +46,6 @@ def parse_pairs(items: list[str], what: str, as_json: bool = False) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    import sys
-
     import imageio.v2 as imageio
 
     from perception import parse_query
@@ -57,29 +54,32 @@ def run(args: argparse.Namespace) -> int:
     from perception.relevancy import backend_from_options
     from policies.evaluation.localize_bench import perceive
     from policies.robot.agent import check_target
-    from scripts.common import new_run_dir, write_json
+    from scripts.cmd_find import check_placement
+    from scripts.common import check_relevancy, kitchen_and_episode, new_run_dir, say, stage, write_json
     from tasks.layout import generate_layout
-    from tasks.receptacles import check_ids, layout_receptacles
+    from tasks.receptacles import layout_receptacles
 
     # everything that can be wrong with the request fails before the simulator starts
+    layout, seed = kitchen_and_episode(args)
     query = parse_query(args.query)
     check_target(query)
-    receptacles = layout_receptacles(generate_layout(args.seed))
+    receptacles = layout_receptacles(generate_layout(layout))
     receptacles_for(query.reference, [r.id for r in receptacles])
     place = parse_pairs(args.place, "--place")
-    check_ids(place.values(), receptacles, "--place")
-    backend = backend_from_options(args.relevancy, args.noise, args.seed,
+    check_placement(place, layout)
+    check_relevancy(args.relevancy)
+    backend = backend_from_options(args.relevancy, args.noise, seed,
                                    parse_pairs(args.backend_arg, "--backend-arg", as_json=True))
 
     from tasks.make import make_env
 
     out = Path(args.out) if args.out else new_run_dir("perceive")
-    out.mkdir(parents=True, exist_ok=True)
-    env = make_env(args.seed, camera_width=args.width, camera_height=args.height,
-                   obs_mode="rgb+depth+segmentation")
+    with stage(f"building kitchen layout {layout}"):
+        env = make_env(layout, camera_width=args.width, camera_height=args.height,
+                       obs_mode="rgb+depth+segmentation")
     try:
-        env.reset(seed=args.seed if args.episode_seed is None else args.episode_seed,
-                  options={"placement": place} if place else None)
+        env.reset(seed=seed, options={"placement": place} if place else None)
+        out.mkdir(parents=True, exist_ok=True)
         query, observed, loc, record = perceive(env, args.query, backend,
                                                 open_minus_closed=args.open_minus_closed,
                                                 threshold=args.threshold)
@@ -92,12 +92,12 @@ def run(args: argparse.Namespace) -> int:
         truth = record["ground_truth"]
         topdown_plot(out / "topdown.png", loc.grid, query.target, detection=loc.detections[query.target],
                      truth=truth["position"], boxes=loc.boxes,
-                     title=f"{query.text!r}: relevancy of {query.target!r} (layout {args.seed})")
+                     title=f"{query.text!r}: relevancy of {query.target!r} (layout {layout})")
         record["files"] = {"overlays": images, "cloud": "cloud.ply", "topdown": "topdown.png",
                            "detection": "detection.json"}
         write_json(record, out / "detection.json")
     finally:
         env.close()
-    print(f"wrote {out}/detection.json, cloud.ply, topdown.png and {len(images)} overlays", file=sys.stderr)
+    say(f"wrote {out}/detection.json, cloud.ply, topdown.png and {len(images)} overlays")
     return 0
 

@@ -7,34 +7,53 @@ from pathlib import Path
 
 def register(add) -> None:
     p = add(None, "sweep", "visit every receptacle: look closed, open it with the gripper, look inside, close it")
-    p.add_argument("--seed", type=int, default=0, help="layout seed (also the episode seed)")
+    from scripts.common import add_kitchen_episode_args
+
+    add_kitchen_episode_args(p)
     p.add_argument("--receptacles", default=None, help="comma-separated receptacle ids (default: all)")
     p.add_argument("--video", default=None, help="third-person MP4 with the head view inset")
-    p.add_argument("--json", default=None, help="skill results and view list as JSON")
+    p.add_argument("--json", default=None, help="skill results and view list as JSON (default: print it on stdout)")
     p.add_argument("--video-every", type=int, default=3, help="record a frame every N control steps")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from scripts.cmd_explore import parse_receptacles
+    from scripts.common import check_at_least, kitchen_and_episode, progress, say, stage, write_json
+    from tasks.layout import generate_layout
+    from tasks.receptacles import check_ids, layout_receptacles
+
+    layout, seed = kitchen_and_episode(args)
+    check_at_least(args.video_every, "--video-every")
+    receptacles = layout_receptacles(generate_layout(layout))
+    ids = parse_receptacles(args.receptacles)
+    if ids:
+        check_ids(ids, receptacles, "--receptacles")  # from the layout, before the simulator
+
     from policies.evaluation.closed_loop import Recorder
     from policies.robot.skills.robot import CONTROL_MODE, Robot
     from policies.robot.sweep import sweep
-    from scripts.common import write_json
     from tasks.make import make_env
 
-    env = make_env(args.seed, control_mode=CONTROL_MODE, render_mode="rgb_array" if args.video else None)
-    env.reset(seed=args.seed)
-    ids = [r.strip() for r in args.receptacles.split(",")] if args.receptacles else None
-    if ids:
-        for r in ids:
-            env.unwrapped.receptacle(r)  # a clear error for an unknown id
+    with stage(f"building kitchen layout {layout}"):
+        env = make_env(layout, control_mode=CONTROL_MODE, render_mode="rgb_array" if args.video else None)
+        env.reset(seed=seed)
     rec = Recorder(env, every=args.video_every) if args.video else None
     robot = Robot(env, on_step=rec.on_step if rec else None)
-    res = sweep(robot, ids, on_stop=lambda n, k, t: print(f"[{k + 1}/{t}] {n}", flush=True), log=print,
-                on_view=(lambda v: setattr(rec, "inset", v.view.rgb)) if rec else None)
+    with progress(None, "receptacles", total=len(ids) if ids else None, unit="stop") as bar:
+        def on_stop(name, k, total):
+            bar.total = total
+            bar.n = k
+            bar.set_postfix_str(name)
+            bar.refresh()
+
+        res = sweep(robot, ids, on_stop=on_stop, log=say,
+                    on_view=(lambda v: setattr(rec, "inset", v.view.rgb)) if rec else None)
+        bar.n = bar.total or bar.n
+        bar.refresh()
     if rec:
         rec.write(Path(args.video))
-    out = {"layout_seed": args.seed, "order": res.order, "wall_seconds": round(res.wall_seconds, 2),
+    out = {"layout_seed": layout, "seed": seed, "order": res.order, "wall_seconds": round(res.wall_seconds, 2),
            "sim_seconds": round(res.sim_seconds, 2), "skills": [s.to_json() for s in res.skills],
            "views": [{"receptacle": v.receptacle, "opened": v.opened, "joint_position": v.joint_position,
                       "sim_time": round(v.sim_time, 2)} for v in res.views],

@@ -1,0 +1,256 @@
+"""Bad input is refused early: one line naming the file, flag or field, exit status 2, before any
+simulator starts and with nothing written; old flag spellings still work, with one warning line.
+No simulator: every case is caught from the files and the layout alone."""
+from __future__ import annotations
+
+import json
+import sqlite3
+import sys
+import time
+
+import pytest
+
+from scripts.cli import build_parser, main
+
+# What "before the simulator" leaves: the first import of ManiSkill (through tasks/) costs a few
+# seconds on a busy 2-core machine; building a kitchen costs 10-30 s more.
+SECONDS = 20.0
+
+
+def _refused(capsys, tmp_path, argv, *words) -> str:
+    """Run `hideseek argv` in tmp_path: exit 2, quickly, one line containing `words`, no new file."""
+    before = set(tmp_path.rglob("*"))
+    t0 = time.perf_counter()
+    code = main(argv)
+    took = time.perf_counter() - t0
+    err = "\n".join(x for x in capsys.readouterr().err.strip().splitlines()
+                    if not x.startswith("hideseek: warning:"))  # an old spelling's warning may come first
+    assert code == 2, err
+    assert len(err.splitlines()) == 1 and err.startswith("hideseek: error:"), err
+    for w in words:
+        assert w in err, err
+    assert took < SECONDS, f"{took:.1f} s to refuse {argv}"
+    assert set(tmp_path.rglob("*")) == before, "bad input writes nothing"
+    return err
+
+
+def _habit(tmp_path, cluster: dict | str) -> str:
+    p = tmp_path / "habit.json"
+    if isinstance(cluster, str):
+        p.write_text(cluster)
+    else:
+        p.write_text(json.dumps({"objects": {"keys": [{"receptacle": "drawer_0", "weight": 1.0,
+                                                        "mean": [0, 0, 0], "std": 0.05, **cluster}]}}))
+    return str(p)
+
+
+def _damaged_memory(path) -> None:
+    """A real memory of many pages, with three B-tree page headers overwritten (what a torn write
+    or a bad disk leaves): SELECT COUNT(*) still answers, PRAGMA quick_check does not pass."""
+    from policies.evaluation.closed_loop import open_memory
+
+    with open_memory(path, layout_seed=0) as store:
+        store.add_observation("keys", [1.0, 0.5, 0.5], receptacle_id="drawer_1")
+    con = sqlite3.connect(path)
+    for _ in range(11):  # 2048 rows: some 40 pages
+        con.execute("INSERT INTO observations(label, x, y, z, receptacle_id, score, time, episode, view_id) "
+                    "SELECT label, x + 0.001, y, z, receptacle_id, score, time, episode, view_id FROM observations")
+    con.commit()
+    con.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+    page = con.execute("PRAGMA page_size").fetchone()[0]
+    assert con.execute("PRAGMA page_count").fetchone()[0] > 30
+    con.close()
+    data = bytearray(path.read_bytes())
+    for n in (10, 20, 30):
+        data[(n - 1) * page:(n - 1) * page + 8] = b"\x0d" + b"\xff" * 7
+    path.write_bytes(bytes(data))
+
+
+def test_damaged_memory_page(capsys, tmp_path):
+    mem = tmp_path / "memory.sqlite"
+    _damaged_memory(mem)
+    from memory.store import ObservationStore
+
+    with ObservationStore(mem, create=False) as store:
+        assert store.count() == 2048  # what the old pre-check read: it passed
+    damaged = mem.read_bytes()
+    _refused(capsys, tmp_path, ["find", "keys", "--memory", str(mem), "--json", str(tmp_path / "out.json")],
+             "--memory", str(mem), "damaged")
+    assert mem.read_bytes() == damaged
+
+
+def test_memory_check_passes_a_sound_file_and_writes_nothing(tmp_path):
+    from memory.store import check_file
+    from policies.evaluation.closed_loop import open_memory
+
+    mem = tmp_path / "m.sqlite"
+    with open_memory(mem, layout_seed=0) as store:
+        store.add_observation("keys", [1.0, 0.5, 0.5], receptacle_id="drawer_1")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    check_file(mem)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # no -wal or -shm left beside it
+
+
+def test_clip_without_open_clip(capsys, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "open_clip", None)  # as if not installed
+    _refused(capsys, tmp_path, ["find", "keys", "--relevancy", "clip", "--json", str(tmp_path / "out.json")],
+             "--relevancy clip", "open_clip")
+    _refused(capsys, tmp_path, ["perceive", "--query", "apple", "--relevancy", "clip", "--out", str(tmp_path / "p")],
+             "open_clip")
+
+
+@pytest.mark.parametrize("cluster,words", [
+    ({"receptacle": "drawer_99"}, ["drawer_99", "kitchen layout 0"]),
+    ('{"objects": {"keys": [{"receptacle": "drawer_0", "weight": NaN}]}}', ["'weight'", "nan"]),
+    ({"std": float("inf")}, ["'std'", "inf"]),
+    ({"mean": "abc"}, ["'mean'", "'abc'"]),
+    ({"weight": "abc"}, ["'weight'", "'abc'"]),
+], ids=["unknown-receptacle", "nan-weight", "inf-std", "mean-abc", "weight-abc"])
+def test_bad_habit_file(capsys, tmp_path, cluster, words):
+    habit = _habit(tmp_path, cluster)
+    _refused(capsys, tmp_path, ["find", "keys", "--habit", habit, "--json", str(tmp_path / "out.json")],
+             f"habit file {habit}", *words)
+
+
+def test_bad_habit_file_in_a_suite_and_in_explore(capsys, tmp_path):
+    habit = _habit(tmp_path, {"receptacle": "drawer_99"})
+    _refused(capsys, tmp_path, ["eval", "closed-loop", "--habit", habit, "--layouts", "100-101", "--workers", "1",
+                                "--json", str(tmp_path / "s.json")], "drawer_99", "kitchen layout 100")
+    _refused(capsys, tmp_path, ["explore", "--memory", str(tmp_path / "new.sqlite"), "--habit", habit], "drawer_99")
+
+
+def test_place_unknown_receptacle_or_object(capsys, tmp_path):
+    _refused(capsys, tmp_path, ["find", "keys", "--place", "keys=drawer_99", "--json", str(tmp_path / "out.json")],
+             "--place", "drawer_99")
+    _refused(capsys, tmp_path, ["find", "keys", "--place", "unicorn=drawer_0"], "--place", "unicorn")
+
+
+def test_explore_leaves_no_empty_memory(capsys, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "open_clip", None)
+    _refused(capsys, tmp_path, ["explore", "--memory", str(tmp_path / "new.sqlite"), "--relevancy", "clip"],
+             "open_clip")
+
+
+def test_failed_explore_removes_the_memory_it_created(tmp_path):
+    """What explore does when a run fails after the memory was created (the simulator, a backend):
+    an empty memory it made is removed with its kitchen note; one with sightings is kept."""
+    from policies.evaluation.closed_loop import meta_path, open_memory
+    from scripts.cmd_explore import _forget_if_empty
+
+    empty, full = tmp_path / "empty.sqlite", tmp_path / "full.sqlite"
+    open_memory(empty, layout_seed=0).close()
+    with open_memory(full, layout_seed=0) as store:
+        store.add_observation("keys", [1.0, 0.5, 0.5], receptacle_id="drawer_1")
+    _forget_if_empty(str(empty), created=True)
+    _forget_if_empty(str(full), created=True)
+    assert not empty.exists() and not meta_path(empty).exists()
+    assert full.exists()
+    open_memory(empty, layout_seed=0).close()
+    _forget_if_empty(str(empty), created=False)  # not this run's: left alone
+    assert empty.exists()
+
+
+def test_max_searches_zero(capsys, tmp_path):
+    _refused(capsys, tmp_path, ["eval", "closed-loop", "--max-searches", "0", "--workers", "1",
+                                "--json", str(tmp_path / "s.json")], "--max-searches must be at least 1")
+
+
+def test_huge_test_size(capsys, tmp_path):
+    err = _refused(capsys, tmp_path, ["eval", "search", "--test-size", str(10**12), "--quiet",
+                                      "--json", str(tmp_path / "s.json")], "--test-size", "too large", "at most")
+    assert "MemoryError" not in err
+    _refused(capsys, tmp_path, ["eval", "search", "--test-size", "0", "--quiet"], "--test-size must be at least 1")
+
+
+def test_bad_choice_is_one_line(capsys, tmp_path):
+    _refused(capsys, tmp_path, ["find", "keys", "--relevancy", "nope"], "--relevancy", "invalid choice")
+
+
+# ------------------------------------------------------------------ old spellings
+@pytest.mark.parametrize("argv,field,value", [
+    (["bench", "open", "--seeds", "3", "--first-seed", "100"], "layouts", [100, 101, 102]),
+    (["bench", "localize", "--seeds", "2"], "layouts", [0, 1]),
+    (["dataset", "views", "--scenes", "2", "--out", "x"], "layouts", [1000, 1001]),
+    (["bench", "relevancy", "--backend", "groundtruth"], "relevancy", "groundtruth"),
+    (["bench", "relevancy", "--objects", "2"], "objects_per_layout", 2),
+    (["bench", "localize", "--objects-per-seed", "5"], "objects_per_layout", 5),
+    (["bench", "sim", "--seed", "4"], "layout_seed", 4),
+    (["explore", "--memory", "m.sqlite", "--first-seed", "7"], "seed", 7),
+    (["dataset", "episodes", "--out", "x", "--first-seed", "7"], "seed", 7),
+    (["eval", "closed-loop", "--first-seed", "7"], "seed", 7),
+    (["eval", "closed-loop", "--query", "keys"], "_old_query", "keys"),
+    (["perceive", "--query", "apple", "--episode-seed", "3"], "_old_episode_seed", 3),
+])
+def test_old_spelling_still_works_with_one_warning(capsys, argv, field, value):
+    from scripts.common import layouts_from_args
+
+    args = build_parser().parse_args(argv)
+    got = layouts_from_args(args) if field == "layouts" else getattr(args, field)
+    assert got == value
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err and all(line.startswith("hideseek: warning:") and "is deprecated; use --" in line for line in err), err
+    assert len(err) == (2 if "--first-seed" in argv and "--seeds" in argv else 1)  # one line per old flag
+
+
+def test_old_spelling_runs_a_command(capsys, tmp_path):
+    """Through main: the old --first-seed of explore is taken (warned), and the command goes on to
+    its own checks (here --days 0, refused)."""
+    assert main(["explore", "--memory", str(tmp_path / "m.sqlite"), "--first-seed", "5", "--days", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[0] == "hideseek: warning: --first-seed is deprecated; use --seed"
+    assert "--days must be at least 1" in err[1]
+
+
+def test_new_and_old_layout_flags_together_are_refused(capsys, tmp_path):
+    _refused(capsys, tmp_path, ["bench", "open", "--layouts", "1-2", "--seeds", "2"], "not both")
+
+
+def test_seed_is_the_episode_where_it_was_the_kitchen(capsys):
+    """scene, sweep and perceive: --seed alone meant the kitchen too; it is the episode now, and
+    a note says where the kitchen went."""
+    from scripts.common import kitchen_and_episode
+
+    args = build_parser().parse_args(["scene", "--seed", "3"])
+    assert kitchen_and_episode(args) == (0, 3)
+    assert "--layout-seed" in capsys.readouterr().err
+    args = build_parser().parse_args(["sweep", "--layout-seed", "2", "--seed", "3"])
+    assert kitchen_and_episode(args) == (2, 3)
+    assert capsys.readouterr().err == ""
+
+
+def test_help_shows_defaults_and_exit_codes(capsys):
+    assert main(["bench", "localize", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "(default: 0-19)" in out and "(default: 0.5)" in out and "{clip,groundtruth,learned}" in out
+    assert main(["--help"]) == 0
+    assert "130 interrupted" in capsys.readouterr().out
+
+
+# ------------------------------------------------------------------ interruption
+def test_ctrl_c_writes_what_is_done_and_exits_130(capsys, tmp_path, monkeypatch):
+    """eval search is cut after its first training size: the JSON holds that size's rows and
+    "interrupted": true; the exit status is 130."""
+    import policies.evaluation.search_experiment as se
+
+    real, calls = se.run_sweep, []
+
+    def cut(*a, **kw):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*a, **kw)
+
+    monkeypatch.setattr(se, "run_sweep", cut)
+    out = tmp_path / "search.json"
+    assert main(["eval", "search", "--sizes", "1,5", "--repeats", "2", "--test-size", "500", "--quiet",
+                 "--json", str(out)]) == 130
+    part = json.loads(out.read_text())
+    assert part["interrupted"] is True
+    assert {r["train_size"] for r in part["results"]} == {1}
+    assert "interrupted" in capsys.readouterr().err
+
+
+def test_find_takes_the_query_either_way(capsys, tmp_path):
+    _refused(capsys, tmp_path, ["find", "--query", "unicorn"], "unknown object 'unicorn'")
+    _refused(capsys, tmp_path, ["find"], "give the query once")
+    _refused(capsys, tmp_path, ["find", "keys", "--query", "keys"], "give the query once")
