@@ -48,8 +48,9 @@ DEFAULT_PRIOR_STRENGTH = 2.0  # the prior counts as this many sightings
 class Evidence:
     """What the memory held about one object at `now`, and how much of it the belief used."""
 
-    sightings: int  # sightings of the object recorded up to now
-    weight: float  # effective number of sightings: the sum of their recency weights
+    sightings: int  # sightings of the object recorded up to now and used (not rejected)
+    weight: float  # effective number of sightings: the sum of their recency and score weights
+    rejected: int = 0  # sightings whose score was below min_score
     newest: str | None = None  # receptacle of the newest sighting (None: no sighting in a receptacle)
     floor: float = 0.0  # mass the newest sighting's receptacle was guaranteed
     prior_share: float = 0.0  # weight of the prior in the mixture (0: no prior)
@@ -87,13 +88,17 @@ def belief_for(store: Any, target: str, boxes: Sequence[Box], *, now: float | No
                half_life: float | None = DEFAULT_HALF_LIFE, miss_weight: float = DEFAULT_MISS_WEIGHT,
                newest_floor: float = DEFAULT_NEWEST_FLOOR, prior: Any = None,
                prior_strength: float = DEFAULT_PRIOR_STRENGTH, prior_weight: float = 0.05,
-               max_components: int = 6, seed: int = 0) -> tuple[Belief, Evidence]:
+               max_components: int = 6, min_score: float | None = None, seed: int = 0) -> tuple[Belief, Evidence]:
     """The belief over `boxes` that `target` is in each, from what `store` (an ObservationStore, or
     None: no memory) recorded up to `now` (days; None: everything), and the evidence behind it.
 
     The GMM's mass per box is mixed with a uniform `prior_weight` (no receptacle is ruled out), then
     forgetting, the prior and misses apply as the module docstring says. `half_life` None is a
     static memory: recency, the newest sighting and misses play no part.
+
+    Sightings carry a score (the evidence the perception gave them): those below `min_score` are
+    rejected (counted in `Evidence.rejected`), the others weigh in the fit by their score, so a
+    doubtful sighting counts less than a sure one.
     """
     if half_life is not None and half_life <= 0:
         raise ValueError(f"half_life must be positive (days) or None, got {half_life}")
@@ -104,17 +109,25 @@ def belief_for(store: Any, target: str, boxes: Sequence[Box], *, now: float | No
     if store is None:
         xyz, times, rids = np.zeros((0, 3)), np.zeros(0), []
     else:
-        xyz, times, rids = store.positions(target, until=now)
+        xyz, times, rids, scores = store.positions(target, until=now, scores=True)
         rids = [r if r in known else None for r in rids]
+    if store is None:
+        scores = np.zeros(0)
+    keep = np.ones(len(xyz), bool) if min_score is None else scores >= min_score
+    rejected = int((~keep).sum())
+    xyz, times, scores = xyz[keep], times[keep], scores[keep]
+    rids = [r for r, k in zip(rids, keep) if k]
     n = len(xyz)
     at = float(times.max()) if now is None and n else float(now or 0.0)
     w = recency_weights(times, at, half_life) if half_life is not None else np.ones(n)
-    ev = {"sightings": n, "weight": float(w.sum())}
+    score_w = np.clip(scores, 1e-3, 1.0)
+    w = w * score_w
+    ev = {"sightings": n, "weight": float(w.sum()), "rejected": rejected}
     if n == 0:
         belief = Belief.uniform(ids)
     else:
         gmm = LocationGMM(max_components=max_components, half_life=half_life, random_state=seed)
-        gmm.fit(xyz, times=times, now=at, receptacles=boxes, receptacle_ids=rids)
+        gmm.fit(xyz, times=times, now=at, sample_weight=score_w, receptacles=boxes, receptacle_ids=rids)
         belief = Belief.from_gmm(gmm, boxes, prior_weight=prior_weight, rng=seed)
     p = belief.p
     if half_life is not None:

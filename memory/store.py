@@ -211,12 +211,16 @@ class ObservationStore:
             + where + " ORDER BY time, id", args).fetchall()
         return [Observation(r[0], (r[1], r[2], r[3]), r[4], r[5], r[6], r[7], r[8]) for r in rows]
 
-    def positions(self, label: str, *, since: float | None = None, until: float | None = None
-                  ) -> tuple[np.ndarray, np.ndarray, list[str | None]]:
-        """(xyz (n, 3), times (n,), receptacle ids) of one label's sightings: what the GMM fits."""
+    def positions(self, label: str, *, since: float | None = None, until: float | None = None,
+                  scores: bool = False) -> tuple:
+        """(xyz (n, 3), times (n,), receptacle ids) of one label's sightings: what the GMM fits;
+        with `scores`, their scores (n,) too (a sighting stored without one counts as 1)."""
         obs = self.observations(label, since=since, until=until)
         xyz = np.array([o.xyz for o in obs], dtype=float).reshape(-1, 3)
-        return xyz, np.array([o.time for o in obs], dtype=float), [o.receptacle_id for o in obs]
+        out = (xyz, np.array([o.time for o in obs], dtype=float), [o.receptacle_id for o in obs])
+        if scores:
+            out += (np.array([1.0 if o.score is None else o.score for o in obs], dtype=float),)
+        return out
 
     def misses(self, *, episode: str | int | None = None, label: str | None = None,
                since: float | None = None, until: float | None = None) -> list[Miss]:

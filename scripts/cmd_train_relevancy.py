@@ -1,4 +1,5 @@
-"""`hideseek train relevancy`: train the learned (LSeg-style) relevancy model on a views dataset."""
+"""`hideseek train relevancy`: train the learned (LSeg-style) relevancy model on a views dataset;
+`hideseek train recipe`: run the recipe that made the shipped weights, stage by stage."""
 from __future__ import annotations
 
 import argparse
@@ -10,6 +11,33 @@ def register(add) -> None:
     p = add("train", "relevancy", "train (or fine-tune, --init) the learned relevancy model on `hideseek dataset views` output")
     add_arguments(p)
     p.set_defaults(func=run)
+    r = add("train", "recipe", "run the training recipe (views datasets, then training stages) that made the shipped weights")
+    r.add_argument("--recipe", default=None, help="recipe JSON (default: perception/relevancy/recipe.json)")
+    r.add_argument("--work-dir", default=None, help="folder for the stages' outputs (default: the recipe's work_dir, runs/recipe)")
+    r.add_argument("--from", dest="start", default=None, metavar="STAGE",
+                   help="rerun from this stage on (default: skip stages whose outputs exist)")
+    r.add_argument("--only", default=None, metavar="STAGES",
+                   help="run only these stages (comma-separated names), e.g. s6 to fine-tune the previous weights")
+    r.add_argument("--dry-run", action="store_true", help="print the stages' commands without running them")
+    r.add_argument("--json", default=None, help="write the log here (default: stdout)")
+    r.set_defaults(func=run_recipe)
+
+
+def run_recipe(args: argparse.Namespace) -> int:
+    import sys
+
+    from perception.relevancy.recipe import load_recipe, run_recipe as run_stages
+    from scripts.cli import CommandError
+    from scripts.common import write_json
+
+    try:
+        recipe = load_recipe(args.recipe)
+        out = run_stages(recipe, args.work_dir, args.start, args.dry_run, log=lambda s: print(s, file=sys.stderr),
+                         only=[x for x in (args.only or "").split(",") if x])
+    except (ValueError, FileNotFoundError, RuntimeError) as e:
+        raise CommandError(str(e)) from e
+    write_json(out, args.json)
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:

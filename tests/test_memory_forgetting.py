@@ -118,3 +118,22 @@ def test_only_what_was_known_by_now_counts(store):
     assert ev.sightings == 2 and b.most_likely() == "drawer_1"
     with pytest.raises(ValueError, match="half_life"):
         belief_for(store, "keys", BOXES, now=2, half_life=0.0)
+
+
+def _seen(store, rid, score, day, label="keys"):
+    c = next(b for b in BOXES if b.id == rid).center
+    store.add_observation(label, c, receptacle_id=rid, score=score, time=float(day), episode=f"d{day}")
+
+
+def test_weak_sightings_are_rejected_and_doubtful_ones_weigh_less(store):
+    for d in range(3):
+        _seen(store, "drawer_1", 0.9, d)
+        _seen(store, "drawer_3", 0.2, d)  # a look-alike, seen weakly every day
+    both, ev = belief_for(store, "keys", BOXES, half_life=None)
+    assert ev.rejected == 0 and ev.sightings == 6
+    assert both["drawer_1"] > 1.5 * both["drawer_3"]  # weighed by score: 0.9 against 0.2
+    strict, ev = belief_for(store, "keys", BOXES, half_life=None, min_score=0.5)
+    assert ev.rejected == 3 and ev.sightings == 3
+    assert strict["drawer_1"] > 0.8 and strict["drawer_3"] < 0.05
+    _seen(store, "drawer_0", 0.9, 4, label="mug")
+    assert belief_for(store, "mug", BOXES, half_life=None, min_score=0.95)[1].rejected == 1

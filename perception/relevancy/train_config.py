@@ -54,6 +54,8 @@ def add_arguments(p) -> None:
                    help="chance that a crop is centred on an object")
     p.add_argument("--ce-weight", type=float, default=d.ce_weight,
                    help="weight of the per-pixel softmax cross entropy over phrases (LSeg's loss; 0: off)")
+    p.add_argument("--scale", type=float, nargs=2, default=list(d.scale), metavar=("LO", "HI"),
+                   help="random zoom range of each batch (above 1: objects larger, as in the loop's close looks)")
     p.add_argument("--seed", type=int, default=d.seed)
     p.add_argument("--threads", type=int, default=d.threads, help="torch threads (results depend on it slightly)")
     p.add_argument("--max-minutes", type=float, default=None,
@@ -68,8 +70,10 @@ def config_from_args(a) -> TrainConfig:
     """The TrainConfig of parsed `add_arguments` options (ValueError on nonsense)."""
     if a.steps < 1 or a.batch < 1:
         raise ValueError("--steps and --batch must be at least 1")
+    if not 0 < a.scale[0] <= a.scale[1]:
+        raise ValueError("--scale needs 0 < LO <= HI")
     if a.stop_at is not None and not 1 <= a.stop_at <= a.steps:
         raise ValueError("--stop-at must be between 1 and --steps")
     return TrainConfig(steps=a.steps, batch=a.batch, lr=a.lr, warmup=a.warmup, class_balance=a.class_balance,
-                      object_crop=a.object_crop, ce_weight=a.ce_weight, seed=a.seed, threads=a.threads,
+                      object_crop=a.object_crop, ce_weight=a.ce_weight, scale=tuple(a.scale), seed=a.seed, threads=a.threads,
                       max_minutes=a.max_minutes, stop_at=a.stop_at, init=a.init)

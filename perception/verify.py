@@ -1,0 +1,112 @@
+"""A second look at a detection: the same relevancy model on a close crop around the detected point.
+
+A fused detection can be a look-alike (a fork for the keys, the potato for the bread) or a blur of
+relevancy over a few pixels. Before the loop stops, or before a sighting goes into memory, the
+point is looked at again: the view (a new head angle from the agent, or the best of the views
+already taken) is cropped around the point's projection and the crop, which the backend resizes
+to its input size, shows the object `zoom` times larger. The evidence is the target's *margin* on
+the crop's pixels whose back-projected 3D points lie within `radius` of the detection: its
+relevancy minus the highest relevancy of any other label asked, so that a tomato which lights
+"apple" at 0.98 but "tomato" at 0.99 is no evidence for the apple. The score is the mean margin of
+the `top` best pixels (a small object covers a few dozen of them; one pixel is noise). A point
+hidden from the view or out of it has no evidence (0).
+
+Pure numpy on `View`s and a relevancy backend: no simulator.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from perception.camera import View, project
+
+# The second look's score a find (and a sighting in memory) must reach, per backend, chosen on
+# training kitchens by `hideseek bench verify` (docs/perception.md: the smallest threshold whose
+# accepted detections were at least 98% right). Other backends use DEFAULT_VERIFY_THRESHOLD.
+VERIFY_THRESHOLDS = {"learned": 0.5, "groundtruth": 0.5}
+DEFAULT_VERIFY_THRESHOLD = 0.5
+
+
+@dataclass(frozen=True)
+class SecondLook:
+    """What the second look saw of `label` near the detected point."""
+
+    label: str
+    score: float  # mean of the best `top` margins (label's relevancy minus the best other label's)
+    visible: bool  # the point projects into the view in front of the camera, with pixels near it
+    pixels: int  # crop pixels within `radius` of the point
+    winner: str | None  # the label most relevant on those pixels (by summed relevancy)
+    peak: float = 0.0  # the label's highest relevancy on those pixels, whatever the others
+
+    def to_json(self) -> dict:
+        return {"label": self.label, "score": round(self.score, 4), "visible": self.visible,
+                "pixels": self.pixels, "winner": self.winner, "peak": round(self.peak, 4)}
+
+
+def crop_view(view: View, center_uv: Sequence[float], zoom: float) -> View:
+    """The window of `view` 1/zoom of its size centred (clipped to the image) at pixel (u, v), with
+    its intrinsics shifted so that back-projection of the crop still lands in the world frame."""
+    if zoom < 1:
+        raise ValueError(f"zoom must be at least 1, got {zoom}")
+    H, W = view.height, view.width
+    h, w = max(8, int(round(H / zoom))), max(8, int(round(W / zoom)))
+    x0 = int(np.clip(round(center_uv[0] - w / 2), 0, W - w))
+    y0 = int(np.clip(round(center_uv[1] - h / 2), 0, H - h))
+    K = view.K.copy()
+    K[0, 2] -= x0
+    K[1, 2] -= y0
+    seg = None if view.segmentation is None else view.segmentation[y0:y0 + h, x0:x0 + w]
+    return View(view.rgb[y0:y0 + h, x0:x0 + w].copy(), view.depth[y0:y0 + h, x0:x0 + w].copy(), K,
+                view.world_from_camera, seg, view.labels, {**view.metadata, "crop": [x0, y0, w, h]})
+
+
+def projects_into(view: View, point: Sequence[float], margin: float = 0.05) -> float | None:
+    """How far from the image centre `point` projects, as a fraction of the half-diagonal; None when
+    it is behind the camera or outside the image (with a `margin` fraction of border)."""
+    uv, z = project(np.asarray(point, float)[None], view.K, view.world_from_camera)
+    (u, v), z = uv[0], float(z[0])
+    if not z > 0:
+        return None
+    mx, my = margin * view.width, margin * view.height
+    if not (mx <= u < view.width - mx and my <= v < view.height - my):
+        return None
+    c = np.array([view.width / 2, view.height / 2])
+    return float(np.hypot(*(np.array([u, v]) - c)) / np.hypot(*c))
+
+
+def second_look(view: View, point: Sequence[float], label: str, labels: Sequence[str], backend,
+                zoom: float = 2.0, radius: float = 0.06, top: int = 20) -> SecondLook:
+    """Look again at `point` (world, metres) for `label` in a `zoom`x crop of `view` around it;
+    `labels` are the competitors (the label itself is added when missing)."""
+    point = np.asarray(point, float)
+    labels = list(dict.fromkeys([label, *labels]))
+    if projects_into(view, point, margin=0.0) is None:
+        return SecondLook(label, 0.0, False, 0, None)
+    uv, _ = project(point[None], view.K, view.world_from_camera)
+    crop = crop_view(view, uv[0], zoom)
+    pts, idx = crop.points_world()
+    near = idx[np.linalg.norm(pts - point, axis=1) <= radius]
+    if near.size == 0:  # occluded from here, or the point floats in front of what the view sees
+        return SecondLook(label, 0.0, False, 0, None)
+    rel = backend.relevancy(crop.rgb, labels, view=crop).reshape(len(labels), -1)[:, near]
+    margin = np.clip(rel[0] - (rel[1:].max(0) if len(labels) > 1 else 0.0), 0.0, 1.0)
+    best = np.sort(margin)[-min(top, margin.size):]
+    return SecondLook(label, float(best.mean()), True, int(near.size), labels[int(rel.sum(1).argmax())],
+                      float(rel[0].max()))
+
+
+def verify_threshold(backend) -> float:
+    """The second-look threshold chosen for this backend (by its `name`)."""
+    return float(VERIFY_THRESHOLDS.get(getattr(backend, "name", ""), DEFAULT_VERIFY_THRESHOLD))
+
+
+def best_view(views: Sequence[View], point: Sequence[float]) -> View | None:
+    """The view in which `point` projects nearest the image centre (None: in none of them)."""
+    scored = [(d, i) for i, v in enumerate(views) if (d := projects_into(v, point)) is not None]
+    return views[min(scored)[1]] if scored else None
+
+
+__all__ = ["SecondLook", "crop_view", "projects_into", "second_look", "best_view", "verify_threshold",
+           "VERIFY_THRESHOLDS"]
