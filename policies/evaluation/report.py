@@ -107,26 +107,25 @@ def video_html(path: str | Path, frames: int = 6) -> str:
 
 def video_stills(path: Path, n: int) -> list[tuple[int, bytes]]:
     """`n` evenly spaced frames of a video as PNG bytes (none if the video cannot be read)."""
-    try:
-        import imageio.v2 as imageio
-
-        frames = imageio.mimread(path, memtest=False)
-    except Exception:  # noqa: BLE001  (a report without stills is still a report)
-        return []
-    if not frames:
-        return []
     import io
 
+    import imageio.v2 as imageio
     from PIL import Image
 
-    idx = sorted({round(k * (len(frames) - 1) / max(1, n - 1)) for k in range(n)})
     out = []
-    for i in idx:
-        im = Image.fromarray(frames[i]).convert("RGB")
-        im.thumbnail((320, 240))
-        buf = io.BytesIO()
-        im.save(buf, format="PNG")
-        out.append((i, buf.getvalue()))
+    try:  # streamed: a long video is not held in memory
+        with imageio.get_reader(path) as reader:
+            count = reader.count_frames()
+            idx = {round(k * (count - 1) / max(1, n - 1)) for k in range(n)} if count else set()
+            for i, frame in enumerate(reader):
+                if i in idx:
+                    im = Image.fromarray(frame).convert("RGB")
+                    im.thumbnail((320, 240))
+                    buf = io.BytesIO()
+                    im.save(buf, format="PNG")
+                    out.append((i, buf.getvalue()))
+    except Exception:  # noqa: BLE001  (a report without stills is still a report)
+        return []
     return out
 
 
@@ -153,8 +152,11 @@ def episode_section(res: dict, heading: str | None = None) -> str:
                "episode seed": res.get("seed"), "layout seed": res.get("layout_seed")}
     fc = res.get("follow_camera")
     if fc:
-        summary["robot in view (follow camera)"] = fc.get("follow_camera_robot_visible_fraction")
-        summary["receptacle in view (follow camera)"] = fc.get("follow_camera_receptacle_visible_fraction")
+        for what, key in (("robot", "follow_camera_robot_visible_fraction"),
+                          ("receptacle searched", "follow_camera_receptacle_visible_fraction")):
+            x = fc.get(key)
+            summary[f"{what} in view (follow camera)"] = (None if x is None else
+                                                         f"{100 * x:.1f}% of {fc.get('frames')} frames")
     parts.append(kv_table(summary))
     v = _existing(res.get("video"))
     if v is not None:
