@@ -68,7 +68,8 @@ def plan_image(env, path: Path) -> None:
         else:
             near[1].append(r.id)
     for centre, ids in places:
-        ax.text(*centre, "\n".join(ids), fontsize=6, ha="center", va="center")
+        ax.text(*centre, "\n".join(ids), fontsize=6, ha="center", va="center",
+                bbox=dict(facecolor="white", alpha=0.7, linewidth=0, pad=1))
     for name, g in u.ground_truth().items():
         ax.plot(*g["position"][:2], "o", ms=4, color="tab:red")
         ax.text(g["position"][0], g["position"][1] + 0.04, name, fontsize=6, color="tab:red")
