@@ -21,6 +21,7 @@ COMMAND_MODULES = [
     "scripts.cmd_sweep",
     "scripts.cmd_perceive",
     "scripts.cmd_bench_localize",
+    "scripts.cmd_bench_verify",
     "scripts.cmd_dataset_views",
     "scripts.cmd_train_relevancy",
     "scripts.cmd_bench_relevancy",

@@ -27,6 +27,8 @@ def test_finds_object_in_a_drawer_it_must_open(skills_env, tmp_path):
         res = _agent(env, store).find("keys in drawer_2", seed=0)
         assert res.found and res.receptacle == "drawer_2" and res.correct, res.reason
         assert res.opened == 1 and res.skill_failures == 0
+        look = res.steps[0].detection["second_look"]  # the find survived a second, closer look
+        assert look["visible"] and look["score"] >= 0.5 and look["winner"] == "keys"
         assert res.steps[0].skills[0]["skill"] == "open" and res.steps[0].skills[0]["success"]
         truth = u.ground_truth()["keys"]["position"]
         assert np.linalg.norm(np.array(res.position) - truth) < 0.06  # seen where it is, drawer open
@@ -85,3 +87,43 @@ def test_a_receptacle_that_will_not_open_is_reported_and_the_search_goes_on(skil
         assert res.found and res.receptacle == "drawer_3", res.reason
         # a receptacle it could not look into is not evidence of absence
         assert all(m.receptacle_id != "drawer_2" for m in store.misses(episode="test"))
+
+
+class LookAlike:
+    """groundtruth relevancy, except that "keys" also lights the mug at 0.9 (a look-alike)."""
+
+    name = "lookalike"
+
+    def __init__(self):
+        from perception.relevancy import get_backend
+
+        self.gt = get_backend("groundtruth", noise="none")
+
+    def relevancy(self, rgb, phrases, view=None):
+        rel = self.gt.relevancy(rgb, list(phrases) + ["mug"], view=view)
+        out = rel[:-1].copy()
+        for i, p in enumerate(phrases):
+            if p == "keys":
+                out[i] = np.maximum(out[i], 0.9 * rel[-1])
+        return out
+
+
+def test_a_look_alike_does_not_stop_the_search(skills_env, tmp_path):
+    from policies.evaluation.closed_loop import open_memory
+    from policies.robot.agent import Agent
+    from policies.robot.skills.robot import Robot
+
+    env = skills_env
+    env.reset(seed=4, options={"layout_seed": 0, "placement": {"keys": "drawer_2", "mug": "drawer_1"}})
+    with open_memory(tmp_path / "m.sqlite", 0) as store:
+        for k in range(3):  # memory sends the robot to the mug's drawer first
+            store.add_observation("keys", env.unwrapped.receptacle("drawer_1").box.center, receptacle_id="drawer_1",
+                                  episode=f"day-{k}", time=float(k))
+        res = Agent(Robot(env), store, "bayes", LookAlike(), episode="t").find("keys", seed=0)
+        first = res.steps[0]
+        assert first.chosen == "drawer_1" and first.detection is not None and first.rejected and not first.found
+        assert first.detection["second_look"]["winner"] == "mug"
+        assert res.found and res.receptacle == "drawer_2" and res.correct, res.reason
+        # the doubtful sighting is stored with its low evidence, and recall rejects it
+        weak = [o for o in store.observations("keys") if o.receptacle_id == "drawer_1" and o.episode == "t"]
+        assert weak and all(o.score < 0.5 for o in weak)

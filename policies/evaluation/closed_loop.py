@@ -122,11 +122,29 @@ class DayResult:
     wall_seconds: float
     note: str = ""  # a skipped day: why
     skipped: bool = False  # its placement could not be made: no sweep, nothing recorded
+    evidence: dict[str, float] = field(default_factory=dict)  # label -> the sighting's evidence (its score in memory)
 
     def to_json(self) -> dict:
         d = dict(self.__dict__)
         d["sim_seconds"], d["wall_seconds"] = round(self.sim_seconds, 2), round(self.wall_seconds, 2)
         return d
+
+
+def sighting_errors(days: Sequence[dict], min_score: float | None = None) -> dict:
+    """False sightings of training days (DayResult JSON): a sighting whose receptacle is not where
+    the object was that day. Counted over every sighting, and over those the memory uses (evidence
+    at least `min_score`; a day recorded without evidence counts its sightings as used)."""
+    total = false = used = used_false = 0
+    for d in days:
+        truth, ev = d.get("truth", {}), d.get("evidence", {})
+        for label, rid in d.get("sightings", {}).items():
+            wrong = rid != truth.get(label)
+            total, false = total + 1, false + wrong
+            if min_score is None or ev.get(label, 1.0) >= min_score:
+                used, used_false = used + 1, used_false + wrong
+    return {"sightings": total, "false": false, "false_rate": false / total if total else None,
+            "used": used, "used_false": used_false, "used_false_rate": used_false / used if used else None,
+            "min_score": min_score}
 
 
 def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout_seed: int, backend, *,
@@ -169,7 +187,8 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
         record_sightings(store, found, f"day-{seed}", first_day + d, view_id=f"day-{seed}")
         day = DayResult(d, seed, res.order, len(res.views), {k: (s.receptacle if s else None) for k, s in found.items()
                                                              if s is not None}, truth,
-                        sum(not s.success for s in res.skills), res.sim_seconds, time.perf_counter() - t0)
+                        sum(not s.success for s in res.skills), res.sim_seconds, time.perf_counter() - t0,
+                        evidence={k: round(s.evidence, 4) for k, s in found.items() if s is not None})
         log(f"  saw {len(day.sightings)} objects: " + ", ".join(f"{k} in {v}" for k, v in day.sightings.items())
             + f" ({day.wall_seconds:.0f} s wall, {day.skill_failures} skill failures)")
         out.append(day)

@@ -140,8 +140,20 @@ def speed(backend, repeats: int = 15) -> dict:
         t = time.perf_counter()
         backend.relevancy(rgb, phrases)
         ts.append(time.perf_counter() - t)
+    # the loop's case: every object's name on a 320x240 view
+    from tasks.objects import OBJECT_NAMES
+
+    objs = list(OBJECT_NAMES)
+    backend.relevancy(small, objs)
+    ts13 = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        backend.relevancy(small, objs)
+        ts13.append(time.perf_counter() - t)
     return {"ms_per_view": 1000 * float(np.median(ts)), "ms_min": 1000 * float(np.min(ts)),
-            "image": [480, 640], "phrases": len(phrases), "torch_threads": torch.get_num_threads()}
+            "image": [480, 640], "phrases": len(phrases), "torch_threads": torch.get_num_threads(),
+            "ms_per_view_13_phrases_320x240": 1000 * float(np.median(ts13)),
+            "ms_min_13_phrases_320x240": 1000 * float(np.min(ts13))}
 
 
 # ----------------------------------------------------------------------------------- probes

@@ -11,7 +11,7 @@ after everything the memory holds).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Sequence
 
 import numpy as np
@@ -24,8 +24,10 @@ from perception import Query, parse_query
 from perception.pipeline import locate
 from perception.query import receptacles_for
 from perception.text import PRIORS, language_prior
+from perception.verify import SecondLook, best_view, second_look, verify_threshold
 from policies.robot.search import CostModel, make_policy
 from policies.robot.skills.articulate import close_receptacle, open_receptacle
+from policies.robot.skills.look import look_at
 from policies.robot.skills.robot import Robot, SkillResult
 from policies.robot.sweep import ViewRecord, capture_views, stops
 from tasks.objects import OBJECT_NAMES
@@ -36,18 +38,28 @@ Log = Callable[[str], None]
 # ------------------------------------------------------------------------------------ perception
 @dataclass
 class Sighting:
-    """One object seen: world position as if its receptacle were closed (memory's frame)."""
+    """One object seen: world position as if its receptacle were closed (memory's frame).
+
+    `score` is the fused detection's relevancy; `check` the second look at it (`perception.verify`),
+    whose score is the evidence the sighting carries into memory and the find's test."""
 
     label: str
     position: np.ndarray  # memory frame: a drawer's contents mapped back to the closed drawer
     seen_at: np.ndarray  # where it was seen (the drawer open)
     receptacle: str | None
     score: float
+    check: SecondLook | None = None
+
+    @property
+    def evidence(self) -> float:
+        """What the sighting is worth: the second look's score (the detection's without one)."""
+        return float(self.score if self.check is None else min(self.score, self.check.score))
 
     def to_json(self) -> dict:
         return {"label": self.label, "position": [round(float(v), 4) for v in self.position],
                 "seen_at": [round(float(v), 4) for v in self.seen_at], "receptacle": self.receptacle,
-                "score": round(float(self.score), 4)}
+                "score": round(float(self.score), 4), "evidence": round(self.evidence, 4),
+                "second_look": None if self.check is None else self.check.to_json(), "frame": "memory (closed)"}
 
 
 def _joint_at_views(u, views: Sequence[ViewRecord]) -> dict[str, float]:
@@ -68,9 +80,10 @@ def to_memory_frame(rec, q: float, p: np.ndarray) -> np.ndarray:
 
 
 def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend, threshold: float = 0.5,
-           voxel_size: float = 0.02) -> dict[str, Sighting | None]:
+           voxel_size: float = 0.02, check: bool = True) -> dict[str, Sighting | None]:
     """Relevancy of every label in the opened views, fused, localised against the receptacles' boxes
-    as they were in the views. Returns label -> Sighting (None: not seen)."""
+    as they were in the views; with `check`, each detection looked at again in a close crop of the
+    view that sees it best (`perception.verify.second_look`). Returns label -> Sighting (None: not seen)."""
     u = env.unwrapped
     seen = [v for v in views if v.opened]
     out: dict[str, Sighting | None] = {lab: None for lab in labels}
@@ -86,16 +99,18 @@ def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend, thr
         pos = np.asarray(det.position, float)
         mem = to_memory_frame(u.receptacle(det.receptacle), q[det.receptacle], pos) if det.receptacle else pos
         out[lab] = Sighting(lab, mem, pos, det.receptacle, float(det.score))
+        if check and (v := best_view([r.view for r in seen], pos)) is not None:
+            out[lab].check = second_look(v, pos, lab, labels, backend)
     return out
 
 
 def record_sightings(store: ObservationStore | None, sightings: dict[str, Sighting | None], episode: str,
                      time: float, view_id: str | None = None) -> int:
-    """Append every sighting to the memory in one transaction, at `time` (the store's clock, days);
-    returns how many."""
+    """Append every sighting to the memory in one transaction, at `time` (the store's clock, days),
+    each with its evidence as its score (the memory's recall weighs and rejects by it); returns how many."""
     from memory.store import Observation
 
-    rows = [Observation(s.label, tuple(float(v) for v in s.position), s.receptacle, s.score, time, episode, view_id)
+    rows = [Observation(s.label, tuple(float(v) for v in s.position), s.receptacle, s.evidence, time, episode, view_id)
             for s in sightings.values() if s is not None]
     if store is not None and rows:
         store.add_observations(rows)
@@ -112,7 +127,7 @@ def belief_from_memory(store: ObservationStore | None, target: str, boxes: Seque
     cfg = config or AgentConfig()
     prior = language_prior(target, boxes) if cfg.prior == "semantic" else None
     belief, evidence = belief_for(store, target, boxes, now=now, half_life=cfg.half_life, miss_weight=cfg.q,
-                                  prior=prior, prior_weight=cfg.prior_weight, seed=seed)
+                                  prior=prior, prior_weight=cfg.prior_weight, min_score=cfg.min_score, seed=seed)
     return belief, evidence.sightings
 
 
@@ -136,6 +151,11 @@ def check_target(query: Query) -> None:
 @dataclass
 class AgentConfig:
     threshold: float = 0.5  # relevancy a detection must reach (groundtruth's units)
+    # a find must survive a second look: the target's relevancy near the detected point in a close
+    # crop of a new view aimed at it; None: the backend's threshold chosen on training kitchens
+    # (perception.verify.VERIFY_THRESHOLDS, `hideseek bench verify`); 0 turns verification off
+    verify_threshold: float | None = None
+    min_score: float | None = None  # sightings below this evidence are ignored by recall (None: verify's)
     voxel_size: float = 0.02
     prior_weight: float = 0.05  # belief = (1 - w) GMM mass + w uniform
     prior: str = "uniform"  # or "semantic": the language prior, mixed by evidence (memory.recall)
@@ -165,6 +185,7 @@ class SearchStep:
     skills: list[dict] = field(default_factory=list)
     views: int = 0
     found: bool = False
+    rejected: bool = False  # the target was detected here but did not survive the second look
     detection: dict | None = None
     others: list[dict] = field(default_factory=list)
     sim_time: float = 0.0  # robot sim seconds at the end of the step
@@ -216,7 +237,9 @@ class Agent:
         self.policy_name = policy
         self.backend = backend
         self.episode = str(episode)
-        self.config = config or AgentConfig()
+        cfg = config or AgentConfig()
+        t = verify_threshold(backend) if cfg.verify_threshold is None else float(cfg.verify_threshold)
+        self.config = replace(cfg, verify_threshold=t, min_score=t if cfg.min_score is None else cfg.min_score)
         self.truth = truth or {}
         self.log = log or (lambda s: None)
         self.on_search = on_search
@@ -298,6 +321,14 @@ class Agent:
         self.log(f"  -> {res.reason}")
         return res
 
+    def _look_again(self, s: Sighting, target: str, labels: list[str], chosen: str) -> SecondLook:
+        """Aim the head at the detected point (a new head angle), take a view and look closely."""
+        look_at(self.robot, s.seen_at, target)
+        view = self.robot.capture({"receptacle": chosen, "opened": True, "second_look": target})
+        if self.on_view:
+            self.on_view(ViewRecord(view, chosen, True, None, self.robot.steps * self.robot.dt))
+        return second_look(view, s.seen_at, target, labels, self.backend)
+
     def _search(self, chosen: str, belief: Belief, target: str, labels: list[str], res: FindResult) -> SearchStep:
         t0 = time.perf_counter()
         robot, cfg = self.robot, self.config
@@ -316,17 +347,24 @@ class Agent:
         if step.opened is not False:
             views = capture_views(robot, group, opened=True, on_view=self.on_view)
             step.views = len(views)
-            found = detect(robot.env, views, labels, self.backend, cfg.threshold, cfg.voxel_size) if views else {}
+            found = detect(robot.env, views, labels, self.backend, cfg.threshold, cfg.voxel_size,
+                           check=cfg.verify_threshold > 0) if views else {}
+            s = found.get(target)
+            if s is not None and s.receptacle in step.seen and cfg.verify_threshold > 0:
+                s.check = self._look_again(s, target, labels, chosen)
             now = self._now()
             if cfg.record_others:
                 res.recorded += record_sightings(self.store, found, self.episode, now, view_id=f"{self.episode}:{chosen}")
             else:
                 res.recorded += record_sightings(self.store, {target: found.get(target)}, self.episode, now)
-            s = found.get(target)
             step.others = [x.to_json() for k, x in found.items() if x is not None and k != target]
             if s is not None:
                 step.detection = s.to_json()
-            if s is not None and s.receptacle in step.seen:
+            if s is not None and s.receptacle in step.seen and s.evidence < cfg.verify_threshold:
+                step.rejected = True
+                self.log(f"    {target} seen in {s.receptacle} (score {s.score:.2f}) but not on a second look "
+                         f"({s.evidence:.2f} < {cfg.verify_threshold:.2f}): not stopping")
+            elif s is not None and s.receptacle in step.seen:
                 step.found = True
                 res.found, res.receptacle = True, s.receptacle
                 res.position = [round(float(v), 4) for v in s.seen_at]

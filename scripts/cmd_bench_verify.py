@@ -1,0 +1,44 @@
+"""`hideseek bench verify`: the second look's precision and recall, and the verification threshold
+chosen on training kitchens (perception.verify.VERIFY_THRESHOLDS)."""
+from __future__ import annotations
+
+import argparse
+
+from perception.relevancy import DEFAULT_BACKEND
+
+
+def register(add) -> None:
+    from scripts.common import add_layouts_arg, add_relevancy_args
+
+    p = add("bench", "verify", "candidate detections in every opened receptacle, right or wrong, with the agent's "
+                               "second look; JSON: precision/recall per threshold and the chosen threshold")
+    add_layouts_arg(p, "0-9", help="kitchens (tune on 0-99 or 1000+)")
+    add_relevancy_args(p, DEFAULT_BACKEND)
+    p.add_argument("--precision", type=float, default=0.98,
+                   help="the chosen threshold is the smallest whose accepted candidates are this often right")
+    p.add_argument("--threshold", type=float, default=0.5, help="the detection threshold of the fused relevancy")
+    p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from perception.relevancy import backend_from_options
+    from policies.evaluation.verify_bench import bench_verify
+    from scripts.common import check_relevancy, layouts_from_args, progress, write_json
+
+    if not 0 < args.precision <= 1:
+        raise ValueError(f"--precision must lie in (0, 1], got {args.precision}")
+    seeds = layouts_from_args(args)
+    check_relevancy(args.relevancy)
+    backend = backend_from_options(args.relevancy, args.noise, 0, {})
+
+    from tasks.make import make_env
+
+    env = make_env(seeds[0], obs_mode="rgb+depth+segmentation")
+    try:
+        res = bench_verify(env, seeds, backend, precision=args.precision, threshold=args.threshold,
+                           progress=lambda s: progress(list(s), "kitchens", unit="kitchen"))
+    finally:
+        env.close()
+    write_json(res, args.json)
+    return 0
