@@ -20,7 +20,8 @@ body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 24
        color: #222; background: #fafafa; }
 h1 { font-size: 22px; } h2 { font-size: 18px; border-bottom: 1px solid #ccc; padding-bottom: 4px; margin-top: 28px; }
 h3 { font-size: 15px; }
-table { border-collapse: collapse; margin: 8px 0 16px; font-size: 13px; background: #fff; }
+table { border-collapse: collapse; margin: 8px 0 16px; font-size: 13px; background: #fff; display: block;
+        overflow-x: auto; max-width: 100%; }
 th, td { border: 1px solid #ddd; padding: 3px 8px; text-align: left; vertical-align: top; }
 th { background: #eee; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; }
@@ -41,6 +42,8 @@ def _fmt(v) -> str:
         return f"{v:.3g}" if abs(v) < 1e4 else f"{v:.0f}"
     if isinstance(v, (list, tuple)) and all(isinstance(x, (int, float)) for x in v):
         return "[" + ", ".join(_fmt(float(x)) for x in v) + "]"
+    if isinstance(v, (list, tuple)) and all(isinstance(x, str) for x in v):
+        return ", ".join(v)
     if isinstance(v, dict) and "mean" in v:  # a statistic: mean [95% interval]
         ci = v.get("ci95")
         m = "–" if v["mean"] is None else _fmt(float(v["mean"]))
