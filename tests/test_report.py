@@ -156,3 +156,32 @@ def test_segmentation_image_has_a_legend():
     side = legend[:, 160:].reshape(-1, 3)
     for sid in (5, 17):  # each segment's colour has a swatch in the legend
         assert (side == plain[seg == sid][0]).all(axis=1).sum() > 20
+
+
+@pytest.mark.sim
+def test_follow_camera_sees_the_robot_at_a_drawer():
+    """In front of a drawer, the placed follow camera has the robot and the drawer in the picture, and
+    the frame carries its caption (the bottom strip)."""
+    from policies.evaluation.closed_loop import make_kitchen, reset_kitchen
+    from policies.evaluation.video import Recorder
+    from scripts.cmd_find import habit_from_args
+    from tasks.staging import aim_head, set_open
+
+    env = make_kitchen(0)
+    try:
+        reset_kitchen(env, 0, 0, habit_from_args(None))
+        r = env.unwrapped.receptacle("drawer_1")
+        x, y, yaw = r.standoff()
+        aim_head(env, x, y, yaw, r.box.center)
+        set_open(env, "drawer_1", 0.9)
+        rec = Recorder(env, title="keys (bayes)")
+        rec.searching("drawer_1", 0.6)
+        rec.frame()
+        stats = rec.stats()
+        assert stats["follow_camera_robot_visible_fraction"] == 1.0
+        assert stats["follow_camera_receptacle_visible_fraction"] == 1.0
+        frame = rec.frames[0]
+        assert frame.shape == (480, 640, 3)
+        assert frame[-26:].mean() < frame[:-26].mean()  # the caption's dark strip
+    finally:
+        env.close()
