@@ -12,9 +12,16 @@ import pytest
 
 from scripts.cli import build_parser, main
 
-# What "before the simulator" leaves: the first import of ManiSkill (through tasks/) costs a few
-# seconds on a busy 2-core machine; building a kitchen costs 10-30 s more.
-SECONDS = 20.0
+# The checks themselves, imports done (see _imported): a refusal takes well under a second; a
+# kitchen build takes 10-30 s more. In a fresh process the first import of ManiSkill (through
+# tasks/) adds 5-10 s on a quiet 2-core machine, which this bound does not measure.
+SECONDS = 10.0
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _imported():
+    import policies.evaluation.closed_loop  # noqa: F401  (ManiSkill, torch: what every check imports first)
+    import policies.robot.agent  # noqa: F401
 
 
 def _refused(capsys, tmp_path, argv, *words) -> str:
