@@ -261,3 +261,17 @@ def test_find_takes_the_query_either_way(capsys, tmp_path):
     _refused(capsys, tmp_path, ["find", "--query", "unicorn"], "unknown object 'unicorn'")
     _refused(capsys, tmp_path, ["find"], "give the query once")
     _refused(capsys, tmp_path, ["find", "keys", "--query", "keys"], "give the query once")
+
+
+def test_interrupted_closed_loop_keeps_the_finished_episodes(tmp_path):
+    """eval closed-loop cut short: the partial summary holds the episodes in episodes.jsonl (a line
+    cut by the interruption is skipped) and says how to resume."""
+    from scripts.cmd_eval_closed_loop import _partial, suite_from_args
+
+    suite = suite_from_args(build_parser().parse_args(["eval", "closed-loop", "--layouts", "100", "--json", "x.json"]))
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    rec = {"layout": 100, "query": "keys", "seed": 0, "policy": "random", "found": True, "correct": True}
+    (run_dir / "episodes.jsonl").write_text(json.dumps(rec) + "\n" + '{"layout": 100, "que')
+    out = _partial(suite, run_dir, 1.0, 1)
+    assert out["episodes"] == [rec] and "run the same command again" in out["resume"]
