@@ -143,8 +143,9 @@ def _strip_query(text: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from scripts.cmd_perceive import parse_pairs
-    from scripts.common import say, stage, write_json
+    from scripts.common import check_at_least, say, stage, write_json
 
+    check_at_least(args.video_every, "--video-every")
     if (args.query is None) == (args.query_flag is None):
         raise ValueError("give the query once: `hideseek find keys` or `hideseek find --query keys`")
     query = _strip_query(args.query if args.query is not None else args.query_flag)
