@@ -16,10 +16,12 @@ def register(add) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from scripts.common import write_json
+    from scripts.common import stage, write_json
     from tasks.bench import bench_sim
 
     if args.steps < 1:
         raise ValueError("--steps must be at least 1")
-    write_json(bench_sim(args.layout_seed, args.steps), args.json)
+    with stage(f"bench sim: make, reset and {args.steps} steps per camera configuration, layout {args.layout_seed}"):
+        res = bench_sim(args.layout_seed, args.steps)
+    write_json(res, args.json)
     return 0
