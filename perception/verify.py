@@ -5,9 +5,11 @@ relevancy over a few pixels. Before the loop stops, or before a sighting goes in
 point is looked at again: the view (a new head angle from the agent, or the best of the views
 already taken) is cropped around the point's projection and the crop, which the backend resizes
 to its input size, shows the object `zoom` times larger. The evidence is the target's *margin* on
-the crop's pixels whose back-projected 3D points lie within `radius` of the detection: its
-relevancy minus the highest relevancy of any other label asked, so that a tomato which lights
-"apple" at 0.98 but "tomato" at 0.99 is no evidence for the apple. The score is the mean margin of
+the crop's pixels whose back-projected 3D points lie within `radius` of the detection: the target's
+relevancy times the chance that the target, not the most relevant other label asked, is what the
+pixel shows, sigmoid(logit of the target's relevancy minus the best other label's logit). Relevancy near 1 for several labels
+is common (a tomato lights "apple" at 0.98 and "tomato" at 0.999), so the comparison is made in
+logits, where those differ, not in relevancy, where they do not. The score is the mean margin of
 the `top` best pixels (a small object covers a few dozen of them; one pixel is noise). A point
 hidden from the view or out of it has no evidence (0).
 
@@ -34,7 +36,7 @@ class SecondLook:
     """What the second look saw of `label` near the detected point."""
 
     label: str
-    score: float  # mean of the best `top` margins (label's relevancy minus the best other label's)
+    score: float  # mean of the best `top` margins: relevancy x sigmoid(label's logit - the best other's)
     visible: bool  # the point projects into the view in front of the camera, with pixels near it
     pixels: int  # crop pixels within `radius` of the point
     winner: str | None  # the label most relevant on those pixels (by summed relevancy)
@@ -91,7 +93,10 @@ def second_look(view: View, point: Sequence[float], label: str, labels: Sequence
     if near.size == 0:  # occluded from here, or the point floats in front of what the view sees
         return SecondLook(label, 0.0, False, 0, None)
     rel = backend.relevancy(crop.rgb, labels, view=crop).reshape(len(labels), -1)[:, near]
-    margin = np.clip(rel[0] - (rel[1:].max(0) if len(labels) > 1 else 0.0), 0.0, 1.0)
+    r = np.clip(rel.astype(np.float64), 1e-6, 1.0 - 1e-6)
+    logit = np.log(r) - np.log1p(-r)
+    beats = 1.0 / (1.0 + np.exp(-(logit[0] - logit[1:].max(0)))) if len(labels) > 1 else 1.0
+    margin = r[0] * beats  # relevant, and more so than any other label (background: neither)
     best = np.sort(margin)[-min(top, margin.size):]
     return SecondLook(label, float(best.mean()), True, int(near.size), labels[int(rel.sum(1).argmax())],
                       float(rel[0].max()))

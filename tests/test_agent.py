@@ -30,8 +30,10 @@ def test_finds_object_in_a_drawer_it_must_open(skills_env, tmp_path):
         look = res.steps[0].detection["second_look"]  # the find survived a second, closer look
         assert look["visible"] and look["score"] >= 0.5 and look["winner"] == "keys"
         assert res.steps[0].skills[0]["skill"] == "open" and res.steps[0].skills[0]["success"]
-        truth = u.ground_truth()["keys"]["position"]
-        assert np.linalg.norm(np.array(res.position) - truth) < 0.06  # seen where it is, drawer open
+        truth = u.ground_truth()["keys"]["position"]  # now, the drawer open
+        assert np.linalg.norm(np.array(res.seen_at) - truth) < 0.06  # seen where it is, drawer open
+        # reported in the memory frame, as the truth at the start (drawer closed)
+        assert np.linalg.norm(np.array(res.position) - res.truth["position"]) < 0.06
         obs = store.observations("keys")
         assert len(obs) == 1 and obs[0].receptacle_id == "drawer_2"
         # memory keeps it in the closed drawer's frame: inside the closed interior box

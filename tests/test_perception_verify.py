@@ -51,10 +51,10 @@ def test_crop_keeps_the_world_geometry():
 def test_second_look_confirms_the_object_and_refuses_elsewhere():
     v = _view()
     ok = second_look(v, APPLE, "apple", ["ball"], LabelBackend())
-    assert ok.visible and ok.score == pytest.approx(1.0) and ok.winner == "apple"
+    assert ok.visible and ok.score == pytest.approx(1.0, abs=1e-3) and ok.winner == "apple"
     # a point on the empty shelf: visible, but the apple's relevancy is not there
     empty = second_look(v, APPLE + [0.0, 0.3, 0.0], "apple", [], LabelBackend())
-    assert empty.visible and empty.score == 0.0
+    assert empty.visible and empty.score == pytest.approx(0.0, abs=1e-3)
     # behind the camera: no evidence
     assert not second_look(v, [-1.0, 0.0, 0.9], "apple", [], LabelBackend()).visible
 
@@ -66,7 +66,7 @@ def test_a_look_alike_that_another_label_explains_is_not_evidence():
     alone = second_look(v, decoy, "apple", [], backend)
     assert alone.score == pytest.approx(0.9)  # nothing to compare with: the look-alike passes
     judged = second_look(v, decoy, "apple", ["ball"], backend)
-    assert judged.score == 0.0 and judged.winner == "ball"
+    assert judged.score == pytest.approx(0.0, abs=1e-3) and judged.winner == "ball"
 
 
 def test_best_view_prefers_the_centred_one():
@@ -79,3 +79,26 @@ def test_best_view_prefers_the_centred_one():
 def test_thresholds_per_backend():
     assert 0 < verify_threshold(get_backend("groundtruth")) <= 1
     assert verify_threshold(LabelBackend()) > 0
+
+
+class TwoHigh:
+    """Both phrases high on the apple's pixels; which is higher decides (as a learned model does)."""
+
+    name = "test"
+
+    def __init__(self, apple, ball):
+        self.v = {"apple": apple, "ball": ball}
+
+    def relevancy(self, rgb, phrases, view=None):
+        out = np.zeros((len(phrases), *rgb.shape[:2]), np.float32)
+        sid = next(k for k, lab in view.labels.items() if lab == "apple")
+        for i, p in enumerate(phrases):
+            out[i][view.segmentation == sid] = self.v[p]
+        return out
+
+
+def test_the_margin_is_taken_in_logits_where_near_one_relevancies_differ():
+    v = _view()
+    right = second_look(v, APPLE, "apple", ["ball"], TwoHigh(0.999, 0.99)).score
+    wrong = second_look(v, APPLE, "apple", ["ball"], TwoHigh(0.99, 0.999)).score
+    assert right > 0.85 and wrong < 0.15  # a relevancy difference of 0.009 either way

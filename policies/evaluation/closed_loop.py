@@ -239,7 +239,6 @@ def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: i
         if store is not None:
             store.close()
     result.update({"seed": seed, "layout_seed": layout_seed})
-    in_memory_frame(result)
     if rec is not None:
         p = rec.write(video)
         result["video"] = str(p) if p else None
@@ -248,12 +247,3 @@ def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: i
     return result
 
 
-def in_memory_frame(result: dict) -> dict:
-    """One frame for a result's positions, the memory frame (every receptacle closed): `position` is
-    the detection moved back with its drawer, as `truth.position` (placed with everything closed)
-    is; where it was seen, the drawer open, is kept as `seen_at`."""
-    det = next((s["detection"] for s in reversed(result.get("steps", [])) if s.get("found") and s.get("detection")), None)
-    if det is not None:
-        result["position"], result["seen_at"] = det["position"], det["seen_at"]
-    result["position_frame"] = "memory"
-    return result

@@ -137,10 +137,6 @@ def episode_section(res: dict, heading: str | None = None) -> str:
     """One search episode: outcome, positions (memory frame), video, belief bars, map, steps."""
     from policies.evaluation.plots import belief_plot, search_map_plot
 
-    if "position_frame" not in res:  # JSON from before positions shared one frame
-        from policies.evaluation.closed_loop import in_memory_frame
-
-        res = in_memory_frame(dict(res))
     ok = res.get("found")
     parts = [f"<h2>{_esc(heading or (res.get('query', '') + ' · ' + str(res.get('policy', ''))))}</h2>",
              f'<p class="{"ok" if ok else "bad"}">{_esc(res.get("reason", ""))}</p>']

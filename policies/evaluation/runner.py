@@ -432,12 +432,23 @@ def summary(suite: Suite, records: list[dict], run_dir: Path, wall_s: float, wor
         p = run_dir / "layouts" / str(lay) / "trained.json"
         if p.exists():
             trained[str(lay)] = json.loads(p.read_text())
-    out = {"suite": suite.to_json(), **report(records, suite.policies, suite.pair_list()), "training": trained}
+    out = {"suite": suite.to_json(), **report(records, suite.policies, suite.pair_list()), "training": trained,
+           "training_sightings": training_sightings(suite, trained)}
     if suite.scenario.dynamic:
         out["by_day"] = by_day(records, suite)
         out["changes"] = habit_changes(suite)
     return {**out, "episodes": records, "run_dir": str(run_dir), "workers": workers, "wall_s": round(wall_s, 1),
             "success": "found in the receptacle that holds the target (a find elsewhere is wrong_found)"}
+
+
+def training_sightings(suite: Suite, trained: dict) -> dict:
+    """False sightings over the training days (closed_loop.sighting_errors), with the memory's
+    min_score: the verification threshold of the suite's backend."""
+    from perception.verify import VERIFY_THRESHOLDS, DEFAULT_VERIFY_THRESHOLD
+    from policies.evaluation.closed_loop import sighting_errors
+
+    days = [d for t in trained.values() for d in t if not d.get("skipped")]  # trained.json: a layout's days
+    return sighting_errors(days, VERIFY_THRESHOLDS.get(suite.relevancy, DEFAULT_VERIFY_THRESHOLD))
 
 
 def by_day(records: list[dict], suite: Suite) -> dict:

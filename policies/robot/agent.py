@@ -200,7 +200,8 @@ class FindResult:
     found: bool
     reason: str
     receptacle: str | None = None
-    position: list[float] | None = None
+    position: list[float] | None = None  # the find in the memory frame (every receptacle closed), as truth's
+    seen_at: list[float] | None = None  # where it was seen (the drawer open)
     truth: dict | None = None
     correct: bool | None = None  # the detected receptacle is where the object really is
     opened: int = 0  # receptacles opened (doors and drawers) until found
@@ -214,8 +215,9 @@ class FindResult:
 
     def to_json(self) -> dict:
         d = {k: getattr(self, k) for k in ("query", "target", "policy", "found", "reason", "receptacle", "position",
-                                            "truth", "correct", "opened", "searched", "skill_failures",
+                                            "seen_at", "truth", "correct", "opened", "searched", "skill_failures",
                                             "memory_sightings", "recorded")}
+        d["position_frame"] = "memory"
         d["sim_seconds"] = round(self.sim_seconds, 2)
         d["wall_seconds"] = round(self.wall_seconds, 2)
         d["steps"] = [{**s.__dict__, "belief": {k: round(v, 4) for k, v in s.belief.items()},
@@ -367,7 +369,8 @@ class Agent:
             elif s is not None and s.receptacle in step.seen:
                 step.found = True
                 res.found, res.receptacle = True, s.receptacle
-                res.position = [round(float(v), 4) for v in s.seen_at]
+                res.position = [round(float(v), 4) for v in s.position]
+                res.seen_at = [round(float(v), 4) for v in s.seen_at]
             self.log(f"    {len(views)} views; {target}: " + (f"seen in {s.receptacle} (score {s.score:.2f})" if s else "not seen")
                      + (f"; also saw {', '.join(o['label'] for o in step.others)}" if step.others else ""))
         if rec.articulated and step.opened and not step.found:
