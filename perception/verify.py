@@ -25,9 +25,10 @@ import numpy as np
 from perception.camera import View, project
 
 # The second look's score a find (and a sighting in memory) must reach, per backend, chosen on
-# training kitchens by `hideseek bench verify` (docs/perception.md: the smallest threshold whose
-# accepted detections were at least 98% right). Other backends use DEFAULT_VERIFY_THRESHOLD.
-VERIFY_THRESHOLDS = {"learned": 0.5, "groundtruth": 0.5}
+# training kitchens 0-9 by `hideseek bench verify` (docs/perception.md: the smallest threshold with
+# at most 1% false accepts per opened receptacle and absent object). Other backends use
+# DEFAULT_VERIFY_THRESHOLD.
+VERIFY_THRESHOLDS = {"learned": 0.74, "groundtruth": 0.5}
 DEFAULT_VERIFY_THRESHOLD = 0.5
 
 

@@ -14,8 +14,9 @@ def register(add) -> None:
                                "second look; JSON: precision/recall per threshold and the chosen threshold")
     add_layouts_arg(p, "0-9", help="kitchens (tune on 0-99 or 1000+)")
     add_relevancy_args(p, DEFAULT_BACKEND)
-    p.add_argument("--precision", type=float, default=0.98,
-                   help="the chosen threshold is the smallest whose accepted candidates are this often right")
+    p.add_argument("--max-false", type=float, default=0.01,
+                   help="the chosen threshold is the smallest with at most this many false accepts per absent "
+                        "(receptacle opened, object not in it) pair")
     p.add_argument("--threshold", type=float, default=0.5, help="the detection threshold of the fused relevancy")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
     p.set_defaults(func=run)
@@ -26,8 +27,8 @@ def run(args: argparse.Namespace) -> int:
     from policies.evaluation.verify_bench import bench_verify
     from scripts.common import check_relevancy, layouts_from_args, progress, write_json
 
-    if not 0 < args.precision <= 1:
-        raise ValueError(f"--precision must lie in (0, 1], got {args.precision}")
+    if not 0 <= args.max_false < 1:
+        raise ValueError(f"--max-false must lie in [0, 1), got {args.max_false}")
     seeds = layouts_from_args(args)
     check_relevancy(args.relevancy)
     backend = backend_from_options(args.relevancy, args.noise, 0, {})
@@ -36,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
 
     env = make_env(seeds[0], obs_mode="rgb+depth+segmentation")
     try:
-        res = bench_verify(env, seeds, backend, precision=args.precision, threshold=args.threshold,
+        res = bench_verify(env, seeds, backend, max_false=args.max_false, threshold=args.threshold,
                            progress=lambda s: progress(list(s), "kitchens", unit="kitchen"))
     finally:
         env.close()

@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-DEFAULTS = {"layouts": "0", "objects": "keys", "episodes": 1, "policies": "random,gmm-sample,bayes,oracle", "train_days": 10, "relevancy": "groundtruth",
+DEFAULTS = {"layouts": "0", "objects": "keys", "episodes": 1, "policies": "random,gmm-sample,bayes,oracle", "train_days": 10, "relevancy": "learned",
             "first_seed": 0}
 
 

@@ -6,12 +6,13 @@ import argparse
 
 def add_kitchen_args(p: argparse.ArgumentParser) -> None:
     """Flags every closed-loop command shares: the kitchen, the habit, perception."""
+    from perception.relevancy import DEFAULT_BACKEND
     from scripts.common import add_relevancy_args
 
     p.add_argument("--layout-seed", type=int, default=0, help="the kitchen: one layout seed (default 0)")
     p.add_argument("--habit", default=None, help="habit JSON (tasks/habits.py); default: the four-drawer "
                                                  "habit for keys plus the default habit for the rest")
-    add_relevancy_args(p, "groundtruth")
+    add_relevancy_args(p, DEFAULT_BACKEND)  # learned; groundtruth is the oracle reference
     p.add_argument("--width", type=int, default=320, help="head camera width (default 320)")
     p.add_argument("--height", type=int, default=240, help="head camera height (default 240)")
 

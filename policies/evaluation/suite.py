@@ -4,7 +4,7 @@ A suite is a JSON file (or the same fields as `eval closed-loop` flags):
 
     {"name": "hideseek-v1", "layouts": "100-119", "objects": "all", "episodes": 1,
      "policies": ["random", "gmm-sample", "bayes", "oracle"], "train_days": 10,
-     "habit": null, "relevancy": "groundtruth", "first_seed": 0, "prior": "uniform"}
+     "habit": null, "relevancy": "learned", "first_seed": 0, "prior": "uniform"}
 
 `layouts` is a list of ints or a string of ranges and ints ("100-104,110"); `objects` a list of
 object names or queries ("keys in drawer"), or "all" (the 13 objects); `habit` a habit file path
@@ -241,7 +241,7 @@ class Suite:
     policies: list[str] = field(default_factory=lambda: ["random", "gmm-sample", "bayes", "oracle"])
     train_days: int = 10
     habit: str | None = None
-    relevancy: str = "groundtruth"
+    relevancy: str = "learned"  # groundtruth: the oracle reference
     noise: str | None = None
     first_seed: int = 0
     max_searches: int | None = None
