@@ -30,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
     if ids:
         check_ids(ids, receptacles, "--receptacles")  # from the layout, before the simulator
 
-    from policies.evaluation.closed_loop import Recorder
+    from policies.evaluation.video import Recorder
     from policies.robot.skills.robot import CONTROL_MODE, Robot
     from policies.robot.sweep import sweep
     from tasks.make import make_env

@@ -1,2 +1,3 @@
-"""The simulated kitchen: importing this package registers `KitchenSearch-v1` with gymnasium."""
-from tasks.kitchen_env import KitchenSearchEnv  # noqa: F401  (registers the environment)
+"""The simulated kitchen. Importing the package is cheap: `tasks.kitchen_env` (ManiSkill, torch)
+registers `KitchenSearch-v1` when it is imported, which `gym.make("tasks.kitchen_env:KitchenSearch-v1")`
+(`tasks.make.make_env`) does by itself, so that command lines can check their input first."""

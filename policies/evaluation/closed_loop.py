@@ -18,7 +18,6 @@ from typing import Callable, Sequence
 import numpy as np
 
 from memory.store import ObservationStore
-from policies.evaluation.video import Recorder  # noqa: F401  (the video's home; imported from here too)
 from tasks.habits import DEFAULT_HABIT, Habit, PlacementError, effective_law
 
 Log = Callable[[str], None]
@@ -221,6 +220,8 @@ def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: i
     reset_kitchen(env, seed, layout_seed, habit, placement, target=parse_query(query).target)
     u = env.unwrapped
     store = open_memory(memory, layout_seed) if memory else None
+    from policies.evaluation.video import Recorder  # imports the simulator: only when a video is made
+
     rec = Recorder(env, every=video_every, title=f"{query} ({policy})") if video else None
     try:
         robot = Robot(env, on_step=rec.on_step if rec else None)
