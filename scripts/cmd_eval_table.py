@@ -16,6 +16,11 @@ def register(add) -> None:
                    help="with --scaling: what this suite (file or shipped name) would take on 1, 2 and 64 cores")
     p.add_argument("--reuse", default=None, metavar="BENCH_SIM.json",
                    help="with --scaling: what a worker keeping its kitchen saves, from `bench sim --json` output")
+    p.add_argument("--backends", action="store_true",
+                   help="one comparison instead: the same suite under two relevancy backends, the reference "
+                        "(groundtruth) first, on the same episodes")
+    p.add_argument("--ap", default=None, metavar="BENCH_RELEVANCY.json",
+                   help="with --backends: per-object pixel AP from `bench relevancy --json` output")
     p.set_defaults(func=run)
 
 
@@ -24,7 +29,18 @@ def run(args: argparse.Namespace) -> int:
 
     from policies.evaluation.tables import tables
 
-    text = (f"# {args.title}\n\n" if args.title else "") + tables(args.summaries, scaling=args.scaling, estimate=args.estimate, reuse=args.reuse)
+    if args.ap and not args.backends:
+        raise ValueError("--ap goes with --backends")
+    if args.backends:
+        import json
+
+        from policies.evaluation.tables import backends_table, load_summary
+
+        body = backends_table([(str(p), load_summary(p)) for p in args.summaries],
+                              json.loads(Path(args.ap).read_text()) if args.ap else None)
+    else:
+        body = tables(args.summaries, scaling=args.scaling, estimate=args.estimate, reuse=args.reuse)
+    text = (f"# {args.title}\n\n" if args.title else "") + body
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(text)

@@ -1,5 +1,6 @@
 """Closed-loop statistics: clustered bootstrap intervals and paired differences (no simulator)."""
 import numpy as np
+import pytest
 
 from policies.evaluation.stats import bootstrap_mean, paired, report
 
@@ -59,3 +60,30 @@ def test_tables_render_from_a_summary():
     est = estimate_table(summary, Suite(layouts="0-3", objects="keys", policies="random,bayes", train_days=2), (1, 4))
     # 1 core: 4 layouts x 2 days x 60 s + 4 x 2 episodes x 10 s = 560 s; 4 cores: 120 s + 20 s
     assert "| 1 | 0.13 h | 0.02 h | 0.16 h |" in est and "| 4 | 0.03 h | 0.01 h | 0.04 h |" in est
+
+
+def test_backends_table_compares_the_same_episodes():
+    from policies.evaluation.stats import report
+    from policies.evaluation.tables import backends_table
+
+    def rec(layout, obj, policy, opened, correct=True):
+        return {"layout": layout, "object": obj, "seed": 0, "policy": policy, "found": True, "correct": correct,
+                "opened": opened, "searched": opened + 1, "sim_s": 1.0, "wall_s": 1.0, "skill_failures": 0,
+                "truth_kind": "drawer"}
+
+    def summary(relevancy, recs):
+        return {"suite": {"name": "s", "relevancy": relevancy}, **report(recs, ["bayes"]), "episodes": recs,
+                "training_sightings": {"sightings": 10, "false": 2, "used": 8, "used_false": 0, "used_false_rate": 0.0,
+                                       "min_score": 0.74}}
+
+    gt = summary("groundtruth", [rec(100, "keys", "bayes", 1), rec(101, "mug", "bayes", 2)])
+    le = summary("learned", [rec(100, "keys", "bayes", 2), rec(101, "mug", "bayes", 2, correct=False)])
+    text = backends_table([("gt.json", gt), ("le.json", le)], ap={"per_class": {"keys": {"ap": 0.54}}})
+    row = next(line for line in text.splitlines() if line.startswith("| bayes"))
+    assert "| 0.50 |" in row  # success ratio: 50% against 100%
+    assert "| 1.33 |" in row  # opened ratio 2.0 / 1.5
+    assert "0.50 [" in row.split("|")[-2]  # paired opened difference: (+1 + 0) / 2
+    assert "| keys | 0.54 | 100% / 100% | 1.00 / 2.00 |" in text
+    assert "0 (0.0%)" in text  # false sightings among those memory used
+    with pytest.raises(ValueError):
+        backends_table([("gt.json", gt)])

@@ -168,3 +168,54 @@ def tables(paths: Sequence[str | Path], scaling: bool = False, estimate: str | N
     for p in paths:
         parts.append(suite_tables(load_summary(p), str(p)))
     return "\n".join(parts)
+
+
+def backends_table(summaries: Sequence[tuple[str, dict]], ap: dict | None = None) -> str:
+    """The same suite under two relevancy backends, the first the reference (groundtruth): per policy
+    success, wrong finds and opened with their ratios, the paired difference of opened on the same
+    episodes, false sightings of the training days, and per object (with pixel AP from a `bench
+    relevancy` JSON when given) success and opened under both."""
+    from policies.evaluation.stats import bootstrap_mean, episode_key
+
+    if len(summaries) != 2:
+        raise ValueError("--backends compares exactly two summaries: the reference (groundtruth) first")
+    (pa, ref), (pb, new) = summaries
+    na, nb = ref["suite"]["relevancy"], new["suite"]["relevancy"]
+    out = [f"### {new['suite'].get('name', 'suite')}: `{nb}` against `{na}` on the same episodes\n",
+           f"From `{pa}` and `{pb}`.\n",
+           f"| policy | success {na} | success {nb} | ratio | wrong found {nb} | opened {na} | opened {nb} | ratio "
+           f"| opened {nb} − {na} (paired) |", "|---|---|---|---|---|---|---|---|---|"]
+    for p in new["policies"]:
+        a, b = ref["policies"].get(p), new["policies"][p]
+        if a is None:
+            continue
+        sa, sb = a["success_rate"]["mean"], b["success_rate"]["mean"]
+        oa, ob = a["mean_opened"]["mean"], b["mean_opened"]["mean"]
+        ra = {episode_key(r): r for r in ref["episodes"] if r["policy"] == p}
+        rb = {episode_key(r): r for r in new["episodes"] if r["policy"] == p}
+        common = sorted(set(ra) & set(rb), key=str)
+        d = bootstrap_mean([rb[k]["opened"] - ra[k]["opened"] for k in common], [k[0] for k in common])
+        out.append(f"| {p} | {_ci(a['success_rate'], 1, True)} | {_ci(b['success_rate'], 1, True)} "
+                   f"| {sb / sa:.2f} | {_ci(b['wrong_found_rate'], 1, True)} | {_ci(a['mean_opened'])} "
+                   f"| {_ci(b['mean_opened'])} | {(ob / oa if oa else float('nan')):.2f} | {_ci(d)} |")
+    fs = [(n, s.get("training_sightings")) for n, s in ((na, ref), (nb, new)) if s.get("training_sightings")]
+    if fs:
+        out.append("\nFalse sightings over the training days (a sighting where the object was not that day):\n")
+        out.append("| relevancy | sightings | false | used by memory (evidence ≥ min score) | false among used |")
+        out.append("|---|---|---|---|---|")
+        for n, t in fs:
+            rate = "–" if t["used_false_rate"] is None else f"{100 * t['used_false_rate']:.1f}%"
+            out.append(f"| {n} | {t['sightings']} | {t['false']} | {t['used']} (min {t['min_score']}) "
+                       f"| {t['used_false']} ({rate}) |")
+    pols = [p for p in new["policies"] if p in ref["policies"]]
+    head = "| object |" + (" AP |" if ap else "") + "".join(f" {p} success {na} / {nb} | {p} opened {na} / {nb} |" for p in pols)
+    out += ["\nPer object:\n", head, "|---|" + ("---|" if ap else "") + "---|---|" * len(pols)]
+    for obj, per in new.get("by_object", {}).items():
+        cells = [obj] + ([f"{ap['per_class'][obj]['ap']:.2f}" if obj in ap.get("per_class", {}) else "–"] if ap else [])
+        for p in pols:
+            a, b = ref.get("by_object", {}).get(obj, {}).get(p), per.get(p)
+            cells.append("–" if not (a and b) else
+                         f"{100 * a['success_rate']['mean']:.0f}% / {100 * b['success_rate']['mean']:.0f}%")
+            cells.append("–" if not (a and b) else f"{a['mean_opened']['mean']:.2f} / {b['mean_opened']['mean']:.2f}")
+        out.append("| " + " | ".join(cells) + " |")
+    return "\n".join(out) + "\n"
