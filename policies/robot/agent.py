@@ -156,7 +156,6 @@ class AgentConfig:
     # (perception.verify.VERIFY_THRESHOLDS, `hideseek bench verify`); 0 turns verification off
     verify_threshold: float | None = None
     min_score: float | None = None  # sightings below this evidence are ignored by recall (None: verify's)
-    revisit: bool = True  # when nothing verified, return to the doubtful sighting with the most evidence
     voxel_size: float = 0.02
     prior_weight: float = 0.05  # belief = (1 - w) GMM mass + w uniform
     prior: str = "uniform"  # or "semantic": the language prior, mixed by evidence (memory.recall)
@@ -187,7 +186,6 @@ class SearchStep:
     views: int = 0
     found: bool = False
     rejected: bool = False  # the target was detected here but did not survive the second look
-    revisit: bool = False  # a return to the best doubtful sighting after nothing verified
     detection: dict | None = None
     others: list[dict] = field(default_factory=list)
     sim_time: float = 0.0  # robot sim seconds at the end of the step
@@ -311,19 +309,6 @@ class Agent:
                     belief.update_miss(rid, cfg.q)
                     if self.store is not None:
                         self.store.add_miss(rid, time=self._now(), episode=self.episode, label=target)
-        doubtful = [st for st in res.steps if st.rejected]
-        if (not res.found and doubtful and cfg.revisit
-                and (cfg.max_searches is None or res.searched < cfg.max_searches)):
-            # nothing verified anywhere: go back to the doubtful sighting with the most evidence
-            best = max(doubtful, key=lambda st: st.detection["evidence"])
-            self.log(f"  nothing verified: back to {best.chosen}, the most likely of {len(doubtful)} doubtful sightings "
-                     f"(evidence {best.detection['evidence']:.2f})")
-            step = self._search(best.chosen, restrict(belief, [best.chosen]), target, labels, res, accept=True)
-            step.revisit = True
-            res.steps.append(step)
-            res.searched += 1
-            if self.on_search:
-                self.on_search(step)
         res.sim_seconds = (self.robot.steps - s0) * self.robot.dt
         res.wall_seconds = time.perf_counter() - t0
         if res.found:
@@ -346,10 +331,9 @@ class Agent:
             self.on_view(ViewRecord(view, chosen, True, None, self.robot.steps * self.robot.dt))
         return second_look(view, s.seen_at, target, labels, self.backend)
 
-    def _search(self, chosen: str, belief: Belief, target: str, labels: list[str], res: FindResult,
-                accept: bool = False) -> SearchStep:
+    def _search(self, chosen: str, belief: Belief, target: str, labels: list[str], res: FindResult) -> SearchStep:
         """Open `chosen` (and what shares its door), look, perceive; a find needs the second look's
-        evidence to reach the verification threshold, unless `accept` (the revisit of a doubtful one)."""
+        evidence to reach the verification threshold."""
         t0 = time.perf_counter()
         robot, cfg = self.robot, self.config
         group = self.groups[chosen]
@@ -380,7 +364,7 @@ class Agent:
             step.others = [x.to_json() for k, x in found.items() if x is not None and k != target]
             if s is not None:
                 step.detection = s.to_json()
-            if s is not None and s.receptacle in step.seen and s.evidence < cfg.verify_threshold and not accept:
+            if s is not None and s.receptacle in step.seen and s.evidence < cfg.verify_threshold:
                 step.rejected = True
                 self.log(f"    {target} seen in {s.receptacle} (score {s.score:.2f}) but not on a second look "
                          f"({s.evidence:.2f} < {cfg.verify_threshold:.2f}): not stopping")
