@@ -47,12 +47,18 @@ test-sim: setup
 	$(PY) -m pytest -q -m sim $(PYTEST_ARGS)
 
 # docs/results.md from the run JSON it reports (the commands that make those runs: docs/closed_loop.md)
+PERCEPTION ?= runs/perception
 RESULTS ?= runs/smoke
 docs-results: venv
 	@{ echo "# Results"; echo; \
-	  echo "Produced by \`make docs-results\` from the run JSON under \`$(RESULTS)/\` and \`runs/final/\`; the commands"; \
+	  echo "Produced by \`make docs-results\` from the run JSON under \`$(PERCEPTION)/\`, \`$(RESULTS)/\` and \`runs/final/\`; the commands"; \
 	  echo "that make those runs are in [closed_loop.md](closed_loop.md#results)."; echo; \
-	  $(VENV)/bin/hideseek eval table $(RESULTS)/final_gt_w2.json $(RESULTS)/final_learned_w2.json; echo; \
+	  echo "## Learned relevancy against the groundtruth oracle, every object"; echo; \
+	  $(VENV)/bin/hideseek eval table --backends $(PERCEPTION)/groundtruth.json $(PERCEPTION)/learned.json \
+	    --ap $(PERCEPTION)/bench_relevancy.json; echo; \
+	  $(VENV)/bin/hideseek eval table $(PERCEPTION)/groundtruth.json $(PERCEPTION)/learned.json; echo; \
+	  echo "## The smoke suite"; echo; \
+	  $(VENV)/bin/hideseek eval table $(RESULTS)/final_gt_w2.json; echo; \
 	  echo "## Throughput"; echo; \
 	  $(VENV)/bin/hideseek eval table --scaling $(RESULTS)/scale_w1.json $(RESULTS)/scale_w2.json \
 	    --estimate hideseek-v1 --reuse runs/final/bench_sim.json; } > docs/results.md
