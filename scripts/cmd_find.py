@@ -169,6 +169,12 @@ def run(args: argparse.Namespace) -> int:
         result = run_episode(env, args.memory, args.policy, query, args.seed, args.layout_seed, habit, backend,
                              video=args.video, video_every=args.video_every, placement=placement, log=say,
                              config=AgentConfig(prior=args.prior))
+    except KeyboardInterrupt:  # run_episode wrote the video so far
+        from scripts.common import write_partial
+
+        write_partial({"query": query, "policy": args.policy, "seed": args.seed, "layout_seed": args.layout_seed,
+                       "found": False, "video": args.video}, args.json)
+        raise
     finally:
         env.close()
     write_json(result, args.json)

@@ -236,6 +236,10 @@ def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: i
             if foreign and log:
                 log(f"warning: memory names receptacles this kitchen lacks ({', '.join(foreign)}); ignoring those")
         result = agent.find(query, seed=seed).to_json()
+    except KeyboardInterrupt:
+        if rec is not None and rec.frames:  # the video so far, then the caller writes what it knows
+            rec.write(video)
+        raise
     finally:
         if store is not None:
             store.close()
