@@ -107,12 +107,10 @@ def belief_for(store: Any, target: str, boxes: Sequence[Box], *, now: float | No
     ids = [b.id for b in boxes]
     known = set(ids)
     if store is None:
-        xyz, times, rids = np.zeros((0, 3)), np.zeros(0), []
+        xyz, times, rids, scores = np.zeros((0, 3)), np.zeros(0), [], np.zeros(0)
     else:
         xyz, times, rids, scores = store.positions(target, until=now, scores=True)
         rids = [r if r in known else None for r in rids]
-    if store is None:
-        scores = np.zeros(0)
     keep = np.ones(len(xyz), bool) if min_score is None else scores >= min_score
     rejected = int((~keep).sum())
     xyz, times, scores = xyz[keep], times[keep], scores[keep]

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+from scipy.special import expit, logit
 
 from perception.camera import View, project
 
@@ -85,27 +86,27 @@ def second_look(view: View, point: Sequence[float], label: str, labels: Sequence
     `labels` are the competitors (the label itself is added when missing)."""
     point = np.asarray(point, float)
     labels = list(dict.fromkeys([label, *labels]))
-    if projects_into(view, point, margin=0.0) is None:
+    (uv,), (z,) = project(point[None], view.K, view.world_from_camera)
+    if not (z > 0 and 0 <= uv[0] < view.width and 0 <= uv[1] < view.height):
         return SecondLook(label, 0.0, False, 0, None)
-    uv, _ = project(point[None], view.K, view.world_from_camera)
-    crop = crop_view(view, uv[0], zoom)
+    crop = crop_view(view, uv, zoom)
     pts, idx = crop.points_world()
     near = idx[np.linalg.norm(pts - point, axis=1) <= radius]
     if near.size == 0:  # occluded from here, or the point floats in front of what the view sees
         return SecondLook(label, 0.0, False, 0, None)
     rel = backend.relevancy(crop.rgb, labels, view=crop).reshape(len(labels), -1)[:, near]
     r = np.clip(rel.astype(np.float64), 1e-6, 1.0 - 1e-6)
-    logit = np.log(r) - np.log1p(-r)
-    beats = 1.0 / (1.0 + np.exp(-(logit[0] - logit[1:].max(0)))) if len(labels) > 1 else 1.0
+    lg = logit(r)
+    beats = expit(lg[0] - lg[1:].max(0)) if len(labels) > 1 else 1.0
     margin = r[0] * beats  # relevant, and more so than any other label (background: neither)
     best = np.sort(margin)[-min(top, margin.size):]
     return SecondLook(label, float(best.mean()), True, int(near.size), labels[int(rel.sum(1).argmax())],
                       float(rel[0].max()))
 
 
-def verify_threshold(backend) -> float:
-    """The second-look threshold chosen for this backend (by its `name`)."""
-    return float(VERIFY_THRESHOLDS.get(getattr(backend, "name", ""), DEFAULT_VERIFY_THRESHOLD))
+def verify_threshold(backend: str) -> float:
+    """The second-look threshold chosen for the backend of this name."""
+    return float(VERIFY_THRESHOLDS.get(backend, DEFAULT_VERIFY_THRESHOLD))
 
 
 def best_view(views: Sequence[View], point: Sequence[float]) -> View | None:

@@ -77,8 +77,8 @@ def test_best_view_prefers_the_centred_one():
 
 
 def test_thresholds_per_backend():
-    assert 0 < verify_threshold(get_backend("groundtruth")) <= 1
-    assert verify_threshold(LabelBackend()) > 0
+    assert 0 < verify_threshold(get_backend("groundtruth").name) <= 1
+    assert verify_threshold(LabelBackend().name) > 0
 
 
 class TwoHigh:

@@ -133,23 +133,20 @@ def speed(backend, repeats: int = 15) -> dict:
     rng = np.random.default_rng(0)
     small = rng.integers(0, 255, (240, 320, 3), dtype=np.uint8)
     rgb = cv2.resize(small, (640, 480))
-    phrases = ["apple", "mug", "fork", "bread"]
-    backend.relevancy(rgb, phrases)
-    ts = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        backend.relevancy(rgb, phrases)
-        ts.append(time.perf_counter() - t)
-    # the loop's case: every object's name on a 320x240 view
     from tasks.objects import OBJECT_NAMES
 
-    objs = list(OBJECT_NAMES)
-    backend.relevancy(small, objs)
-    ts13 = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        backend.relevancy(small, objs)
-        ts13.append(time.perf_counter() - t)
+    def seconds(image, words) -> list[float]:
+        backend.relevancy(image, words)  # warm-up
+        out = []
+        for _ in range(repeats):
+            t = time.perf_counter()
+            backend.relevancy(image, words)
+            out.append(time.perf_counter() - t)
+        return out
+
+    phrases = ["apple", "mug", "fork", "bread"]
+    ts = seconds(rgb, phrases)
+    ts13 = seconds(small, list(OBJECT_NAMES))  # the loop's case: every object's name on a 320x240 view
     return {"ms_per_view": 1000 * float(np.median(ts)), "ms_min": 1000 * float(np.min(ts)),
             "image": [480, 640], "phrases": len(phrases), "torch_threads": torch.get_num_threads(),
             "ms_per_view_13_phrases_320x240": 1000 * float(np.median(ts13)),

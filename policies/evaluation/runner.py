@@ -444,11 +444,11 @@ def summary(suite: Suite, records: list[dict], run_dir: Path, wall_s: float, wor
 def training_sightings(suite: Suite, trained: dict) -> dict:
     """False sightings over the training days (closed_loop.sighting_errors), with the memory's
     min_score: the verification threshold of the suite's backend."""
-    from perception.verify import VERIFY_THRESHOLDS, DEFAULT_VERIFY_THRESHOLD
+    from perception.verify import verify_threshold
     from policies.evaluation.closed_loop import sighting_errors
 
     days = [d for t in trained.values() for d in t if not d.get("skipped")]  # trained.json: a layout's days
-    return sighting_errors(days, VERIFY_THRESHOLDS.get(suite.relevancy, DEFAULT_VERIFY_THRESHOLD))
+    return sighting_errors(days, verify_threshold(suite.relevancy))
 
 
 def by_day(records: list[dict], suite: Suite) -> dict:

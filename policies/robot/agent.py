@@ -99,9 +99,19 @@ def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend, thr
         pos = np.asarray(det.position, float)
         mem = to_memory_frame(u.receptacle(det.receptacle), q[det.receptacle], pos) if det.receptacle else pos
         out[lab] = Sighting(lab, mem, pos, det.receptacle, float(det.score))
-        if check and (v := best_view([r.view for r in seen], pos)) is not None:
-            out[lab].check = second_look(v, pos, lab, labels, backend)
+    if check:
+        check_sightings(out, seen, labels, backend)
     return out
+
+
+def check_sightings(found: dict[str, Sighting | None], views: Sequence[ViewRecord], labels: Sequence[str],
+                    backend, skip: Sequence[str] = ()) -> None:
+    """Each sighting (but those of `skip`) looked at again, in place, in a close crop of the view
+    that sees it best (`perception.verify.second_look`)."""
+    seen = [r.view for r in views if r.opened]
+    for lab, s in found.items():
+        if s is not None and lab not in skip and (v := best_view(seen, s.seen_at)) is not None:
+            s.check = second_look(v, s.seen_at, lab, labels, backend)
 
 
 def record_sightings(store: ObservationStore | None, sightings: dict[str, Sighting | None], episode: str,
@@ -240,7 +250,7 @@ class Agent:
         self.backend = backend
         self.episode = str(episode)
         cfg = config or AgentConfig()
-        t = verify_threshold(backend) if cfg.verify_threshold is None else float(cfg.verify_threshold)
+        t = verify_threshold(getattr(backend, "name", "")) if cfg.verify_threshold is None else float(cfg.verify_threshold)
         self.config = replace(cfg, verify_threshold=t, min_score=t if cfg.min_score is None else cfg.min_score)
         self.truth = truth or {}
         self.log = log or (lambda s: None)
@@ -352,10 +362,13 @@ class Agent:
             views = capture_views(robot, group, opened=True, on_view=self.on_view)
             step.views = len(views)
             found = detect(robot.env, views, labels, self.backend, cfg.threshold, cfg.voxel_size,
-                           check=cfg.verify_threshold > 0) if views else {}
+                           check=False) if views else {}
             s = found.get(target)
-            if s is not None and s.receptacle in step.seen and cfg.verify_threshold > 0:
-                s.check = self._look_again(s, target, labels, chosen)
+            if cfg.verify_threshold > 0:
+                candidate = s is not None and s.receptacle in step.seen
+                if candidate:  # the find's second look: a new head angle
+                    s.check = self._look_again(s, target, labels, chosen)
+                check_sightings(found, views, labels, self.backend, skip=[target] if candidate else [])
             now = self._now()
             if cfg.record_others:
                 res.recorded += record_sightings(self.store, found, self.episode, now, view_id=f"{self.episode}:{chosen}")
