@@ -70,8 +70,10 @@ def register(add) -> None:
     p.add_argument("--start", default="0,0,0", metavar="X,Y,Z", help="robot start point (default %(default)s)")
     p.add_argument("--speed", type=float, default=0.5, help="travel speed for bayes' cost, m/s (default %(default)s)")
     p.add_argument("--open-time", type=float, default=2.0, help="opening time per place for bayes' cost, s (default %(default)s)")
-    p.add_argument("--model", default="bic", choices=["bic", "receptacles", "dirichlet"],
-                   help="location model: EM+BIC (paper), + receptacle-started candidate, Dirichlet process (default %(default)s)")
+    p.add_argument("--model", default="receptacles", choices=["receptacles", "bic", "dirichlet"],
+                   help="location model: receptacles (the robot memory's fit: EM+BIC plus candidates started at the "
+                        "places), bic (the paper's: EM+BIC over full covariances only), dirichlet "
+                        "(default %(default)s)")
     p.add_argument("--max-components", type=int, default=6, help="K: BIC compares k = 1..K (default %(default)s)")
     p.add_argument("--prior-weight", type=float, default=0.05,
                    help="belief mass spread uniformly over all places (never-seen receptacles; default %(default)s)")

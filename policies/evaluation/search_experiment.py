@@ -161,7 +161,9 @@ class SearchConfig:
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
     speed: float = 0.5
     open_time: float = 2.0
-    model: str = "bic"  # "bic" (the paper's), "receptacles" (BIC plus receptacle start), "dirichlet"
+    # "receptacles": the robot memory's fit (memory.recall gives LocationGMM the receptacles: BIC
+    # plus candidates started at them); "bic": the paper's (k full covariances only); "dirichlet"
+    model: str = "receptacles"
     max_components: int = 6
     n_init: int = 2
     prior_weight: float = 0.05
