@@ -25,12 +25,24 @@ from scipy.special import expit, logit
 
 from perception.camera import View, project
 
-# The second look's score a find (and a sighting in memory) must reach, per backend, chosen on
-# training kitchens 0-9 by `hideseek bench verify` (docs/perception.md: the smallest threshold with
-# at most 1% false accepts per opened receptacle and absent object). Other backends use
-# DEFAULT_VERIFY_THRESHOLD.
-VERIFY_THRESHOLDS = {"learned": 0.74, "groundtruth": 0.5}
+# The second look's score a find (and a sighting in memory) must reach, per backend: one number, or
+# one per object, chosen on training kitchens by `hideseek bench verify` (docs/perception.md: per
+# object, the smallest threshold, at least MIN_VERIFY_THRESHOLD, with at most 1% false accepts per
+# opened receptacle without that object). A learned model's look-alikes are not evenly spread (an
+# empty drawer reads as a bowl, the keys as a phone), so one threshold for all would be too strict
+# for some objects and too lax for others. Other backends use DEFAULT_VERIFY_THRESHOLD.
+VERIFY_THRESHOLDS: dict[str, float | dict[str, float]] = {
+    # bench verify --layouts 0-39 (the s6 weights, 320x240, the zoomed look): runs/verify/s6z_0-39.json
+    "learned": {"apple": 0.58, "bottle": 0.5, "bowl": 0.82, "bread": 0.9, "fork": 0.5, "keys": 0.6,
+                "lettuce": 0.6, "mug": 0.68, "phone": 0.92, "potato": 0.74, "sponge": 0.5, "tomato": 0.5,
+                "wallet": 0.78},
+    "groundtruth": 0.5,
+}
 DEFAULT_VERIFY_THRESHOLD = 0.5
+MIN_VERIFY_THRESHOLD = 0.5  # evidence below this says the pixels are more likely not the object
+# How much larger the second look shows the object than a search view: the new look renders as much
+# of it as the sensor's density allows (tasks.camera.max_zoom) and crops the rest.
+LOOK_MAGNIFICATION = 2.0
 
 
 @dataclass(frozen=True)
@@ -104,9 +116,15 @@ def second_look(view: View, point: Sequence[float], label: str, labels: Sequence
                       float(rel[0].max()))
 
 
-def verify_threshold(backend: str) -> float:
-    """The second-look threshold chosen for the backend of this name."""
-    return float(VERIFY_THRESHOLDS.get(backend, DEFAULT_VERIFY_THRESHOLD))
+def verify_threshold(backend: str, label: str) -> float:
+    """The second-look threshold chosen for `label` under the backend of this name."""
+    t = VERIFY_THRESHOLDS.get(backend, DEFAULT_VERIFY_THRESHOLD)
+    if isinstance(t, dict):
+        if label not in t:
+            raise ValueError(f"no verification threshold for {label!r} under {backend!r}; "
+                             f"rerun `hideseek bench verify` (have: {', '.join(sorted(t))})")
+        return float(t[label])
+    return float(t)
 
 
 def best_view(views: Sequence[View], point: Sequence[float]) -> View | None:
@@ -115,5 +133,5 @@ def best_view(views: Sequence[View], point: Sequence[float]) -> View | None:
     return views[min(scored)[1]] if scored else None
 
 
-__all__ = ["SecondLook", "crop_view", "projects_into", "second_look", "best_view", "verify_threshold",
-           "VERIFY_THRESHOLDS"]
+__all__ = ["LOOK_MAGNIFICATION", "SecondLook", "crop_view", "projects_into", "second_look", "best_view", "verify_threshold",
+           "VERIFY_THRESHOLDS", "MIN_VERIFY_THRESHOLD"]

@@ -18,6 +18,8 @@ def register(add) -> None:
                    help="the chosen threshold is the smallest with at most this many false accepts per absent "
                         "(receptacle opened, object not in it) pair")
     p.add_argument("--threshold", type=float, default=0.5, help="the detection threshold of the fused relevancy")
+    p.add_argument("--width", type=int, default=320, help="head camera width: the loop's (default %(default)s)")
+    p.add_argument("--height", type=int, default=240, help="head camera height (default %(default)s)")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
     p.set_defaults(func=run)
 
@@ -29,17 +31,19 @@ def run(args: argparse.Namespace) -> int:
 
     if not 0 <= args.max_false < 1:
         raise ValueError(f"--max-false must lie in [0, 1), got {args.max_false}")
+    if args.width < 16 or args.height < 16:
+        raise ValueError(f"--width and --height must be at least 16 pixels, got {args.width}x{args.height}")
     seeds = layouts_from_args(args)
     check_relevancy(args.relevancy)
     backend = backend_from_options(args.relevancy, args.noise, 0, {})
 
     from tasks.make import make_env
 
-    env = make_env(seeds[0], obs_mode="rgb+depth+segmentation")
+    env = make_env(seeds[0], obs_mode="rgb+depth+segmentation", camera_width=args.width, camera_height=args.height)
     try:
         res = bench_verify(env, seeds, backend, max_false=args.max_false, threshold=args.threshold,
                            progress=lambda s: progress(list(s), "kitchens", unit="kitchen"))
     finally:
         env.close()
-    write_json(res, args.json)
+    write_json({**res, "camera": [args.width, args.height]}, args.json)
     return 0

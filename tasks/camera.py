@@ -57,9 +57,36 @@ def view_from_obs(env, obs: dict, metadata: dict | None = None, camera: str = HE
                 metadata=dict(metadata or {}))
 
 
-def capture_view(env, metadata: dict | None = None) -> View:
-    """Render the head camera now (whatever `sensors_enabled` says) and return its View."""
-    return view_from_obs(env, env.unwrapped.capture(), metadata)
+# The head camera's sensor resolution (Fetch's Primesense, tasks.kitchen_env's CameraConfig). Runs
+# render it smaller (320x240 by default) for speed; a zoomed render may go back up to this density.
+HEAD_NATIVE_WIDTH = 640
+
+
+def max_zoom(env, camera: str = HEAD_CAMERA) -> float:
+    """The largest zoom whose pixels the real sensor has: its native width over the rendered one."""
+    return max(1.0, HEAD_NATIVE_WIDTH / env.unwrapped.scene.sensors[camera].config.width)
+
+
+def capture_view(env, metadata: dict | None = None, zoom: float = 1.0) -> View:
+    """Render the head camera now (whatever `sensors_enabled` says) and return its View.
+
+    `zoom` > 1 narrows the field of view by that factor for this one render, the image size kept:
+    the centre of the scene at `zoom` times the pixel density, with the intrinsics to match. Up to
+    `max_zoom` this is what a crop of the native-resolution sensor would show.
+    """
+    if zoom == 1.0:
+        return view_from_obs(env, env.unwrapped.capture(), metadata)
+    if not 1.0 < zoom <= max_zoom(env) + 1e-9:
+        raise ValueError(f"zoom must be in [1, {max_zoom(env):g}] (the sensor's native density), got {zoom}")
+    cam = env.unwrapped.scene.sensors[HEAD_CAMERA].camera
+    fovy = cam.fovy
+    try:
+        cam.set_fovy(float(2 * np.arctan(np.tan(fovy / 2) / zoom)), compute_x=True)
+        cam._cached_intrinsic_matrix = None  # ManiSkill caches K and set_fovy does not clear it
+        return view_from_obs(env, env.unwrapped.capture(), {**(metadata or {}), "zoom": zoom})
+    finally:
+        cam.set_fovy(fovy, compute_x=True)
+        cam._cached_intrinsic_matrix = None
 
 
 HEAD_JOINTS = ("head_pan_joint", "head_tilt_joint")

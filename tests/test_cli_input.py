@@ -162,6 +162,11 @@ def test_max_searches_zero(capsys, tmp_path):
                                 "--json", str(tmp_path / "s.json")], "--max-searches must be at least 1")
 
 
+def test_bench_verify_tiny_camera(capsys, tmp_path):
+    _refused(capsys, tmp_path, ["bench", "verify", "--width", "8", "--json", str(tmp_path / "v.json")],
+             "--width and --height must be at least 16")
+
+
 def test_huge_test_size(capsys, tmp_path):
     err = _refused(capsys, tmp_path, ["eval", "search", "--test-size", str(10**12), "--quiet",
                                       "--json", str(tmp_path / "s.json")], "--test-size", "too large", "at most")

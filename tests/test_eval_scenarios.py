@@ -49,10 +49,13 @@ def test_scenarios_and_policy_memories_parse_and_bad_ones_are_refused():
 
 
 def test_shipped_dynamic_suites_load_and_tune_on_training_layouts():
-    moved, tune, drift = (Suite.load(n) for n in ("hideseek-moved", "hideseek-moved-tune", "hideseek-drift"))
+    moved, tune, drift, drift_tune = (Suite.load(n) for n in ("hideseek-moved", "hideseek-moved-tune", "hideseek-drift",
+                                                               "hideseek-drift-tune"))
     assert moved.scenario.kind == "moved" and drift.scenario.kind == "drift"
     assert all(100 <= lay <= 199 for lay in moved.layouts + drift.layouts)
-    assert all(lay <= 99 or lay >= 1000 for lay in tune.layouts) and tune.scenario == moved.scenario
+    for t, held in ((tune, moved), (drift_tune, drift)):  # tuned like the held-out run, on training kitchens
+        assert all(lay <= 99 or lay >= 1000 for lay in t.layouts)
+        assert (t.scenario.kind, t.scenario.days, t.train_days) == (held.scenario.kind, held.scenario.days, held.train_days)
     assert {"bayes@forget", "bayes@static", "oracle", "random"} <= set(moved.policies)
     assert ["bayes@forget", "bayes@static"] in moved.pairs
 

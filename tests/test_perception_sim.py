@@ -83,3 +83,28 @@ def test_aimed_head_centres_the_target(kitchen):
     p = view.camera_from_world @ np.append(target, 1.0)
     uv = (view.K @ p[:3])[:2] / p[2]
     assert np.allclose(uv, [view.width / 2, view.height / 2], atol=3.0)
+
+
+def test_zoomed_view_is_the_centre_at_the_sensors_density(kitchen):
+    """A zoom-2 render at 320x240 shows the aimed-at object 4x the pixels, back-projecting onto it
+    (its intrinsics follow the zoom), and leaves the camera as it was."""
+    from tasks.camera import max_zoom
+
+    set_open(kitchen, "drawer_1", 1.0)
+    u = kitchen.unwrapped
+    apple = u.ground_truth()["apple"]["position"]
+    x, y, yaw = u.receptacle("drawer_1").standoff(1.3)
+    aim_head(kitchen, x, y, yaw, apple, torso=0.2)
+    gt = get_backend("groundtruth")
+    plain, zoomed = capture_view(kitchen), capture_view(kitchen, zoom=2.0)
+    after = capture_view(kitchen)
+    set_open(kitchen, "drawer_1", 0.0)
+    assert max_zoom(kitchen) == 2.0 and zoomed.rgb.shape == plain.rgb.shape
+    assert zoomed.K[0, 0] == pytest.approx(2 * plain.K[0, 0], rel=1e-3)
+    n_plain, mask = gt.object_mask(plain, "apple").sum(), gt.object_mask(zoomed, "apple")
+    assert 3.0 < mask.sum() / n_plain < 5.0
+    pts, _ = zoomed.points_world(mask)
+    assert np.percentile(np.linalg.norm(pts - apple, axis=1), 95) < 0.06
+    assert np.allclose(after.K, plain.K) and np.array_equal(after.rgb, plain.rgb)
+    with pytest.raises(ValueError, match="native density"):
+        capture_view(kitchen, zoom=3.0)

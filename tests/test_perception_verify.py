@@ -76,9 +76,20 @@ def test_best_view_prefers_the_centred_one():
     assert best_view([a], [-5.0, 0.0, 0.0]) is None
 
 
-def test_thresholds_per_backend():
-    assert 0 < verify_threshold(get_backend("groundtruth").name) <= 1
-    assert verify_threshold(LabelBackend().name) > 0
+def test_thresholds_per_backend_and_object(monkeypatch):
+    from perception import verify
+    from tasks.objects import OBJECT_NAMES
+
+    assert 0 < verify_threshold(get_backend("groundtruth").name, "keys") <= 1
+    assert verify_threshold(LabelBackend().name, "apple") > 0
+    for name, t in verify.VERIFY_THRESHOLDS.items():  # a table per object covers every object, within bounds
+        per = t if isinstance(t, dict) else {o: t for o in OBJECT_NAMES}
+        assert set(OBJECT_NAMES) <= set(per), name
+        assert all(verify.MIN_VERIFY_THRESHOLD <= v <= 1 for v in per.values()), name
+    monkeypatch.setitem(verify.VERIFY_THRESHOLDS, "test", {"apple": 0.6})
+    assert verify_threshold("test", "apple") == 0.6
+    with pytest.raises(ValueError, match="bench verify"):
+        verify_threshold("test", "spoon")
 
 
 class TwoHigh:
@@ -102,3 +113,21 @@ def test_the_margin_is_taken_in_logits_where_near_one_relevancies_differ():
     right = second_look(v, APPLE, "apple", ["ball"], TwoHigh(0.999, 0.99)).score
     wrong = second_look(v, APPLE, "apple", ["ball"], TwoHigh(0.99, 0.999)).score
     assert right > 0.85 and wrong < 0.15  # a relevancy difference of 0.009 either way
+
+
+def test_bench_chooses_a_threshold_per_object():
+    """The bench's rule per object: the smallest threshold (>= the floor) with at most max_false
+    false accepts per absent pair of that object; a look-alike-prone object gets a higher one."""
+    from collections import Counter
+
+    from policies.evaluation.verify_bench import choose_per_object
+
+    grid = np.round(np.arange(0, 1.0001, 0.02), 3)
+    look = np.array([0.9, 0.8, 0.95, 0.93,   0.62, 0.7, 0.3])  # noqa: E241
+    right = np.array([True, True, False, False, True, True, False])
+    labels = ["bowl"] * 4 + ["keys"] * 3
+    out = choose_per_object(look, right, labels, Counter(bowl=100, keys=100), grid, max_false=0.01)
+    bowl, keys = out["objects"]["bowl"], out["objects"]["keys"]
+    assert bowl["threshold"] == pytest.approx(0.94) and bowl["wrong_accepted"] == 1  # 1 in 100 allowed
+    assert keys["threshold"] == pytest.approx(0.5) and keys["recall"] == 1.0  # the floor: 0.3 is below it
+    assert out["accepted"] == 3 and out["wrong_accepted"] == 1 and out["false_per_absent_pair"] == 1 / 200

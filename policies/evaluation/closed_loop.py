@@ -129,21 +129,23 @@ class DayResult:
         return d
 
 
-def sighting_errors(days: Sequence[dict], min_score: float | None = None) -> dict:
+def sighting_errors(days: Sequence[dict], min_score: Callable[[str], float] | float | None = None) -> dict:
     """False sightings of training days (DayResult JSON): a sighting whose receptacle is not where
     the object was that day. Counted over every sighting, and over those the memory uses (evidence
-    at least `min_score`; a day recorded without evidence counts its sightings as used)."""
+    at least `min_score`, a number or a function of the label; a day recorded without evidence
+    counts its sightings as used)."""
+    floor = min_score if callable(min_score) or min_score is None else (lambda label: min_score)
     total = false = used = used_false = 0
     for d in days:
         truth, ev = d.get("truth", {}), d.get("evidence", {})
         for label, rid in d.get("sightings", {}).items():
             wrong = rid != truth.get(label)
             total, false = total + 1, false + wrong
-            if min_score is None or ev.get(label, 1.0) >= min_score:
+            if floor is None or ev.get(label, 1.0) >= floor(label):
                 used, used_false = used + 1, used_false + wrong
     return {"sightings": total, "false": false, "false_rate": false / total if total else None,
             "used": used, "used_false": used_false, "used_false_rate": used_false / used if used else None,
-            "min_score": min_score}
+            "min_score": None if floor is None else {k: floor(k) for k in sorted({lab for d in days for lab in d.get("sightings", {})})}}
 
 
 def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout_seed: int, backend, *,

@@ -448,7 +448,7 @@ def training_sightings(suite: Suite, trained: dict) -> dict:
     from policies.evaluation.closed_loop import sighting_errors
 
     days = [d for t in trained.values() for d in t if not d.get("skipped")]  # trained.json: a layout's days
-    return sighting_errors(days, verify_threshold(suite.relevancy))
+    return sighting_errors(days, lambda label: verify_threshold(suite.relevancy, label))
 
 
 def by_day(records: list[dict], suite: Suite) -> dict:

@@ -205,7 +205,9 @@ def backends_table(summaries: Sequence[tuple[str, dict]], ap: dict | None = None
         out.append("|---|---|---|---|---|")
         for n, t in fs:
             rate = "–" if t["used_false_rate"] is None else f"{100 * t['used_false_rate']:.1f}%"
-            out.append(f"| {n} | {t['sightings']} | {t['false']} | {t['used']} (min {t['min_score']}) "
+            m = t["min_score"]
+            m = f"{min(m.values()):g}-{max(m.values()):g} by object" if isinstance(m, dict) and m else m
+            out.append(f"| {n} | {t['sightings']} | {t['false']} | {t['used']} (min {m}) "
                        f"| {t['used_false']} ({rate}) |")
     pols = [p for p in new["policies"] if p in ref["policies"]]
     head = "| object |" + (" AP |" if ap else "") + "".join(f" {p} success {na} / {nb} | {p} opened {na} / {nb} |" for p in pols)

@@ -16,27 +16,28 @@ stop at a wrong one).
 from __future__ import annotations
 
 import time
+from collections import Counter
 from typing import Callable, Sequence
 
 import numpy as np
 
 from perception.pipeline import locate
-from perception.verify import best_view, second_look
+from perception.verify import MIN_VERIFY_THRESHOLD, best_view, second_look, verify_threshold
 from policies.evaluation.localize_bench import boxes_as_observed
-from tasks.camera import capture_view
+from policies.robot.agent import look_closely
 from tasks.staging import aim_head, observe_receptacle, set_open
 
 
-def candidates(env, backend, seed: int, threshold: float = 0.5) -> tuple[list[dict], int]:
+def candidates(env, backend, seed: int, threshold: float = 0.5) -> tuple[list[dict], Counter]:
     """The candidate detections of one kitchen (reset to layout `seed`), with their second looks,
-    and the number of absent pairs (receptacle opened, object not in it)."""
+    and the number of absent pairs (receptacle opened, object not in it) per object."""
     env.reset(seed=seed, options={"layout_seed": seed})
     u = env.unwrapped
     labels = list(u.object_names)
-    out, absent = [], 0
+    out, absent = [], Counter()
     for rec in u.receptacles:
         rv = observe_receptacle(env, rec.id, opened=True, leave_open=True)
-        absent += sum(rv.ground_truth.get(lab, {}).get("receptacle") != rec.id for lab in labels)
+        absent.update(lab for lab in labels if rv.ground_truth.get(lab, {}).get("receptacle") != rec.id)
         loc = locate(rv.open, labels, backend, boxes_as_observed(env, [rv]), u.layout.bounds(), threshold=threshold)
         for lab, det in loc.detections.items():
             if not det.found or det.receptacle != rec.id:
@@ -49,7 +50,7 @@ def candidates(env, backend, seed: int, threshold: float = 0.5) -> tuple[list[di
             if v is not None:
                 x, y, yaw = v.metadata["base"]
                 aim_head(env, x, y, yaw, pos, torso=v.metadata["torso"])
-                look = second_look(capture_view(env, {"receptacle": rec.id}), pos, lab, labels, backend)
+                _, look = look_closely(env, pos, lab, labels, backend, {"receptacle": rec.id})
             out.append({"seed": int(seed), "receptacle": rec.id, "label": lab, "score": float(det.score),
                         "right": truth.get("receptacle") == rec.id,
                         "truth_receptacle": truth.get("receptacle"),
@@ -80,16 +81,41 @@ def choose(rows: list[dict], max_false: float) -> dict | None:
     return min(ok, key=lambda r: r["threshold"]) if ok else None
 
 
+def choose_per_object(look: np.ndarray, right: np.ndarray, labels: Sequence[str], absent: Counter,
+                      grid: Sequence[float], max_false: float) -> dict:
+    """Per object, the smallest threshold (at least MIN_VERIFY_THRESHOLD) whose false accepts per
+    absent pair of that object are at most `max_false`; and the operating point of them all."""
+    labels = np.asarray(labels)
+    grid = [t for t in grid if t >= MIN_VERIFY_THRESHOLD]
+    objects = {}
+    for lab in sorted(absent):
+        m = labels == lab
+        pick = choose(operating_points(look[m], right[m], grid, absent[lab]), max_false)
+        objects[lab] = {**pick, "candidates": int(m.sum()), "right": int(right[m].sum()), "absent_pairs": absent[lab]}
+    t = np.array([objects[lab]["threshold"] for lab in labels], float)
+    return {"objects": objects, **accepting(look, right, t, sum(absent.values()))}
+
+
+def accepting(look: np.ndarray, right: np.ndarray, thresholds: np.ndarray, absent: int) -> dict:
+    """The operating point of accepting each candidate whose look reaches its own threshold."""
+    acc = look >= thresholds
+    wrong = int((acc & ~right).sum())
+    return {"accepted": int(acc.sum()), "precision": float(right[acc].mean()) if acc.any() else None,
+            "recall": float(acc[right].mean()) if right.any() else None,
+            "wrong_accepted": wrong, "false_per_absent_pair": wrong / absent if absent else None}
+
+
 def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, threshold: float = 0.5,
                  progress: Callable | None = None) -> dict:
     """Candidates over `seeds`, and the operating points of the fused score alone, the crop and
     the new look; the chosen threshold is the new look's (the one the agent applies to a find)."""
     t0 = time.perf_counter()
     cases: list[dict] = []
-    absent = 0
+    per_label: Counter = Counter()
     for seed in (progress(seeds) if progress else seeds):
         c, a = candidates(env, backend, seed, threshold)
-        cases, absent = cases + c, absent + a
+        cases, per_label = cases + c, per_label + a
+    absent = sum(per_label.values())
     right = np.array([c["right"] for c in cases], bool)
     grid = np.round(np.arange(0.0, 1.0001, 0.02), 3)
 
@@ -100,11 +126,17 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, th
 
     points = {k: operating_points(scores(k), right, grid, absent) for k in ("score", "crop", "look")}
     chosen = {k: choose(v, max_false) for k, v in points.items()}
+    labels = [c["label"] for c in cases]
+    per_object = choose_per_object(scores("look"), right, labels, per_label, grid, max_false)
+    shipped = np.array([verify_threshold(backend.name, lab) for lab in labels], float)
     return {"relevancy": backend.name, "seeds": [int(s) for s in seeds], "candidates": len(cases),
             "right": int(right.sum()), "wrong": int((~right).sum()), "absent_pairs": absent,
             "max_false_per_absent_pair": max_false,
             "detection_threshold": threshold,
             "without_second_look": {"precision": float(right.mean()) if len(right) else None},
             "chosen": chosen, "chosen_threshold": None if chosen["look"] is None else chosen["look"]["threshold"],
+            "per_object": per_object,
+            "chosen_thresholds": {k: v["threshold"] for k, v in per_object["objects"].items()},
+            "shipped_thresholds": accepting(scores("look"), right, shipped, absent),
             "operating_points": points, "wall_s": round(time.perf_counter() - t0, 1),
             "views_taken_by": "staging (tasks.staging: teleported robot and joints)", "per_case": cases}

@@ -24,12 +24,14 @@ from perception import Query, parse_query
 from perception.pipeline import locate
 from perception.query import receptacles_for
 from perception.text import PRIORS, language_prior
-from perception.verify import SecondLook, best_view, second_look, verify_threshold
+from perception.camera import View
+from perception.verify import LOOK_MAGNIFICATION, SecondLook, best_view, second_look, verify_threshold
 from policies.robot.search import CostModel, make_policy
 from policies.robot.skills.articulate import close_receptacle, open_receptacle
 from policies.robot.skills.look import look_at
 from policies.robot.skills.robot import Robot, SkillResult
 from policies.robot.sweep import ViewRecord, capture_views, stops
+from tasks.camera import capture_view, max_zoom
 from tasks.objects import OBJECT_NAMES
 
 Log = Callable[[str], None]
@@ -112,6 +114,16 @@ def check_sightings(found: dict[str, Sighting | None], views: Sequence[ViewRecor
     for lab, s in found.items():
         if s is not None and lab not in skip and (v := best_view(seen, s.seen_at)) is not None:
             s.check = second_look(v, s.seen_at, lab, labels, backend)
+
+
+def look_closely(env, point, label: str, labels: Sequence[str], backend,
+                 metadata: dict | None = None) -> tuple[View, SecondLook]:
+    """The second look from where the head points now: a render zoomed as far as the sensor's
+    native density allows, cropped for the rest of LOOK_MAGNIFICATION. A small object (keys, a fork)
+    gets real pixels, not an upsampled search view's."""
+    optical = min(LOOK_MAGNIFICATION, max_zoom(env))
+    view = capture_view(env, metadata, zoom=optical)
+    return view, second_look(view, point, label, labels, backend, zoom=LOOK_MAGNIFICATION / optical)
 
 
 def record_sightings(store: ObservationStore | None, sightings: dict[str, Sighting | None], episode: str,
@@ -249,13 +261,19 @@ class Agent:
         self.policy_name = policy
         self.backend = backend
         self.episode = str(episode)
-        cfg = config or AgentConfig()
-        t = verify_threshold(getattr(backend, "name", "")) if cfg.verify_threshold is None else float(cfg.verify_threshold)
-        self.config = replace(cfg, verify_threshold=t, min_score=t if cfg.min_score is None else cfg.min_score)
+        self.config = config or AgentConfig()
         self.truth = truth or {}
         self.log = log or (lambda s: None)
         self.on_search = on_search
         self.groups = {r.id: g for g in stops(list(self.u.receptacles)) for r in g}
+
+    def config_for(self, target: str) -> AgentConfig:
+        """The config with the verification threshold and recall's min_score of `target` filled in
+        (None in the config: the backend's, per object, from perception.verify)."""
+        cfg = self.config
+        t = verify_threshold(getattr(self.backend, "name", ""), target) if cfg.verify_threshold is None \
+            else float(cfg.verify_threshold)
+        return replace(cfg, verify_threshold=t, min_score=t if cfg.min_score is None else cfg.min_score)
 
     def _now(self) -> float:
         """The memory's clock now: the agent's day plus the robot's simulated seconds."""
@@ -269,7 +287,8 @@ class Agent:
         t0, s0 = time.perf_counter(), self.robot.steps
         q = parse_query(query) if isinstance(query, str) else query
         check_target(q)
-        target, cfg, u = q.target, self.config, self.u
+        target, u = q.target, self.u
+        cfg = self.config_for(target)
         boxes = [r.box for r in u.receptacles]  # closed interiors, where memory keeps sightings
         ids = [b.id for b in boxes]
         referenced = receptacles_for(q.reference, ids) if q.reference else ids
@@ -304,7 +323,7 @@ class Agent:
             if self.policy_name == "oracle":
                 policy.truth = restrict(Belief.from_mapping(truth), phase) if sum(truth[i] for i in phase) > 0 else b
             chosen = policy.next(b, self._position(), set(ids) - set(phase), rng)
-            step = self._search(chosen, b, target, labels, res)
+            step = self._search(chosen, b, target, labels, res, cfg)
             res.steps.append(step)
             res.searched += 1
             searched.update(step.seen)
@@ -336,16 +355,18 @@ class Agent:
     def _look_again(self, s: Sighting, target: str, labels: list[str], chosen: str) -> SecondLook:
         """Aim the head at the detected point (a new head angle), take a view and look closely."""
         look_at(self.robot, s.seen_at, target)
-        view = self.robot.capture({"receptacle": chosen, "opened": True, "second_look": target})
+        view, look = look_closely(self.robot.env, s.seen_at, target, labels, self.backend,
+                                  {"receptacle": chosen, "opened": True, "second_look": target})
         if self.on_view:
             self.on_view(ViewRecord(view, chosen, True, None, self.robot.steps * self.robot.dt))
-        return second_look(view, s.seen_at, target, labels, self.backend)
+        return look
 
-    def _search(self, chosen: str, belief: Belief, target: str, labels: list[str], res: FindResult) -> SearchStep:
+    def _search(self, chosen: str, belief: Belief, target: str, labels: list[str], res: FindResult,
+                cfg: AgentConfig) -> SearchStep:
         """Open `chosen` (and what shares its door), look, perceive; a find needs the second look's
         evidence to reach the verification threshold."""
         t0 = time.perf_counter()
-        robot, cfg = self.robot, self.config
+        robot = self.robot
         group = self.groups[chosen]
         rec = group[0]
         step = SearchStep(chosen, [r.id for r in group], belief.as_dict(), None)
