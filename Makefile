@@ -47,7 +47,7 @@ test-sim: setup
 	$(PY) -m pytest -q -m sim $(PYTEST_ARGS)
 
 # docs/results.md from the run JSON it reports (the commands that make those runs: docs/closed_loop.md)
-PERCEPTION ?= runs/perception
+PERCEPTION ?= runs/perception2
 RESULTS ?= runs/smoke
 docs-results: venv
 	@{ echo "# Results"; echo; \
