@@ -93,6 +93,29 @@ def test_in_process_resumes_and_refuses_another_suite(tmp_path):
         run_suite(Suite(**{**SUITE, "train_days": 3}), tmp_path, workers=1, worker_cls=FakeWorker, progress=False)
 
 
+def closing_worker(folder: Path) -> type:
+    class ClosingWorker(FakeWorker):
+        def close(self) -> None:
+            (folder / f"closed-{os.getpid()}-{id(self)}").write_text("")
+
+    return ClosingWorker
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_workers_are_closed_at_the_end(tmp_path, local_ray, workers):
+    run_suite(Suite(**SUITE), tmp_path / "run", workers=workers, worker_cls=closing_worker(tmp_path), progress=False)
+    assert len(list(tmp_path.glob("closed-*"))) == workers
+
+
+def test_kitchen_worker_close_removes_its_scratch_folder():
+    from policies.evaluation.runner import KitchenWorker
+
+    w = KitchenWorker(Suite(**SUITE).to_json())
+    (w.tmp / "sweep.sqlite").write_bytes(b"x")
+    w.close()
+    assert not w.tmp.exists()
+
+
 def test_two_ray_workers_give_the_same_records(tmp_path, local_ray):
     suite = Suite(**SUITE)
     one = run_suite(suite, tmp_path / "one", workers=1, worker_cls=FakeWorker, progress=False)

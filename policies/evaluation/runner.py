@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import socket
 import tempfile
 from pathlib import Path
@@ -75,6 +76,13 @@ class KitchenWorker:
 
     def pid(self) -> int:
         return os.getpid()
+
+    def close(self) -> None:
+        """Close the kitchen and remove this worker's scratch folder (its memories in flight)."""
+        if self.env is not None:
+            self.env.close()
+            self.env = None
+        shutil.rmtree(self.tmp, ignore_errors=True)
 
     def _kitchen(self, layout: int):
         from perception.relevancy import backend_from_options
@@ -253,7 +261,8 @@ class InProcess:
             yield call, getattr(self.worker, call[0])(*call[1])
 
     def close(self) -> None:
-        pass
+        if hasattr(self.worker, "close"):
+            self.worker.close()
 
 
 class RayPool:
@@ -275,6 +284,7 @@ class RayPool:
         remote = ray.remote(num_cpus=1, max_restarts=-1, max_task_retries=-1)(worker_cls)
         self.actors = [remote.remote(*args) for _ in range(n)]
         self.workers = n
+        self.closes = hasattr(worker_cls, "close")
 
     def run(self, calls: Iterable[Call]) -> Iterator[tuple[Call, Any]]:
         pending = list(calls)[::-1]
@@ -293,6 +303,12 @@ class RayPool:
         return self.ray.get([a.pid.remote() for a in self.actors])
 
     def close(self) -> None:
+        """Let each actor clean up (its scratch folder), then end it."""
+        if self.closes:
+            try:
+                self.ray.get([a.close.remote() for a in self.actors], timeout=60)
+            except Exception:  # noqa: BLE001  (a dead or stuck actor: killing it is all that is left)
+                pass
         for a in self.actors:
             self.ray.kill(a)
 
