@@ -92,10 +92,16 @@ def capture_view(env, metadata: dict | None = None, zoom: float = 1.0) -> View:
 HEAD_JOINTS = ("head_pan_joint", "head_tilt_joint")
 
 
+def in_head_frame(env, point) -> np.ndarray:
+    """World `point` in the head camera link's frame (forward kinematics, no render); SAPIEN's
+    camera looks along the link's +x with +z up."""
+    link = env.unwrapped.agent.head_camera_link.pose.sp
+    return (link.inv().to_transformation_matrix() @ np.append(np.asarray(point, float), 1.0))[:3]
+
+
 def head_errors(env, point) -> tuple[float, float]:
     """Pan and tilt corrections (rad) that would put world `point` at the head camera's centre."""
-    link = env.unwrapped.agent.head_camera_link.pose.sp
-    x, y, z = (link.inv().to_transformation_matrix() @ np.append(np.asarray(point, float), 1.0))[:3]
+    x, y, z = in_head_frame(env, point)
     return float(np.arctan2(y, x)), float(np.arctan2(-z, np.hypot(x, y)))
 
 

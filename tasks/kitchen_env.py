@@ -33,6 +33,7 @@ from mani_skill.utils.structs.pose import Pose
 from mani_skill.utils.structs.types import SimConfig
 from transforms3d.euler import euler2quat
 
+from tasks.camera import in_head_frame
 from tasks.floorplan import FloorPlan
 from tasks.furniture import build_cabinet, build_drawer_stack, build_fridge, build_room, build_surface_bodies
 from tasks.habits import DEFAULT_HABIT, Habit, Placement, place_objects
@@ -426,7 +427,7 @@ class KitchenSearchEnv(BaseEnv):
     def _in_head_view(self, p: np.ndarray) -> bool:
         """Whether world point `p` is inside the head camera's view frustum (SAPIEN's camera looks along
         its link's +x, +z up)."""
-        x, y, z = (self.agent.head_camera_link.pose.sp.inv().to_transformation_matrix() @ np.append(p, 1.0))[:3]
+        x, y, z = in_head_frame(self, p)
         tan_x, tan_y = self._head_tan
         return bool(HEAD_NEAR <= x <= HEAD_FAR and abs(y) <= x * tan_x and abs(z) <= x * tan_y)
 
