@@ -38,7 +38,9 @@ from memory.belief import Belief
 from memory.boxes import Box
 from memory.gmm import LocationGMM, recency_weights
 
-DEFAULT_HALF_LIFE = 3.0  # days; to be chosen on training layouts (not tuned here)
+# days; chosen on training layouts 0-1 (hideseek-moved-tune and hideseek-drift-tune, 10 training
+# days): the fewest opens over both among 1, 3 and 10 days (docs/closed_loop.md, "The half-life")
+DEFAULT_HALF_LIFE = 10.0
 DEFAULT_MISS_WEIGHT = 0.95  # the agent's detection probability q
 DEFAULT_NEWEST_FLOOR = 0.7
 DEFAULT_PRIOR_STRENGTH = 2.0  # the prior counts as this many sightings
