@@ -122,7 +122,10 @@ def register(add) -> None:
     p.add_argument("--query", dest="query_flag", default=None, metavar="QUERY",
                    help="what to find, as the other commands take it (the same as the positional QUERY)")
     p.add_argument("--memory", default=None, help="memory file (SQLite) from `hideseek explore`; omit to search by the prior")
-    p.add_argument("--policy", default="bayes", choices=POLICY_NAMES, help="search policy")
+    p.add_argument("--policy", default="bayes", metavar="POLICY[@MEMORY]",
+                   help=f"search policy: {', '.join(POLICY_NAMES)}; @forget searches with the forgetting memory "
+                        "(memory.recall.DEFAULT_HALF_LIFE), @DAYS with that half-life, @static (the default) "
+                        "with every sighting forever, as in suites (default %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="episode seed: the placement drawn from the habit")
     p.add_argument("--place", action="append", default=[], metavar="OBJECT=RECEPTACLE",
                    help="put an object in a receptacle instead of drawing it from the habit; repeatable")
@@ -151,9 +154,11 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("give the query once: `hideseek find keys` or `hideseek find --query keys`")
     query = _strip_query(args.query if args.query is not None else args.query_flag)
     check_query(query, args.layout_seed)
+    from policies.evaluation.suite import policy_half_life, split_policy
     from policies.robot.search import check_policy_names
 
-    check_policy_names([args.policy])
+    policy = check_policy_names([split_policy(args.policy)[0]])[0]
+    half_life = policy_half_life(args.policy)[1]
     habit = habit_from_args(args.habit, args.layout_seed)
     check_memory(args.memory, args.layout_seed)
     placement = parse_pairs(args.place, "--place")
@@ -166,9 +171,9 @@ def run(args: argparse.Namespace) -> int:
     with stage(f"building kitchen layout {args.layout_seed}"):
         env = make_kitchen(args.layout_seed, args.width, args.height)
     try:
-        result = run_episode(env, args.memory, args.policy, query, args.seed, args.layout_seed, habit, backend,
+        result = run_episode(env, args.memory, policy, query, args.seed, args.layout_seed, habit, backend,
                              video=args.video, video_every=args.video_every, placement=placement, log=say,
-                             config=AgentConfig(prior=args.prior))
+                             config=AgentConfig(prior=args.prior, half_life=half_life))
     except KeyboardInterrupt:  # run_episode wrote the video so far
         from scripts.common import write_partial
 

@@ -162,6 +162,11 @@ def test_max_searches_zero(capsys, tmp_path):
                                 "--json", str(tmp_path / "s.json")], "--max-searches must be at least 1")
 
 
+@pytest.mark.parametrize("policy,words", [("bayes@soon", "bad memory in policy"), ("greedy@forget", "unknown search policy")])
+def test_find_policy_with_a_bad_memory(capsys, tmp_path, policy, words):
+    _refused(capsys, tmp_path, ["find", "keys", "--policy", policy, "--json", str(tmp_path / "f.json")], words)
+
+
 def test_bench_verify_tiny_camera(capsys, tmp_path):
     _refused(capsys, tmp_path, ["bench", "verify", "--width", "8", "--json", str(tmp_path / "v.json")],
              "--width and --height must be at least 16")
