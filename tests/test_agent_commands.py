@@ -17,7 +17,7 @@ def _err(capsys, argv) -> str:
 
 def test_unknown_object_and_policy(capsys):
     assert "unknown object 'unicorn'" in _err(capsys, ["find", "unicorn"])
-    assert "argument --policy: invalid choice: 'magic'" in _err(capsys, ["find", "keys", "--policy", "magic"])
+    assert "unknown search policy magic" in _err(capsys, ["find", "keys", "--policy", "magic"])
     assert "unknown search policy" in _err(capsys, ["eval", "closed-loop", "--policies", "bayes,magic",
                                                     "--json", "x.json"])
 
