@@ -21,3 +21,8 @@ def test_records_identical_for_one_and_two_workers(tmp_path):
     strip = lambda rs: [{k: v for k, v in r.items() if k not in RECORD_TIMINGS} for r in rs]  # noqa: E731
     assert len(one) == 2 and not any(r.get("skipped") for r in one)
     assert strip(one) == strip(two)
+    for r in one:  # the stops considered: the one it stopped at (if any) is the record's find
+        stopped = [c for c in r["candidates"] if c["stopped"]]
+        assert len(stopped) == int(r["found"])
+        assert all(c["receptacle"] == r["receptacle"] and c["right"] == r["correct"] for c in stopped)
+        assert all(0.0 <= c["evidence"] <= 1.0 for c in r["candidates"])

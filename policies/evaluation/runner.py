@@ -223,8 +223,13 @@ class KitchenWorker:
             return {**key, "skipped": True, "reason": str(e)}
         truth = (res.get("truth") or {}).get("receptacle")
         kinds = {r.id: r.kind for r in env.unwrapped.receptacles}
+        # every stop the loop considered (the target detected inside a searched receptacle): its
+        # second look's evidence, whether it stopped there, and whether the target was there
+        stops = [{"receptacle": d["receptacle"], "evidence": d.get("evidence"), "stopped": bool(s["found"]),
+                  "right": d["receptacle"] == truth}
+                 for s in res["steps"] if (d := s.get("detection")) and d.get("receptacle") in s["seen"]]
         return {**key, "truth": truth, "truth_kind": kinds.get(truth, "none"),
-                "order": [s["chosen"] for s in res["steps"]], "found": res["found"],
+                "order": [s["chosen"] for s in res["steps"]], "candidates": stops, "found": res["found"],
                 "correct": bool(res["found"] and res["correct"]), "receptacle": res["receptacle"],
                 "opened": res["opened"], "searched": res["searched"], "skill_failures": res["skill_failures"],
                 "sim_s": res["sim_seconds"], "wall_s": res["wall_seconds"], "reason": res["reason"]}
