@@ -173,8 +173,8 @@ def check_target(query: Query) -> None:
 @dataclass
 class AgentConfig:
     threshold: float = 0.5  # relevancy a detection must reach (groundtruth's units)
-    # a find must survive a second look: the target's relevancy near the detected point in a close
-    # crop of a new view aimed at it; None: the backend's threshold chosen on training kitchens
+    # a find must survive a second look: the target's relevancy near the detected point in a zoomed
+    # view aimed at it; None: the backend's threshold for the target, chosen on training kitchens
     # (perception.verify.VERIFY_THRESHOLDS, `hideseek bench verify`); 0 turns verification off
     verify_threshold: float | None = None
     min_score: float | None = None  # sightings below this evidence are ignored by recall (None: verify's)
