@@ -11,12 +11,13 @@ def register(add) -> None:
     from scripts.common import add_layouts_arg, add_relevancy_args
 
     p = add("bench", "verify", "candidate detections in every opened receptacle, right or wrong, with the agent's "
-                               "second look; JSON: precision/recall per threshold and the chosen threshold")
+                               "second look; JSON: precision/recall per threshold, the threshold chosen per object "
+                               "and how the shipped ones do")
     add_layouts_arg(p, "0-9", help="kitchens (tune on 0-99 or 1000+)")
     add_relevancy_args(p, DEFAULT_BACKEND)
     p.add_argument("--max-false", type=float, default=0.01,
-                   help="the chosen threshold is the smallest with at most this many false accepts per absent "
-                        "(receptacle opened, object not in it) pair")
+                   help="each object's threshold is the smallest with at most this many false accepts per absent "
+                        "(receptacle opened, object not in it) pair of that object (default %(default)s)")
     p.add_argument("--threshold", type=float, default=0.5, help="the detection threshold of the fused relevancy")
     p.add_argument("--width", type=int, default=320, help="head camera width: the loop's (default %(default)s)")
     p.add_argument("--height", type=int, default=240, help="head camera height (default %(default)s)")

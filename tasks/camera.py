@@ -57,14 +57,14 @@ def view_from_obs(env, obs: dict, metadata: dict | None = None, camera: str = HE
                 metadata=dict(metadata or {}))
 
 
-# The head camera's sensor resolution (Fetch's Primesense, tasks.kitchen_env's CameraConfig). Runs
+# The head camera's sensor resolution (Fetch's Primesense; tasks.kitchen_env's CameraConfig). Runs
 # render it smaller (320x240 by default) for speed; a zoomed render may go back up to this density.
-HEAD_NATIVE_WIDTH = 640
+HEAD_NATIVE_SIZE = (640, 480)
 
 
 def max_zoom(env, camera: str = HEAD_CAMERA) -> float:
     """The largest zoom whose pixels the real sensor has: its native width over the rendered one."""
-    return max(1.0, HEAD_NATIVE_WIDTH / env.unwrapped.scene.sensors[camera].config.width)
+    return max(1.0, HEAD_NATIVE_SIZE[0] / env.unwrapped.scene.sensors[camera].config.width)
 
 
 def capture_view(env, metadata: dict | None = None, zoom: float = 1.0) -> View:

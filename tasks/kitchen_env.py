@@ -33,7 +33,7 @@ from mani_skill.utils.structs.pose import Pose
 from mani_skill.utils.structs.types import SimConfig
 from transforms3d.euler import euler2quat
 
-from tasks.camera import in_head_frame
+from tasks.camera import HEAD_NATIVE_SIZE, in_head_frame
 from tasks.floorplan import FloorPlan
 from tasks.furniture import build_cabinet, build_drawer_stack, build_fridge, build_room, build_surface_bodies
 from tasks.habits import DEFAULT_HABIT, Habit, Placement, place_objects
@@ -68,7 +68,8 @@ class KitchenFetch(Fetch):
 
     @property
     def _sensor_configs(self):
-        return [CameraConfig(uid="fetch_head", pose=Pose.create_from_pq([0, 0, 0], [1, 0, 0, 0]), width=640, height=480,
+        return [CameraConfig(uid="fetch_head", pose=Pose.create_from_pq([0, 0, 0], [1, 0, 0, 0]),
+                             width=HEAD_NATIVE_SIZE[0], height=HEAD_NATIVE_SIZE[1],
                              fov=HEAD_FOVY, near=HEAD_NEAR, far=HEAD_FAR, entity_uid="head_camera_link")]
 
 

@@ -126,8 +126,8 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, th
 
     points = {k: operating_points(scores(k), right, grid, absent) for k in ("score", "crop", "look")}
     chosen = {k: choose(v, max_false) for k, v in points.items()}
-    labels = [c["label"] for c in cases]
-    per_object = choose_per_object(scores("look"), right, labels, per_label, grid, max_false)
+    labels, look = [c["label"] for c in cases], scores("look")
+    per_object = choose_per_object(look, right, labels, per_label, grid, max_false)
     shipped = np.array([verify_threshold(backend.name, lab) for lab in labels], float)
     return {"relevancy": backend.name, "seeds": [int(s) for s in seeds], "candidates": len(cases),
             "right": int(right.sum()), "wrong": int((~right).sum()), "absent_pairs": absent,
@@ -137,6 +137,6 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, th
             "chosen": chosen, "chosen_threshold": None if chosen["look"] is None else chosen["look"]["threshold"],
             "per_object": per_object,
             "chosen_thresholds": {k: v["threshold"] for k, v in per_object["objects"].items()},
-            "shipped_thresholds": accepting(scores("look"), right, shipped, absent),
+            "shipped_thresholds": accepting(look, right, shipped, absent),
             "operating_points": points, "wall_s": round(time.perf_counter() - t0, 1),
             "views_taken_by": "staging (tasks.staging: teleported robot and joints)", "per_case": cases}
