@@ -18,6 +18,11 @@ def register(add) -> None:
     p.add_argument("--max-false", type=float, default=0.01,
                    help="each object's threshold is the smallest with at most this many false accepts per absent "
                         "(receptacle opened, object not in it) pair of that object (default %(default)s)")
+    p.add_argument("--loop", nargs="+", default=[], metavar="RUN_JSON",
+                   help="`eval closed-loop --json` runs on training kitchens with this backend: each object's "
+                        "threshold is raised until its loop candidates accept at most --max-wrong wrong stops per episode")
+    p.add_argument("--max-wrong", type=float, default=0.02,
+                   help="with --loop: wrong stops accepted per loop episode of an object (default %(default)s)")
     p.add_argument("--threshold", type=float, default=0.5, help="the detection threshold of the fused relevancy")
     p.add_argument("--width", type=int, default=320, help="head camera width: the loop's (default %(default)s)")
     p.add_argument("--height", type=int, default=240, help="head camera height (default %(default)s)")
@@ -28,12 +33,16 @@ def register(add) -> None:
 def run(args: argparse.Namespace) -> int:
     from perception.relevancy import backend_from_options
     from policies.evaluation.verify_bench import bench_verify
+    from policies.evaluation.tables import load_summary
     from scripts.common import check_relevancy, layouts_from_args, progress, write_json
 
     if not 0 <= args.max_false < 1:
         raise ValueError(f"--max-false must lie in [0, 1), got {args.max_false}")
     if args.width < 16 or args.height < 16:
         raise ValueError(f"--width and --height must be at least 16 pixels, got {args.width}x{args.height}")
+    if not 0 <= args.max_wrong < 1:
+        raise ValueError(f"--max-wrong must lie in [0, 1), got {args.max_wrong}")
+    loop = [load_summary(f) for f in args.loop]
     seeds = layouts_from_args(args)
     check_relevancy(args.relevancy)
     backend = backend_from_options(args.relevancy, args.noise, 0, {})
@@ -43,7 +52,8 @@ def run(args: argparse.Namespace) -> int:
     env = make_env(seeds[0], obs_mode="rgb+depth+segmentation", camera_width=args.width, camera_height=args.height)
     try:
         res = bench_verify(env, seeds, backend, max_false=args.max_false, threshold=args.threshold,
-                           progress=lambda s: progress(list(s), "kitchens", unit="kitchen"))
+                           progress=lambda s: progress(list(s), "kitchens", unit="kitchen"),
+                           loop=loop, max_wrong=args.max_wrong)
     finally:
         env.close()
     write_json({**res, "camera": [args.width, args.height]}, args.json)

@@ -131,3 +131,42 @@ def test_bench_chooses_a_threshold_per_object():
     assert bowl["threshold"] == pytest.approx(0.94) and bowl["wrong_accepted"] == 1  # 1 in 100 allowed
     assert keys["threshold"] == pytest.approx(0.5) and keys["recall"] == 1.0  # the floor: 0.3 is below it
     assert out["accepted"] == 3 and out["wrong_accepted"] == 1 and out["false_per_absent_pair"] == 1 / 200
+
+
+def _loop_run(episodes, relevancy="learned"):
+    return {"suite": {"relevancy": relevancy}, "policies": {}, "episodes": episodes}
+
+
+def test_loop_candidates_raise_thresholds_above_the_loops_wrong_stops():
+    """An object whose loop episodes met a wrong candidate above its staged threshold gets the
+    smallest grid threshold that rejects it; one whose loop was clean keeps the staged one."""
+    from policies.evaluation.verify_bench import loop_candidates, raise_for_loop
+
+    eps = [{"layout": 4, "object": "tomato", "policy": "bayes",
+            "candidates": [{"receptacle": "table_0", "evidence": 0.57, "stopped": True, "right": False}]},
+           {"layout": 5, "object": "tomato", "policy": "bayes",
+            "candidates": [{"receptacle": "fridge_shelf_0", "evidence": 0.81, "stopped": True, "right": True}]},
+           {"layout": 4, "object": "mug", "policy": "bayes",
+            "candidates": [{"receptacle": "drawer_0", "evidence": 0.9, "stopped": True, "right": True},
+                           {"receptacle": "drawer_1", "evidence": None, "stopped": False, "right": False}]},
+           {"layout": 5, "object": "mug", "policy": "random", "skipped": True}]
+    cases, episodes = loop_candidates([_loop_run(eps)], "learned")
+    assert len(cases) == 3 and episodes == {"tomato": 2, "mug": 1}  # no evidence, skipped: not counted
+    grid = np.round(np.arange(0, 1.0001, 0.02), 3)
+    out = raise_for_loop({"tomato": 0.5, "mug": 0.68}, cases, episodes, grid, max_wrong=0.02)
+    tomato, mug = out["objects"]["tomato"], out["objects"]["mug"]
+    assert tomato["threshold"] == pytest.approx(0.58) and tomato["wrong_accepted_at_staged"] == 1
+    assert tomato["wrong_accepted"] == 0 and tomato["right_accepted"] == 1
+    assert mug["threshold"] == pytest.approx(0.68) and mug["right_accepted"] == 1
+    # one wrong stop in two episodes is allowed at max_wrong 0.5: the staged threshold stands
+    assert raise_for_loop({"tomato": 0.5}, cases, episodes, grid, 0.5)["objects"]["tomato"]["threshold"] == 0.5
+
+
+def test_loop_candidates_refuse_held_out_kitchens_and_other_backends():
+    from policies.evaluation.verify_bench import loop_candidates
+
+    ep = {"layout": 102, "object": "keys", "policy": "bayes", "candidates": []}
+    with pytest.raises(ValueError, match="held-out layout 102"):
+        loop_candidates([_loop_run([ep])], "learned")
+    with pytest.raises(ValueError, match="relevancy 'groundtruth'"):
+        loop_candidates([_loop_run([{**ep, "layout": 4}], "groundtruth")], "learned")

@@ -12,6 +12,12 @@ meets each time it opens a receptacle that does not hold its target), with preci
 The one chosen is the smallest whose false accepts per absent pair are at most `max_false` (1%:
 a search opens about two wrong receptacles before the right one, so about 2% of searches would
 stop at a wrong one).
+
+Staged views undercount the loop's look-alikes: the loop opens the places its memory favours,
+where the habit keeps similar objects together (the fruit on one table), and looks from where
+its gripper left it. So the closed loop's own candidates on training kitchens (the `candidates`
+of `eval closed-loop` episode records) can raise each object's threshold further: to the smallest
+at which at most `max_wrong` of that object's loop episodes met a wrong candidate it would accept.
 """
 from __future__ import annotations
 
@@ -26,6 +32,8 @@ from perception.verify import MIN_VERIFY_THRESHOLD, best_view, second_look, veri
 from policies.evaluation.localize_bench import boxes_as_observed
 from policies.robot.agent import look_closely
 from tasks.staging import aim_head, observe_receptacle, set_open
+
+REPORT_LAYOUTS = range(100, 200)  # the kitchens results are reported on: never chosen on
 
 
 def candidates(env, backend, seed: int, threshold: float = 0.5) -> tuple[list[dict], Counter]:
@@ -105,8 +113,51 @@ def accepting(look: np.ndarray, right: np.ndarray, thresholds: np.ndarray, absen
             "wrong_accepted": wrong, "false_per_absent_pair": wrong / absent if absent else None}
 
 
+def loop_candidates(runs: Sequence[dict], backend: str) -> tuple[list[dict], Counter]:
+    """The stops the closed loop considered in `runs` (`eval closed-loop` JSON), each with its
+    object, and the number of episodes per object. The runs must be on training kitchens and use
+    the backend of this name: thresholds are chosen where nothing is reported."""
+    cases, episodes = [], Counter()
+    for run in runs:
+        relevancy = run.get("suite", {}).get("relevancy")
+        if relevancy != backend:
+            raise ValueError(f"a loop run used relevancy {relevancy!r}, not {backend!r}: its candidates say nothing "
+                             f"about {backend!r}'s second look")
+        for ep in run.get("episodes", []):
+            if ep.get("skipped") or "candidates" not in ep:
+                continue
+            if ep["layout"] in REPORT_LAYOUTS:
+                raise ValueError(f"a loop run has held-out layout {ep['layout']} (100-199 are for reporting): "
+                                 f"choose thresholds on training kitchens (0-99, 1000+)")
+            episodes[ep["object"]] += 1
+            cases += [{"layout": ep["layout"], "policy": ep["policy"], "label": ep["object"], **c}
+                      for c in ep["candidates"] if c.get("evidence") is not None]
+    return cases, episodes
+
+
+def raise_for_loop(thresholds: dict[str, float], cases: Sequence[dict], episodes: Counter, grid: Sequence[float],
+                   max_wrong: float) -> dict:
+    """Per object, the smallest threshold of `grid`, at least its staged one, at which at most
+    `max_wrong` of its loop episodes hold a wrong candidate it would accept (an episode stops at its
+    first accepted candidate, so each wrong one accepted is a wrong find)."""
+    objects = {}
+    for lab, t0 in sorted(thresholds.items()):
+        mine = [c for c in cases if c["label"] == lab]
+        wrong = np.array([c["evidence"] for c in mine if not c["right"]], float)
+        right = np.array([c["evidence"] for c in mine if c["right"]], float)
+        allowed = max_wrong * episodes[lab]
+        t = min((g for g in grid if g >= t0 and (wrong >= g).sum() <= allowed), default=1.0)
+        objects[lab] = {"threshold": round(float(t), 3), "staged": t0, "episodes": episodes[lab],
+                        "right": int(right.size), "right_accepted": int((right >= t).sum()),
+                        "wrong": int(wrong.size), "wrong_accepted": int((wrong >= t).sum()),
+                        "wrong_accepted_at_staged": int((wrong >= t0).sum())}
+    total = {k: sum(o[k] for o in objects.values())
+             for k in ("episodes", "right", "right_accepted", "wrong", "wrong_accepted", "wrong_accepted_at_staged")}
+    return {"max_wrong_per_episode": max_wrong, "objects": objects, **total}
+
+
 def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, threshold: float = 0.5,
-                 progress: Callable | None = None) -> dict:
+                 progress: Callable | None = None, loop: Sequence[dict] = (), max_wrong: float = 0.02) -> dict:
     """Candidates over `seeds`, and the operating points of the fused score alone, the crop and
     the new look; the chosen threshold is the new look's (the one the agent applies to a find)."""
     t0 = time.perf_counter()
@@ -128,6 +179,14 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, th
     chosen = {k: choose(v, max_false) for k, v in points.items()}
     labels, look = [c["label"] for c in cases], scores("look")
     per_object = choose_per_object(look, right, labels, per_label, grid, max_false)
+    chosen_thresholds = {k: v["threshold"] for k, v in per_object["objects"].items()}
+    loop_choice = None
+    if loop:
+        cases_loop, episodes = loop_candidates(loop, backend.name)
+        loop_choice = raise_for_loop(chosen_thresholds, cases_loop, episodes, grid, max_wrong)
+        chosen_thresholds = {k: v["threshold"] for k, v in loop_choice["objects"].items()}
+        t = np.array([chosen_thresholds[lab] for lab in labels], float)
+        loop_choice["staged"] = accepting(look, right, t, absent)  # the raised thresholds on the staged candidates
     shipped = np.array([verify_threshold(backend.name, lab) for lab in labels], float)
     return {"relevancy": backend.name, "seeds": [int(s) for s in seeds], "candidates": len(cases),
             "right": int(right.sum()), "wrong": int((~right).sum()), "absent_pairs": absent,
@@ -136,7 +195,7 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, th
             "without_second_look": {"precision": float(right.mean()) if len(right) else None},
             "chosen": chosen, "chosen_threshold": None if chosen["look"] is None else chosen["look"]["threshold"],
             "per_object": per_object,
-            "chosen_thresholds": {k: v["threshold"] for k, v in per_object["objects"].items()},
+            "loop": loop_choice, "chosen_thresholds": chosen_thresholds,
             "shipped_thresholds": accepting(look, right, shipped, absent),
             "operating_points": points, "wall_s": round(time.perf_counter() - t0, 1),
             "views_taken_by": "staging (tasks.staging: teleported robot and joints)", "per_case": cases}
