@@ -10,7 +10,7 @@ STAMP := $(VENV)/.hideseek-installed
 TORCH_SPEC ?= torch==2.13.0
 PYTEST_ARGS ?=
 
-.PHONY: all setup system chromium venv demo test test-fast test-sim docs-results clean help
+.PHONY: all setup system chromium venv demo test test-fast test-sim docs-results docs-throughput clean help
 all: help
 help:
 	@echo "make demo | make test | make test-fast (no simulator) | make test-sim | make setup | make clean"
@@ -46,23 +46,30 @@ test-fast: venv chromium
 test-sim: setup
 	$(PY) -m pytest -q -m sim $(PYTEST_ARGS)
 
-# docs/results.md from the run JSON it reports (the commands that make those runs: docs/closed_loop.md)
-PERCEPTION ?= runs/perception2
+# docs/results.md and docs/throughput.md from the run JSON they report, each from its own runs
+# (the commands that make those runs: docs/closed_loop.md)
+PERCEPTION ?= runs/perception3
 RESULTS ?= runs/smoke
 docs-results: venv
 	@{ echo "# Results"; echo; \
-	  echo "Produced by \`make docs-results\` from the run JSON under \`$(PERCEPTION)/\`, \`$(RESULTS)/\` and \`runs/final/\`; the commands"; \
-	  echo "that make those runs are in [closed_loop.md](closed_loop.md#results)."; echo; \
+	  echo "Produced by \`make docs-results\` from the run JSON under \`$(PERCEPTION)/\`; the commands that make those runs"; \
+	  echo "are in [closed_loop.md](closed_loop.md#results). The smoke suite and throughput: [throughput.md](throughput.md)."; echo; \
 	  echo "## Learned relevancy against the groundtruth oracle, every object"; echo; \
 	  $(VENV)/bin/hideseek eval table --backends $(PERCEPTION)/groundtruth.json $(PERCEPTION)/learned.json \
 	    --ap $(PERCEPTION)/bench_relevancy.json; echo; \
-	  $(VENV)/bin/hideseek eval table $(PERCEPTION)/groundtruth.json $(PERCEPTION)/learned.json; echo; \
+	  $(VENV)/bin/hideseek eval table $(PERCEPTION)/groundtruth.json $(PERCEPTION)/learned.json; } > docs/results.md
+	@echo "wrote docs/results.md"
+
+docs-throughput: venv
+	@{ echo "# The smoke suite and throughput"; echo; \
+	  echo "Produced by \`make docs-throughput\` from the run JSON under \`$(RESULTS)/\` and \`runs/final/\`; the commands"; \
+	  echo "that make those runs are in [closed_loop.md](closed_loop.md#results)."; echo; \
 	  echo "## The smoke suite"; echo; \
 	  $(VENV)/bin/hideseek eval table $(RESULTS)/final_gt_w2.json; echo; \
 	  echo "## Throughput"; echo; \
 	  $(VENV)/bin/hideseek eval table --scaling $(RESULTS)/scale_w1.json $(RESULTS)/scale_w2.json \
-	    --estimate hideseek-v1 --reuse runs/final/bench_sim.json; } > docs/results.md
-	@echo "wrote docs/results.md"
+	    --estimate hideseek-v1 --reuse runs/final/bench_sim.json; } > docs/throughput.md
+	@echo "wrote docs/throughput.md"
 
 clean:
 	rm -rf $(VENV) *.egg-info .pytest_cache
