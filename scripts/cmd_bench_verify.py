@@ -13,7 +13,7 @@ def register(add) -> None:
     p = add("bench", "verify", "candidate detections in every opened receptacle, right or wrong, with the agent's "
                                "second look; JSON: precision/recall per threshold, the threshold chosen per object "
                                "and how the shipped ones do")
-    add_layouts_arg(p, "0-9", help="kitchens (tune on 0-99 or 1000+)")
+    add_layouts_arg(p, "0-39", help="kitchens (tune on 0-99 or 1000+; the shipped thresholds used the default)")
     add_relevancy_args(p, DEFAULT_BACKEND)
     p.add_argument("--max-false", type=float, default=0.01,
                    help="each object's threshold is the smallest with at most this many false accepts per absent "

@@ -182,6 +182,8 @@ def run(args: argparse.Namespace) -> int:
         raise
     finally:
         env.close()
+    # the policy as asked (bayes@forget), and the memory's half-life it stands for (None: static)
+    result = {**result, "policy": args.policy, "half_life": half_life}
     write_json(result, args.json)
     from policies.evaluation.report import report_beside
 
