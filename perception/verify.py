@@ -28,14 +28,16 @@ from perception.camera import View, project
 # The second look's score a find (and a sighting in memory) must reach, per backend: one number, or
 # one per object, chosen on training kitchens by `hideseek bench verify` (docs/perception.md: per
 # object, the smallest threshold, at least MIN_VERIFY_THRESHOLD, with at most 1% false accepts per
-# opened receptacle without that object). A learned model's look-alikes are not evenly spread (an
+# opened receptacle without that object, raised until the closed loop's own runs on training
+# kitchens would stop at no wrong place). A learned model's look-alikes are not evenly spread (an
 # empty drawer reads as a bowl, the keys as a phone), so one threshold for all would be too strict
 # for some objects and too lax for others. Other backends use DEFAULT_VERIFY_THRESHOLD.
 VERIFY_THRESHOLDS: dict[str, float | dict[str, float]] = {
-    # bench verify --layouts 0-39 (the s6 weights, 320x240, the zoomed look): runs/verify/s6z_0-39.json
-    "learned": {"apple": 0.58, "bottle": 0.5, "bowl": 0.82, "bread": 0.9, "fork": 0.5, "keys": 0.6,
-                "lettuce": 0.6, "mug": 0.68, "phone": 0.92, "potato": 0.74, "sponge": 0.5, "tomato": 0.5,
-                "wallet": 0.78},
+    # bench verify --layouts 0-39 --loop runs/ptrain/learned.json (the s6 weights, 320x240, the zoomed
+    # look; the loop run: hideseek-perception on training layouts 4-9): runs/verify/loop_0-39.json
+    "learned": {"apple": 0.58, "bottle": 0.58, "bowl": 0.84, "bread": 0.9, "fork": 0.5, "keys": 0.76,
+                "lettuce": 0.6, "mug": 0.78, "phone": 0.92, "potato": 0.78, "sponge": 0.5, "tomato": 0.5,
+                "wallet": 0.84},
     "groundtruth": 0.5,
 }
 DEFAULT_VERIFY_THRESHOLD = 0.5
