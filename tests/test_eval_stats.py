@@ -71,13 +71,14 @@ def test_backends_table_compares_the_same_episodes():
                 "opened": opened, "searched": opened + 1, "sim_s": 1.0, "wall_s": 1.0, "skill_failures": 0,
                 "truth_kind": "drawer"}
 
-    def summary(relevancy, recs):
+    def summary(relevancy, recs, min_score):
         return {"suite": {"name": "s", "relevancy": relevancy}, **report(recs, ["bayes"]), "episodes": recs,
                 "training_sightings": {"sightings": 10, "false": 2, "used": 8, "used_false": 0, "used_false_rate": 0.0,
-                                       "min_score": 0.74}}
+                                       "min_score": min_score}}
 
-    gt = summary("groundtruth", [rec(100, "keys", "bayes", 1), rec(101, "mug", "bayes", 2)])
-    le = summary("learned", [rec(100, "keys", "bayes", 2), rec(101, "mug", "bayes", 2, correct=False)])
+    gt = summary("groundtruth", [rec(100, "keys", "bayes", 1), rec(101, "mug", "bayes", 2)], {"keys": 0.5, "mug": 0.5})
+    le = summary("learned", [rec(100, "keys", "bayes", 2), rec(101, "mug", "bayes", 2, correct=False)],
+                 {"keys": 0.76, "mug": 0.78})
     text = backends_table([("gt.json", gt), ("le.json", le)], ap={"per_class": {"keys": {"ap": 0.54}}})
     row = next(line for line in text.splitlines() if line.startswith("| bayes"))
     assert "| 0.50 |" in row  # success ratio: 50% against 100%
@@ -85,5 +86,6 @@ def test_backends_table_compares_the_same_episodes():
     assert "0.50 [" in row.split("|")[-2]  # paired opened difference: (+1 + 0) / 2
     assert "| keys | 0.54 | 100% / 100% | 1.00 / 2.00 |" in text
     assert "0 (0.0%)" in text  # false sightings among those memory used
+    assert "(min 0.5)" in text and "(min 0.76-0.78 by object)" in text  # one shared threshold, or their range
     with pytest.raises(ValueError):
         backends_table([("gt.json", gt)])

@@ -206,7 +206,9 @@ def backends_table(summaries: Sequence[tuple[str, dict]], ap: dict | None = None
         for n, t in fs:
             rate = "–" if t["used_false_rate"] is None else f"{100 * t['used_false_rate']:.1f}%"
             m = t["min_score"]
-            m = f"{min(m.values()):g}-{max(m.values()):g} by object" if isinstance(m, dict) and m else m
+            if isinstance(m, dict) and m:  # one per object: their range, or the one value they share
+                lo, hi = min(m.values()), max(m.values())
+                m = f"{lo:g}" if lo == hi else f"{lo:g}-{hi:g} by object"
             out.append(f"| {n} | {t['sightings']} | {t['false']} | {t['used']} (min {m}) "
                        f"| {t['used_false']} ({rate}) |")
     pols = [p for p in new["policies"] if p in ref["policies"]]
