@@ -159,8 +159,10 @@ def raise_for_loop(thresholds: dict[str, float], cases: Sequence[dict], episodes
 def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, threshold: float = 0.5,
                  progress: Callable | None = None, loop: Sequence[dict] = (), max_wrong: float = 0.02) -> dict:
     """Candidates over `seeds`, and the operating points of the fused score alone, the crop and
-    the new look; the chosen threshold is the new look's (the one the agent applies to a find)."""
+    the new look; the chosen threshold is the new look's (the one the agent applies to a find),
+    raised by the `loop` runs' stops (`raise_for_loop`) when any are given."""
     t0 = time.perf_counter()
+    cases_loop, episodes = loop_candidates(loop, backend.name)  # bad runs fail before any kitchen is built
     cases: list[dict] = []
     per_label: Counter = Counter()
     for seed in (progress(seeds) if progress else seeds):
@@ -182,7 +184,6 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, th
     chosen_thresholds = {k: v["threshold"] for k, v in per_object["objects"].items()}
     loop_choice = None
     if loop:
-        cases_loop, episodes = loop_candidates(loop, backend.name)
         loop_choice = raise_for_loop(chosen_thresholds, cases_loop, episodes, grid, max_wrong)
         chosen_thresholds = {k: v["threshold"] for k, v in loop_choice["objects"].items()}
         t = np.array([chosen_thresholds[lab] for lab in labels], float)
