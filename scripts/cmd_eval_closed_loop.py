@@ -109,12 +109,14 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("give --json OUT or --run-dir DIR (where finished episodes are kept)")
     t0 = time.perf_counter()
     path = Path(args.json) if args.json else run_dir / "summary.json"
+    used = {"workers": workers or 0}  # on a cluster (--address), the workers it gave: known once they start
     try:
-        records = run_suite(suite, run_dir, workers=workers, address=address, log=say)
+        records = run_suite(suite, run_dir, workers=workers, address=address, log=say,
+                            on_executor=lambda ex: used.update(workers=ex.workers))
     except KeyboardInterrupt:  # the finished episodes (kept in episodes.jsonl: the same command resumes)
-        write_partial(_partial(suite, run_dir, time.perf_counter() - t0, workers or 0), path)
+        write_partial(_partial(suite, run_dir, time.perf_counter() - t0, used["workers"]), path)
         raise
-    out = summary(suite, records, run_dir, time.perf_counter() - t0, workers or 0)
+    out = summary(suite, records, run_dir, time.perf_counter() - t0, used["workers"])
     write_json(out, path)
     from policies.evaluation.plots import suite_plot
 

@@ -107,6 +107,14 @@ def test_workers_are_closed_at_the_end(tmp_path, local_ray, workers):
     assert len(list(tmp_path.glob("closed-*"))) == workers
 
 
+def test_the_executor_says_how_many_workers_a_cluster_gave(tmp_path, local_ray):
+    """With no count asked (a cluster's --address), the summary's workers come from the executor."""
+    seen = []
+    run_suite(Suite(**SUITE), tmp_path / "run", workers=None, worker_cls=FakeWorker, progress=False,
+              on_executor=lambda ex: seen.append(ex.workers))
+    assert seen == [2]  # the local test cluster's two CPUs
+
+
 def test_kitchen_worker_close_removes_its_scratch_folder():
     from policies.evaluation.runner import KitchenWorker
 
