@@ -97,6 +97,7 @@ def _yaw_to(xy_from, xy_to) -> float:
 def scene_views(env, layout_seed: int, views: int, rng: np.random.Generator, names: list[str],
                 p_open: float = 0.6) -> Iterator[ViewSample]:
     """Rebuild the kitchen for `layout_seed` with a random habit and yield `views` views of it."""
+    from policies.robot.sweep import HIGH_TORSO
     from tasks.camera import capture_view
     from tasks.habits import PlacementError
     from tasks.layout import generate_layout
@@ -137,7 +138,7 @@ def scene_views(env, layout_seed: int, views: int, rng: np.random.Generator, nam
             if 0.8 <= np.hypot(*(xy - target[:2])) <= 2.2:
                 break
         yaw = _yaw_to(xy, target[:2]) + float(rng.uniform(-0.5, 0.5))
-        aim_head(env, float(xy[0]), float(xy[1]), yaw, target, torso=float(rng.uniform(0.0, 0.38)))
+        aim_head(env, float(xy[0]), float(xy[1]), yaw, target, torso=float(rng.uniform(0.0, HIGH_TORSO)))
         yield sample_of(capture_view(env), lut, env, layout_seed=layout_seed)
 
 

@@ -16,13 +16,15 @@ from typing import Callable, Sequence
 import numpy as np
 
 from perception import View
-from policies.robot.skills.articulate import close_receptacle, open_receptacle
+from policies.robot.skills.articulate import TUCK_TORSO, close_receptacle, open_receptacle
 from policies.robot.skills.look import look_at
 from policies.robot.skills.navigate import navigate_to
 from policies.robot.skills.robot import Robot, SkillResult
 
 VIEW_DISTANCE = 1.0  # m from the front, to see an open interior whole
 HIGH = 1.2  # interiors centred above this are seen with the torso raised
+LOW_TORSO = TUCK_TORSO  # m: the torso lift for views of low interiors, where the tucked arm keeps it
+HIGH_TORSO = 0.38  # m: raised for interiors above HIGH (the views dataset samples up to it too)
 
 
 @dataclass
@@ -94,7 +96,7 @@ def capture_views(robot: Robot, recs: list, opened: bool, log: Callable[[str], N
     q = robot.u.joint_positions()
     first = recs[0]
     high = any(r.box.center[2] > HIGH for r in recs)
-    robot.torso_target = 0.38 if high else 0.3
+    robot.torso_target = HIGH_TORSO if high else LOW_TORSO
     res = navigate_to(robot, view_pose(robot, first), first.id)
     if not res.success and log:
         log(f"  view pose for {first.id}: {res.reason}")
@@ -139,7 +141,7 @@ def sweep(robot: Robot, receptacle_ids: Sequence[str] | None = None, closed_view
                 log(f"  close {name} failed: {closed.reason}")
         else:
             result.views += capture_views(robot, group, opened=True, log=log, on_view=on_view)
-    robot.torso_target = 0.3
+    robot.torso_target = LOW_TORSO
     result.wall_seconds = time.perf_counter() - t0
     result.sim_seconds = (robot.steps - s0) * robot.dt
     return result
