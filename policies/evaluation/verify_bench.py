@@ -162,7 +162,7 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, th
     the new look; the chosen threshold is the new look's (the one the agent applies to a find),
     raised by the `loop` runs' stops (`raise_for_loop`) when any are given."""
     t0 = time.perf_counter()
-    cases_loop, episodes = loop_candidates(loop, backend.name)  # bad runs fail before any kitchen is built
+    cases_loop, episodes = loop_candidates(loop, backend.name)  # bad runs fail before the staged pass
     cases: list[dict] = []
     per_label: Counter = Counter()
     for seed in (progress(seeds) if progress else seeds):
