@@ -19,6 +19,9 @@ def register(add) -> None:
 
     deprecated(p, "--backend", "--relevancy", choices=available())
     p.add_argument("--weights", default=None, help="learned weights file (default: the shipped one)")
+    p.add_argument("--anchor-temperature", type=float, default=None,
+                   help="learned: how phrasings it never trained on are embedded (0: the linear projection; "
+                        "default: the shipped choice, perception.relevancy.learned.ANCHOR_TEMPERATURE)")
     p.add_argument("--threshold", type=float, default=0.5, help="relevancy threshold for IoU and detections")
     p.add_argument("--probe-dir", default=None, help="write the probes' images here (e.g. docs/relevancy_probes)")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
@@ -38,6 +41,8 @@ def run(args: argparse.Namespace) -> int:
     check_at_least(args.views, "--views")
     check_at_least(args.objects_per_layout, "--objects-per-layout")
     check_relevancy(args.relevancy)
+    if args.anchor_temperature is not None and (args.anchor_temperature < 0 or args.relevancy != "learned"):
+        raise CommandError("--anchor-temperature: a temperature of at least 0, with --relevancy learned")
     if args.weights is not None:
         from pathlib import Path
 
@@ -46,6 +51,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         res = bench_relevancy(scenes=scenes, first_seed=first, views=args.views, objects=args.objects_per_layout,
                               backend=args.relevancy, weights=args.weights, threshold=args.threshold,
+                              anchor_temperature=args.anchor_temperature,
                               probe_dir=args.probe_dir, progress=lambda s, what: progress(s, what, unit="kitchen"))
     except KeyboardInterrupt:
         write_partial({"relevancy": args.relevancy, "layouts": layouts}, args.json)

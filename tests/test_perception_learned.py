@@ -52,6 +52,26 @@ def test_weights_round_trip(tmp_path):
     assert np.abs(a - b).max() < 2e-2  # fp16 storage
 
 
+def test_unseen_phrases_take_their_trained_neighbours_embedding():
+    torch.manual_seed(0)
+    cache = _fake_text(["apple", "mug"])
+    rng = np.random.default_rng(3)
+    other = rng.standard_normal(384).astype(np.float32)
+    other -= (other @ cache["mug"]) * cache["mug"] + (other @ cache["apple"]) * cache["apple"]
+    near_mug = 0.6 * cache["mug"] + 0.8 * other / np.linalg.norm(other)  # cos 0.6 to "mug", 0 to "apple"
+    cache["beaker"] = (near_mug / np.linalg.norm(near_mug)).astype(np.float32)
+    model = RelevancyNet(**TINY)
+    rgb = rng.integers(0, 255, (48, 64, 3), dtype=np.uint8)
+    kw = dict(model=model, input_size=(64, 48), text_cache=cache, vocabulary=["apple", "mug"])
+    anchored = LearnedRelevancy(**kw).relevancy(rgb, ["apple", "mug", "beaker"])
+    plain = LearnedRelevancy(**kw, anchor_temperature=0).relevancy(rgb, ["apple", "mug", "beaker"])
+    np.testing.assert_allclose(anchored[:2], plain[:2], atol=1e-6)  # trained phrasings as they are
+    np.testing.assert_allclose(anchored[2], anchored[1], atol=1e-4)  # the unseen one: its neighbour's map
+    assert np.abs(plain[2] - plain[1]).max() > 1e-3  # the projection alone puts it elsewhere
+    with pytest.raises(ValueError, match="anchor_temperature"):
+        LearnedRelevancy(**kw, anchor_temperature=-1)
+
+
 def _synthetic_views(path, n=48, H=64, W=80, seed=0):
     """Grey scenes with a red disc ("apple") and a blue box ("mug") at random places, written with
     the datasets' one writer."""

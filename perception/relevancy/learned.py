@@ -4,8 +4,14 @@ A small convolutional encoder-decoder (plain PyTorch) turns the image into per-p
 half the model's input resolution; a phrase becomes an embedding through the packaged sentence
 model all-MiniLM-L6-v2 (`perception.text`, frozen, offline) and a learned linear projection.
 Relevancy is sigmoid(scale * cos(pixel, phrase) + bias): in [0, 1], independent per phrase, so a
-phrase naming nothing in view can be low everywhere. Because the text side is a real language
-model, names the training never used land near their neighbours in its embedding space.
+phrase naming nothing in view can be low everywhere.
+
+A phrase the training never used is not sent through the linear projection directly: fitted on a
+hundred-odd phrasings, the projection maps the other directions of the 384-d sentence space where it
+happens to ("billfold", whose nearest trained phrasing is "wallet", lands nearest "tomato"). Instead
+it becomes the softmax(cos / ANCHOR_TEMPERATURE)-weighted mean of the projected trained phrasings
+(its neighbours in the sentence model's own space), so it inherits what its neighbours learned;
+trained phrasings are used as they are.
 
 The image runs at `input_size` (default 320x240) whatever the view's size; the maps are upsampled
 bilinearly to the view. Shipped weights: `perception/relevancy/weights/learned.pt` (state dict,
@@ -32,6 +38,9 @@ WEIGHTS_PATH = Path(__file__).resolve().parent / "weights" / "learned.pt"
 WEIGHTS_ENV = "HIDESEEK_LEARNED_WEIGHTS"
 _MEAN = (0.485, 0.456, 0.406)
 _STD = (0.229, 0.224, 0.225)
+# Chosen on layouts 0-7 with phrases.VALIDATION (neither trained nor held out): pixel AP 0.590 with
+# the projection, 0.654-0.659 anchored at 0.005-0.05 (best 0.02), 0.497 at 0.2 (docs/perception.md).
+ANCHOR_TEMPERATURE = 0.02
 
 
 # ---------------------------------------------------------------------------------- image side
@@ -101,15 +110,29 @@ class RelevancyNet(nn.Module):
         """(Q, 384) sentence embeddings -> (Q, embed) L2-normalised."""
         return F.normalize(self.text_proj(t), dim=-1)
 
-    def logits(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-        """(B, Q, H/2, W/2) logits of every pixel for every phrase (t: (Q, 384) or (B, Q, 384))."""
+    def anchored_text_embeddings(self, t: torch.Tensor, anchors: torch.Tensor, temperature: float) -> torch.Tensor:
+        """(Q, 384) sentence embeddings of unseen phrases -> (Q, embed): the softmax(cos / temperature)
+        weighted mean of the projected `anchors` (A, 384), the phrasings the model was trained on."""
+        w = torch.softmax(t @ anchors.T / temperature, dim=-1)
+        return F.normalize(w @ self.text_embeddings(anchors), dim=-1)
+
+    def logits(self, x: torch.Tensor, t: torch.Tensor, projected: bool = False) -> torch.Tensor:
+        """(B, Q, H/2, W/2) logits of every pixel for every phrase (t: (Q, 384) or (B, Q, 384) sentence
+        embeddings, or with `projected` already the model's (Q, embed) text embeddings)."""
         pix = self.pixel_embeddings(x)
-        txt = self.text_embeddings(t)
+        txt = t if projected else self.text_embeddings(t)
         if txt.dim() == 2:
             cos = torch.einsum("bchw,qc->bqhw", pix, txt)
         else:
             cos = torch.einsum("bchw,bqc->bqhw", pix, txt)
         return self.logit_scale * cos + self.logit_bias
+
+
+def trained_vocabulary() -> list[str]:
+    """The phrasings training draws from: every class's TRAIN phrasings and the distractors."""
+    from perception.relevancy import phrases as P
+
+    return sorted({p for v in P.TRAIN.values() for p in v} | set(P.DISTRACTORS))
 
 
 def normalise_images(rgb: torch.Tensor) -> torch.Tensor:
@@ -157,15 +180,21 @@ class LearnedRelevancy:
     input_size: (width, height) the image is resized to before the network (default from the
     weights, 320x240). threads: torch intra-op threads (None: leave torch's setting).
     model: an already built RelevancyNet (tests), used instead of loading weights.
+    anchor_temperature: how phrases the model never trained on are embedded (module docstring);
+    None or 0: through the linear projection like the trained ones. vocabulary: the phrasings the
+    model trained on, the anchors (default: from the weights' metadata; none for a given `model`).
     """
 
     name = "learned"
 
     def __init__(self, weights: str | Path | None = None, input_size: tuple[int, int] | None = None,
                  threads: int | None = None, model: RelevancyNet | None = None,
-                 text_cache: dict[str, np.ndarray] | None = None):
+                 text_cache: dict[str, np.ndarray] | None = None,
+                 anchor_temperature: float | None = ANCHOR_TEMPERATURE, vocabulary: Sequence[str] | None = None):
         if model is None:
             model, cache, meta = load_weights(weights)
+            # older weights: the phrase lists they were trained with
+            vocabulary = vocabulary or meta.get("vocabulary") or trained_vocabulary()
         else:
             cache, meta = {}, {}
         cache.update(text_cache or {})
@@ -175,10 +204,25 @@ class LearnedRelevancy:
         self.input_size = tuple(input_size or meta.get("input_size", (320, 240)))
         if threads is not None:
             torch.set_num_threads(int(threads))
-        self._txt_cache: dict[str, torch.Tensor] = {}
+        if anchor_temperature is not None and anchor_temperature < 0:
+            raise ValueError(f"anchor_temperature must be positive (or 0: off), got {anchor_temperature}")
+        self.anchor_temperature = anchor_temperature or None
+        self.vocabulary = list(vocabulary or [])
+        self._known = set(self.vocabulary)
+        self._anchors: torch.Tensor | None = None
 
-    def _text(self, phrases: Sequence[str]) -> torch.Tensor:
-        return torch.from_numpy(self.text.encode(list(phrases)))
+    @torch.inference_mode()
+    def text_embeddings(self, phrases: Sequence[str]) -> torch.Tensor:
+        """(Q, embed) the model's embeddings of `phrases`: trained ones projected, others anchored."""
+        phrases = list(phrases)
+        t = torch.from_numpy(self.text.encode(phrases))
+        out = self.model.text_embeddings(t)
+        unseen = [i for i, p in enumerate(phrases) if p not in self._known]
+        if unseen and self.anchor_temperature and self.vocabulary:
+            if self._anchors is None:
+                self._anchors = torch.from_numpy(self.text.encode(self.vocabulary))
+            out[unseen] = self.model.anchored_text_embeddings(t[unseen], self._anchors, self.anchor_temperature)
+        return out
 
     @torch.inference_mode()
     def relevancy(self, rgb: np.ndarray, phrases: Sequence[str], view: "View | None" = None) -> np.ndarray:
@@ -193,7 +237,7 @@ class LearnedRelevancy:
         w, h = self.input_size
         if (H, W) != (h, w):
             x = F.interpolate(x, size=(h, w), mode="bilinear", align_corners=False, antialias=True)
-        logits = self.model.logits(x, self._text(phrases))
+        logits = self.model.logits(x, self.text_embeddings(phrases), projected=True)
         rel = torch.sigmoid(F.interpolate(logits, size=(H, W), mode="bilinear", align_corners=False))[0]
         return check_output(rel.numpy(), rgb, phrases)
 

@@ -48,6 +48,24 @@ HELDOUT: dict[str, tuple[str, ...]] = {
     "sponge": ("dish sponge",),
 }
 
+# Phrasings neither trained nor held out, for choosing how the model embeds phrasings it never
+# trained on (learned.ANCHOR_TEMPERATURE), on layouts 0-99: the held-out ones stay a test.
+VALIDATION: dict[str, tuple[str, ...]] = {
+    "apple": ("the apple", "juicy apple"),
+    "tomato": ("the tomato", "plum tomato"),
+    "lettuce": ("romaine", "iceberg lettuce"),
+    "potato": ("the potato", "russet potato"),
+    "bowl": ("the bowl", "mixing bowl"),
+    "mug": ("the mug", "ceramic mug"),
+    "fork": ("the fork", "table fork"),
+    "bottle": ("the bottle", "plastic bottle"),
+    "bread": ("the bread", "sliced bread"),
+    "keys": ("the keys", "keychain"),
+    "wallet": ("the wallet", "money clip"),
+    "phone": ("the phone", "handset"),
+    "sponge": ("the sponge", "scouring pad"),
+}
+
 DISTRACTORS: tuple[str, ...] = (
     "banana", "laptop", "scissors", "shoe", "cat", "book", "pen", "toothbrush", "remote control",
     "potted plant", "towel", "umbrella", "teddy bear", "hammer", "guitar", "clock", "glasses",

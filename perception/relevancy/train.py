@@ -186,7 +186,7 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
     meta = {"train_layout_seeds": [int(seeds.min()), int(seeds.max())], "views": int(N), "classes": classes,
             "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in cfg.__dict__.items()},
             "minutes": minutes, "final_loss": float(np.mean(losses[-100:])), "input_size": [320, 240],
-            "steps_done": len(losses), "stopped_early_at": stopped,
+            "steps_done": len(losses), "stopped_early_at": stopped, "vocabulary": vocab,
             "pos_weight_per_class": {c: round(float(w), 2) for c, w in zip(classes, pos_w.flatten())},
             "init_meta": init_meta}
     save_weights(out, model, text.cache, meta)

@@ -3,7 +3,8 @@
 Joins the simulator (tasks) and perception, so it lives here. Four parts:
 - pixel metrics: views of held-out layouts (the training generator's sampler, seeds < 1000), per
   object class pixel average precision over all views pooled (a view without the object adds
-  negatives only) and IoU at a threshold; the same for held-out phrasings;
+  negatives only) and IoU at a threshold; the same for held-out phrasings, and for the validation
+  phrasings that choose how the learned model embeds phrasings it never trained on;
 - localisation: the perception pipeline (lift, fuse, localise) on views of an opened receptacle,
   with the backend under test and with `groundtruth` on the very same views;
 - speed: milliseconds for 4 phrases on a 640x480 image;
@@ -77,6 +78,7 @@ def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: flo
     objs = list(OBJECT_NAMES)
     train_acc = {o: PixelAP(threshold) for o in objs}
     held = [(o, p) for o in objs for p in P.HELDOUT.get(o, ())]
+    held += [(o, p) for o in objs for p in P.VALIDATION.get(o, ())]
     held_acc = {(o, p): PixelAP(threshold) for o, p in held}
     absent_max: list[float] = []
     near: dict[str, list[float]] = {p: [] for p in P.NEAR_MISS}
@@ -96,14 +98,15 @@ def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: flo
             n += 1
     per_class = {}
     for o in objs:
-        hp = [held_acc[(o, p)].ap() for p in P.HELDOUT.get(o, ())]
-        per_class[o] = {"ap": train_acc[o].ap(), "iou": train_acc[o].iou(), "positive_pixels": train_acc[o].positives,
-                        "ap_heldout_phrases": _mean(hp),
-                        "heldout": {p: held_acc[(o, p)].ap() for p in P.HELDOUT.get(o, ())}}
+        per_class[o] = {"ap": train_acc[o].ap(), "iou": train_acc[o].iou(), "positive_pixels": train_acc[o].positives}
+        for key, phr in (("heldout", P.HELDOUT), ("validation", P.VALIDATION)):
+            aps = {p: held_acc[(o, p)].ap() for p in phr.get(o, ())}
+            per_class[o].update({f"ap_{key}_phrases": _mean(aps.values()), key: aps})
     return {"views": n, "per_class": per_class,
             "mean_ap": _mean(c["ap"] for c in per_class.values()),
             "mean_iou": _mean(c["iou"] for c in per_class.values()),
             "mean_ap_heldout_phrases": _mean(c["ap_heldout_phrases"] for c in per_class.values()),
+            "mean_ap_validation_phrases": _mean(c["ap_validation_phrases"] for c in per_class.values()),
             "absent_phrases": list(P.ABSENT),
             "absent_max_relevancy": {"median": float(np.median(absent_max)), "p95": float(np.percentile(absent_max, 95)),
                                      "max": float(np.max(absent_max))},
@@ -331,6 +334,7 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
 def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, objects: int = 4,
                     backend: str = "learned", weights: str | None = None, threshold: float = 0.5,
                     probe_dir: str | None = None, width: int = 320, height: int = 240, threads: int = 1,
+                    anchor_temperature: float | None = None,
                     progress: Callable[[Sequence[int], str], Sequence[int]] | None = None) -> dict:
     """The whole bench on layouts first_seed..first_seed+scenes-1; `progress(seeds, what)` may wrap
     the seeds of each pass (the command line draws a bar with it)."""
@@ -340,6 +344,8 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
     kw: dict[str, Any] = {}
     if backend == "learned":
         kw = {"weights": weights, "threads": threads}
+        if anchor_temperature is not None:
+            kw["anchor_temperature"] = anchor_temperature
     b = get_backend(backend, **kw)
     seeds = list(range(first_seed, first_seed + scenes))
     t0 = time.time()
@@ -347,7 +353,8 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
     env.reset(seed=seeds[0])
     out: dict[str, Any] = {"backend": backend, "layout_seeds": [seeds[0], seeds[-1]],
                            "train_layout_seeds": getattr(b, "meta", {}).get("train_layout_seeds"),
-                           "image": [height, width], "threshold": threshold}
+                           "image": [height, width], "threshold": threshold,
+                           "anchor_temperature": getattr(b, "anchor_temperature", None)}
     wrap = progress or (lambda s, what: s)
     out.update(pixel_metrics(b, env, wrap(seeds, "pixel metrics"), views, threshold))
     out["localization"] = localization(b, env, wrap(seeds, "localisation"), objects, threshold)
