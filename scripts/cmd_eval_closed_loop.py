@@ -124,7 +124,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote {path} and {path.with_suffix('.png')}", file=sys.stderr)
     from policies.evaluation.report import report_beside
 
-    report_beside(path, out, plot=path.with_suffix(".png"))
+    # named after the JSON, like the plot: two runs into one folder (learned, groundtruth) keep both
+    report_beside(path, out, name=path.with_suffix(".html").name, plot=path.with_suffix(".png"))
     return 0
 
 

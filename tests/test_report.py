@@ -106,6 +106,16 @@ def test_reports_are_self_contained(tmp_path, video):
     assert "bayes-random" in pages["closed-loop"].read_text()
 
 
+def test_two_closed_loop_runs_in_one_folder_keep_their_reports(tmp_path):
+    from policies.evaluation.report import report_beside
+
+    a = report_beside(tmp_path / "learned.json", _closed_loop(), name="learned.html")
+    b = report_beside(tmp_path / "groundtruth.json", _closed_loop(), name="groundtruth.html")
+    assert a != b and a.exists() and b.exists()
+    assert report_beside(tmp_path, _closed_loop()) == tmp_path / "report.html"  # a folder: the default name
+    assert report_beside(None, _closed_loop()) is None
+
+
 @pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (make chromium, or apt-get install chromium)")
 def test_report_renders_in_headless_chromium(tmp_path, video):
     from PIL import Image

@@ -289,15 +289,15 @@ def write_report(path: str | Path, run: dict, *, episodes: dict[str, dict] | Non
     return p
 
 
-def report_beside(output: str | Path | None, run: dict, **kwargs) -> Path | None:
-    """`report.html` in the folder of a run's output file (its JSON or video), or in `output` if it is
-    a folder; None without one. The run's results are already written: a report that cannot be made
+def report_beside(output: str | Path | None, run: dict, name: str = "report.html", **kwargs) -> Path | None:
+    """The report `name` in the folder of a run's output file (its JSON or video), or in `output` if
+    it is a folder; None without one. The run's results are already written: a report that cannot be made
     is a warning on stderr, not a failed command."""
     import sys
 
     if not output:
         return None
-    path = (Path(output) if Path(output).is_dir() else Path(output).parent) / "report.html"
+    path = (Path(output) if Path(output).is_dir() else Path(output).parent) / name
     try:
         write_report(path, run, **kwargs)
     except Exception as e:  # noqa: BLE001
