@@ -128,11 +128,12 @@ class RelevancyNet(nn.Module):
         return self.logit_scale * cos + self.logit_bias
 
 
-def trained_vocabulary() -> list[str]:
-    """The phrasings training draws from: every class's TRAIN phrasings and the distractors."""
+def trained_vocabulary(classes: Sequence[str] | None = None) -> list[str]:
+    """The phrasings training draws from: the TRAIN phrasings of `classes` (default: every class)
+    and the distractors."""
     from perception.relevancy import phrases as P
 
-    return sorted({p for v in P.TRAIN.values() for p in v} | set(P.DISTRACTORS))
+    return sorted({p for c in (P.TRAIN if classes is None else classes) for p in P.TRAIN[c]} | set(P.DISTRACTORS))
 
 
 def normalise_images(rgb: torch.Tensor) -> torch.Tensor:

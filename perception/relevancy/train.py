@@ -19,7 +19,7 @@ import torch
 import torch.nn.functional as F
 
 from perception.relevancy import phrases as P
-from perception.relevancy.learned import RelevancyNet, normalise_images, save_weights
+from perception.relevancy.learned import RelevancyNet, normalise_images, save_weights, trained_vocabulary
 from perception.relevancy.train_config import TrainConfig
 from perception.text import TextEncoder
 
@@ -112,7 +112,7 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
     if N < cfg.batch:
         raise ValueError(f"a batch of {cfg.batch} views needs at least that many; the dataset has {N} (lower --batch)")
     text = TextEncoder()
-    vocab = sorted({p for c in classes for p in P.TRAIN[c]} | set(P.DISTRACTORS))
+    vocab = trained_vocabulary(classes)
     text.encode(vocab)
     table = {p: torch.from_numpy(text.cache[p]) for p in vocab}
     model = RelevancyNet(**cfg.model)

@@ -77,21 +77,21 @@ def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: flo
     names = class_names()
     objs = list(OBJECT_NAMES)
     train_acc = {o: PixelAP(threshold) for o in objs}
-    held = [(o, p) for o in objs for p in P.HELDOUT.get(o, ())]
-    held += [(o, p) for o in objs for p in P.VALIDATION.get(o, ())]
-    held_acc = {(o, p): PixelAP(threshold) for o, p in held}
+    # other phrasings of the objects: held out (a test) and validation (for choosing)
+    other = [(o, p) for o in objs for phr in (P.HELDOUT, P.VALIDATION) for p in phr.get(o, ())]
+    other_acc = {(o, p): PixelAP(threshold) for o, p in other}
     absent_max: list[float] = []
     near: dict[str, list[float]] = {p: [] for p in P.NEAR_MISS}
     n = 0
     for s in seeds:
         rng = np.random.default_rng(50_000 + s)
         for v in scene_views(env, s, views, rng, names):
-            maps = backend.relevancy(v.rgb, objs + [p for _, p in held] + list(P.ABSENT) + list(P.NEAR_MISS))
+            maps = backend.relevancy(v.rgb, objs + [p for _, p in other] + list(P.ABSENT) + list(P.NEAR_MISS))
             for i, o in enumerate(objs):
                 train_acc[o].add(maps[i], v.label == names.index(o))
-            for j, (o, p) in enumerate(held):
-                held_acc[(o, p)].add(maps[len(objs) + j], v.label == names.index(o))
-            k0 = len(objs) + len(held)
+            for j, (o, p) in enumerate(other):
+                other_acc[(o, p)].add(maps[len(objs) + j], v.label == names.index(o))
+            k0 = len(objs) + len(other)
             absent_max.extend(float(m.max()) for m in maps[k0:k0 + len(P.ABSENT)])
             for p, m in zip(P.NEAR_MISS, maps[k0 + len(P.ABSENT):]):
                 near[p].append(float(m.max()))
@@ -100,7 +100,7 @@ def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: flo
     for o in objs:
         per_class[o] = {"ap": train_acc[o].ap(), "iou": train_acc[o].iou(), "positive_pixels": train_acc[o].positives}
         for key, phr in (("heldout", P.HELDOUT), ("validation", P.VALIDATION)):
-            aps = {p: held_acc[(o, p)].ap() for p in phr.get(o, ())}
+            aps = {p: other_acc[(o, p)].ap() for p in phr.get(o, ())}
             per_class[o].update({f"ap_{key}_phrases": _mean(aps.values()), key: aps})
     return {"views": n, "per_class": per_class,
             "mean_ap": _mean(c["ap"] for c in per_class.values()),
