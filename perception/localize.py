@@ -75,8 +75,11 @@ def localize(
     min_samples: int = 3,
     min_points: int = 1,
     margin: float = 0.02,
+    within: Sequence[Box] = (),
 ) -> Detection:
-    """Detect `label` in a fused grid.
+    """Detect `label` in a fused grid (only in the voxels inside one of the boxes `within`, when
+    given: "is it in the receptacle just opened", which a brighter look-alike elsewhere in the
+    view must not answer).
 
     Candidates are voxels whose mean relevancy is at least max(threshold, relative * peak)
     (at most `max_voxels` of the highest) and that were hit by at least `min_points` points.
@@ -89,6 +92,9 @@ def localize(
         return Detection(label=name, found=False)
     values = grid.relevancy(label)
     ok = grid.count_ >= min_points
+    if within:
+        xyz_all = grid.positions()
+        ok &= np.any([b.contains(xyz_all, margin) for b in within], axis=0)
     peak = float(values[ok].max()) if ok.any() else 0.0
     if peak < threshold:
         return Detection(label=name, found=False, peak=peak)

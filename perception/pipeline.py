@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -35,10 +35,12 @@ class Located:
 
 def locate(views: Sequence[View], labels: Sequence[str], backend, boxes: Sequence = (),
            bounds: np.ndarray | None = None, closed_views: Sequence[View | None] | None = None,
-           threshold: float = 0.5, voxel_size: float = 0.02) -> Located:
+           threshold: float = 0.5, voxel_size: float = 0.02,
+           within: Mapping[str, Sequence] | None = None) -> Located:
     """Relevancy of `labels` in `views` (open-minus-closed where `closed_views[i]` is given), fused
     into one grid within `bounds` and localised against `boxes` (the receptacles' interiors as they
-    were in the views). Times the backend and the fusion per view."""
+    were in the views); a label of `within` is looked for only inside its boxes there. Times the
+    backend and the fusion per view."""
     labels = list(labels)
     closed = list(closed_views) if closed_views is not None else [None] * len(views)
     if len(closed) != len(views):
@@ -55,5 +57,7 @@ def locate(views: Sequence[View], labels: Sequence[str], backend, boxes: Sequenc
         out.fusion_ms.append(1000 * (time.perf_counter() - t))
         out.fusion_cpu_ms.append(1000 * (time.process_time() - c))
         out.relevancy.append(rel if rel_closed is None else open_minus_closed(rel, rel_closed))
-    out.detections = {lab: localize(grid, lab, receptacles=boxes, threshold=threshold) for lab in labels}
+    within = within or {}
+    out.detections = {lab: localize(grid, lab, receptacles=boxes, threshold=threshold, within=within.get(lab, ()))
+                      for lab in labels}
     return out

@@ -33,14 +33,21 @@ from perception.camera import View, project
 # empty drawer reads as a bowl, the keys as a phone), so one threshold for all would be too strict
 # for some objects and too lax for others. Other backends use DEFAULT_VERIFY_THRESHOLD.
 VERIFY_THRESHOLDS: dict[str, float | dict[str, float]] = {
-    # bench verify --layouts 0-39 --loop runs/ptrain/learned.json (the s6 weights, 320x240, the zoomed
-    # look; the loop run: hideseek-perception on training layouts 4-9): runs/verify/loop_0-39.json
-    "learned": {"apple": 0.58, "bottle": 0.58, "bowl": 0.84, "bread": 0.9, "fork": 0.5, "keys": 0.76,
-                "lettuce": 0.6, "mug": 0.78, "phone": 0.92, "potato": 0.78, "sponge": 0.5, "tomato": 0.5,
-                "wallet": 0.84},
+    # bench verify --layouts 0-39 --threshold 0.2 (the s6 weights with the crop classifier c1, evidence
+    # rule "classifier", 320x240, the zoomed look): runs/verify2/c1w_0-39_t0.2.json; every object's
+    # smallest threshold already has under 1% false accepts per absent pair
+    "learned": {"apple": 0.5, "bottle": 0.5, "bowl": 0.5, "bread": 0.5, "fork": 0.5, "keys": 0.5,
+                "lettuce": 0.5, "mug": 0.5, "phone": 0.5, "potato": 0.5, "sponge": 0.5, "tomato": 0.5,
+                "wallet": 0.5},
     "groundtruth": 0.5,
 }
 DEFAULT_VERIFY_THRESHOLD = 0.5
+# The fused relevancy a detection must reach to become a candidate, per backend. With a crop
+# classifier deciding, a faint detection inside the opened receptacle is worth a second look: on
+# layouts 0-39 the learned model's right candidates were 485 at 0.5 and 502 at 0.2 (the fork 10 -> 26
+# of 40), its accepted wrong ones 4 and 7 of 6,422 absent pairs (bench verify --threshold).
+DETECTION_THRESHOLDS: dict[str, float] = {"learned": 0.2}
+DEFAULT_DETECTION_THRESHOLD = 0.5
 MIN_VERIFY_THRESHOLD = 0.5  # evidence below this says the pixels are more likely not the object
 # How much larger the second look shows the object than a search view: the new look renders as much
 # of it as the sensor's density allows (tasks.camera.max_zoom) and crops the rest.
@@ -57,10 +64,12 @@ class SecondLook:
     pixels: int  # crop pixels within `radius` of the point
     winner: str | None  # the label most relevant on those pixels (by summed relevancy)
     peak: float = 0.0  # the label's highest relevancy on those pixels, whatever the others
+    classifier: float | None = None  # the backend's crop classifier: P(label) at the point (None: it has none)
 
     def to_json(self) -> dict:
         return {"label": self.label, "score": round(self.score, 4), "visible": self.visible,
-                "pixels": self.pixels, "winner": self.winner, "peak": round(self.peak, 4)}
+                "pixels": self.pixels, "winner": self.winner, "peak": round(self.peak, 4),
+                "classifier": None if self.classifier is None else round(self.classifier, 4)}
 
 
 def crop_view(view: View, center_uv: Sequence[float], zoom: float) -> View:
@@ -114,8 +123,30 @@ def second_look(view: View, point: Sequence[float], label: str, labels: Sequence
     beats = expit(lg[0] - lg[1:].max(0)) if len(labels) > 1 else 1.0
     margin = r[0] * beats  # relevant, and more so than any other label (background: neither)
     best = np.sort(margin)[-min(top, margin.size):]
+    crops = getattr(backend, "crops", None)  # the window is metric: the view itself, not the crop
     return SecondLook(label, float(best.mean()), True, int(near.size), labels[int(rel.sum(1).argmax())],
-                      float(rel[0].max()))
+                      float(rel[0].max()), None if crops is None else crops.probability(view, point, label))
+
+
+# How a candidate's evidence is made of its fused score and its second look (`evidence`): "relevancy",
+# the lower of the fused score and the look's margin; "classifier", the crop classifier's P(label)
+# on the look; "geometric", the geometric mean of the look's margin and the classifier's P(label).
+# Backends without a crop classifier always use "relevancy".
+EVIDENCE_RULES = ("relevancy", "classifier", "geometric")
+EVIDENCE_RULE = "classifier"  # bench verify on layouts 0-39: recall 0.96 at 0.11% false accepts (relevancy: 0.86 at 0.56%)
+
+
+def evidence(score: float, look: SecondLook | dict | None, rule: str = EVIDENCE_RULE) -> float:
+    """What a candidate is worth: its fused `score` and second `look` (a SecondLook or its JSON)
+    combined by `rule` (EVIDENCE_RULES); without a look, the fused score."""
+    if rule not in EVIDENCE_RULES:
+        raise ValueError(f"unknown evidence rule {rule!r}; use one of {', '.join(EVIDENCE_RULES)}")
+    if look is None:
+        return float(score)
+    margin, p = (look["score"], look.get("classifier")) if isinstance(look, dict) else (look.score, look.classifier)
+    if p is None or rule == "relevancy":
+        return float(min(score, margin))
+    return float(p if rule == "classifier" else np.sqrt(max(margin, 0.0) * p))
 
 
 def verify_threshold(backend: str, label: str) -> float:
@@ -129,11 +160,16 @@ def verify_threshold(backend: str, label: str) -> float:
     return float(t)
 
 
+def detection_threshold(backend: str) -> float:
+    """The fused relevancy a detection must reach under the backend of this name."""
+    return float(DETECTION_THRESHOLDS.get(backend, DEFAULT_DETECTION_THRESHOLD))
+
+
 def best_view(views: Sequence[View], point: Sequence[float]) -> View | None:
     """The view in which `point` projects nearest the image centre (None: in none of them)."""
     scored = [(d, i) for i, v in enumerate(views) if (d := projects_into(v, point)) is not None]
     return views[min(scored)[1]] if scored else None
 
 
-__all__ = ["LOOK_MAGNIFICATION", "SecondLook", "crop_view", "projects_into", "second_look", "best_view", "verify_threshold",
-           "VERIFY_THRESHOLDS", "MIN_VERIFY_THRESHOLD"]
+__all__ = ["LOOK_MAGNIFICATION", "SecondLook", "evidence", "EVIDENCE_RULES", "EVIDENCE_RULE", "crop_view", "projects_into", "second_look", "best_view", "verify_threshold",
+           "VERIFY_THRESHOLDS", "MIN_VERIFY_THRESHOLD", "DETECTION_THRESHOLDS", "detection_threshold"]

@@ -23,7 +23,8 @@ def register(add) -> None:
                         "threshold is raised until its loop candidates accept at most --max-wrong wrong stops per episode")
     p.add_argument("--max-wrong", type=float, default=0.02,
                    help="with --loop: wrong stops accepted per loop episode of an object (default %(default)s)")
-    p.add_argument("--threshold", type=float, default=0.5, help="the detection threshold of the fused relevancy")
+    p.add_argument("--threshold", type=float, default=None,
+                   help="the detection threshold of the fused relevancy (default: the backend's, perception.verify)")
     p.add_argument("--width", type=int, default=320, help="head camera width: the loop's (default %(default)s)")
     p.add_argument("--height", type=int, default=240, help="head camera height (default %(default)s)")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
@@ -46,12 +47,15 @@ def run(args: argparse.Namespace) -> int:
     seeds = layouts_from_args(args)
     check_relevancy(args.relevancy)
     backend = backend_from_options(args.relevancy, args.noise, 0, {})
+    from perception.verify import detection_threshold
+
+    threshold = detection_threshold(backend.name) if args.threshold is None else args.threshold
 
     from tasks.make import make_env
 
     env = make_env(seeds[0], obs_mode="rgb+depth+segmentation", camera_width=args.width, camera_height=args.height)
     try:
-        res = bench_verify(env, seeds, backend, max_false=args.max_false, threshold=args.threshold,
+        res = bench_verify(env, seeds, backend, max_false=args.max_false, threshold=threshold,
                            progress=lambda s: progress(list(s), "kitchens", unit="kitchen"),
                            loop=loop, max_wrong=args.max_wrong)
     finally:

@@ -1,4 +1,5 @@
 """`hideseek train relevancy`: train the learned (LSeg-style) relevancy model on a views dataset;
+`hideseek train crops`: train the second look's crop classifier on views datasets;
 `hideseek train recipe`: run the recipe that made the shipped weights, stage by stage."""
 from __future__ import annotations
 
@@ -11,6 +12,11 @@ def register(add) -> None:
     p = add("train", "relevancy", "train (or fine-tune, --init) the learned relevancy model on `hideseek dataset views` output")
     add_arguments(p)
     p.set_defaults(func=run)
+    c = add("train", "crops", "train the crop classifier the learned backend's second look uses, on `hideseek dataset views` output")
+    from perception.relevancy.train_crops import add_arguments as crop_arguments
+
+    crop_arguments(c)
+    c.set_defaults(func=run_crops)
     r = add("train", "recipe", "run the training recipe (views datasets, then training stages) that made the shipped weights")
     r.add_argument("--recipe", default=None, help="recipe JSON (default: perception/relevancy/recipe.json)")
     r.add_argument("--work-dir", default=None, help="folder for the stages' outputs (default: the recipe's work_dir, runs/recipe)")
@@ -51,6 +57,25 @@ def run(args: argparse.Namespace) -> int:
     try:
         cfg = config_from_args(args)
         summary = train(args.data, args.out, cfg, plot=args.plot or str(Path(args.out).with_suffix(".loss.png")))
+    except (ValueError, FileNotFoundError) as e:
+        raise CommandError(str(e)) from e
+    write_json(summary, None)
+    return 0
+
+
+def run_crops(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from tqdm import tqdm
+
+    from perception.relevancy.train_crops import config_from_args, train
+    from scripts.cli import CommandError
+    from scripts.common import write_json
+
+    try:
+        summary = train(args.data, args.out, config_from_args(args),
+                        plot=args.plot or str(Path(args.out).with_suffix(".loss.png")),
+                        progress=lambda it, desc: tqdm(it, desc=desc, leave=False))
     except (ValueError, FileNotFoundError) as e:
         raise CommandError(str(e)) from e
     write_json(summary, None)

@@ -33,6 +33,7 @@ from perception.text import TEXT_DIM, TextEncoder
 
 if TYPE_CHECKING:
     from perception.camera import View
+    from perception.relevancy.crops import CropClassifier
 
 WEIGHTS_PATH = Path(__file__).resolve().parent / "weights" / "learned.pt"
 WEIGHTS_ENV = "HIDESEEK_LEARNED_WEIGHTS"
@@ -184,6 +185,8 @@ class LearnedRelevancy:
     anchor_temperature: how phrases the model never trained on are embedded (module docstring);
     None or 0: through the linear projection like the trained ones. vocabulary: the phrasings the
     model trained on, the anchors (default: from the weights' metadata; none for a given `model`).
+    crops: the second look's crop classifier (`perception.relevancy.crops`; "default": the shipped
+    one when its weights exist, none for a given `model`; None: none).
     """
 
     name = "learned"
@@ -191,7 +194,15 @@ class LearnedRelevancy:
     def __init__(self, weights: str | Path | None = None, input_size: tuple[int, int] | None = None,
                  threads: int | None = None, model: RelevancyNet | None = None,
                  text_cache: dict[str, np.ndarray] | None = None,
-                 anchor_temperature: float | None = ANCHOR_TEMPERATURE, vocabulary: Sequence[str] | None = None):
+                 anchor_temperature: float | None = ANCHOR_TEMPERATURE, vocabulary: Sequence[str] | None = None,
+                 crops: "CropClassifier | str | None" = "default"):
+        from perception.relevancy.crops import CropClassifier, default_classifier
+
+        if crops == "default":
+            crops = default_classifier() if model is None else None
+        elif isinstance(crops, (str, Path)):
+            crops = CropClassifier(crops)
+        self.crops = crops
         if model is None:
             model, cache, meta = load_weights(weights)
             # older weights: the phrase lists they were trained with

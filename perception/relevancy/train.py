@@ -197,7 +197,7 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
             "final_loss": meta["final_loss"], "views": int(N)}
 
 
-def plot_losses(losses: list[float], path: str | Path) -> None:
+def plot_losses(losses: list[float], path: str | Path, ylabel: str = "loss (BCE + 0.5 Dice)") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -212,7 +212,7 @@ def plot_losses(losses: list[float], path: str | Path) -> None:
     ax.plot(y, alpha=0.25, lw=0.6, label="step")
     ax.plot(np.arange(len(smooth)) + k // 2, smooth, lw=1.5, label=f"mean of {k}")
     ax.set_xlabel("step")
-    ax.set_ylabel("loss (BCE + 0.5 Dice)")
+    ax.set_ylabel(ylabel)
     ax.set_yscale("log")
     ax.legend()
     fig.tight_layout()

@@ -149,7 +149,7 @@ def sighting_errors(days: Sequence[dict], min_score: Callable[[str], float] | fl
 
 
 def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout_seed: int, backend, *,
-            first_seed: int = 1000, receptacles: Sequence[str] | None = None, threshold: float = 0.5,
+            first_seed: int = 1000, receptacles: Sequence[str] | None = None, threshold: float | None = None,
             log: Log | None = None, on_day: Callable[[DayResult], None] | None = None,
             first_day: float | None = None) -> list[DayResult]:
     """D days of habits: each day the kitchen is reset with the objects placed by the habit, the robot
@@ -158,12 +158,15 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
     clock, which continues after what the memory holds: a fresh memory gets days 0 .. D-1; `first_day`
     sets the first day's time instead, such as an evening after that day's search). A day
     whose placement cannot be made is skipped (a DayResult with `skipped` and the reason in `note`),
-    its day passes, and the days go on."""
+    its day passes, and the days go on. `threshold`: the detections' fused relevancy (None: the
+    backend's, `perception.verify.detection_threshold`)."""
+    from perception.verify import detection_threshold
     from policies.robot.agent import detect, record_sightings
     from policies.robot.skills.robot import Robot
     from policies.robot.sweep import sweep
 
     log = log or (lambda s: None)
+    threshold = detection_threshold(getattr(backend, "name", "")) if threshold is None else threshold
     out = []
     if first_day is None:  # no store: the days are only perceived
         first_day = store.next_day() if store is not None else 0.0

@@ -224,9 +224,10 @@ class KitchenWorker:
         truth = (res.get("truth") or {}).get("receptacle")
         kinds = {r.id: r.kind for r in env.unwrapped.receptacles}
         # every stop the loop considered (the target detected inside a searched receptacle): its
-        # second look's evidence, whether it stopped there, and whether the target was there
-        stops = [{"receptacle": d["receptacle"], "evidence": d.get("evidence"), "stopped": bool(s["found"]),
-                  "right": d["receptacle"] == truth}
+        # second look's evidence (and what it was made of: the fused score and the look), whether it
+        # stopped there, and whether the target was there
+        stops = [{"receptacle": d["receptacle"], "evidence": d.get("evidence"), "score": d.get("score"),
+                  "second_look": d.get("second_look"), "stopped": bool(s["found"]), "right": d["receptacle"] == truth}
                  for s in res["steps"] if (d := s.get("detection")) and d.get("receptacle") in s["seen"]]
         return {**key, "truth": truth, "truth_kind": kinds.get(truth, "none"),
                 "order": [s["chosen"] for s in res["steps"]], "candidates": stops, "found": res["found"],

@@ -28,7 +28,8 @@ from typing import Callable, Sequence
 import numpy as np
 
 from perception.pipeline import locate
-from perception.verify import MIN_VERIFY_THRESHOLD, best_view, second_look, verify_threshold
+from perception.verify import (EVIDENCE_RULE, EVIDENCE_RULES, MIN_VERIFY_THRESHOLD, best_view, evidence, second_look,
+                               verify_threshold)
 from policies.evaluation.localize_bench import boxes_as_observed
 from policies.robot.agent import look_closely
 from tasks.staging import aim_head, observe_receptacle, set_open
@@ -46,7 +47,10 @@ def candidates(env, backend, seed: int, threshold: float = 0.5) -> tuple[list[di
     for rec in u.receptacles:
         rv = observe_receptacle(env, rec.id, opened=True, leave_open=True)
         absent.update(lab for lab in labels if rv.ground_truth.get(lab, {}).get("receptacle") != rec.id)
-        loc = locate(rv.open, labels, backend, boxes_as_observed(env, [rv]), u.layout.bounds(), threshold=threshold)
+        boxes = boxes_as_observed(env, [rv])
+        inside = [b for b in boxes if b.id == rec.id]  # as the loop asks: is it in what was opened
+        loc = locate(rv.open, labels, backend, boxes, u.layout.bounds(), threshold=threshold,
+                     within={lab: inside for lab in labels})
         for lab, det in loc.detections.items():
             if not det.found or det.receptacle != rec.id:
                 continue
@@ -135,6 +139,14 @@ def loop_candidates(runs: Sequence[dict], backend: str) -> tuple[list[dict], Cou
     return cases, episodes
 
 
+def loop_evidence(stop: dict) -> float:
+    """A loop stop's evidence under the current EVIDENCE_RULE, recomputed from its fused score and
+    second look when the record has them (older records: the evidence they were run with)."""
+    if stop.get("second_look") is not None and stop.get("score") is not None:
+        return evidence(stop["score"], stop["second_look"])
+    return float(stop["evidence"])
+
+
 def raise_for_loop(thresholds: dict[str, float], cases: Sequence[dict], episodes: Counter, grid: Sequence[float],
                    max_wrong: float) -> dict:
     """Per object, the smallest threshold of `grid`, at least its staged one, at which at most
@@ -143,8 +155,8 @@ def raise_for_loop(thresholds: dict[str, float], cases: Sequence[dict], episodes
     objects = {}
     for lab, t0 in sorted(thresholds.items()):
         mine = [c for c in cases if c["label"] == lab]
-        wrong = np.array([c["evidence"] for c in mine if not c["right"]], float)
-        right = np.array([c["evidence"] for c in mine if c["right"]], float)
+        wrong = np.array([loop_evidence(c) for c in mine if not c["right"]], float)
+        right = np.array([loop_evidence(c) for c in mine if c["right"]], float)
         allowed = max_wrong * episodes[lab]
         t = min((g for g in grid if g >= t0 and (wrong >= g).sum() <= allowed), default=1.0)
         objects[lab] = {"threshold": round(float(t), 3), "staged": t0, "episodes": episodes[lab],
@@ -172,15 +184,22 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, th
     right = np.array([c["right"] for c in cases], bool)
     grid = np.round(np.arange(0.0, 1.0001, 0.02), 3)
 
-    def scores(key):
+    def scores(key, rule=EVIDENCE_RULE):
         if key == "score":
             return np.array([c["score"] for c in cases])
-        return np.array([min(c["score"], c[key]["score"]) if c[key] else 0.0 for c in cases])
+        return np.array([evidence(c["score"], c[key], rule) if c[key] else 0.0 for c in cases])
 
     points = {k: operating_points(scores(k), right, grid, absent) for k in ("score", "crop", "look")}
     chosen = {k: choose(v, max_false) for k, v in points.items()}
     labels, look = [c["label"] for c in cases], scores("look")
     per_object = choose_per_object(look, right, labels, per_label, grid, max_false)
+    # every evidence rule, each with its own per-object thresholds (the choice of EVIDENCE_RULE)
+    by_rule = {}
+    for rule in EVIDENCE_RULES:
+        r = choose_per_object(scores("look", rule), right, labels, per_label, grid, max_false)
+        by_rule[rule] = {**{k: v for k, v in r.items() if k != "objects"},
+                         "thresholds": {k: v["threshold"] for k, v in r["objects"].items()},
+                         "recall_per_object": {k: v["recall"] for k, v in r["objects"].items()}}
     chosen_thresholds = {k: v["threshold"] for k, v in per_object["objects"].items()}
     loop_choice = None
     if loop:
@@ -195,7 +214,7 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, th
             "detection_threshold": threshold,
             "without_second_look": {"precision": float(right.mean()) if len(right) else None},
             "chosen": chosen, "chosen_threshold": None if chosen["look"] is None else chosen["look"]["threshold"],
-            "per_object": per_object,
+            "per_object": per_object, "evidence_rule": EVIDENCE_RULE, "per_evidence_rule": by_rule,
             "loop": loop_choice, "chosen_thresholds": chosen_thresholds,
             "shipped_thresholds": accepting(look, right, shipped, absent),
             "operating_points": points, "wall_s": round(time.perf_counter() - t0, 1),

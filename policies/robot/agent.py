@@ -25,7 +25,8 @@ from perception.pipeline import locate
 from perception.query import receptacles_for
 from perception.text import PRIORS, language_prior
 from perception.camera import View
-from perception.verify import LOOK_MAGNIFICATION, SecondLook, best_view, second_look, verify_threshold
+from perception.verify import (LOOK_MAGNIFICATION, SecondLook, best_view, detection_threshold, evidence, second_look,
+                               verify_threshold)
 from policies.robot.search import CostModel, make_policy
 from policies.robot.skills.articulate import close_receptacle, open_receptacle
 from policies.robot.skills.look import look_at
@@ -54,8 +55,9 @@ class Sighting:
 
     @property
     def evidence(self) -> float:
-        """What the sighting is worth: the second look's score (the detection's without one)."""
-        return float(self.score if self.check is None else min(self.score, self.check.score))
+        """What the sighting is worth: the detection's score and its second look, combined by
+        `perception.verify.evidence` (the detection's score without a look)."""
+        return evidence(self.score, self.check)
 
     def to_json(self) -> dict:
         return {"label": self.label, "position": [round(float(v), 4) for v in self.position],
@@ -82,10 +84,12 @@ def to_memory_frame(rec, q: float, p: np.ndarray) -> np.ndarray:
 
 
 def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend, threshold: float = 0.5,
-           voxel_size: float = 0.02, check: bool = True) -> dict[str, Sighting | None]:
+           voxel_size: float = 0.02, check: bool = True,
+           within: dict[str, Sequence[str]] | None = None) -> dict[str, Sighting | None]:
     """Relevancy of every label in the opened views, fused, localised against the receptacles' boxes
-    as they were in the views; with `check`, each detection looked at again in a close crop of the
-    view that sees it best (`perception.verify.second_look`). Returns label -> Sighting (None: not seen)."""
+    as they were in the views (a label of `within` only inside the receptacles of those ids); with
+    `check`, each detection looked at again in a close crop of the view that sees it best
+    (`perception.verify.second_look`). Returns label -> Sighting (None: not seen)."""
     u = env.unwrapped
     seen = [v for v in views if v.opened]
     out: dict[str, Sighting | None] = {lab: None for lab in labels}
@@ -93,8 +97,9 @@ def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend, thr
         return out
     q = _joint_at_views(u, seen)
     boxes = [r.box_at(q[r.id]) for r in u.receptacles]
+    by_id = {b.id: b for b in boxes}
     located = locate([v.view for v in seen], labels, backend, boxes, u.layout.bounds(), threshold=threshold,
-                     voxel_size=voxel_size)
+                     voxel_size=voxel_size, within={k: [by_id[i] for i in ids] for k, ids in (within or {}).items()})
     for lab, det in located.detections.items():
         if not det.found or det.position is None:
             continue
@@ -172,7 +177,7 @@ def check_target(query: Query) -> None:
 
 @dataclass
 class AgentConfig:
-    threshold: float = 0.5  # relevancy a detection must reach (groundtruth's units)
+    threshold: float | None = None  # fused relevancy a detection must reach (None: the backend's, perception.verify)
     # a find must survive a second look: the target's relevancy near the detected point in a zoomed
     # view aimed at it; None: the backend's threshold for the target, chosen on training kitchens
     # (perception.verify.VERIFY_THRESHOLDS, `hideseek bench verify`); 0 turns verification off
@@ -273,7 +278,9 @@ class Agent:
         cfg = self.config
         t = verify_threshold(getattr(self.backend, "name", ""), target) if cfg.verify_threshold is None \
             else float(cfg.verify_threshold)
-        return replace(cfg, verify_threshold=t, min_score=t if cfg.min_score is None else cfg.min_score)
+        name = getattr(self.backend, "name", "")
+        return replace(cfg, verify_threshold=t, min_score=t if cfg.min_score is None else cfg.min_score,
+                       threshold=detection_threshold(name) if cfg.threshold is None else float(cfg.threshold))
 
     def _now(self) -> float:
         """The memory's clock now: the agent's day plus the robot's simulated seconds."""
@@ -382,8 +389,10 @@ class Agent:
         if step.opened is not False:
             views = capture_views(robot, group, opened=True, on_view=self.on_view)
             step.views = len(views)
+            # the target is looked for inside what was opened: a brighter look-alike elsewhere in
+            # the views must not hide it (the others are sightings wherever they are)
             found = detect(robot.env, views, labels, self.backend, cfg.threshold, cfg.voxel_size,
-                           check=False) if views else {}
+                           check=False, within={target: step.seen}) if views else {}
             s = found.get(target)
             if cfg.verify_threshold > 0:
                 candidate = s is not None and s.receptacle in step.seen

@@ -1,0 +1,155 @@
+"""The crop classifier: which of the kitchen's objects is at a 3D point, from a metric window of a view.
+
+The relevancy model answers "where is X" for every pixel at once, at 320x240; its weakest answers are
+between look-alikes (the keys against the wallet beside them, the potato against the bread), which is
+what the loop's second look must settle before it stops. This model answers only that question, for
+one point: a window `WINDOW_M` metres wide at the point's depth is cut from the view, resized to
+`INPUT_PX` pixels (so an object has the same size in it whatever the distance or the zoom), and
+classified among the objects and `NONE` (nothing of them at the centre). Its input is the window's
+RGB and its depth relative to the point's, so flat things and round things differ.
+
+Shipped weights: `perception/relevancy/weights/crops.pt` (`hideseek train crops`, the recipe's
+`crops` stage); `HIDESEEK_CROP_WEIGHTS=PATH` uses others. Pure numpy/OpenCV/torch: no simulator.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, Sequence
+
+import cv2
+import numpy as np
+import torch
+import torch.nn as nn
+
+from perception.camera import View, project
+
+WEIGHTS_PATH = Path(__file__).resolve().parent / "weights" / "crops.pt"
+WEIGHTS_ENV = "HIDESEEK_CROP_WEIGHTS"
+FORMAT = "hideseek-crop-classifier-v1"
+WINDOW_M = 0.24  # the window's side at the point's depth: the largest object's width, a few keys long
+INPUT_PX = 48  # the window's side in the network's input: 0.5 cm per pixel
+DEPTH_RANGE_M = 0.1  # relative depth is clipped to +-this and scaled to +-1 (invalid: +1, far)
+NONE = "none"
+_MEAN = np.array([0.485, 0.456, 0.406], np.float32)
+_STD = np.array([0.229, 0.224, 0.225], np.float32)
+
+
+def window_at(rgb: np.ndarray, depth: np.ndarray, uv: Sequence[float], half_px: float, z: float,
+              out: int = INPUT_PX) -> np.ndarray:
+    """(out, out, 4) float32: the square window of half-size `half_px` pixels centred at pixel uv,
+    resized to `out` (area averaging when shrinking), as ImageNet-normalised RGB and depth relative
+    to `z`. Parts outside the image repeat its border (RGB) and read as invalid depth."""
+    H, W = depth.shape
+    half = max(2, int(round(half_px)))
+    u, v = int(round(uv[0])), int(round(uv[1]))
+    x0, y0, x1, y1 = u - half, v - half, u + half, v + half
+    pads = (max(0, -y0), max(0, y1 - H), max(0, -x0), max(0, x1 - W))
+    cx0, cy0, cx1, cy1 = max(0, x0), max(0, y0), min(W, x1), min(H, y1)
+    if cx1 <= cx0 or cy1 <= cy0:
+        raise ValueError(f"window at {uv} (half {half} px) lies outside the {W}x{H} image")
+    c = np.ascontiguousarray(rgb[cy0:cy1, cx0:cx1])
+    d = np.ascontiguousarray(depth[cy0:cy1, cx0:cx1], dtype=np.float32)
+    if any(pads):
+        c = cv2.copyMakeBorder(c, *pads, cv2.BORDER_REPLICATE)
+        d = cv2.copyMakeBorder(d, *pads, cv2.BORDER_CONSTANT, value=0.0)
+    interp = cv2.INTER_AREA if 2 * half > out else cv2.INTER_LINEAR
+    c = cv2.resize(c, (out, out), interpolation=interp).astype(np.float32) / 255.0
+    d = cv2.resize(d, (out, out), interpolation=cv2.INTER_NEAREST)
+    rel = np.where(d > 0, np.clip((d - z) / DEPTH_RANGE_M, -1.0, 1.0), 1.0).astype(np.float32)
+    return np.concatenate([(c - _MEAN) / _STD, rel[..., None]], axis=2)
+
+
+def half_window_px(K: np.ndarray, z: float, window_m: float = WINDOW_M) -> float:
+    """Half the window's side in pixels for a point at camera depth z."""
+    return float(K[0, 0]) * window_m / 2.0 / max(float(z), 1e-3)
+
+
+def window_of(view: View, point: Sequence[float], window_m: float = WINDOW_M) -> np.ndarray | None:
+    """The classifier's input for world `point` in `view` (None: behind the camera or off the image)."""
+    (uv,), (z,) = project(np.asarray(point, float)[None], view.K, view.world_from_camera)
+    if not (z > 0 and 0 <= uv[0] < view.width and 0 <= uv[1] < view.height):
+        return None
+    return window_at(view.rgb, view.depth, uv, half_window_px(view.K, z, window_m), float(z))
+
+
+def _cbr(cin: int, cout: int, stride: int = 1) -> nn.Sequential:
+    return nn.Sequential(nn.Conv2d(cin, cout, 3, stride, 1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
+
+
+class CropNet(nn.Module):
+    """A small VGG-like classifier: three stride-2 stages of two 3x3 convolutions, global average
+    pooling, a linear layer over `classes` (the objects, then NONE)."""
+
+    def __init__(self, classes: Sequence[str], widths: Sequence[int] = (32, 64, 128), in_channels: int = 4):
+        super().__init__()
+        self.classes = list(classes)
+        layers, c = [], in_channels
+        for w in widths:
+            layers += [_cbr(c, w, 2), _cbr(w, w)]
+            c = w
+        self.features = nn.Sequential(*layers)
+        self.head = nn.Sequential(nn.Dropout(0.2), nn.Linear(c, len(self.classes)))
+        self.config = {"classes": self.classes, "widths": list(widths), "in_channels": in_channels}
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, 4, S, S) windows -> (B, C) logits."""
+        return self.head(self.features(x).mean((2, 3)))
+
+
+def save_weights(path: str | Path, model: CropNet, meta: dict[str, Any] | None = None) -> Path:
+    """Write the model (fp16 state dict) and its config."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    state = {k: (v.half() if v.is_floating_point() else v) for k, v in model.state_dict().items()}
+    torch.save({"format": FORMAT, "config": model.config, "state_dict": state,
+                "window_m": WINDOW_M, "input_px": INPUT_PX, "meta": dict(meta or {})}, path)
+    return path
+
+
+def load_weights(path: str | Path | None = None) -> tuple[CropNet, dict]:
+    """Model (eval mode, float32) and metadata from a weights file (default: the shipped one)."""
+    path = Path(path or os.environ.get(WEIGHTS_ENV) or WEIGHTS_PATH)
+    if not path.exists():
+        raise FileNotFoundError(f"crop classifier weights not found at {path}; train them with "
+                                f"`hideseek train crops --data VIEWS.h5 --out WEIGHTS` or set {WEIGHTS_ENV}=PATH")
+    blob = torch.load(path, map_location="cpu", weights_only=False)
+    if blob.get("format") != FORMAT:
+        raise ValueError(f"{path}: not a crop classifier weights file (format {blob.get('format')!r})")
+    model = CropNet(**blob["config"])
+    model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in blob["state_dict"].items()})
+    return model.eval(), dict(blob.get("meta", {}))
+
+
+class CropClassifier:
+    """P(object at a point) from a view: the classifier over a metric window (module docstring)."""
+
+    def __init__(self, weights: str | Path | None = None, model: CropNet | None = None):
+        self.model, self.meta = (model.eval(), {}) if model is not None else load_weights(weights)
+        self.classes = list(self.model.classes)
+
+    @torch.inference_mode()
+    def probabilities(self, windows: np.ndarray) -> np.ndarray:
+        """(N, S, S, 4) windows -> (N, C) class probabilities, in `classes` order."""
+        x = torch.from_numpy(np.ascontiguousarray(windows, dtype=np.float32)).permute(0, 3, 1, 2)
+        return torch.softmax(self.model(x), dim=1).numpy()
+
+    def probability(self, view: View, point: Sequence[float], label: str) -> float | None:
+        """P(`label` is what `view` shows at world `point`); None when the label is not one of the
+        classes or the point is not in the view."""
+        if label not in self.classes or label == NONE:
+            return None
+        w = window_of(view, point)
+        if w is None:
+            return None
+        return float(self.probabilities(w[None])[0, self.classes.index(label)])
+
+
+def default_classifier() -> CropClassifier | None:
+    """The shipped (or $HIDESEEK_CROP_WEIGHTS) classifier; None when there are no weights."""
+    path = Path(os.environ.get(WEIGHTS_ENV) or WEIGHTS_PATH)
+    return CropClassifier(path) if path.exists() else None
+
+
+__all__ = ["CropClassifier", "CropNet", "NONE", "WINDOW_M", "INPUT_PX", "window_at", "window_of", "half_window_px",
+           "load_weights", "save_weights", "default_classifier"]
