@@ -75,3 +75,16 @@ def test_localize_with_default_noise_and_lookalike():
 def test_unknown_label():
     with pytest.raises(KeyError):
         localize(_grid(), "pear")
+
+
+def test_within_looks_only_inside_the_given_boxes():
+    """A brighter look-alike elsewhere wins the whole grid but not the question "is it in here"."""
+    g = _grid()
+    g.integrate(np.array([[0.2, 1.5, 0.3]] * 20), np.array([[5.0, 0.0]] * 20))  # a bright blob outside
+    boxes = _receptacles()
+    assert np.linalg.norm(localize(g, "apple", receptacles=boxes).position - [0.2, 1.5, 0.3]) < 0.05
+    upper = [b for b in boxes if b.id == "cabinet_0_upper"]
+    det = localize(g, "apple", receptacles=boxes, within=upper)
+    assert det.found and det.receptacle == "cabinet_0_upper" and np.linalg.norm(det.position - APPLE) < 0.05
+    empty = [Box("far", (9.0, 9.0, 1.0), (0.2, 0.2, 0.2))]
+    assert not localize(g, "apple", receptacles=boxes, within=empty).found
