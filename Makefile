@@ -48,7 +48,7 @@ test-sim: setup
 
 # docs/results.md and docs/throughput.md from the run JSON they report, each from its own runs
 # (the commands that make those runs: docs/closed_loop.md)
-PERCEPTION ?= runs/perception6
+PERCEPTION ?= runs/perception7
 RESULTS ?= runs/smoke
 docs-results: venv
 	@{ echo "# Results"; echo; \

@@ -140,14 +140,17 @@ def _loop_run(episodes, relevancy="learned"):
 def test_loop_candidates_raise_thresholds_above_the_loops_wrong_stops():
     """An object whose loop episodes met a wrong candidate above its staged threshold gets the
     smallest grid threshold that rejects it; one whose loop was clean keeps the staged one."""
+    from perception.verify import EVIDENCE_RULE
     from policies.evaluation.verify_bench import loop_candidates, raise_for_loop
 
-    eps = [{"layout": 4, "object": "tomato", "policy": "bayes",
-            "candidates": [{"receptacle": "table_0", "evidence": 0.57, "stopped": True, "right": False}]},
-           {"layout": 5, "object": "tomato", "policy": "bayes",
-            "candidates": [{"receptacle": "fridge_shelf_0", "evidence": 0.81, "stopped": True, "right": True}]},
+    def stop(rid, ev, right):  # the evidence is recomputed from the fused score and the look
+        look = {"score": ev if EVIDENCE_RULE == "relevancy" else 0.1, "classifier": ev}
+        return {"receptacle": rid, "evidence": 0.0, "score": 0.95, "second_look": look, "stopped": True, "right": right}
+
+    eps = [{"layout": 4, "object": "tomato", "policy": "bayes", "candidates": [stop("table_0", 0.57, False)]},
+           {"layout": 5, "object": "tomato", "policy": "bayes", "candidates": [stop("fridge_shelf_0", 0.81, True)]},
            {"layout": 4, "object": "mug", "policy": "bayes",
-            "candidates": [{"receptacle": "drawer_0", "evidence": 0.9, "stopped": True, "right": True},
+            "candidates": [stop("drawer_0", 0.9, True),
                            {"receptacle": "drawer_1", "evidence": None, "stopped": False, "right": False}]},
            {"layout": 5, "object": "mug", "policy": "random", "skipped": True}]
     cases, episodes = loop_candidates([_loop_run(eps)], "learned")
@@ -160,6 +163,9 @@ def test_loop_candidates_raise_thresholds_above_the_loops_wrong_stops():
     assert mug["threshold"] == pytest.approx(0.68) and mug["right_accepted"] == 1
     # one wrong stop in two episodes is allowed at max_wrong 0.5: the staged threshold stands
     assert raise_for_loop({"tomato": 0.5}, cases, episodes, grid, 0.5)["objects"]["tomato"]["threshold"] == 0.5
+    old = [{**c, "second_look": None} for c in cases]  # a run from before stops kept their look
+    with pytest.raises(ValueError, match="predates"):
+        raise_for_loop({"tomato": 0.5, "mug": 0.68}, old, episodes, grid, max_wrong=0.02)
 
 
 def test_loop_candidates_refuse_held_out_kitchens_and_other_backends():

@@ -141,10 +141,11 @@ def loop_candidates(runs: Sequence[dict], backend: str) -> tuple[list[dict], Cou
 
 def loop_evidence(stop: dict) -> float:
     """A loop stop's evidence under the current EVIDENCE_RULE, recomputed from its fused score and
-    second look when the record has them (older records: the evidence they were run with)."""
-    if stop.get("second_look") is not None and stop.get("score") is not None:
-        return evidence(stop["score"], stop["second_look"])
-    return float(stop["evidence"])
+    second look (records of runs older than that record hold only an evidence of another rule)."""
+    if stop.get("second_look") is None or stop.get("score") is None:
+        raise ValueError(f"a loop stop at {stop.get('receptacle')!r} has no fused score and second look: the run "
+                         "predates them; rerun `hideseek eval closed-loop` on training layouts")
+    return evidence(stop["score"], stop["second_look"])
 
 
 def raise_for_loop(thresholds: dict[str, float], cases: Sequence[dict], episodes: Counter, grid: Sequence[float],
