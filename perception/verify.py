@@ -1,17 +1,20 @@
-"""A second look at a detection: the same relevancy model on a close crop around the detected point.
+"""A second look at a detection: the relevancy model on a close crop around the detected point,
+and the backend's crop classifier on a metric window around it, when it has one.
 
 A fused detection can be a look-alike (a fork for the keys, the potato for the bread) or a blur of
 relevancy over a few pixels. Before the loop stops, or before a sighting goes into memory, the
 point is looked at again: the view (a new head angle from the agent, or the best of the views
 already taken) is cropped around the point's projection and the crop, which the backend resizes
-to its input size, shows the object `zoom` times larger. The evidence is the target's *margin* on
-the crop's pixels whose back-projected 3D points lie within `radius` of the detection: the target's
+to its input size, shows the object `zoom` times larger. The *margin* is scored on the crop's
+pixels whose back-projected 3D points lie within `radius` of the detection: the target's
 relevancy times the chance that the target, not the most relevant other label asked, is what the
-pixel shows, sigmoid(logit of the target's relevancy minus the best other label's logit). Relevancy near 1 for several labels
-is common (a tomato lights "apple" at 0.98 and "tomato" at 0.999), so the comparison is made in
-logits, where those differ, not in relevancy, where they do not. The score is the mean margin of
-the `top` best pixels (a small object covers a few dozen of them; one pixel is noise). A point
-hidden from the view or out of it has no evidence (0).
+pixel shows, sigmoid(logit of the target's relevancy minus the best other label's logit). Relevancy
+near 1 for several labels is common (a tomato lights "apple" at 0.98 and "tomato" at 0.999), so the
+comparison is made in logits, where those differ, not in relevancy, where they do not. The score is
+the mean margin of the `top` best pixels (a small object covers a few dozen of them; one pixel is
+noise). A backend with a crop classifier (`backend.crops`, perception/relevancy/crops.py) also
+gives the probability that the point shows the target, which is the evidence under the shipped
+EVIDENCE_RULE. A point hidden from the view or out of it has no evidence (0).
 
 Pure numpy on `View`s and a relevancy backend: no simulator.
 """
@@ -25,13 +28,12 @@ from scipy.special import expit, logit
 
 from perception.camera import View, project
 
-# The second look's score a find (and a sighting in memory) must reach, per backend: one number, or
-# one per object, chosen on training kitchens by `hideseek bench verify` (docs/perception.md: per
-# object, the smallest threshold, at least MIN_VERIFY_THRESHOLD, with at most 1% false accepts per
-# opened receptacle without that object, raised until the closed loop's own runs on training
-# kitchens would stop at no wrong place). A learned model's look-alikes are not evenly spread (an
-# empty drawer reads as a bowl, the keys as a phone), so one threshold for all would be too strict
-# for some objects and too lax for others. Other backends use DEFAULT_VERIFY_THRESHOLD.
+# The evidence a find (and a sighting in memory) must reach, per backend: one number, or one per
+# object, chosen on training kitchens by `hideseek bench verify` (docs/perception.md: per object, the
+# smallest threshold, at least MIN_VERIFY_THRESHOLD, with at most 1% false accepts per opened
+# receptacle without that object; `--loop` raises them until closed-loop runs on training kitchens
+# would stop at no wrong place). Look-alikes are not evenly spread over the objects, so the choice is
+# made per object. Other backends use DEFAULT_VERIFY_THRESHOLD.
 VERIFY_THRESHOLDS: dict[str, float | dict[str, float]] = {
     # bench verify --layouts 0-39 --threshold 0.2 (the s6 weights with the crop classifier c1, evidence
     # rule "classifier", 320x240, the zoomed look): runs/verify2/c1w_0-39_t0.2.json; every object's
@@ -171,5 +173,6 @@ def best_view(views: Sequence[View], point: Sequence[float]) -> View | None:
     return views[min(scored)[1]] if scored else None
 
 
-__all__ = ["LOOK_MAGNIFICATION", "SecondLook", "evidence", "EVIDENCE_RULES", "EVIDENCE_RULE", "crop_view", "projects_into", "second_look", "best_view", "verify_threshold",
-           "VERIFY_THRESHOLDS", "MIN_VERIFY_THRESHOLD", "DETECTION_THRESHOLDS", "detection_threshold"]
+__all__ = ["LOOK_MAGNIFICATION", "SecondLook", "evidence", "EVIDENCE_RULES", "EVIDENCE_RULE", "crop_view", "projects_into",
+           "second_look", "best_view", "verify_threshold", "VERIFY_THRESHOLDS", "MIN_VERIFY_THRESHOLD",
+           "DETECTION_THRESHOLDS", "detection_threshold"]

@@ -178,8 +178,8 @@ def check_target(query: Query) -> None:
 @dataclass
 class AgentConfig:
     threshold: float | None = None  # fused relevancy a detection must reach (None: the backend's, perception.verify)
-    # a find must survive a second look: the target's relevancy near the detected point in a zoomed
-    # view aimed at it; None: the backend's threshold for the target, chosen on training kitchens
+    # a find must survive a second look: its evidence (perception.verify.evidence) in a zoomed view
+    # aimed at the point; None: the backend's threshold for the target, chosen on training kitchens
     # (perception.verify.VERIFY_THRESHOLDS, `hideseek bench verify`); 0 turns verification off
     verify_threshold: float | None = None
     min_score: float | None = None  # sightings below this evidence are ignored by recall (None: verify's)
@@ -273,12 +273,10 @@ class Agent:
         self.groups = {r.id: g for g in stops(list(self.u.receptacles)) for r in g}
 
     def config_for(self, target: str) -> AgentConfig:
-        """The config with the verification threshold and recall's min_score of `target` filled in
+        """The config with the detection and verification thresholds and recall's min_score of `target` filled in
         (None in the config: the backend's, per object, from perception.verify)."""
-        cfg = self.config
-        t = verify_threshold(getattr(self.backend, "name", ""), target) if cfg.verify_threshold is None \
-            else float(cfg.verify_threshold)
-        name = getattr(self.backend, "name", "")
+        cfg, name = self.config, getattr(self.backend, "name", "")
+        t = verify_threshold(name, target) if cfg.verify_threshold is None else float(cfg.verify_threshold)
         return replace(cfg, verify_threshold=t, min_score=t if cfg.min_score is None else cfg.min_score,
                        threshold=detection_threshold(name) if cfg.threshold is None else float(cfg.threshold))
 
