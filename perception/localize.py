@@ -77,19 +77,42 @@ def localize(
     margin: float = 0.02,
     within: Sequence[Box] = (),
 ) -> Detection:
-    """Detect `label` in a fused grid (only in the voxels inside one of the boxes `within`, when
-    given: "is it in the receptacle just opened", which a brighter look-alike elsewhere in the
-    view must not answer).
+    """Detect `label` in a fused grid: the heaviest of `clusters` (same arguments), or not found."""
+    found = clusters(grid, label, receptacles, threshold, relative, max_voxels, eps_voxels, min_samples, min_points,
+                     margin, within, top=1)
+    return found[0]
+
+
+def clusters(
+    grid: VoxelGrid,
+    label: str | int = 0,
+    receptacles: Sequence[Box] = (),
+    threshold: float = 0.5,
+    relative: float = 0.75,
+    max_voxels: int = 20000,
+    eps_voxels: float = 1.8,
+    min_samples: int = 3,
+    min_points: int = 1,
+    margin: float = 0.02,
+    within: Sequence[Box] = (),
+    top: int = 3,
+) -> list[Detection]:
+    """Detections of `label` in a fused grid, heaviest first, at most `top` (only in the voxels
+    inside one of the boxes `within`, when given: "is it in the receptacle just opened", which a
+    brighter look-alike elsewhere in the view must not answer). Not found: one Detection with
+    found=False and the peak.
 
     Candidates are voxels whose mean relevancy is at least max(threshold, relative * peak)
     (at most `max_voxels` of the highest) and that were hit by at least `min_points` points.
-    They are clustered with DBSCAN (eps = eps_voxels voxel sizes, so 26-neighbours join); the
-    cluster with the largest relevancy mass wins and its relevancy-weighted mean position is the
-    answer. The threshold is in the backend's units: 0.5 suits `groundtruth` (0..1).
+    They are clustered with DBSCAN (eps = eps_voxels voxel sizes, so 26-neighbours join); clusters
+    are ranked by relevancy mass and each one's relevancy-weighted mean position is its answer.
+    The threshold is in the backend's units: 0.5 suits `groundtruth` (0..1). A second cluster is
+    what a look-alike beside the object leaves: when the heaviest is the look-alike, the object
+    may be the next.
     """
     name = grid.labels[grid._label_index(label)]
     if len(grid) == 0:
-        return Detection(label=name, found=False)
+        return [Detection(label=name, found=False)]
     values = grid.relevancy(label)
     ok = grid.count_ >= min_points
     if within:
@@ -97,29 +120,31 @@ def localize(
         ok &= np.any([b.contains(xyz_all, margin) for b in within], axis=0)
     peak = float(values[ok].max()) if ok.any() else 0.0
     if peak < threshold:
-        return Detection(label=name, found=False, peak=peak)
-    cut = max(threshold, relative * peak)
-    cand = np.flatnonzero(ok & (values >= cut))
-    if cand.size > max_voxels:
-        cand = cand[np.argsort(values[cand])[-max_voxels:]]
-    xyz = grid.positions()[cand]
-    w = values[cand]
-    labels = _clusters(xyz, eps_voxels * grid.voxel_size, min_samples)
-    if np.all(labels < 0):  # all "noise": every candidate its own cluster
-        labels = np.arange(len(cand))
-    ids = np.unique(labels[labels >= 0])
-    mass = np.array([w[labels == i].sum() for i in ids])
-    best = ids[int(np.argmax(mass))]
-    sel = labels == best
-    pos = (xyz[sel] * w[sel, None]).sum(axis=0) / w[sel].sum()
-    extent = float(np.linalg.norm(xyz[sel].max(axis=0) - xyz[sel].min(axis=0))) if sel.sum() > 1 else 0.0
-    return Detection(
-        label=name,
-        found=True,
-        position=pos,
-        score=float(w[sel].mean()),
-        peak=float(w[sel].max()),
-        receptacle=containing_receptacle(pos, receptacles, margin=margin, support=xyz[sel]),
-        n_voxels=int(sel.sum()),
-        extent_m=extent,
-    )
+        return [Detection(label=name, found=False, peak=peak)]
+    positions = grid.positions()
+
+    def ranked(cut: float) -> list[np.ndarray]:
+        """Voxel indices of each cluster of the voxels at or above `cut`, heaviest first."""
+        cand = np.flatnonzero(ok & (values >= cut))
+        if cand.size > max_voxels:
+            cand = cand[np.argsort(values[cand])[-max_voxels:]]
+        labels = _clusters(positions[cand], eps_voxels * grid.voxel_size, min_samples)
+        if np.all(labels < 0):  # all "noise": every candidate its own cluster
+            labels = np.arange(len(cand))
+        ids = np.unique(labels[labels >= 0])
+        mass = np.array([values[cand[labels == i]].sum() for i in ids])
+        return [cand[labels == i] for i in ids[np.argsort(-mass, kind="stable")]]
+
+    def detection(idx: np.ndarray) -> Detection:
+        xyz, w = positions[idx], values[idx]
+        pos = (xyz * w[:, None]).sum(axis=0) / w.sum()
+        extent = float(np.linalg.norm(xyz.max(axis=0) - xyz.min(axis=0))) if len(idx) > 1 else 0.0
+        return Detection(label=name, found=True, position=pos, score=float(w.mean()), peak=float(w.max()),
+                         receptacle=containing_receptacle(pos, receptacles, margin=margin, support=xyz),
+                         n_voxels=int(len(idx)), extent_m=extent)
+
+    first = ranked(max(threshold, relative * peak))[0]
+    out = [detection(first)]
+    if top > 1:  # the others down to the threshold itself: the object beside a brighter look-alike
+        out += [detection(idx) for idx in ranked(threshold) if not np.isin(first, idx).any()][:top - 1]
+    return out

@@ -15,7 +15,7 @@ import numpy as np
 
 from perception.camera import View
 from perception.fusion import VoxelGrid, open_minus_closed
-from perception.localize import Detection, localize
+from perception.localize import Detection, clusters, localize
 
 
 @dataclass
@@ -31,16 +31,18 @@ class Located:
     relevancy_ms: list[float] = field(default_factory=list)  # backend time per view (closed view included)
     fusion_ms: list[float] = field(default_factory=list)  # wall time of lifting + fusion per view
     fusion_cpu_ms: list[float] = field(default_factory=list)  # the same in this process's CPU time
+    # the labels of `within`: every cluster inside their boxes, heaviest first (detections[label] is the first)
+    candidates: dict[str, list[Detection]] = field(default_factory=dict)
 
 
 def locate(views: Sequence[View], labels: Sequence[str], backend, boxes: Sequence = (),
            bounds: np.ndarray | None = None, closed_views: Sequence[View | None] | None = None,
            threshold: float = 0.5, voxel_size: float = 0.02,
-           within: Mapping[str, Sequence] | None = None) -> Located:
+           within: Mapping[str, Sequence] | None = None, top: int = 1) -> Located:
     """Relevancy of `labels` in `views` (open-minus-closed where `closed_views[i]` is given), fused
     into one grid within `bounds` and localised against `boxes` (the receptacles' interiors as they
-    were in the views); a label of `within` is looked for only inside its boxes there. Times the
-    backend and the fusion per view."""
+    were in the views); a label of `within` is looked for only inside its boxes there, and up to
+    `top` of its clusters there are kept in `candidates`. Times the backend and the fusion per view."""
     labels = list(labels)
     closed = list(closed_views) if closed_views is not None else [None] * len(views)
     if len(closed) != len(views):
@@ -58,6 +60,8 @@ def locate(views: Sequence[View], labels: Sequence[str], backend, boxes: Sequenc
         out.fusion_cpu_ms.append(1000 * (time.process_time() - c))
         out.relevancy.append(rel if rel_closed is None else open_minus_closed(rel, rel_closed))
     within = within or {}
-    out.detections = {lab: localize(grid, lab, receptacles=boxes, threshold=threshold, within=within.get(lab, ()))
-                      for lab in labels}
+    out.candidates = {lab: clusters(grid, lab, receptacles=boxes, threshold=threshold, within=within[lab], top=top)
+                      for lab in labels if lab in within}
+    out.detections = {lab: out.candidates[lab][0] if lab in within else
+                      localize(grid, lab, receptacles=boxes, threshold=threshold) for lab in labels}
     return out

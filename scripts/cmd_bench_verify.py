@@ -23,6 +23,9 @@ def register(add) -> None:
                         "threshold is raised until its loop candidates accept at most --max-wrong wrong stops per episode")
     p.add_argument("--max-wrong", type=float, default=0.02,
                    help="with --loop: wrong stops accepted per loop episode of an object (default %(default)s)")
+    p.add_argument("--clusters", type=int, default=3,
+                   help="clusters of an object inside an opened receptacle given a second look, heaviest first, "
+                        "as the agent does (default 3)")
     p.add_argument("--threshold", type=float, default=None,
                    help="the detection threshold of the fused relevancy (default: the backend's, perception.verify)")
     p.add_argument("--width", type=int, default=320, help="head camera width: the loop's (default %(default)s)")
@@ -41,6 +44,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--max-false must lie in [0, 1), got {args.max_false}")
     if args.width < 16 or args.height < 16:
         raise ValueError(f"--width and --height must be at least 16 pixels, got {args.width}x{args.height}")
+    if args.clusters < 1:
+        raise ValueError(f"--clusters must be at least 1, got {args.clusters}")
     if not 0 <= args.max_wrong < 1:
         raise ValueError(f"--max-wrong must lie in [0, 1), got {args.max_wrong}")
     loop = [load_summary(f) for f in args.loop]
@@ -57,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         res = bench_verify(env, seeds, backend, max_false=args.max_false, threshold=threshold,
                            progress=lambda s: progress(list(s), "kitchens", unit="kitchen"),
-                           loop=loop, max_wrong=args.max_wrong)
+                           loop=loop, max_wrong=args.max_wrong, top=args.clusters)
     finally:
         env.close()
     write_json({**res, "camera": [args.width, args.height]}, args.json)

@@ -88,3 +88,21 @@ def test_within_looks_only_inside_the_given_boxes():
     assert det.found and det.receptacle == "cabinet_0_upper" and np.linalg.norm(det.position - APPLE) < 0.05
     empty = [Box("far", (9.0, 9.0, 1.0), (0.2, 0.2, 0.2))]
     assert not localize(g, "apple", receptacles=boxes, within=empty).found
+
+
+def test_clusters_rank_the_heaviest_first_and_keep_fainter_ones():
+    """Beside a brighter look-alike, the object is the next cluster, even below relative * peak."""
+    from perception.localize import clusters
+
+    g = _grid()
+    bright = np.array([1.45, 0.1, 0.45]) + np.array([[dx, 0.0, 0.0] for dx in (-0.02, 0.0, 0.02)] * 8)
+    g.integrate(bright, np.array([[40.0, 0.0]] * len(bright)))  # brighter and heavier than the apple
+    boxes = _receptacles()
+    found = clusters(g, "apple", receptacles=boxes, within=boxes, top=3)
+    assert len(found) == 2 and all(d.found for d in found)
+    assert np.linalg.norm(found[0].position - [1.45, 0.1, 0.45]) < 0.03
+    assert np.linalg.norm(found[1].position - APPLE) < 0.05 and found[1].score < found[0].score
+    assert localize(g, "apple", receptacles=boxes).position == pytest.approx(found[0].position)
+    assert len(clusters(g, "apple", receptacles=boxes, top=1)) == 1
+    none = clusters(g, "banana", receptacles=boxes)
+    assert len(none) == 1 and not none[0].found

@@ -37,9 +37,11 @@ from tasks.staging import aim_head, observe_receptacle, set_open
 REPORT_LAYOUTS = range(100, 200)  # the kitchens results are reported on: never chosen on
 
 
-def candidates(env, backend, seed: int, threshold: float = 0.5) -> tuple[list[dict], Counter]:
+def candidates(env, backend, seed: int, threshold: float = 0.5, top: int = 3) -> tuple[list[dict], Counter]:
     """The candidate detections of one kitchen (reset to layout `seed`), with their second looks,
-    and the number of absent pairs (receptacle opened, object not in it) per object."""
+    and the number of absent pairs (receptacle opened, object not in it) per object. A candidate
+    is an object detected inside an opened receptacle; up to `top` of its clusters there are looked
+    at, as the agent does (`clusters`), and the one with the most evidence stands for it."""
     env.reset(seed=seed, options={"layout_seed": seed})
     u = env.unwrapped
     labels = list(u.object_names)
@@ -50,24 +52,27 @@ def candidates(env, backend, seed: int, threshold: float = 0.5) -> tuple[list[di
         boxes = boxes_as_observed(env, [rv])
         inside = [b for b in boxes if b.id == rec.id]  # as the loop asks: is it in what was opened
         loc = locate(rv.open, labels, backend, boxes, u.layout.bounds(), threshold=threshold,
-                     within={lab: inside for lab in labels})
-        for lab, det in loc.detections.items():
-            if not det.found or det.receptacle != rec.id:
+                     within={lab: inside for lab in labels}, top=top)
+        for lab in labels:
+            looked = []
+            for det in [d for d in loc.candidates[lab] if d.found and d.receptacle == rec.id]:
+                pos = np.asarray(det.position, float)
+                v = best_view(rv.open, pos)
+                crop = second_look(v, pos, lab, labels, backend) if v is not None else None
+                look = None
+                if v is not None:
+                    x, y, yaw = v.metadata["base"]
+                    aim_head(env, x, y, yaw, pos, torso=v.metadata["torso"])
+                    _, look = look_closely(env, pos, lab, labels, backend, {"receptacle": rec.id})
+                looked.append({"score": float(det.score), "crop": None if crop is None else crop.to_json(),
+                               "look": None if look is None else look.to_json()})
+            if not looked:
                 continue
-            pos = np.asarray(det.position, float)
             truth = rv.ground_truth.get(lab, {})
-            v = best_view(rv.open, pos)
-            crop = second_look(v, pos, lab, labels, backend) if v is not None else None
-            look = None
-            if v is not None:
-                x, y, yaw = v.metadata["base"]
-                aim_head(env, x, y, yaw, pos, torso=v.metadata["torso"])
-                _, look = look_closely(env, pos, lab, labels, backend, {"receptacle": rec.id})
-            out.append({"seed": int(seed), "receptacle": rec.id, "label": lab, "score": float(det.score),
-                        "right": truth.get("receptacle") == rec.id,
-                        "truth_receptacle": truth.get("receptacle"),
-                        "crop": None if crop is None else crop.to_json(),
-                        "look": None if look is None else look.to_json()})
+            best = max(looked, key=lambda c: evidence(c["score"], c["look"]) if c["look"] else 0.0)
+            out.append({"seed": int(seed), "receptacle": rec.id, "label": lab, **best,
+                        "right": truth.get("receptacle") == rec.id, "truth_receptacle": truth.get("receptacle"),
+                        "clusters": looked})
         if rec.joint:
             set_open(env, rec.id, 0.0)
     return out, absent
@@ -169,7 +174,8 @@ def raise_for_loop(thresholds: dict[str, float], cases: Sequence[dict], episodes
 
 
 def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, threshold: float = 0.5,
-                 progress: Callable | None = None, loop: Sequence[dict] = (), max_wrong: float = 0.02) -> dict:
+                 progress: Callable | None = None, loop: Sequence[dict] = (), max_wrong: float = 0.02,
+                 top: int = 3) -> dict:
     """Candidates over `seeds`, and the operating points of the fused score alone, the crop and
     the new look; the chosen threshold is the new look's (the one the agent applies to a find),
     raised by the `loop` runs' stops (`raise_for_loop`) when any are given."""
@@ -178,16 +184,19 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, th
     cases: list[dict] = []
     per_label: Counter = Counter()
     for seed in (progress(seeds) if progress else seeds):
-        c, a = candidates(env, backend, seed, threshold)
+        c, a = candidates(env, backend, seed, threshold, top)
         cases, per_label = cases + c, per_label + a
     absent = sum(per_label.values())
     right = np.array([c["right"] for c in cases], bool)
     grid = np.round(np.arange(0.0, 1.0001, 0.02), 3)
 
     def scores(key, rule=EVIDENCE_RULE):
+        """Per candidate, the most evidence of its clusters under `rule` (a receptacle is accepted
+        when any of them passes)."""
         if key == "score":
             return np.array([c["score"] for c in cases])
-        return np.array([evidence(c["score"], c[key], rule) if c[key] else 0.0 for c in cases])
+        return np.array([max(evidence(k["score"], k[key], rule) if k[key] else 0.0 for k in c.get("clusters", [c]))
+                         for c in cases])
 
     points = {k: operating_points(scores(k), right, grid, absent) for k in ("score", "crop", "look")}
     chosen = {k: choose(v, max_false) for k, v in points.items()}
@@ -211,7 +220,7 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, th
     return {"relevancy": backend.name, "seeds": [int(s) for s in seeds], "candidates": len(cases),
             "right": int(right.sum()), "wrong": int((~right).sum()), "absent_pairs": absent,
             "max_false_per_absent_pair": max_false,
-            "detection_threshold": threshold,
+            "detection_threshold": threshold, "clusters": top,
             "without_second_look": {"precision": float(right.mean()) if len(right) else None},
             "chosen": chosen, "chosen_threshold": None if chosen["look"] is None else chosen["look"]["threshold"],
             "per_object": per_object, "evidence_rule": EVIDENCE_RULE, "per_evidence_rule": by_rule,

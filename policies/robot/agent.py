@@ -52,6 +52,9 @@ class Sighting:
     receptacle: str | None
     score: float
     check: SecondLook | None = None
+    # the next clusters of the label inside the receptacle asked about (`detect(within=, top=)`),
+    # heaviest first: where the object may be when this one is a look-alike
+    alternatives: list["Sighting"] = field(default_factory=list)
 
     @property
     def evidence(self) -> float:
@@ -85,10 +88,11 @@ def to_memory_frame(rec, q: float, p: np.ndarray) -> np.ndarray:
 
 def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend, threshold: float = 0.5,
            voxel_size: float = 0.02, check: bool = True,
-           within: dict[str, Sequence[str]] | None = None) -> dict[str, Sighting | None]:
+           within: dict[str, Sequence[str]] | None = None, top: int = 1) -> dict[str, Sighting | None]:
     """Relevancy of every label in the opened views, fused, localised against the receptacles' boxes
-    as they were in the views (a label of `within` only inside the receptacles of those ids); with
-    `check`, each detection looked at again in a close crop of the view that sees it best
+    as they were in the views (a label of `within` only inside the receptacles of those ids, with
+    up to `top` - 1 further clusters there as the sighting's `alternatives`); with `check`, each
+    detection looked at again in a close crop of the view that sees it best
     (`perception.verify.second_look`). Returns label -> Sighting (None: not seen)."""
     u = env.unwrapped
     seen = [v for v in views if v.opened]
@@ -99,13 +103,19 @@ def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend, thr
     boxes = [r.box_at(q[r.id]) for r in u.receptacles]
     by_id = {b.id: b for b in boxes}
     located = locate([v.view for v in seen], labels, backend, boxes, u.layout.bounds(), threshold=threshold,
-                     voxel_size=voxel_size, within={k: [by_id[i] for i in ids] for k, ids in (within or {}).items()})
+                     voxel_size=voxel_size, within={k: [by_id[i] for i in ids] for k, ids in (within or {}).items()},
+                     top=top)
+
+    def sighting(lab: str, det) -> Sighting:
+        pos = np.asarray(det.position, float)
+        mem = to_memory_frame(u.receptacle(det.receptacle), q[det.receptacle], pos) if det.receptacle else pos
+        return Sighting(lab, mem, pos, det.receptacle, float(det.score))
+
     for lab, det in located.detections.items():
         if not det.found or det.position is None:
             continue
-        pos = np.asarray(det.position, float)
-        mem = to_memory_frame(u.receptacle(det.receptacle), q[det.receptacle], pos) if det.receptacle else pos
-        out[lab] = Sighting(lab, mem, pos, det.receptacle, float(det.score))
+        out[lab] = sighting(lab, det)
+        out[lab].alternatives = [sighting(lab, d) for d in located.candidates.get(lab, [])[1:] if d.found]
     if check:
         check_sightings(out, seen, labels, backend)
     return out
@@ -184,6 +194,7 @@ class AgentConfig:
     verify_threshold: float | None = None
     min_score: float | None = None  # sightings below this evidence are ignored by recall (None: verify's)
     voxel_size: float = 0.02
+    clusters: int = 3  # the target's clusters inside an opened receptacle given a second look, heaviest first
     prior_weight: float = 0.05  # belief = (1 - w) GMM mass + w uniform
     prior: str = "uniform"  # or "semantic": the language prior, mixed by evidence (memory.recall)
     half_life: float | None = None  # days a sighting takes to count half; None: a static memory
@@ -359,6 +370,19 @@ class Agent:
         self.log(f"  -> {res.reason}")
         return res
 
+    def _verify(self, s: Sighting, target: str, labels: list[str], chosen: str, seen: Sequence[str],
+                threshold: float) -> Sighting:
+        """The second look at the target's heaviest cluster, then at the next ones inside what was
+        opened until one reaches `threshold` (the heaviest can be a look-alike beside it); returns
+        the first that does, else the one with the most evidence."""
+        looked = []
+        for c in [s, *[a for a in s.alternatives if a.receptacle in seen]]:
+            c.check = self._look_again(c, target, labels, chosen)
+            looked.append(c)
+            if c.evidence >= threshold:
+                return c
+        return max(looked, key=lambda c: c.evidence)
+
     def _look_again(self, s: Sighting, target: str, labels: list[str], chosen: str) -> SecondLook:
         """Aim the head at the detected point (a new head angle), take a view and look closely."""
         look_at(self.robot, s.seen_at, target)
@@ -392,12 +416,12 @@ class Agent:
             # the target is looked for inside what was opened: a brighter look-alike elsewhere in
             # the views must not hide it (the others are sightings wherever they are)
             found = detect(robot.env, views, labels, self.backend, cfg.threshold, cfg.voxel_size,
-                           check=False, within={target: step.seen}) if views else {}
+                           check=False, within={target: step.seen}, top=cfg.clusters) if views else {}
             s = found.get(target)
             if cfg.verify_threshold > 0:
                 candidate = s is not None and s.receptacle in step.seen
-                if candidate:  # the find's second look: a new head angle
-                    s.check = self._look_again(s, target, labels, chosen)
+                if candidate:  # the find's second look: a new head angle, then the next clusters
+                    found[target] = s = self._verify(s, target, labels, chosen, step.seen, cfg.verify_threshold)
                 check_sightings(found, views, labels, self.backend, skip=[target] if candidate else [])
             now = self._now()
             if cfg.record_others:
