@@ -15,7 +15,7 @@ import numpy as np
 
 from perception.camera import View
 from perception.fusion import VoxelGrid, open_minus_closed
-from perception.localize import Detection, clusters, localize
+from perception.localize import Detection, clusters
 
 
 @dataclass
@@ -31,7 +31,7 @@ class Located:
     relevancy_ms: list[float] = field(default_factory=list)  # backend time per view (closed view included)
     fusion_ms: list[float] = field(default_factory=list)  # wall time of lifting + fusion per view
     fusion_cpu_ms: list[float] = field(default_factory=list)  # the same in this process's CPU time
-    # the labels of `within`: every cluster inside their boxes, heaviest first (detections[label] is the first)
+    # per label its clusters, heaviest first, at most `top` (detections[label] is the first)
     candidates: dict[str, list[Detection]] = field(default_factory=dict)
 
 
@@ -41,8 +41,9 @@ def locate(views: Sequence[View], labels: Sequence[str], backend, boxes: Sequenc
            within: Mapping[str, Sequence] | None = None, top: int = 1) -> Located:
     """Relevancy of `labels` in `views` (open-minus-closed where `closed_views[i]` is given), fused
     into one grid within `bounds` and localised against `boxes` (the receptacles' interiors as they
-    were in the views); a label of `within` is looked for only inside its boxes there, and up to
-    `top` of its clusters there are kept in `candidates`. Times the backend and the fusion per view."""
+    were in the views); a label of `within` is looked for only inside its boxes there. Up to `top`
+    clusters of each label are kept in `candidates`, heaviest first. Times the backend and the
+    fusion per view."""
     labels = list(labels)
     closed = list(closed_views) if closed_views is not None else [None] * len(views)
     if len(closed) != len(views):
@@ -60,8 +61,7 @@ def locate(views: Sequence[View], labels: Sequence[str], backend, boxes: Sequenc
         out.fusion_cpu_ms.append(1000 * (time.process_time() - c))
         out.relevancy.append(rel if rel_closed is None else open_minus_closed(rel, rel_closed))
     within = within or {}
-    out.candidates = {lab: clusters(grid, lab, receptacles=boxes, threshold=threshold, within=within[lab], top=top)
-                      for lab in labels if lab in within}
-    out.detections = {lab: out.candidates[lab][0] if lab in within else
-                      localize(grid, lab, receptacles=boxes, threshold=threshold) for lab in labels}
+    out.candidates = {lab: clusters(grid, lab, receptacles=boxes, threshold=threshold, within=within.get(lab, ()),
+                                    top=top) for lab in labels}
+    out.detections = {lab: found[0] for lab, found in out.candidates.items()}
     return out

@@ -148,6 +148,11 @@ def sighting_errors(days: Sequence[dict], min_score: Callable[[str], float] | fl
             "min_score": None if floor is None else {k: floor(k) for k in sorted({lab for d in days for lab in d.get("sightings", {})})}}
 
 
+# A training day's clusters of each object given a second look, heaviest first: the heaviest can be
+# a look-alike (the apple for "tomato"), and the object the next.
+DAY_CLUSTERS = 3
+
+
 def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout_seed: int, backend, *,
             first_seed: int = 1000, receptacles: Sequence[str] | None = None, threshold: float | None = None,
             log: Log | None = None, on_day: Callable[[DayResult], None] | None = None,
@@ -187,7 +192,7 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
         log(f"day {d + 1}/{days} (seed {seed}): sweeping {len(receptacles) if receptacles else 'all'} receptacles")
         res = sweep(robot, receptacle_ids=receptacles, closed_views=False,
                     on_stop=lambda name, k, n: log(f"  stop {k + 1}/{n}: {name}"), log=log)
-        found = detect(env, res.views, list(u.object_names), backend, threshold)
+        found = detect(env, res.views, list(u.object_names), backend, threshold, top=DAY_CLUSTERS)
         record_sightings(store, found, f"day-{seed}", first_day + d, view_id=f"day-{seed}")
         day = DayResult(d, seed, res.order, len(res.views), {k: (s.receptacle if s else None) for k, s in found.items()
                                                              if s is not None}, truth,

@@ -91,7 +91,7 @@ def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend, thr
            within: dict[str, Sequence[str]] | None = None, top: int = 1) -> dict[str, Sighting | None]:
     """Relevancy of every label in the opened views, fused, localised against the receptacles' boxes
     as they were in the views (a label of `within` only inside the receptacles of those ids, with
-    up to `top` - 1 further clusters there as the sighting's `alternatives`); with `check`, each
+    up to `top` - 1 further clusters, there or anywhere, as the sighting's `alternatives`); with `check`, each
     detection looked at again in a close crop of the view that sees it best
     (`perception.verify.second_look`). Returns label -> Sighting (None: not seen)."""
     u = env.unwrapped
@@ -115,7 +115,7 @@ def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend, thr
         if not det.found or det.position is None:
             continue
         out[lab] = sighting(lab, det)
-        out[lab].alternatives = [sighting(lab, d) for d in located.candidates.get(lab, [])[1:] if d.found]
+        out[lab].alternatives = [sighting(lab, d) for d in located.candidates[lab][1:] if d.found]
     if check:
         check_sightings(out, seen, labels, backend)
     return out
@@ -123,12 +123,26 @@ def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend, thr
 
 def check_sightings(found: dict[str, Sighting | None], views: Sequence[ViewRecord], labels: Sequence[str],
                     backend, skip: Sequence[str] = ()) -> None:
-    """Each sighting (but those of `skip`) looked at again, in place, in a close crop of the view
-    that sees it best (`perception.verify.second_look`)."""
+    """Each sighting (but those of `skip`) looked at again in a close crop of the view that sees it
+    best (`perception.verify.second_look`); one that does not reach its object's threshold
+    (`verify_threshold`) is replaced by the first of its `alternatives` that does, else by the one
+    of them all with the most evidence."""
     seen = [r.view for r in views if r.opened]
-    for lab, s in found.items():
-        if s is not None and lab not in skip and (v := best_view(seen, s.seen_at)) is not None:
-            s.check = second_look(v, s.seen_at, lab, labels, backend)
+    name = getattr(backend, "name", "")
+    for lab, s in list(found.items()):
+        if s is None or lab in skip:
+            continue
+        looked = []
+        for c in [s, *s.alternatives]:
+            if (v := best_view(seen, c.seen_at)) is None:
+                continue
+            c.check = second_look(v, c.seen_at, lab, labels, backend)
+            looked.append(c)
+            if c.evidence >= verify_threshold(name, lab):
+                break
+        if looked:
+            found[lab] = next((c for c in looked if c.evidence >= verify_threshold(name, lab)),
+                              max(looked, key=lambda c: c.evidence))
 
 
 def look_closely(env, point, label: str, labels: Sequence[str], backend,
