@@ -2,7 +2,7 @@
 
 Each episode resets the kitchen with a placement drawn from the habit and the robot sweeps (every
 receptacle, or the given ones) with its skills: views of each receptacle closed and then opened by
-the gripper. ManiSkill's `RecordEpisode` wrapper records the actions and env states of the same
+the gripper. ManiSkill's `RecordEpisode` wrapper (`tasks.recording`) records the actions and env states of the same
 steps (`trajectory.h5` + `trajectory.json`, replayable with `mani_skill.trajectory.replay_trajectory`).
 
 `views.h5` is of the one views schema (policies/datasets/schema.py, docs/datasets.md): every view
@@ -21,41 +21,6 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from policies.datasets.schema import SCHEMA
-
-
-def _qpos_obs_env(env):
-    """The env with the robot's qpos as its observation: the skills step without rendering (the
-    camera images are blank between captures), and a trajectory needs no images at every step."""
-    import gymnasium as gym
-
-    from tasks.robot_model import sapien_articulation
-
-    class QposObservation(gym.Wrapper):
-        def _obs(self):
-            return sapien_articulation(self.env).get_qpos()[None]  # (1, n): one env
-
-        def reset(self, **kw):
-            _, info = self.env.reset(**kw)
-            return self._obs(), info
-
-        def step(self, action):
-            _, r, term, trunc, info = self.env.step(action)
-            return self._obs(), r, term, trunc, info
-
-    return QposObservation(env)
-
-
-class _KeepOpen:
-    """What RecordEpisode wraps per episode: the worker's kitchen, left open when the recording closes."""
-
-    def __new__(cls, env):
-        import gymnasium as gym
-
-        class KeepOpen(gym.Wrapper):
-            def close(self):
-                pass
-
-        return KeepOpen(env)
 
 
 class EpisodesWorker:
@@ -84,12 +49,9 @@ class EpisodesWorker:
         env, d = self.base, self.tmp / f"ep_{e}"
         shutil.rmtree(d, ignore_errors=True)
         if self.trajectory:
-            from mani_skill.utils.wrappers.record import RecordEpisode
+            from tasks.recording import recording
 
-            env = RecordEpisode(_qpos_obs_env(_KeepOpen(self.base)), str(d), save_trajectory=True,
-                                trajectory_name="trajectory", save_video=False, record_reward=False,
-                                record_env_state=True, source_type="hideseek",
-                                source_desc="sweeps with the robot's skills (hideseek dataset episodes)")
+            env = recording(self.base, d, "sweeps with the robot's skills (hideseek dataset episodes)")
         # a seeded reset is a fresh scene: the same episode whichever worker ran what before it
         try:
             env.reset(seed=seed, options={"layout_seed": self.layout_seed, "habit": self.habit.to_dict()})
@@ -126,12 +88,11 @@ def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_s
     are kept in out/parts/ until all are done (the same command resumes), then merged: views in
     episode order, trajectories with ManiSkill's merge_trajectories (traj_<episode>). `on_episode(done,
     episodes)` is called as episodes finish (a progress bar)."""
-    from mani_skill.trajectory.merge_trajectory import merge_trajectories
-
     from policies.datasets.schema import merge_views, write_views
     from policies.datasets.views import class_names
     from policies.evaluation.runner import make_executor
     from tasks.objects import OBJECT_NAMES
+    from tasks.recording import merge_trajectory_files
 
     log = log or (lambda s: None)
     out, t0 = Path(out), time.perf_counter()
@@ -182,7 +143,7 @@ def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_s
                     "hideseek dataset episodes", renumber_episodes=True, layout_seed=layout_seed,
                     habit=habit.to_dict(), episodes=episodes, trajectory="trajectory.h5" if trajectory else "")
     if trajectory:
-        merge_trajectories(str(out / "trajectory.h5"), [str(d / "trajectory.h5") for d in eps])
+        merge_trajectory_files(out / "trajectory.h5", [d / "trajectory.h5" for d in eps])
     shutil.rmtree(parts)
     return {"out": str(out), "views": n, "episodes": episodes, "skipped": skipped, "views_file": str(out / "views.h5"),
             "trajectory": str(out / "trajectory.h5") if trajectory else None, "schema": SCHEMA,

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from policies.robot.skills.kinematics import grasp_rotation, pose_matrix
+from tasks.kinematics import grasp_rotation, pose_matrix
 from policies.robot.skills.navigate import POS_TOL, YAW_TOL, back_off, navigate_to
 from policies.robot.skills.robot import ARM, Robot, SkillResult
 

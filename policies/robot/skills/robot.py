@@ -14,9 +14,9 @@ from typing import Callable
 import numpy as np
 
 from perception.camera import View
-from policies.robot.skills.kinematics import ArmIK
 from tasks.camera import capture_view
-from tasks.robot_model import robot_contacts, sapien_articulation
+from tasks.kinematics import ArmIK
+from tasks.robot_model import robot_contacts
 
 CONTROL_MODE = "pd_joint_pos"
 ARM = ("shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint", "elbow_flex_joint",
@@ -55,7 +55,7 @@ class Robot:
         self.u = env.unwrapped
         if self.u.control_mode != CONTROL_MODE:
             raise ValueError(f"the skills need control_mode={CONTROL_MODE!r}, the env has {self.u.control_mode!r}")
-        self.ik = ArmIK(sapien_articulation(env))
+        self.ik = ArmIK(env)
         self.dt = 1.0 / self.u.control_freq
         self.on_step = on_step
         self.steps = 0

@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 import sapien
 
+from tasks.robot_model import sapien_articulation
+
 ARM_JOINTS = ("torso_lift_joint", "shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint",
               "elbow_flex_joint", "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
 
@@ -28,11 +30,10 @@ def pose_matrix(position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
 
 
 class ArmIK:
-    """IK for the gripper over torso and arm joints of one robot articulation."""
+    """IK for the gripper over torso and arm joints of the kitchen's robot."""
 
-    def __init__(self, articulation) -> None:
-        """`articulation`: the robot's SAPIEN articulation (`tasks.robot_model.sapien_articulation`)."""
-        self.articulation = articulation
+    def __init__(self, env) -> None:
+        self.articulation = sapien_articulation(env)
         self.model = self.articulation.create_pinocchio_model()
         names = [j.name for j in self.articulation.get_active_joints()]
         self.joint_names = [_strip(n) for n in names]
