@@ -47,8 +47,9 @@ test-sim: setup
 	$(PY) -m pytest -q -m sim $(PYTEST_ARGS)
 
 # docs/results.md and docs/throughput.md from the run JSON they report, each from its own runs
-# (the commands that make those runs: docs/closed_loop.md)
-PERCEPTION ?= runs/perception7
+# (the commands that make those runs: docs/closed_loop.md). The perception summaries are kept in
+# docs/runs/perception/, so the page can be rebuilt from a fresh clone.
+PERCEPTION ?= docs/runs/perception
 RESULTS ?= runs/smoke
 docs-results: venv
 	@{ echo "# Results"; echo; \
