@@ -64,23 +64,10 @@ def _clusters(xyz: np.ndarray, eps: float, min_samples: int) -> np.ndarray:
     return DBSCAN(eps=eps, min_samples=min_samples).fit(xyz).labels_
 
 
-def localize(
-    grid: VoxelGrid,
-    label: str | int = 0,
-    receptacles: Sequence[Box] = (),
-    threshold: float = 0.5,
-    relative: float = 0.75,
-    max_voxels: int = 20000,
-    eps_voxels: float = 1.8,
-    min_samples: int = 3,
-    min_points: int = 1,
-    margin: float = 0.02,
-    within: Sequence[Box] = (),
-) -> Detection:
-    """Detect `label` in a fused grid: the heaviest of `clusters` (same arguments), or not found."""
-    found = clusters(grid, label, receptacles, threshold, relative, max_voxels, eps_voxels, min_samples, min_points,
-                     margin, within, top=1)
-    return found[0]
+def localize(grid: VoxelGrid, label: str | int = 0, **options) -> Detection:
+    """Detect `label` in a fused grid: the heaviest of `clusters` (`options` are its keywords:
+    receptacles, threshold, within, ...), or not found."""
+    return clusters(grid, label, top=1, **options)[0]
 
 
 def clusters(
