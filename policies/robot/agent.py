@@ -129,20 +129,29 @@ def check_sightings(found: dict[str, Sighting | None], views: Sequence[ViewRecor
     of them all with the most evidence."""
     seen = [r.view for r in views if r.opened]
     name = getattr(backend, "name", "")
+
+    def look(c: Sighting) -> SecondLook | None:
+        v = best_view(seen, c.seen_at)
+        return None if v is None else second_look(v, c.seen_at, c.label, labels, backend)
+
     for lab, s in list(found.items()):
-        if s is None or lab in skip:
+        if s is not None and lab not in skip:
+            found[lab] = first_verified([s, *s.alternatives], look, verify_threshold(name, lab)) or s
+
+
+def first_verified(candidates: Sequence[Sighting], look: Callable[[Sighting], SecondLook | None],
+                   threshold: float) -> Sighting | None:
+    """The candidates given their second look (`look`; None: nothing sees it) in turn until one
+    reaches `threshold`: that one, else the one looked at with the most evidence (None: none was)."""
+    looked = []
+    for c in candidates:
+        if (check := look(c)) is None:
             continue
-        looked = []
-        for c in [s, *s.alternatives]:
-            if (v := best_view(seen, c.seen_at)) is None:
-                continue
-            c.check = second_look(v, c.seen_at, lab, labels, backend)
-            looked.append(c)
-            if c.evidence >= verify_threshold(name, lab):
-                break
-        if looked:
-            found[lab] = next((c for c in looked if c.evidence >= verify_threshold(name, lab)),
-                              max(looked, key=lambda c: c.evidence))
+        c.check = check
+        looked.append(c)
+        if c.evidence >= threshold:
+            return c
+    return max(looked, key=lambda c: c.evidence) if looked else None
 
 
 def look_closely(env, point, label: str, labels: Sequence[str], backend,
@@ -387,13 +396,8 @@ class Agent:
         """The second look at the target's heaviest cluster, then at the next ones inside what was
         opened until one reaches `threshold` (the heaviest can be a look-alike beside it); returns
         the first that does, else the one with the most evidence."""
-        looked = []
-        for c in [s, *[a for a in s.alternatives if a.receptacle in seen]]:
-            c.check = self._look_again(c, target, labels, chosen)
-            looked.append(c)
-            if c.evidence >= threshold:
-                return c
-        return max(looked, key=lambda c: c.evidence)
+        return first_verified([s, *[a for a in s.alternatives if a.receptacle in seen]],
+                              lambda c: self._look_again(c, target, labels, chosen), threshold)
 
     def _look_again(self, s: Sighting, target: str, labels: list[str], chosen: str) -> SecondLook:
         """Aim the head at the detected point (a new head angle), take a view and look closely."""
