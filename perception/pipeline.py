@@ -37,14 +37,18 @@ class Located:
 
 def locate(views: Sequence[View], labels: Sequence[str], backend, boxes: Sequence = (),
            bounds: np.ndarray | None = None, closed_views: Sequence[View | None] | None = None,
-           threshold: float = 0.5, voxel_size: float = 0.02,
+           threshold: float | Mapping[str, float] = 0.5, voxel_size: float = 0.02,
            within: Mapping[str, Sequence] | None = None, top: int = 1) -> Located:
     """Relevancy of `labels` in `views` (open-minus-closed where `closed_views[i]` is given), fused
     into one grid within `bounds` and localised against `boxes` (the receptacles' interiors as they
     were in the views); a label of `within` is looked for only inside its boxes there. Up to `top`
-    clusters of each label are kept in `candidates`, heaviest first. Times the backend and the
-    fusion per view."""
+    clusters of each label are kept in `candidates`, heaviest first. `threshold`: the fused relevancy
+    a detection must reach, one for all labels or one per label. Times the backend and the fusion
+    per view."""
     labels = list(labels)
+    if isinstance(threshold, Mapping) and (missing := [lab for lab in labels if lab not in threshold]):
+        raise ValueError(f"no detection threshold for {', '.join(missing)}")
+    per_label = {lab: float(threshold[lab] if isinstance(threshold, Mapping) else threshold) for lab in labels}
     closed = list(closed_views) if closed_views is not None else [None] * len(views)
     if len(closed) != len(views):
         raise ValueError(f"{len(views)} views but {len(closed)} closed views")
@@ -61,7 +65,7 @@ def locate(views: Sequence[View], labels: Sequence[str], backend, boxes: Sequenc
         out.fusion_cpu_ms.append(1000 * (time.process_time() - c))
         out.relevancy.append(rel if rel_closed is None else open_minus_closed(rel, rel_closed))
     within = within or {}
-    out.candidates = {lab: clusters(grid, lab, receptacles=boxes, threshold=threshold, within=within.get(lab, ()),
+    out.candidates = {lab: clusters(grid, lab, receptacles=boxes, threshold=per_label[lab], within=within.get(lab, ()),
                                     top=top) for lab in labels}
     out.detections = {lab: found[0] for lab, found in out.candidates.items()}
     return out

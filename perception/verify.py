@@ -29,26 +29,32 @@ from scipy.special import expit, logit
 from perception.camera import View, project
 
 # The evidence a find (and a sighting in memory) must reach, per backend: one number, or one per
-# object, chosen on training kitchens by `hideseek bench verify` (docs/perception.md: per object, the
-# smallest threshold, at least MIN_VERIFY_THRESHOLD, with at most 1% false accepts per opened
-# receptacle without that object; `--loop` raises them until closed-loop runs on training kitchens
+# object, chosen on training kitchens by `hideseek bench verify` (docs/perception.md: per object, with
+# its detection threshold, the smallest threshold, at least MIN_VERIFY_THRESHOLD, with at most 0.5%
+# false accepts per opened receptacle without that object; `--loop` raises them until closed-loop runs on training kitchens
 # would stop at no wrong place). Look-alikes are not evenly spread over the objects, so the choice is
 # made per object. Other backends use DEFAULT_VERIFY_THRESHOLD.
 VERIFY_THRESHOLDS: dict[str, float | dict[str, float]] = {
-    # bench verify --layouts 0-39 --threshold 0.2 (the s6 weights with the crop classifier c1, evidence
-    # rule "classifier", 320x240, the zoomed look): runs/verify2/c1w_0-39_t0.2.json; every object's
-    # smallest threshold already has under 1% false accepts per absent pair
-    "learned": {"apple": 0.5, "bottle": 0.5, "bowl": 0.5, "bread": 0.5, "fork": 0.5, "keys": 0.5,
+    # bench verify --layouts 0-39 --threshold 0.1 --max-false 0.005 (the s6 weights with the crop
+    # classifier c1, evidence rule "classifier", 320x240, the zoomed look, 3 clusters):
+    # runs/perception8/verify_0-39_t0.1.json; the fork, thin and a few pixels wide, is the one object
+    # whose look-alikes pass 0.5 (14 wrong accepts of 494 absent pairs there, 2 at 0.88)
+    "learned": {"apple": 0.5, "bottle": 0.5, "bowl": 0.5, "bread": 0.5, "fork": 0.88, "keys": 0.5,
                 "lettuce": 0.5, "mug": 0.5, "phone": 0.5, "potato": 0.5, "sponge": 0.5, "tomato": 0.5,
                 "wallet": 0.5},
     "groundtruth": 0.5,
 }
 DEFAULT_VERIFY_THRESHOLD = 0.5
-# The fused relevancy a detection must reach to become a candidate, per backend. With a crop
-# classifier deciding, a faint detection inside the opened receptacle is worth a second look: on
-# layouts 0-39 the learned model's right candidates were 485 at 0.5 and 502 at 0.2 (the fork 10 -> 26
-# of 40), its accepted wrong ones 4 and 7 of 6,422 absent pairs (bench verify --threshold).
-DETECTION_THRESHOLDS: dict[str, float] = {"learned": 0.2}
+# The fused relevancy a detection must reach to become a candidate, per backend: one number, or one per
+# object, chosen with the verification threshold by the same bench run. With a crop classifier
+# deciding, a faint detection inside the opened receptacle is worth a second look: on layouts 0-39
+# the learned model's fork was a candidate in 30 of its 40 receptacles at 0.1, 26 at 0.2, 10 at 0.5;
+# the keys keep 0.2, where their look-alikes (the wallet beside them) make no false accept, 2 at 0.1.
+DETECTION_THRESHOLDS: dict[str, float | dict[str, float]] = {
+    "learned": {"apple": 0.1, "bottle": 0.1, "bowl": 0.1, "bread": 0.1, "fork": 0.1, "keys": 0.2,
+                "lettuce": 0.1, "mug": 0.1, "phone": 0.1, "potato": 0.1, "sponge": 0.1, "tomato": 0.1,
+                "wallet": 0.1},
+}
 DEFAULT_DETECTION_THRESHOLD = 0.5
 MIN_VERIFY_THRESHOLD = 0.5  # evidence below this says the pixels are more likely not the object
 # How much larger the second look shows the object than a search view: the new look renders as much
@@ -151,20 +157,29 @@ def evidence(score: float, look: SecondLook | dict | None, rule: str = EVIDENCE_
     return float(p if rule == "classifier" else np.sqrt(max(margin, 0.0) * p))
 
 
-def verify_threshold(backend: str, label: str) -> float:
-    """The second-look threshold chosen for `label` under the backend of this name."""
-    t = VERIFY_THRESHOLDS.get(backend, DEFAULT_VERIFY_THRESHOLD)
+def _per_object(table: dict, default: float, backend: str, label: str, what: str) -> float:
+    t = table.get(backend, default)
     if isinstance(t, dict):
         if label not in t:
-            raise ValueError(f"no verification threshold for {label!r} under {backend!r}; "
+            raise ValueError(f"no {what} threshold for {label!r} under {backend!r}; "
                              f"rerun `hideseek bench verify` (have: {', '.join(sorted(t))})")
         return float(t[label])
     return float(t)
 
 
-def detection_threshold(backend: str) -> float:
-    """The fused relevancy a detection must reach under the backend of this name."""
-    return float(DETECTION_THRESHOLDS.get(backend, DEFAULT_DETECTION_THRESHOLD))
+def verify_threshold(backend: str, label: str) -> float:
+    """The second-look threshold chosen for `label` under the backend of this name."""
+    return _per_object(VERIFY_THRESHOLDS, DEFAULT_VERIFY_THRESHOLD, backend, label, "verification")
+
+
+def detection_threshold(backend: str, label: str) -> float:
+    """The fused relevancy a detection of `label` must reach under the backend of this name."""
+    return _per_object(DETECTION_THRESHOLDS, DEFAULT_DETECTION_THRESHOLD, backend, label, "detection")
+
+
+def detection_thresholds(backend: str, labels: Sequence[str]) -> dict[str, float]:
+    """`detection_threshold` of each of `labels`: what `perception.pipeline.locate` takes."""
+    return {lab: detection_threshold(backend, lab) for lab in labels}
 
 
 def best_view(views: Sequence[View], point: Sequence[float]) -> View | None:
@@ -175,4 +190,4 @@ def best_view(views: Sequence[View], point: Sequence[float]) -> View | None:
 
 __all__ = ["LOOK_MAGNIFICATION", "SecondLook", "evidence", "EVIDENCE_RULES", "EVIDENCE_RULE", "crop_view", "projects_into",
            "second_look", "best_view", "verify_threshold", "VERIFY_THRESHOLDS", "MIN_VERIFY_THRESHOLD",
-           "DETECTION_THRESHOLDS", "detection_threshold"]
+           "DETECTION_THRESHOLDS", "detection_threshold", "detection_thresholds"]

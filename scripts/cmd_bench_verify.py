@@ -15,9 +15,10 @@ def register(add) -> None:
                                "and how the shipped ones do")
     add_layouts_arg(p, "0-39", help="kitchens (tune on 0-99 or 1000+; the shipped thresholds used the default)")
     add_relevancy_args(p, DEFAULT_BACKEND)
-    p.add_argument("--max-false", type=float, default=0.01,
-                   help="each object's threshold is the smallest with at most this many false accepts per absent "
-                        "(receptacle opened, object not in it) pair of that object (default %(default)s)")
+    p.add_argument("--max-false", type=float, default=0.005,
+                   help="each object's pair of thresholds (detection, verification) is the one accepting the most "
+                        "right candidates with at most this many false accepts per absent (receptacle opened, "
+                        "object not in it) pair of that object (default %(default)s)")
     p.add_argument("--loop", nargs="+", default=[], metavar="RUN_JSON",
                    help="`eval closed-loop --json` runs on training kitchens with this backend: each object's "
                         "threshold is raised until its loop candidates accept at most --max-wrong wrong stops per episode")
@@ -27,7 +28,8 @@ def register(add) -> None:
                    help="clusters of an object inside an opened receptacle given a second look, heaviest first, "
                         "as the agent does (default 3)")
     p.add_argument("--threshold", type=float, default=None,
-                   help="the detection threshold of the fused relevancy (default: the backend's, perception.verify)")
+                   help="the detection threshold of the fused relevancy the candidates start at; each object's is "
+                        "chosen from it up (default: the lowest of the backend's, perception.verify)")
     p.add_argument("--width", type=int, default=320, help="head camera width: the loop's (default %(default)s)")
     p.add_argument("--height", type=int, default=240, help="head camera height (default %(default)s)")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
@@ -52,9 +54,10 @@ def run(args: argparse.Namespace) -> int:
     seeds = layouts_from_args(args)
     check_relevancy(args.relevancy)
     backend = backend_from_options(args.relevancy, args.noise, 0, {})
-    from perception.verify import detection_threshold
+    from perception.verify import detection_thresholds
+    from tasks.objects import OBJECT_NAMES
 
-    threshold = detection_threshold(backend.name) if args.threshold is None else args.threshold
+    threshold = min(detection_thresholds(backend.name, OBJECT_NAMES).values()) if args.threshold is None else args.threshold
 
     from tasks.make import make_env
 

@@ -106,3 +106,30 @@ def test_clusters_rank_the_heaviest_first_and_keep_fainter_ones():
     assert len(clusters(g, "apple", receptacles=boxes, top=1)) == 1
     none = clusters(g, "banana", receptacles=boxes)
     assert len(none) == 1 and not none[0].found
+
+
+class _Faint:
+    """Ground-truth relevancy scaled down: the apple at 0.3, as a learned model sees a small object."""
+
+    name = "faint"
+
+    def __init__(self):
+        self.gt = get_backend("groundtruth")
+
+    def relevancy(self, rgb, phrases, view=None):
+        return 0.3 * self.gt.relevancy(rgb, phrases, view=view)
+
+
+def test_locate_takes_a_detection_threshold_per_label():
+    from perception.pipeline import locate
+
+    boxes, _ = cabinet_scene(apple_center=tuple(APPLE))
+    W, H = 200, 150
+    K = intrinsics_from_fov(W, H, np.deg2rad(55))
+    views = [render_boxes(boxes, K, look_at([0.2, 0.5, 1.1], APPLE), W, H)]
+    labels = ["apple", "banana"]
+    assert not locate(views, labels, _Faint(), _receptacles(), threshold=0.5).detections["apple"].found
+    found = locate(views, labels, _Faint(), _receptacles(), threshold={"apple": 0.2, "banana": 0.5}).detections
+    assert found["apple"].found and found["apple"].receptacle == "cabinet_0_upper" and not found["banana"].found
+    with pytest.raises(ValueError, match="no detection threshold for banana"):
+        locate(views, labels, _Faint(), _receptacles(), threshold={"apple": 0.2})

@@ -5,7 +5,7 @@ import pytest
 from perception.camera import intrinsics_from_fov, look_at, project
 from perception.relevancy import get_backend
 from perception.synthetic import SceneBox, cabinet_scene, render_boxes
-from perception.verify import best_view, crop_view, projects_into, second_look, verify_threshold
+from perception.verify import best_view, crop_view, detection_threshold, projects_into, second_look, verify_threshold
 
 W, H = 160, 120
 K = intrinsics_from_fov(W, H, np.deg2rad(50))
@@ -86,10 +86,18 @@ def test_thresholds_per_backend_and_object(monkeypatch):
         per = t if isinstance(t, dict) else {o: t for o in OBJECT_NAMES}
         assert set(OBJECT_NAMES) <= set(per), name
         assert all(verify.MIN_VERIFY_THRESHOLD <= v <= 1 for v in per.values()), name
+    for name, t in verify.DETECTION_THRESHOLDS.items():
+        per = t if isinstance(t, dict) else {o: t for o in OBJECT_NAMES}
+        assert set(OBJECT_NAMES) <= set(per), name
+        assert all(0 < v < 1 for v in per.values()), name
     monkeypatch.setitem(verify.VERIFY_THRESHOLDS, "test", {"apple": 0.6})
-    assert verify_threshold("test", "apple") == 0.6
+    monkeypatch.setitem(verify.DETECTION_THRESHOLDS, "test", {"apple": 0.15})
+    assert verify_threshold("test", "apple") == 0.6 and detection_threshold("test", "apple") == 0.15
+    assert detection_threshold("no-such-backend", "apple") == verify.DEFAULT_DETECTION_THRESHOLD
     with pytest.raises(ValueError, match="bench verify"):
         verify_threshold("test", "spoon")
+    with pytest.raises(ValueError, match="no detection threshold for 'spoon'"):
+        detection_threshold("test", "spoon")
 
 
 class TwoHigh:
@@ -115,6 +123,12 @@ def test_the_margin_is_taken_in_logits_where_near_one_relevancies_differ():
     assert right > 0.85 and wrong < 0.15  # a relevancy difference of 0.009 either way
 
 
+def _case(label, right, *clusters):
+    """A bench candidate: its clusters as (fused score, classifier evidence of the second look)."""
+    looks = [{"score": sc, "look": {"score": p, "classifier": p}} for sc, p in clusters]
+    return {"label": label, "right": right, "clusters": looks, **looks[0]}
+
+
 def test_bench_chooses_a_threshold_per_object():
     """The bench's rule per object: the smallest threshold (>= the floor) with at most max_false
     false accepts per absent pair of that object; a look-alike-prone object gets a higher one."""
@@ -123,14 +137,37 @@ def test_bench_chooses_a_threshold_per_object():
     from policies.evaluation.verify_bench import choose_per_object
 
     grid = np.round(np.arange(0, 1.0001, 0.02), 3)
-    look = np.array([0.9, 0.8, 0.95, 0.93,   0.62, 0.7, 0.3])  # noqa: E241
-    right = np.array([True, True, False, False, True, True, False])
-    labels = ["bowl"] * 4 + ["keys"] * 3
-    out = choose_per_object(look, right, labels, Counter(bowl=100, keys=100), grid, max_false=0.01)
+    cases = [_case("bowl", True, (0.9, 0.9)), _case("bowl", True, (0.9, 0.8)), _case("bowl", False, (0.9, 0.95)),
+             _case("bowl", False, (0.9, 0.93)),
+             _case("keys", True, (0.9, 0.62)), _case("keys", True, (0.9, 0.7)), _case("keys", False, (0.9, 0.3))]
+    out = choose_per_object(cases, Counter(bowl=100, keys=100), grid, max_false=0.01, detections=[0.5])
     bowl, keys = out["objects"]["bowl"], out["objects"]["keys"]
     assert bowl["threshold"] == pytest.approx(0.94) and bowl["wrong_accepted"] == 1  # 1 in 100 allowed
     assert keys["threshold"] == pytest.approx(0.5) and keys["recall"] == 1.0  # the floor: 0.3 is below it
     assert out["accepted"] == 3 and out["wrong_accepted"] == 1 and out["false_per_absent_pair"] == 1 / 200
+
+
+def test_bench_chooses_the_detection_threshold_with_the_verification_one():
+    """A faint right cluster is a candidate only at a low detection threshold; the pair that accepts
+    the most right candidates within the false budget wins, ties going to fewer false accepts."""
+    from collections import Counter
+
+    from policies.evaluation.verify_bench import choose_per_object, look_scores
+
+    cases = [_case("fork", True, (0.6, 0.9)), _case("fork", True, (0.6, 0.1), (0.12, 0.95)),  # faint, behind a look-alike
+             _case("fork", False, (0.15, 0.8)),
+             _case("keys", True, (0.6, 0.9)), _case("keys", False, (0.12, 0.7))]
+    assert look_scores(cases, 0.1).tolist() == [0.9, 0.95, 0.8, 0.9, 0.7]
+    assert look_scores(cases, 0.2).tolist() == [0.9, 0.1, 0.0, 0.9, 0.0]  # under its threshold no cluster counts
+    grid = np.round(np.arange(0, 1.0001, 0.02), 3)
+    out = choose_per_object(cases, Counter(fork=100, keys=100), grid, max_false=0.0, detections=[0.1, 0.2])
+    fork, keys = out["objects"]["fork"], out["objects"]["keys"]
+    assert (fork["detection_threshold"], fork["threshold"], fork["recall"]) == (0.1, pytest.approx(0.82), 1.0)
+    assert (keys["detection_threshold"], keys["threshold"]) == (0.1, pytest.approx(0.72))  # a tie: the lower
+    assert out["recall"] == 1.0 and out["wrong_accepted"] == 0
+    out = choose_per_object(cases, Counter(fork=100, keys=100), grid, max_false=0.01, detections=[0.1, 0.2])
+    keys = out["objects"]["keys"]  # one false accept allowed: at 0.1 it is made, at 0.2 not
+    assert (keys["detection_threshold"], keys["threshold"], keys["wrong_accepted"]) == (0.2, pytest.approx(0.5), 0)
 
 
 def _loop_run(episodes, relevancy="learned"):

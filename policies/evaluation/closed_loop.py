@@ -164,14 +164,13 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
     sets the first day's time instead, such as an evening after that day's search). A day
     whose placement cannot be made is skipped (a DayResult with `skipped` and the reason in `note`),
     its day passes, and the days go on. `threshold`: the detections' fused relevancy (None: the
-    backend's, `perception.verify.detection_threshold`)."""
-    from perception.verify import detection_threshold
+    backend's per object, `perception.verify.detection_threshold`)."""
+    from perception.verify import detection_thresholds
     from policies.robot.agent import detect, record_sightings
     from policies.robot.skills.robot import Robot
     from policies.robot.sweep import sweep
 
     log = log or (lambda s: None)
-    threshold = detection_threshold(getattr(backend, "name", "")) if threshold is None else threshold
     out = []
     if first_day is None:  # no store: the days are only perceived
         first_day = store.next_day() if store is not None else 0.0
@@ -192,7 +191,9 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
         log(f"day {d + 1}/{days} (seed {seed}): sweeping {len(receptacles) if receptacles else 'all'} receptacles")
         res = sweep(robot, receptacle_ids=receptacles, closed_views=False,
                     on_stop=lambda name, k, n: log(f"  stop {k + 1}/{n}: {name}"), log=log)
-        found = detect(env, res.views, list(u.object_names), backend, threshold, top=DAY_CLUSTERS)
+        labels = list(u.object_names)
+        found = detect(env, res.views, labels, backend, top=DAY_CLUSTERS,
+                       threshold=detection_thresholds(getattr(backend, "name", ""), labels) if threshold is None else threshold)
         record_sightings(store, found, f"day-{seed}", first_day + d, view_id=f"day-{seed}")
         day = DayResult(d, seed, res.order, len(res.views), {k: (s.receptacle if s else None) for k, s in found.items()
                                                              if s is not None}, truth,

@@ -9,9 +9,11 @@ stop: it is right when the object really is there. Each candidate gets the agent
 A threshold is judged by the candidates it accepts: recall (accepted among right) and the false
 accepts per *absent pair* (an opened receptacle and an object that is not in it: what the loop
 meets each time it opens a receptacle that does not hold its target), with precision beside them.
-The one chosen is the smallest whose false accepts per absent pair are at most `max_false` (1%:
-a search opens about two wrong receptacles before the right one, so about 2% of searches would
-stop at a wrong one).
+Per object, the pair chosen is a detection threshold (of DETECTION_GRID, from the run's own up)
+and the smallest verification threshold at which its false accepts per absent pair are at most
+`max_false`, the pair accepting the most right candidates (0.5%: a search opens about two wrong
+receptacles before the right one, so about 1% of searches would stop at a wrong one; a training
+day opens all of about a dozen, so a few percent of its sightings could be false).
 
 Staged views undercount the loop's look-alikes: the loop opens the places its memory favours,
 where the habit keeps similar objects together (the fruit on one table), and looks from where
@@ -28,13 +30,16 @@ from typing import Callable, Sequence
 import numpy as np
 
 from perception.pipeline import locate
-from perception.verify import (EVIDENCE_RULE, EVIDENCE_RULES, MIN_VERIFY_THRESHOLD, best_view, evidence, second_look,
-                               verify_threshold)
+from perception.verify import (EVIDENCE_RULE, EVIDENCE_RULES, MIN_VERIFY_THRESHOLD, best_view, detection_threshold,
+                               evidence, second_look, verify_threshold)
 from policies.evaluation.localize_bench import boxes_as_observed
 from policies.robot.agent import look_closely
 from tasks.staging import aim_head, observe_receptacle, set_open
 
 REPORT_LAYOUTS = range(100, 200)  # the kitchens results are reported on: never chosen on
+# The detection thresholds a run chooses among per object: those of these at least its own
+# (`--threshold`), which is where its candidates start.
+DETECTION_GRID = (0.1, 0.15, 0.2, 0.3, 0.5)
 
 
 def candidates(env, backend, seed: int, threshold: float = 0.5, top: int = 3) -> tuple[list[dict], Counter]:
@@ -98,19 +103,40 @@ def choose(rows: list[dict], max_false: float) -> dict | None:
     return min(ok, key=lambda r: r["threshold"]) if ok else None
 
 
-def choose_per_object(look: np.ndarray, right: np.ndarray, labels: Sequence[str], absent: Counter,
-                      grid: Sequence[float], max_false: float) -> dict:
-    """Per object, the smallest threshold (at least MIN_VERIFY_THRESHOLD) whose false accepts per
-    absent pair of that object are at most `max_false`; and the operating point of them all."""
-    labels = np.asarray(labels)
+def look_scores(cases: Sequence[dict], detection: float | Sequence[float], rule: str = EVIDENCE_RULE,
+                key: str = "look") -> np.ndarray:
+    """Per candidate, the most evidence under `rule` of its clusters whose fused score reaches the
+    detection threshold (`detection`: one, or one per candidate; 0 when none does): what the loop
+    detecting at that threshold would accept it on. `key`: the second look ("look") or the crop."""
+    det = np.broadcast_to(np.asarray(detection, float), (len(cases),))
+    return np.array([max([evidence(k["score"], k[key], rule) if k[key] else 0.0
+                          for k in c.get("clusters", [c]) if k["score"] >= d] or [0.0])
+                     for c, d in zip(cases, det)])
+
+
+def choose_per_object(cases: Sequence[dict], absent: Counter, grid: Sequence[float], max_false: float,
+                      detections: Sequence[float], rule: str = EVIDENCE_RULE) -> dict:
+    """Per object, the pair (detection threshold of `detections`, verification threshold of `grid`, at
+    least MIN_VERIFY_THRESHOLD) that accepts the most of its right candidates with at most
+    `max_false` false accepts per absent pair of that object: at each detection threshold the
+    smallest verification threshold that keeps within it; on a tie the one with fewer false accepts,
+    then the lower detection threshold (staged views undercount the loop's faint views, an object
+    at the edge of what it opened; a lower threshold costs only second looks). Returns them and the
+    operating point of them all."""
+    labels = np.asarray([c["label"] for c in cases])
+    right = np.array([c["right"] for c in cases], bool)
     grid = [t for t in grid if t >= MIN_VERIFY_THRESHOLD]
     objects = {}
     for lab in sorted(absent):
         m = labels == lab
-        pick = choose(operating_points(look[m], right[m], grid, absent[lab]), max_false)
+        mine = [c for c, k in zip(cases, m) if k]
+        picks = [{"detection_threshold": float(d), **p} for d in sorted(detections)
+                 if (p := choose(operating_points(look_scores(mine, d, rule), right[m], grid, absent[lab]), max_false))]
+        pick = max(picks, key=lambda p: (p["recall"] or 0.0, -p["wrong_accepted"]))  # the first best: the lowest
         objects[lab] = {**pick, "candidates": int(m.sum()), "right": int(right[m].sum()), "absent_pairs": absent[lab]}
+    det = [objects[lab]["detection_threshold"] for lab in labels]
     t = np.array([objects[lab]["threshold"] for lab in labels], float)
-    return {"objects": objects, **accepting(look, right, t, sum(absent.values()))}
+    return {"objects": objects, **accepting(look_scores(cases, det, rule), right, t, sum(absent.values()))}
 
 
 def accepting(look: np.ndarray, right: np.ndarray, thresholds: np.ndarray, absent: int) -> dict:
@@ -174,7 +200,7 @@ def raise_for_loop(thresholds: dict[str, float], cases: Sequence[dict], episodes
     return {"max_wrong_per_episode": max_wrong, "objects": objects, **total}
 
 
-def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, threshold: float = 0.5,
+def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.005, threshold: float = 0.5,
                  progress: Callable | None = None, loop: Sequence[dict] = (), max_wrong: float = 0.02,
                  top: int = 3) -> dict:
     """Candidates over `seeds`, and the operating points of the fused score alone, the crop and
@@ -191,33 +217,33 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, th
     right = np.array([c["right"] for c in cases], bool)
     grid = np.round(np.arange(0.0, 1.0001, 0.02), 3)
 
-    def scores(key, rule=EVIDENCE_RULE):
-        """Per candidate, the most evidence of its clusters under `rule` (a receptacle is accepted
-        when any of them passes)."""
-        if key == "score":
-            return np.array([c["score"] for c in cases])
-        return np.array([max(evidence(k["score"], k[key], rule) if k[key] else 0.0 for k in c.get("clusters", [c]))
-                         for c in cases])
-
-    points = {k: operating_points(scores(k), right, grid, absent) for k in ("score", "crop", "look")}
+    detections = sorted({threshold, *(d for d in DETECTION_GRID if d >= threshold)})
+    look = look_scores(cases, threshold)
+    points = {"score": operating_points(np.array([c["score"] for c in cases]), right, grid, absent),
+              "crop": operating_points(look_scores(cases, threshold, key="crop"), right, grid, absent),
+              "look": operating_points(look, right, grid, absent)}
     chosen = {k: choose(v, max_false) for k, v in points.items()}
-    labels, look = [c["label"] for c in cases], scores("look")
-    per_object = choose_per_object(look, right, labels, per_label, grid, max_false)
+    per_object = choose_per_object(cases, per_label, grid, max_false, detections)
     # every evidence rule, each with its own per-object thresholds (the choice of EVIDENCE_RULE)
     by_rule = {}
     for rule in EVIDENCE_RULES:
-        r = choose_per_object(scores("look", rule), right, labels, per_label, grid, max_false)
+        r = choose_per_object(cases, per_label, grid, max_false, detections, rule)
         by_rule[rule] = {**{k: v for k, v in r.items() if k != "objects"},
                          "thresholds": {k: v["threshold"] for k, v in r["objects"].items()},
+                         "detection_thresholds": {k: v["detection_threshold"] for k, v in r["objects"].items()},
                          "recall_per_object": {k: v["recall"] for k, v in r["objects"].items()}}
     chosen_thresholds = {k: v["threshold"] for k, v in per_object["objects"].items()}
+    chosen_detection = {k: v["detection_threshold"] for k, v in per_object["objects"].items()}
+    labels = [c["label"] for c in cases]
     loop_choice = None
     if loop:
         loop_choice = raise_for_loop(chosen_thresholds, cases_loop, episodes, grid, max_wrong)
         chosen_thresholds = {k: v["threshold"] for k, v in loop_choice["objects"].items()}
         t = np.array([chosen_thresholds[lab] for lab in labels], float)
-        loop_choice["staged"] = accepting(look, right, t, absent)  # the raised thresholds on the staged candidates
+        at = look_scores(cases, [chosen_detection[lab] for lab in labels])
+        loop_choice["staged"] = accepting(at, right, t, absent)  # the raised thresholds on the staged candidates
     shipped = np.array([verify_threshold(backend.name, lab) for lab in labels], float)
+    shipped_look = look_scores(cases, [detection_threshold(backend.name, lab) for lab in labels])
     return {"relevancy": backend.name, "seeds": [int(s) for s in seeds], "candidates": len(cases),
             "right": int(right.sum()), "wrong": int((~right).sum()), "absent_pairs": absent,
             "max_false_per_absent_pair": max_false,
@@ -226,6 +252,7 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.01, th
             "chosen": chosen, "chosen_threshold": None if chosen["look"] is None else chosen["look"]["threshold"],
             "per_object": per_object, "evidence_rule": EVIDENCE_RULE, "per_evidence_rule": by_rule,
             "loop": loop_choice, "chosen_thresholds": chosen_thresholds,
-            "shipped_thresholds": accepting(look, right, shipped, absent),
+            "chosen_detection_thresholds": chosen_detection,
+            "shipped_thresholds": accepting(shipped_look, right, shipped, absent),
             "operating_points": points, "wall_s": round(time.perf_counter() - t0, 1),
             "views_taken_by": "staging (tasks.staging: teleported robot and joints)", "per_case": cases}

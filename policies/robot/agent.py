@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -25,7 +25,7 @@ from perception.pipeline import locate
 from perception.query import receptacles_for
 from perception.text import PRIORS, language_prior
 from perception.camera import View
-from perception.verify import (LOOK_MAGNIFICATION, SecondLook, best_view, detection_threshold, evidence, second_look,
+from perception.verify import (LOOK_MAGNIFICATION, SecondLook, best_view, detection_thresholds, evidence, second_look,
                                verify_threshold)
 from policies.robot.search import CostModel, make_policy
 from policies.robot.skills.articulate import close_receptacle, open_receptacle
@@ -86,8 +86,8 @@ def to_memory_frame(rec, q: float, p: np.ndarray) -> np.ndarray:
     return np.asarray(b_0.center) + np.asarray(b_0.rotation) @ local
 
 
-def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend, threshold: float = 0.5,
-           voxel_size: float = 0.02, check: bool = True,
+def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend,
+           threshold: float | Mapping[str, float] = 0.5, voxel_size: float = 0.02, check: bool = True,
            within: dict[str, Sequence[str]] | None = None, top: int = 1) -> dict[str, Sighting | None]:
     """Relevancy of every label in the opened views, fused, localised against the receptacles' boxes
     as they were in the views (a label of `within` only inside the receptacles of those ids, with
@@ -210,7 +210,7 @@ def check_target(query: Query) -> None:
 
 @dataclass
 class AgentConfig:
-    threshold: float | None = None  # fused relevancy a detection must reach (None: the backend's, perception.verify)
+    threshold: float | None = None  # fused relevancy a detection must reach (None: the backend's per object, perception.verify)
     # a find must survive a second look: its evidence (perception.verify.evidence) in a zoomed view
     # aimed at the point; None: the backend's threshold for the target, chosen on training kitchens
     # (perception.verify.VERIFY_THRESHOLDS, `hideseek bench verify`); 0 turns verification off
@@ -307,12 +307,16 @@ class Agent:
         self.groups = {r.id: g for g in stops(list(self.u.receptacles)) for r in g}
 
     def config_for(self, target: str) -> AgentConfig:
-        """The config with the detection and verification thresholds and recall's min_score of `target` filled in
+        """The config with the verification threshold and recall's min_score of `target` filled in
         (None in the config: the backend's, per object, from perception.verify)."""
         cfg, name = self.config, getattr(self.backend, "name", "")
         t = verify_threshold(name, target) if cfg.verify_threshold is None else float(cfg.verify_threshold)
-        return replace(cfg, verify_threshold=t, min_score=t if cfg.min_score is None else cfg.min_score,
-                       threshold=detection_threshold(name) if cfg.threshold is None else float(cfg.threshold))
+        return replace(cfg, verify_threshold=t, min_score=t if cfg.min_score is None else cfg.min_score)
+
+    def detection_thresholds(self, labels: Sequence[str]) -> float | dict[str, float]:
+        """The config's detection threshold, or (None) the backend's of each of `labels`."""
+        t = self.config.threshold
+        return detection_thresholds(getattr(self.backend, "name", ""), labels) if t is None else float(t)
 
     def _now(self) -> float:
         """The memory's clock now: the agent's day plus the robot's simulated seconds."""
@@ -431,7 +435,7 @@ class Agent:
             step.views = len(views)
             # the target is looked for inside what was opened: a brighter look-alike elsewhere in
             # the views must not hide it (the others are sightings wherever they are)
-            found = detect(robot.env, views, labels, self.backend, cfg.threshold, cfg.voxel_size,
+            found = detect(robot.env, views, labels, self.backend, self.detection_thresholds(labels), cfg.voxel_size,
                            check=False, within={target: step.seen}, top=cfg.clusters) if views else {}
             s = found.get(target)
             if cfg.verify_threshold > 0:
