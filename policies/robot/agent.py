@@ -34,6 +34,7 @@ from policies.robot.skills.robot import Robot, SkillResult
 from policies.robot.sweep import ViewRecord, capture_views, stops
 from tasks.camera import capture_view, max_zoom
 from tasks.objects import OBJECT_NAMES
+from tasks.receptacles import boxes_at
 
 Log = Callable[[str], None]
 
@@ -70,11 +71,13 @@ class Sighting:
 
 
 def _joint_at_views(u, views: Sequence[ViewRecord]) -> dict[str, float]:
-    """Each receptacle's joint position as it was in the views (the largest opening seen)."""
-    q = {}
-    for r in u.receptacles:
-        qs = [v.joint_position for v in views if v.receptacle == r.id and v.opened and v.joint_position is not None]
-        q[r.id] = max(qs) if qs else 0.0
+    """Each joint's position as it was in the opened views (the largest opening seen), by joint name
+    as `tasks.receptacles.boxes_at` takes it; a joint no view opened is absent (closed)."""
+    q: dict[str, float] = {}
+    for v in views:
+        joint = u.receptacle(v.receptacle).joint
+        if joint and v.opened and v.joint_position is not None:
+            q[joint] = max(q.get(joint, v.joint_position), v.joint_position)
     return q
 
 
@@ -100,7 +103,7 @@ def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend,
     if not seen:
         return out
     q = _joint_at_views(u, seen)
-    boxes = [r.box_at(q[r.id]) for r in u.receptacles]
+    boxes = boxes_at(list(u.receptacles), q)
     by_id = {b.id: b for b in boxes}
     located = locate([v.view for v in seen], labels, backend, boxes, u.layout.bounds(), threshold=threshold,
                      voxel_size=voxel_size, within={k: [by_id[i] for i in ids] for k, ids in (within or {}).items()},
@@ -108,7 +111,8 @@ def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend,
 
     def sighting(lab: str, det) -> Sighting:
         pos = np.asarray(det.position, float)
-        mem = to_memory_frame(u.receptacle(det.receptacle), q[det.receptacle], pos) if det.receptacle else pos
+        rec = u.receptacle(det.receptacle) if det.receptacle else None
+        mem = to_memory_frame(rec, q.get(rec.joint, 0.0) if rec.joint else 0.0, pos) if rec else pos
         return Sighting(lab, mem, pos, det.receptacle, float(det.score))
 
     for lab, det in located.detections.items():
