@@ -31,8 +31,8 @@ from perception.camera import View, project
 # The evidence a find (and a sighting in memory) must reach, per backend: one number, or one per
 # object, chosen on training kitchens by `hideseek bench verify` (docs/perception.md: per object, with
 # its detection threshold, the smallest threshold, at least MIN_VERIFY_THRESHOLD, with at most 0.5%
-# false accepts per opened receptacle without that object; `--loop` raises them until closed-loop runs on training kitchens
-# would stop at no wrong place). Look-alikes are not evenly spread over the objects, so the choice is
+# false accepts per opened receptacle without that object; `--loop` raises them until closed-loop
+# runs on training kitchens would stop at no wrong place). Look-alikes are not evenly spread over the objects, so the choice is
 # made per object. Other backends use DEFAULT_VERIFY_THRESHOLD.
 VERIFY_THRESHOLDS: dict[str, float | dict[str, float]] = {
     # bench verify --layouts 0-39 --threshold 0.1 --max-false 0.005 (the s6 weights with the crop

@@ -192,8 +192,8 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
         res = sweep(robot, receptacle_ids=receptacles, closed_views=False,
                     on_stop=lambda name, k, n: log(f"  stop {k + 1}/{n}: {name}"), log=log)
         labels = list(u.object_names)
-        found = detect(env, res.views, labels, backend, top=DAY_CLUSTERS,
-                       threshold=detection_thresholds(getattr(backend, "name", ""), labels) if threshold is None else threshold)
+        t = detection_thresholds(getattr(backend, "name", ""), labels) if threshold is None else threshold
+        found = detect(env, res.views, labels, backend, t, top=DAY_CLUSTERS)
         record_sightings(store, found, f"day-{seed}", first_day + d, view_id=f"day-{seed}")
         day = DayResult(d, seed, res.order, len(res.views), {k: (s.receptacle if s else None) for k, s in found.items()
                                                              if s is not None}, truth,

@@ -214,7 +214,8 @@ def check_target(query: Query) -> None:
 
 @dataclass
 class AgentConfig:
-    threshold: float | None = None  # fused relevancy a detection must reach (None: the backend's per object, perception.verify)
+    # fused relevancy a detection must reach (None: the backend's, per object, perception.verify)
+    threshold: float | None = None
     # a find must survive a second look: its evidence (perception.verify.evidence) in a zoomed view
     # aimed at the point; None: the backend's threshold for the target, chosen on training kitchens
     # (perception.verify.VERIFY_THRESHOLDS, `hideseek bench verify`); 0 turns verification off
