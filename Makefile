@@ -47,10 +47,10 @@ test-sim: setup
 	$(PY) -m pytest -q -m sim $(PYTEST_ARGS)
 
 # docs/results.md and docs/throughput.md from the run JSON they report, each from its own runs
-# (the commands that make those runs: docs/closed_loop.md). The perception summaries are kept in
-# docs/runs/perception/, so the page can be rebuilt from a fresh clone.
+# (the commands that make those runs: docs/closed_loop.md). The summaries are kept in
+# docs/runs/perception/ and docs/runs/throughput/, so the pages can be rebuilt from a fresh clone.
 PERCEPTION ?= docs/runs/perception
-RESULTS ?= runs/smoke
+RESULTS ?= docs/runs/throughput
 docs-results: venv
 	@{ echo "# Results"; echo; \
 	  echo "Produced by \`make docs-results\` from the run JSON under \`$(PERCEPTION)/\`; the commands that make those runs"; \
@@ -63,13 +63,13 @@ docs-results: venv
 
 docs-throughput: venv
 	@{ echo "# The smoke suite and throughput"; echo; \
-	  echo "Produced by \`make docs-throughput\` from the run JSON under \`$(RESULTS)/\` and \`runs/final/\`; the commands"; \
+	  echo "Produced by \`make docs-throughput\` from the run JSON under \`$(RESULTS)/\`; the commands"; \
 	  echo "that make those runs are in [closed_loop.md](closed_loop.md#results)."; echo; \
 	  echo "## The smoke suite"; echo; \
 	  $(VENV)/bin/hideseek eval table $(RESULTS)/final_gt_w2.json; echo; \
 	  echo "## Throughput"; echo; \
 	  $(VENV)/bin/hideseek eval table --scaling $(RESULTS)/scale_w1.json $(RESULTS)/scale_w2.json \
-	    --estimate hideseek-v1 --reuse runs/final/bench_sim.json; } > docs/throughput.md
+	    --estimate hideseek-v1 --reuse $(RESULTS)/bench_sim.json; } > docs/throughput.md
 	@echo "wrote docs/throughput.md"
 
 clean:
