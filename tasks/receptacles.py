@@ -8,6 +8,7 @@ geometry the skills need (hinge, door width, front normal) is public here so non
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Mapping
 
 import numpy as np
 
@@ -91,6 +92,10 @@ class Receptacle:
     def _door_angle(self, q: float) -> float:
         """Rotation about +z of a door opened to `q` (positive q swings the free edge out of the front)."""
         return (1.0 if self.hinge == "right" else -1.0) * q if self.joint_type == "revolute" else 0.0
+
+    def joint_in(self, joints: Mapping[str, float]) -> float:
+        """This receptacle's joint position in `joints` (joint name -> position; absent or no joint: closed)."""
+        return float(joints.get(self.joint, 0.0)) if self.joint else 0.0
 
     def box_at(self, q: float = 0.0) -> Box:
         """World interior box with the joint at `q` (a drawer's interior moves with it)."""
@@ -219,7 +224,7 @@ def layout_receptacles(layout: KitchenLayout) -> list[Receptacle]:
 
 def boxes_at(receptacles: list[Receptacle], joints: dict[str, float]) -> list:
     """Every receptacle's interior box with its joint at `joints[joint name]` (absent: closed)."""
-    return [r.box_at(joints.get(r.joint, 0.0) if r.joint else 0.0) for r in receptacles]
+    return [r.box_at(r.joint_in(joints)) for r in receptacles]
 
 
 def check_ids(ids, receptacles: list[Receptacle], what: str = "receptacle") -> list[str]:
@@ -241,7 +246,7 @@ def locate(receptacles: list[Receptacle], points: np.ndarray, q: dict[str, float
     points = np.atleast_2d(np.asarray(points, float))
     out: list[str | None] = [None] * len(points)
     for r in receptacles:
-        inside = r.box_at(q.get(r.joint, 0.0) if r.joint else 0.0).contains(points, margin=margin)
+        inside = r.box_at(r.joint_in(q)).contains(points, margin=margin)
         for i in np.flatnonzero(inside):
             if out[i] is None:
                 out[i] = r.id

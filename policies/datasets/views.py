@@ -123,7 +123,7 @@ def scene_views(env, layout_seed: int, views: int, rng: np.random.Generator, nam
     set_joints(env, joints)
     lut = scene_lut(env, names)
     gt = u.ground_truth()
-    centres = [r.box_at(joints.get(r.joint, 0.0)).center for r in u.receptacles]
+    centres = [r.box_at(r.joint_in(joints)).center for r in u.receptacles]
     for _ in range(views):
         kind = rng.random()
         if kind < 0.75:

@@ -112,7 +112,7 @@ def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend,
     def sighting(lab: str, det) -> Sighting:
         pos = np.asarray(det.position, float)
         rec = u.receptacle(det.receptacle) if det.receptacle else None
-        mem = to_memory_frame(rec, q.get(rec.joint, 0.0) if rec.joint else 0.0, pos) if rec else pos
+        mem = to_memory_frame(rec, rec.joint_in(q), pos) if rec else pos
         return Sighting(lab, mem, pos, det.receptacle, float(det.score))
 
     for lab, det in located.detections.items():

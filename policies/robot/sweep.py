@@ -101,7 +101,7 @@ def capture_views(robot: Robot, recs: list, opened: bool, log: Callable[[str], N
     if not res.success and log:
         log(f"  view pose for {first.id}: {res.reason}")
     for r in recs:
-        qr = q.get(r.joint, 0.0) if r.joint else 0.0
+        qr = r.joint_in(q)
         for p in look_points(r, qr):
             look_at(robot, p, r.id)
             view = robot.capture({"receptacle": r.id, "opened": opened})
