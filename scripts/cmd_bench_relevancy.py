@@ -22,6 +22,9 @@ def register(add) -> None:
     p.add_argument("--anchor-temperature", type=float, default=None,
                    help="learned: how phrasings it never trained on are embedded (0: the linear projection; "
                         "default: the shipped choice, perception.relevancy.learned.ANCHOR_TEMPERATURE)")
+    p.add_argument("--input-size", default=None, metavar="WxH",
+                   help="learned: the size the image is resized to before the network, such as 320x240 "
+                        "(default: the shipped choice, perception.relevancy.learned.INPUT_SIZE)")
     p.add_argument("--threshold", type=float, default=0.5, help="relevancy threshold for IoU and detections")
     p.add_argument("--probe-dir", default=None, help="write the probes' images here (e.g. docs/relevancy_probes)")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
@@ -43,6 +46,9 @@ def run(args: argparse.Namespace) -> int:
     check_relevancy(args.relevancy)
     if args.anchor_temperature is not None and (args.anchor_temperature < 0 or args.relevancy != "learned"):
         raise CommandError("--anchor-temperature: a temperature of at least 0, with --relevancy learned")
+    input_size = _size(args.input_size) if args.input_size is not None else None
+    if input_size is not None and args.relevancy != "learned":
+        raise CommandError("--input-size: only with --relevancy learned")
     if args.weights is not None:
         from pathlib import Path
 
@@ -51,10 +57,23 @@ def run(args: argparse.Namespace) -> int:
     try:
         res = bench_relevancy(scenes=scenes, first_seed=first, views=args.views, objects=args.objects_per_layout,
                               backend=args.relevancy, weights=args.weights, threshold=args.threshold,
-                              anchor_temperature=args.anchor_temperature,
+                              anchor_temperature=args.anchor_temperature, input_size=input_size,
                               probe_dir=args.probe_dir, progress=lambda s, what: progress(s, what, unit="kitchen"))
     except KeyboardInterrupt:
         write_partial({"relevancy": args.relevancy, "layouts": layouts}, args.json)
         raise
     write_json(res, args.json)
     return 0
+
+
+def _size(text: str) -> tuple[int, int]:
+    """"480x360" -> (480, 360), or a one-line error."""
+    from scripts.cli import CommandError
+
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise CommandError(f"--input-size: WIDTHxHEIGHT such as 480x360, got {text!r}") from None
+    if w < 32 or h < 32:
+        raise CommandError(f"--input-size: at least 32x32, got {text!r}")
+    return w, h

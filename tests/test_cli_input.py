@@ -172,6 +172,15 @@ def test_bench_verify_tiny_camera(capsys, tmp_path):
              "--width and --height must be at least 16")
 
 
+@pytest.mark.parametrize("argv,words", [
+    (["--input-size", "480"], "WIDTHxHEIGHT"),
+    (["--input-size", "16x16"], "at least 32x32"),
+    (["--input-size", "480x360", "--relevancy", "groundtruth"], "only with --relevancy learned"),
+])
+def test_bench_relevancy_bad_input_size(capsys, tmp_path, argv, words):
+    _refused(capsys, tmp_path, ["bench", "relevancy", *argv, "--json", str(tmp_path / "r.json")], "--input-size", words)
+
+
 def test_huge_test_size(capsys, tmp_path):
     err = _refused(capsys, tmp_path, ["eval", "search", "--test-size", str(10**12), "--quiet",
                                       "--json", str(tmp_path / "s.json")], "--test-size", "too large", "at most")

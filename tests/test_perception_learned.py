@@ -12,7 +12,7 @@ torch = pytest.importorskip("torch")
 from perception.relevancy import DEFAULT_BACKEND, available, get_backend  # noqa: E402
 from perception.relevancy import phrases as P  # noqa: E402
 from perception.relevancy.learned import (  # noqa: E402
-    WEIGHTS_PATH, LearnedRelevancy, RelevancyNet, load_weights, save_weights)
+    INPUT_SIZE, WEIGHTS_PATH, LearnedRelevancy, RelevancyNet, load_weights, normalise_images, save_weights)
 
 TINY = dict(widths=(8, 8, 16, 16, 16), decoder=8, embed=8, depth=(1, 1, 1, 1))
 
@@ -48,8 +48,36 @@ def test_weights_round_trip(tmp_path):
     assert meta["input_size"] == [64, 48] and set(cache2) == {"apple", "mug"}
     rgb = np.random.default_rng(2).integers(0, 255, (48, 64, 3), dtype=np.uint8)
     a = LearnedRelevancy(model=model, input_size=(64, 48), text_cache=cache).relevancy(rgb, ["apple", "mug"])
-    b = LearnedRelevancy(weights=path).relevancy(rgb, ["apple", "mug"])
+    b = LearnedRelevancy(weights=path, input_size=(64, 48)).relevancy(rgb, ["apple", "mug"])
     assert np.abs(a - b).max() < 2e-2  # fp16 storage
+    assert LearnedRelevancy(weights=path).input_size == INPUT_SIZE  # the inference size, not the training one
+
+
+def test_inference_network_gives_the_models_own_logits():
+    """The backend's fused, channels-last image side computes what the model's forward does, at any
+    input size (batch norms with non-trivial statistics, so that folding them is exercised)."""
+    torch.manual_seed(0)
+    model = RelevancyNet(**TINY)
+    for m in model.modules():
+        if isinstance(m, torch.nn.BatchNorm2d):
+            m.running_mean.uniform_(-0.5, 0.5)
+            m.running_var.uniform_(0.5, 2.0)
+            m.weight.data.uniform_(0.5, 1.5)
+            m.bias.data.uniform_(-0.3, 0.3)
+    model.eval()
+    cache = _fake_text(["a", "b", "c"])
+    b = LearnedRelevancy(model=model, input_size=(96, 72), text_cache=cache)
+    rgb = np.random.default_rng(3).integers(0, 255, (60, 80, 3), dtype=np.uint8)
+    x = torch.nn.functional.interpolate(normalise_images(torch.from_numpy(rgb)[None]), size=(72, 96),
+                                        mode="bilinear", align_corners=False)
+    with torch.inference_mode():
+        ref = torch.sigmoid(torch.nn.functional.interpolate(model.logits(x, b.text_embeddings(["a", "b", "c"]),
+                                                                         projected=True),
+                                                            size=(60, 80), mode="bilinear", align_corners=False))[0]
+        emb = model.pixel_embeddings(x)
+    np.testing.assert_allclose(b.relevancy(rgb, ["a", "b", "c"]), ref.numpy(), atol=1e-5)
+    assert emb.shape == (1, 8, 36, 48)
+    np.testing.assert_allclose(emb.norm(dim=1).numpy(), 1.0, atol=1e-5)
 
 
 def test_unseen_phrases_take_their_trained_neighbours_embedding():

@@ -13,8 +13,11 @@ it becomes the softmax(cos / ANCHOR_TEMPERATURE)-weighted mean of the projected 
 (its neighbours in the sentence model's own space), so it inherits what its neighbours learned;
 trained phrasings are used as they are.
 
-The image runs at `input_size` (default 320x240) whatever the view's size; the maps are upsampled
-bilinearly to the view. Shipped weights: `perception/relevancy/weights/learned.pt` (state dict,
+The image runs at `input_size` (default INPUT_SIZE, 480x360, larger than the 320x240 it trained
+on: small things such as the keys and the fork then cover enough of the stride-2 embeddings to be
+told apart) whatever the view's size; the maps are upsampled bilinearly to the view. Inference uses
+the network with its batch norms folded into the convolutions (`torch.fx`'s `fuse`) in channels-last
+layout: the same maps, in half the time on a CPU. Shipped weights: `perception/relevancy/weights/learned.pt` (state dict,
 config, and a cache of phrase embeddings so that known phrases need not load the text model).
 """
 from __future__ import annotations
@@ -42,6 +45,9 @@ _STD = (0.229, 0.224, 0.225)
 # Chosen on layouts 0-7 with phrases.VALIDATION (neither trained nor held out): pixel AP 0.590 with
 # the projection, 0.654-0.659 anchored at 0.005-0.05 (best 0.02), 0.497 at 0.2 (docs/perception.md).
 ANCHOR_TEMPERATURE = 0.02
+# (width, height) the image is resized to before the network. Chosen on layouts 0-7 among sizes
+# whose 13-phrase relevancy of a 320x240 view takes at most 60 ms on one thread (docs/perception.md).
+INPUT_SIZE = (480, 360)
 
 
 # ---------------------------------------------------------------------------------- image side
@@ -94,18 +100,25 @@ class RelevancyNet(nn.Module):
         self.logit_scale = nn.Parameter(torch.tensor(10.0))
         self.logit_bias = nn.Parameter(torch.tensor(-4.0))
 
-    def pixel_embeddings(self, x: torch.Tensor) -> torch.Tensor:
-        """(B, 3, H, W) normalised images -> (B, embed, H/2, W/2) L2-normalised embeddings."""
+    def pixel_features(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, 3, H, W) normalised images -> (B, H/2, W/2, embed) embeddings, channels last and not yet
+        L2-normalised. The stride-2 step's 1x1 convolutions run as matrix products over the
+        channels-last pixels: on a CPU that is a third of the time of a 1x1 convolution at this size."""
         feats = [self.stem(x)]
         for s in self.stages:
             feats.append(s(feats[-1]))
         top = feats[4] + self.context(feats[4])
         y = self.lateral[4](top)
-        for i in (3, 2, 1, 0):
+        for i in (3, 2, 1):
             y = F.interpolate(y, size=feats[i].shape[-2:], mode="bilinear", align_corners=False)
-            y = y + self.lateral[i](feats[i])
-            y = self.smooth[i - 1](y) if i > 0 else F.relu(y)
-        return F.normalize(self.head(y), dim=1)
+            y = self.smooth[i - 1](y + self.lateral[i](feats[i]))
+        y = F.interpolate(y, size=feats[0].shape[-2:], mode="bilinear", align_corners=False).permute(0, 2, 3, 1)
+        y = F.relu(y + _pointwise(self.lateral[0], feats[0].permute(0, 2, 3, 1)))
+        return _pointwise(self.head[2], F.relu(_pointwise(self.head[0], y)))
+
+    def pixel_embeddings(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, 3, H, W) normalised images -> (B, embed, H/2, W/2) L2-normalised embeddings."""
+        return F.normalize(self.pixel_features(x), dim=-1).permute(0, 3, 1, 2)
 
     def text_embeddings(self, t: torch.Tensor) -> torch.Tensor:
         """(Q, 384) sentence embeddings -> (Q, embed) L2-normalised."""
@@ -120,13 +133,45 @@ class RelevancyNet(nn.Module):
     def logits(self, x: torch.Tensor, t: torch.Tensor, projected: bool = False) -> torch.Tensor:
         """(B, Q, H/2, W/2) logits of every pixel for every phrase (t: (Q, 384) or (B, Q, 384) sentence
         embeddings, or with `projected` already the model's (Q, embed) text embeddings)."""
-        pix = self.pixel_embeddings(x)
-        txt = t if projected else self.text_embeddings(t)
+        return self.logits_of(self.pixel_features(x), t if projected else self.text_embeddings(t))
+
+    def logits_of(self, feats: torch.Tensor, txt: torch.Tensor) -> torch.Tensor:
+        """(B, Q, h, w) logits from `pixel_features` (B, h, w, embed) and the model's text embeddings
+        (Q, embed) or (B, Q, embed). The cosine divides the Q dot products by the pixel's norm rather
+        than normalising its embed channels first: the same number, a fraction of the memory traffic."""
+        norm = torch.linalg.vector_norm(feats, dim=-1).clamp_min(1e-12)[:, None]
         if txt.dim() == 2:
-            cos = torch.einsum("bchw,qc->bqhw", pix, txt)
+            dots = torch.einsum("bhwc,qc->bqhw", feats, txt)
         else:
-            cos = torch.einsum("bchw,bqc->bqhw", pix, txt)
-        return self.logit_scale * cos + self.logit_bias
+            dots = torch.einsum("bhwc,bqc->bqhw", feats, txt)
+        return self.logit_scale * (dots / norm) + self.logit_bias
+
+
+def _pointwise(conv: nn.Conv2d, x: torch.Tensor) -> torch.Tensor:
+    """A 1x1 convolution applied to channels-last pixels (B, H, W, C) as a matrix product."""
+    return F.linear(x, conv.weight.flatten(1), conv.bias)
+
+
+class _PixelFeatures(nn.Module):
+    """`RelevancyNet.pixel_features` as a module's forward, so that torch.fx can trace it."""
+
+    def __init__(self, net: RelevancyNet):
+        super().__init__()
+        self.net = net
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net.pixel_features(x)
+
+
+def inference_network(model: RelevancyNet) -> nn.Module:
+    """A copy of the model's image side for inference: batch norms folded into the convolutions
+    (`torch.fx.experimental.optimization.fuse`) and channels-last weights. It takes channels-last
+    images; its features equal `model.pixel_features` to float rounding."""
+    import copy
+
+    from torch.fx.experimental.optimization import fuse
+
+    return fuse(_PixelFeatures(copy.deepcopy(model).eval())).to(memory_format=torch.channels_last)
 
 
 def trained_vocabulary(classes: Sequence[str] | None = None) -> list[str]:
@@ -180,7 +225,7 @@ class LearnedRelevancy:
 
     weights: path to a weights file (default: the shipped one, or $HIDESEEK_LEARNED_WEIGHTS).
     input_size: (width, height) the image is resized to before the network (default from the
-    weights, 320x240). threads: torch intra-op threads (None: leave torch's setting).
+    INPUT_SIZE). threads: torch intra-op threads (None: leave torch's setting).
     model: an already built RelevancyNet (tests), used instead of loading weights.
     anchor_temperature: how phrases the model never trained on are embedded (module docstring);
     None or 0: through the linear projection like the trained ones. vocabulary: the phrasings the
@@ -211,9 +256,10 @@ class LearnedRelevancy:
             cache, meta = {}, {}
         cache.update(text_cache or {})
         self.model = model.eval()
+        self._pixels = inference_network(self.model)  # pixel_features, faster
         self.meta = meta
         self.text = TextEncoder(cache)
-        self.input_size = tuple(input_size or meta.get("input_size", (320, 240)))
+        self.input_size = tuple(input_size or INPUT_SIZE)
         if threads is not None:
             torch.set_num_threads(int(threads))
         if anchor_temperature is not None and anchor_temperature < 0:
@@ -247,9 +293,10 @@ class LearnedRelevancy:
         x = torch.from_numpy(np.ascontiguousarray(rgb, dtype=np.uint8))[None]
         x = normalise_images(x)
         w, h = self.input_size
-        if (H, W) != (h, w):
-            x = F.interpolate(x, size=(h, w), mode="bilinear", align_corners=False, antialias=True)
-        logits = self.model.logits(x, self.text_embeddings(phrases), projected=True)
+        if (H, W) != (h, w):  # antialiasing matters only when shrinking
+            x = F.interpolate(x, size=(h, w), mode="bilinear", align_corners=False, antialias=h < H or w < W)
+        feats = self._pixels(x.contiguous(memory_format=torch.channels_last))
+        logits = self.model.logits_of(feats, self.text_embeddings(phrases))
         rel = torch.sigmoid(F.interpolate(logits, size=(H, W), mode="bilinear", align_corners=False))[0]
         return check_output(rel.numpy(), rgb, phrases)
 

@@ -334,7 +334,7 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
 def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, objects: int = 4,
                     backend: str = "learned", weights: str | None = None, threshold: float = 0.5,
                     probe_dir: str | None = None, width: int = 320, height: int = 240, threads: int = 1,
-                    anchor_temperature: float | None = None,
+                    anchor_temperature: float | None = None, input_size: tuple[int, int] | None = None,
                     progress: Callable[[Sequence[int], str], Sequence[int]] | None = None) -> dict:
     """The whole bench on layouts first_seed..first_seed+scenes-1; `progress(seeds, what)` may wrap
     the seeds of each pass (the command line draws a bar with it)."""
@@ -346,6 +346,8 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
         kw = {"weights": weights, "threads": threads}
         if anchor_temperature is not None:
             kw["anchor_temperature"] = anchor_temperature
+        if input_size is not None:
+            kw["input_size"] = tuple(input_size)
     b = get_backend(backend, **kw)
     seeds = list(range(first_seed, first_seed + scenes))
     t0 = time.time()
@@ -354,7 +356,8 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
     out: dict[str, Any] = {"backend": backend, "layout_seeds": [seeds[0], seeds[-1]],
                            "train_layout_seeds": getattr(b, "meta", {}).get("train_layout_seeds"),
                            "image": [height, width], "threshold": threshold,
-                           "anchor_temperature": getattr(b, "anchor_temperature", None)}
+                           "anchor_temperature": getattr(b, "anchor_temperature", None),
+                           "input_size": list(getattr(b, "input_size", ())) or None}
     wrap = progress or (lambda s, what: s)
     out.update(pixel_metrics(b, env, wrap(seeds, "pixel metrics"), views, threshold))
     out["localization"] = localization(b, env, wrap(seeds, "localisation"), objects, threshold)
