@@ -35,11 +35,11 @@ from perception.camera import View, project
 # runs on training kitchens would stop at no wrong place). Look-alikes are not evenly spread over the objects, so the choice is
 # made per object. Other backends use DEFAULT_VERIFY_THRESHOLD.
 VERIFY_THRESHOLDS: dict[str, float | dict[str, float]] = {
-    # bench verify --layouts 0-39 --threshold 0.1 --max-false 0.005 (the s6 weights with the crop
-    # classifier c1, evidence rule "classifier", 320x240, the zoomed look, 3 clusters):
-    # runs/perception8/verify_0-39_t0.1.json; the fork, thin and a few pixels wide, is the one object
-    # whose look-alikes pass 0.5 (14 wrong accepts of 494 absent pairs there, 2 at 0.88)
-    "learned": {"apple": 0.5, "bottle": 0.5, "bowl": 0.5, "bread": 0.5, "fork": 0.88, "keys": 0.5,
+    # bench verify --layouts 0-39 --threshold 0.1 --max-false 0.005 (the s6 weights at 480x360 with
+    # the crop classifier c1, evidence rule "classifier", the zoomed look, 3 clusters):
+    # runs/perception12/verify_0-39_t0.1.json; the fork, thin and a few pixels wide, is the one object
+    # whose look-alikes pass 0.5 (21 wrong accepts of 494 absent pairs at detection 0.15, 2 at 0.9)
+    "learned": {"apple": 0.5, "bottle": 0.5, "bowl": 0.5, "bread": 0.5, "fork": 0.9, "keys": 0.5,
                 "lettuce": 0.5, "mug": 0.5, "phone": 0.5, "potato": 0.5, "sponge": 0.5, "tomato": 0.5,
                 "wallet": 0.5},
     "groundtruth": 0.5,
@@ -48,10 +48,10 @@ DEFAULT_VERIFY_THRESHOLD = 0.5
 # The fused relevancy a detection must reach to become a candidate, per backend: one number, or one per
 # object, chosen with the verification threshold by the same bench run. With a crop classifier
 # deciding, a faint detection inside the opened receptacle is worth a second look: on layouts 0-39
-# the learned model's fork was a candidate in 30 of its 40 receptacles at 0.1, 26 at 0.2, 10 at 0.5;
-# the keys keep 0.2, where their look-alikes (the wallet beside them) make no false accept, 2 at 0.1.
+# the learned model's fork was a candidate in 39 of its 40 receptacles at 0.1, 38 at 0.15, 17 at 0.5;
+# the fork keeps 0.15, where 0.9 lets 2 look-alikes through (at 0.1 it would need 0.92 for as few).
 DETECTION_THRESHOLDS: dict[str, float | dict[str, float]] = {
-    "learned": {"apple": 0.1, "bottle": 0.1, "bowl": 0.1, "bread": 0.1, "fork": 0.1, "keys": 0.2,
+    "learned": {"apple": 0.1, "bottle": 0.1, "bowl": 0.1, "bread": 0.1, "fork": 0.15, "keys": 0.1,
                 "lettuce": 0.1, "mug": 0.1, "phone": 0.1, "potato": 0.1, "sponge": 0.1, "tomato": 0.1,
                 "wallet": 0.1},
 }
