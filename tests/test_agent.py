@@ -129,3 +129,32 @@ def test_a_look_alike_does_not_stop_the_search(skills_env, tmp_path):
         # the doubtful sighting is stored with its low evidence, and recall rejects it
         weak = [o for o in store.observations("keys") if o.receptacle_id == "drawer_1" and o.episode == "t"]
         assert weak and all(o.score < 0.5 for o in weak)
+
+
+def test_a_doubtful_day_sighting_is_looked_at_again_where_it_may_be(skills_env):
+    """A training day's sighting that no crop confirmed: the robot reopens each stop holding one of
+    its clusters, looks closely, and keeps the cluster that verifies; the drawers end closed."""
+    from perception.relevancy import get_backend
+    from perception.verify import SecondLook
+    from policies.robot.agent import Sighting, revisit_doubtful
+    from policies.robot.skills.robot import Robot
+
+    env = skills_env
+    env.reset(seed=5, options={"layout_seed": 0, "placement": {"keys": "drawer_2"}})
+    u = env.unwrapped
+
+    def doubtful(rid: str) -> Sighting:
+        p = np.asarray(u.receptacle(rid).box.center, float)
+        return Sighting("keys", p, p, rid, 0.3, check=SecondLook("keys", 0.0, True, 10, "bowl"))
+
+    s = doubtful("drawer_1")  # the heaviest cluster a look-alike, the keys' own the next
+    s.alternatives = [doubtful("drawer_2")]
+    found = {"keys": s, "mug": None}
+    robot, logs = Robot(env), []
+    tour = revisit_doubtful(robot, found, list(u.object_names), get_backend("groundtruth", noise="none"), log=logs.append)
+    assert sorted(tour) == ["drawer_1", "drawer_2"], logs
+    k = found["keys"]
+    assert k.receptacle == "drawer_2" and k.evidence >= 0.5 and k.check is not None and k.check.visible
+    assert np.linalg.norm(k.position - u.ground_truth()["keys"]["position"]) < 0.06
+    q = u.joint_positions()
+    assert all(abs(u.receptacle(r).joint_in(q)) < 0.02 for r in tour), q

@@ -122,6 +122,7 @@ class DayResult:
     note: str = ""  # a skipped day: why
     skipped: bool = False  # its placement could not be made: no sweep, nothing recorded
     evidence: dict[str, float] = field(default_factory=dict)  # label -> the sighting's evidence (its score in memory)
+    revisited: list[str] = field(default_factory=list)  # stops reopened for a doubtful sighting's zoomed look
 
     def to_json(self) -> dict:
         d = dict(self.__dict__)
@@ -150,7 +151,7 @@ def sighting_errors(days: Sequence[dict], min_score: Callable[[str], float] | fl
 
 # A training day's clusters of each object given a second look, heaviest first: the heaviest can be
 # a look-alike (the apple for "tomato"), and the object the next.
-DAY_CLUSTERS = 3
+DAY_CLUSTERS = 5
 
 
 def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout_seed: int, backend, *,
@@ -166,7 +167,7 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
     its day passes, and the days go on. `threshold`: the detections' fused relevancy (None: the
     backend's per object, `perception.verify.detection_threshold`)."""
     from perception.verify import detection_thresholds
-    from policies.robot.agent import detect, record_sightings
+    from policies.robot.agent import detect, record_sightings, revisit_doubtful
     from policies.robot.skills.robot import Robot
     from policies.robot.sweep import sweep
 
@@ -194,13 +195,16 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
         labels = list(u.object_names)
         t = detection_thresholds(getattr(backend, "name", ""), labels) if threshold is None else threshold
         found = detect(env, res.views, labels, backend, t, top=DAY_CLUSTERS)
+        revisited = revisit_doubtful(robot, found, labels, backend, log=log)
         record_sightings(store, found, f"day-{seed}", first_day + d, view_id=f"day-{seed}")
         day = DayResult(d, seed, res.order, len(res.views), {k: (s.receptacle if s else None) for k, s in found.items()
                                                              if s is not None}, truth,
-                        sum(not s.success for s in res.skills), res.sim_seconds, time.perf_counter() - t0,
-                        evidence={k: round(s.evidence, 4) for k, s in found.items() if s is not None})
+                        sum(not s.success for s in res.skills), robot.steps * robot.dt, time.perf_counter() - t0,
+                        evidence={k: round(s.evidence, 4) for k, s in found.items() if s is not None},
+                        revisited=revisited)
         log(f"  saw {len(day.sightings)} objects: " + ", ".join(f"{k} in {v}" for k, v in day.sightings.items())
-            + f" ({day.wall_seconds:.0f} s wall, {day.skill_failures} skill failures)")
+            + f" ({day.wall_seconds:.0f} s wall, {day.skill_failures} skill failures"
+            + (f", {len(revisited)} stops revisited" if revisited else "") + ")")
         out.append(day)
         if on_day:
             on_day(day)

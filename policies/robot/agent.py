@@ -31,7 +31,7 @@ from policies.robot.search import CostModel, make_policy
 from policies.robot.skills.articulate import close_receptacle, open_receptacle
 from policies.robot.skills.look import look_at
 from policies.robot.skills.robot import Robot, SkillResult
-from policies.robot.sweep import ViewRecord, capture_views, stops
+from policies.robot.sweep import ViewRecord, capture_views, greedy_order, stops
 from tasks.camera import capture_view, max_zoom
 from tasks.objects import OBJECT_NAMES
 from tasks.receptacles import boxes_at
@@ -81,10 +81,10 @@ def _joint_at_views(u, views: Sequence[ViewRecord]) -> dict[str, float]:
     return q
 
 
-def to_memory_frame(rec, q: float, p: np.ndarray) -> np.ndarray:
-    """A point seen inside `rec` at joint position q, moved with the receptacle to where it is closed
-    (drawers carry their contents; for a door's shelves this is the identity)."""
-    b_q, b_0 = rec.box_at(q), rec.box_at(0.0)
+def move_with(rec, p: np.ndarray, q_from: float, q_to: float = 0.0) -> np.ndarray:
+    """A point seen inside `rec` at joint position `q_from`, moved with the receptacle to `q_to`
+    (0: closed, the memory's frame; drawers carry their contents, a door's shelves stay put)."""
+    b_q, b_0 = rec.box_at(q_from), rec.box_at(q_to)
     local = np.asarray(b_q.rotation).T @ (np.asarray(p, float) - np.asarray(b_q.center))
     return np.asarray(b_0.center) + np.asarray(b_0.rotation) @ local
 
@@ -112,7 +112,7 @@ def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend,
     def sighting(lab: str, det) -> Sighting:
         pos = np.asarray(det.position, float)
         rec = u.receptacle(det.receptacle) if det.receptacle else None
-        mem = to_memory_frame(rec, rec.joint_in(q), pos) if rec else pos
+        mem = move_with(rec, pos, rec.joint_in(q)) if rec else pos
         return Sighting(lab, mem, pos, det.receptacle, float(det.score))
 
     for lab, det in located.detections.items():
@@ -166,6 +166,75 @@ def look_closely(env, point, label: str, labels: Sequence[str], backend,
     optical = min(LOOK_MAGNIFICATION, max_zoom(env))
     view = capture_view(env, metadata, zoom=optical)
     return view, second_look(view, point, label, labels, backend, zoom=LOOK_MAGNIFICATION / optical)
+
+
+def look_again(robot: Robot, s: Sighting, labels: Sequence[str], backend, receptacle: str,
+               on_view: Callable[[ViewRecord], None] | None = None) -> SecondLook:
+    """Aim the head at the detected point (a new head angle), take a zoomed view and look closely."""
+    look_at(robot, s.seen_at, s.label)
+    view, look = look_closely(robot.env, s.seen_at, s.label, labels, backend,
+                              {"receptacle": receptacle, "opened": True, "second_look": s.label})
+    if on_view:
+        on_view(ViewRecord(view, receptacle, True, None, robot.steps * robot.dt))
+    return look
+
+
+def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Sequence[str], backend,
+                     clusters: int = 3, log: Log | None = None,
+                     on_view: Callable[[ViewRecord], None] | None = None) -> list[str]:
+    """Sightings whose evidence is below their object's threshold (`verify_threshold`: a crop of the
+    sweep's views confirmed none of their clusters) looked for again as a search would: each stop
+    holding one of their clusters is revisited once, reopened with the gripper and seen again, the
+    object detected inside it and its `clusters` heaviest there given a zoomed second look
+    (`look_again`). A crop of a 320x240 view has too few pixels of a bowl deep in a cabinet or of
+    the keys on a shelf; the zoomed look sees them. Each such sighting becomes the first revisited
+    find that reaches the threshold (stops in the order of its clusters' mass), else the candidate
+    with the most evidence. Returns the stops revisited, in order."""
+    u, name = robot.u, getattr(backend, "name", "")
+    doubtful = {lab: [s, *s.alternatives] for lab, s in found.items()
+                if s is not None and s.evidence < verify_threshold(name, lab)}
+    groups = {r.id: g for g in stops(list(u.receptacles)) for r in g}
+    wanted: dict[str, set[str]] = {}  # stop (its first receptacle) -> the doubtful labels to look for there
+    for lab, cands in doubtful.items():
+        for c in cands:
+            if c.receptacle is not None:
+                wanted.setdefault(groups[c.receptacle][0].id, set()).add(lab)
+    tour = [g[0].id for g in greedy_order([groups[k] for k in wanted], robot.base_pose()[:2])]
+    thresholds = detection_thresholds(name, labels)
+    finds: dict[str, dict[str, Sighting]] = {lab: {} for lab in doubtful}  # label -> stop -> its find there
+    for stop in tour:
+        group, rec = groups[stop], groups[stop][0]
+        ids, labs = [r.id for r in group], sorted(wanted[stop])
+        if log:
+            log(f"  again at {rec.joint or stop}: {', '.join(labs)}")
+        opened = open_receptacle(robot, rec)
+        if not opened.success:
+            if log:
+                log(f"    could not open {rec.joint}: {opened.reason}")
+        else:
+            views = capture_views(robot, group, opened=True, on_view=on_view)
+            here = detect(robot.env, views, labels, backend, thresholds, check=False,
+                          within={lab: ids for lab in labs}, top=clusters)
+            for lab in labs:
+                if (s := here.get(lab)) is None or s.receptacle not in ids:
+                    continue
+                cands = [s, *[a for a in s.alternatives if a.receptacle in ids]]
+                best = first_verified(cands, lambda c: look_again(robot, c, labels, backend, stop, on_view),
+                                      verify_threshold(name, lab))
+                if best is not None:
+                    finds[lab][stop] = best
+                    if log:
+                        log(f"    {lab} in {best.receptacle}: evidence {best.evidence:.2f}")
+        if rec.articulated:
+            close_receptacle(robot, rec)
+    for lab, cands in doubtful.items():
+        t = verify_threshold(name, lab)
+        order = list(dict.fromkeys(groups[c.receptacle][0].id for c in cands if c.receptacle is not None))
+        again = [finds[lab][k] for k in order if k in finds[lab]]
+        pool = [c for c in cands if c.check is not None] + again
+        found[lab] = next((c for c in again if c.evidence >= t), None) or max(pool, key=lambda c: c.evidence,
+                                                                               default=found[lab])
+    return tour
 
 
 def record_sightings(store: ObservationStore | None, sightings: dict[str, Sighting | None], episode: str,
@@ -406,16 +475,7 @@ class Agent:
         opened until one reaches `threshold` (the heaviest can be a look-alike beside it); returns
         the first that does, else the one with the most evidence."""
         return first_verified([s, *[a for a in s.alternatives if a.receptacle in seen]],
-                              lambda c: self._look_again(c, target, labels, chosen), threshold)
-
-    def _look_again(self, s: Sighting, target: str, labels: list[str], chosen: str) -> SecondLook:
-        """Aim the head at the detected point (a new head angle), take a view and look closely."""
-        look_at(self.robot, s.seen_at, target)
-        view, look = look_closely(self.robot.env, s.seen_at, target, labels, self.backend,
-                                  {"receptacle": chosen, "opened": True, "second_look": target})
-        if self.on_view:
-            self.on_view(ViewRecord(view, chosen, True, None, self.robot.steps * self.robot.dt))
-        return look
+                              lambda c: look_again(self.robot, c, labels, self.backend, chosen, self.on_view), threshold)
 
     def _search(self, chosen: str, belief: Belief, target: str, labels: list[str], res: FindResult,
                 cfg: AgentConfig) -> SearchStep:
