@@ -151,10 +151,19 @@ def test_a_doubtful_day_sighting_is_looked_at_again_where_it_may_be(skills_env):
     s.alternatives = [doubtful("drawer_2")]
     found = {"keys": s, "mug": None}
     robot, logs = Robot(env), []
-    tour = revisit_doubtful(robot, found, list(u.object_names), get_backend("groundtruth", noise="none"), log=logs.append)
+    tour, skills = revisit_doubtful(robot, found, list(u.object_names), get_backend("groundtruth", noise="none"),
+                                    log=logs.append)
     assert sorted(tour) == ["drawer_1", "drawer_2"], logs
+    assert [s.skill for s in skills] == ["open", "close"] * 2 and all(s.success for s in skills), logs
     k = found["keys"]
     assert k.receptacle == "drawer_2" and k.evidence >= 0.5 and k.check is not None and k.check.visible
     assert np.linalg.norm(k.position - u.ground_truth()["keys"]["position"]) < 0.06
     q = u.joint_positions()
     assert all(abs(u.receptacle(r).joint_in(q)) < 0.02 for r in tour), q
+    # a day that swept only drawer_1 goes back there only
+    s = doubtful("drawer_1")
+    s.alternatives = [doubtful("drawer_2")]
+    found = {"keys": s}
+    tour, _ = revisit_doubtful(robot, found, list(u.object_names), get_backend("groundtruth", noise="none"),
+                               receptacles=["drawer_1"])
+    assert tour == ["drawer_1"] and found["keys"].receptacle == "drawer_1" and found["keys"].evidence < 0.5

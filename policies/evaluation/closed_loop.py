@@ -195,11 +195,11 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
         labels = list(u.object_names)
         t = detection_thresholds(getattr(backend, "name", ""), labels) if threshold is None else threshold
         found = detect(env, res.views, labels, backend, t, top=DAY_CLUSTERS)
-        revisited = revisit_doubtful(robot, found, labels, backend, log=log)
+        revisited, again = revisit_doubtful(robot, found, labels, backend, receptacles=receptacles, log=log)
         record_sightings(store, found, f"day-{seed}", first_day + d, view_id=f"day-{seed}")
         day = DayResult(d, seed, res.order, len(res.views), {k: (s.receptacle if s else None) for k, s in found.items()
                                                              if s is not None}, truth,
-                        sum(not s.success for s in res.skills), robot.steps * robot.dt, time.perf_counter() - t0,
+                        sum(not s.success for s in res.skills + again), robot.steps * robot.dt, time.perf_counter() - t0,
                         evidence={k: round(s.evidence, 4) for k, s in found.items() if s is not None},
                         revisited=revisited)
         log(f"  saw {len(day.sightings)} objects: " + ", ".join(f"{k} in {v}" for k, v in day.sightings.items())

@@ -180,8 +180,8 @@ def look_again(robot: Robot, s: Sighting, labels: Sequence[str], backend, recept
 
 
 def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Sequence[str], backend,
-                     clusters: int = 3, log: Log | None = None,
-                     on_view: Callable[[ViewRecord], None] | None = None) -> list[str]:
+                     clusters: int = 3, receptacles: Sequence[str] | None = None, log: Log | None = None,
+                     on_view: Callable[[ViewRecord], None] | None = None) -> tuple[list[str], list[SkillResult]]:
     """Sightings whose evidence is below their object's threshold (`verify_threshold`: a crop of the
     sweep's views confirmed none of their clusters) looked for again as a search would: each stop
     holding one of their clusters is revisited once, reopened with the gripper and seen again, the
@@ -189,7 +189,9 @@ def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Se
     (`look_again`). A crop of a 320x240 view has too few pixels of a bowl deep in a cabinet or of
     the keys on a shelf; the zoomed look sees them. Each such sighting becomes the first revisited
     find that reaches the threshold (stops in the order of its clusters' mass), else the candidate
-    with the most evidence. Returns the stops revisited, in order."""
+    with the most evidence. Only clusters in `receptacles` are revisited (None: anywhere; a day
+    that sweeps some receptacles goes back to those only). Returns the stops revisited, in order,
+    and the skills it took (the opens and closes)."""
     u, name = robot.u, getattr(backend, "name", "")
     doubtful = {lab: [s, *s.alternatives] for lab, s in found.items()
                 if s is not None and s.evidence < verify_threshold(name, lab)}
@@ -197,17 +199,19 @@ def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Se
     wanted: dict[str, set[str]] = {}  # stop (its first receptacle) -> the doubtful labels to look for there
     for lab, cands in doubtful.items():
         for c in cands:
-            if c.receptacle is not None:
+            if c.receptacle is not None and (receptacles is None or c.receptacle in receptacles):
                 wanted.setdefault(groups[c.receptacle][0].id, set()).add(lab)
     tour = [g[0].id for g in greedy_order([groups[k] for k in wanted], robot.base_pose()[:2])]
     thresholds = detection_thresholds(name, labels)
     finds: dict[str, dict[str, Sighting]] = {lab: {} for lab in doubtful}  # label -> stop -> its find there
+    skills: list[SkillResult] = []
     for stop in tour:
         group, rec = groups[stop], groups[stop][0]
         ids, labs = [r.id for r in group], sorted(wanted[stop])
         if log:
             log(f"  again at {rec.joint or stop}: {', '.join(labs)}")
         opened = open_receptacle(robot, rec)
+        skills.append(opened)
         if not opened.success:
             if log:
                 log(f"    could not open {rec.joint}: {opened.reason}")
@@ -226,7 +230,9 @@ def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Se
                     if log:
                         log(f"    {lab} in {best.receptacle}: evidence {best.evidence:.2f}")
         if rec.articulated:
-            close_receptacle(robot, rec)
+            skills.append(close_receptacle(robot, rec))
+            if log and not skills[-1].success:
+                log(f"    could not close {rec.joint}: {skills[-1].reason}")
     for lab, cands in doubtful.items():
         t = verify_threshold(name, lab)
         order = list(dict.fromkeys(groups[c.receptacle][0].id for c in cands if c.receptacle is not None))
@@ -234,7 +240,7 @@ def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Se
         pool = [c for c in cands if c.check is not None] + again
         found[lab] = next((c for c in again if c.evidence >= t), None) or max(pool, key=lambda c: c.evidence,
                                                                                default=found[lab])
-    return tour
+    return tour, skills
 
 
 def record_sightings(store: ObservationStore | None, sightings: dict[str, Sighting | None], episode: str,
