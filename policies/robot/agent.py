@@ -81,10 +81,10 @@ def _joint_at_views(u, views: Sequence[ViewRecord]) -> dict[str, float]:
     return q
 
 
-def move_with(rec, p: np.ndarray, q_from: float, q_to: float = 0.0) -> np.ndarray:
-    """A point seen inside `rec` at joint position `q_from`, moved with the receptacle to `q_to`
-    (0: closed, the memory's frame; drawers carry their contents, a door's shelves stay put)."""
-    b_q, b_0 = rec.box_at(q_from), rec.box_at(q_to)
+def to_memory_frame(rec, q: float, p: np.ndarray) -> np.ndarray:
+    """A point seen inside `rec` at joint position q, moved with the receptacle to where it is closed
+    (drawers carry their contents; for a door's shelves this is the identity)."""
+    b_q, b_0 = rec.box_at(q), rec.box_at(0.0)
     local = np.asarray(b_q.rotation).T @ (np.asarray(p, float) - np.asarray(b_q.center))
     return np.asarray(b_0.center) + np.asarray(b_0.rotation) @ local
 
@@ -112,7 +112,7 @@ def detect(env, views: Sequence[ViewRecord], labels: Sequence[str], backend,
     def sighting(lab: str, det) -> Sighting:
         pos = np.asarray(det.position, float)
         rec = u.receptacle(det.receptacle) if det.receptacle else None
-        mem = move_with(rec, pos, rec.joint_in(q)) if rec else pos
+        mem = to_memory_frame(rec, rec.joint_in(q), pos) if rec else pos
         return Sighting(lab, mem, pos, det.receptacle, float(det.score))
 
     for lab, det in located.detections.items():
@@ -179,6 +179,15 @@ def look_again(robot: Robot, s: Sighting, labels: Sequence[str], backend, recept
     return look
 
 
+def verify_inside(robot: Robot, s: Sighting, labels: Sequence[str], backend, chosen: str, seen: Sequence[str],
+                  threshold: float, on_view: Callable[[ViewRecord], None] | None = None) -> Sighting | None:
+    """The second look (`look_again`) at a detection's heaviest cluster, then at its next ones inside
+    `seen` (what was opened) until one reaches `threshold` (the heaviest can be a look-alike beside
+    it); returns the first that does, else the one with the most evidence."""
+    return first_verified([s, *[a for a in s.alternatives if a.receptacle in seen]],
+                          lambda c: look_again(robot, c, labels, backend, chosen, on_view), threshold)
+
+
 def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Sequence[str], backend,
                      clusters: int = 3, receptacles: Sequence[str] | None = None, log: Log | None = None,
                      on_view: Callable[[ViewRecord], None] | None = None) -> tuple[list[str], list[SkillResult]]:
@@ -222,9 +231,7 @@ def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Se
             for lab in labs:
                 if (s := here.get(lab)) is None or s.receptacle not in ids:
                     continue
-                cands = [s, *[a for a in s.alternatives if a.receptacle in ids]]
-                best = first_verified(cands, lambda c: look_again(robot, c, labels, backend, stop, on_view),
-                                      verify_threshold(name, lab))
+                best = verify_inside(robot, s, labels, backend, stop, ids, verify_threshold(name, lab), on_view)
                 if best is not None:
                     finds[lab][stop] = best
                     if log:
@@ -475,14 +482,6 @@ class Agent:
         self.log(f"  -> {res.reason}")
         return res
 
-    def _verify(self, s: Sighting, target: str, labels: list[str], chosen: str, seen: Sequence[str],
-                threshold: float) -> Sighting:
-        """The second look at the target's heaviest cluster, then at the next ones inside what was
-        opened until one reaches `threshold` (the heaviest can be a look-alike beside it); returns
-        the first that does, else the one with the most evidence."""
-        return first_verified([s, *[a for a in s.alternatives if a.receptacle in seen]],
-                              lambda c: look_again(self.robot, c, labels, self.backend, chosen, self.on_view), threshold)
-
     def _search(self, chosen: str, belief: Belief, target: str, labels: list[str], res: FindResult,
                 cfg: AgentConfig) -> SearchStep:
         """Open `chosen` (and what shares its door), look, perceive; a find needs the second look's
@@ -512,7 +511,8 @@ class Agent:
             if cfg.verify_threshold > 0:
                 candidate = s is not None and s.receptacle in step.seen
                 if candidate:  # the find's second look: a new head angle, then the next clusters
-                    found[target] = s = self._verify(s, target, labels, chosen, step.seen, cfg.verify_threshold)
+                    found[target] = s = verify_inside(robot, s, labels, self.backend, chosen, step.seen,
+                                                      cfg.verify_threshold, self.on_view)
                 check_sightings(found, views, labels, self.backend, skip=[target] if candidate else [])
             now = self._now()
             if cfg.record_others:
