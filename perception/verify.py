@@ -35,11 +35,11 @@ from perception.camera import View, project
 # runs on training kitchens would stop at no wrong place). Look-alikes are not evenly spread over the objects, so the choice is
 # made per object. Other backends use DEFAULT_VERIFY_THRESHOLD.
 VERIFY_THRESHOLDS: dict[str, float | dict[str, float]] = {
-    # bench verify --layouts 0-39 --threshold 0.1 --max-false 0.005 (the s6 weights at 480x360 with
+    # bench verify --layouts 0-39 --threshold 0.1 --max-false 0.005 (the soup weights at 480x360 with
     # the crop classifier c1, evidence rule "classifier", the zoomed look, 3 clusters):
-    # runs/perception12/verify_0-39_t0.1.json; the fork, thin and a few pixels wide, is the one object
-    # whose look-alikes pass 0.5 (21 wrong accepts of 494 absent pairs at detection 0.15, 2 at 0.9)
-    "learned": {"apple": 0.5, "bottle": 0.5, "bowl": 0.5, "bread": 0.5, "fork": 0.9, "keys": 0.5,
+    # runs/perception14/verify_0-39_t0.1.json; the fork, thin and a few pixels wide, is the one object
+    # whose look-alikes pass 0.5 (2 wrong accepts of 494 absent pairs at detection 0.3 and 0.86)
+    "learned": {"apple": 0.5, "bottle": 0.5, "bowl": 0.5, "bread": 0.5, "fork": 0.86, "keys": 0.5,
                 "lettuce": 0.5, "mug": 0.5, "phone": 0.5, "potato": 0.5, "sponge": 0.5, "tomato": 0.5,
                 "wallet": 0.5},
     "groundtruth": 0.5,
@@ -48,10 +48,11 @@ DEFAULT_VERIFY_THRESHOLD = 0.5
 # The fused relevancy a detection must reach to become a candidate, per backend: one number, or one per
 # object, chosen with the verification threshold by the same bench run. With a crop classifier
 # deciding, a faint detection inside the opened receptacle is worth a second look: on layouts 0-39
-# the learned model's fork was a candidate in 39 of its 40 receptacles at 0.1, 38 at 0.15, 17 at 0.5;
-# the fork keeps 0.15, where 0.9 lets 2 look-alikes through (at 0.1 it would need 0.92 for as few).
+# the learned model's keys were accepted in 36 of their 40 receptacles from 0.1 with no false accept.
+# The bowl and the fork take 0.3: there the bowl loses its one false accept (on a shelf) and no right
+# one, the fork two of its four (on fridge shelves, at its 0.86) for two right ones (35 of 40 left).
 DETECTION_THRESHOLDS: dict[str, float | dict[str, float]] = {
-    "learned": {"apple": 0.1, "bottle": 0.1, "bowl": 0.1, "bread": 0.1, "fork": 0.15, "keys": 0.1,
+    "learned": {"apple": 0.1, "bottle": 0.1, "bowl": 0.3, "bread": 0.1, "fork": 0.3, "keys": 0.1,
                 "lettuce": 0.1, "mug": 0.1, "phone": 0.1, "potato": 0.1, "sponge": 0.1, "tomato": 0.1,
                 "wallet": 0.1},
 }

@@ -1,5 +1,6 @@
 """`hideseek train relevancy`: train the learned (LSeg-style) relevancy model on a views dataset;
 `hideseek train crops`: train the second look's crop classifier on views datasets;
+`hideseek train average`: average fine-tuned weights files into one (a model soup);
 `hideseek train recipe`: run the recipe that made the shipped weights, stage by stage."""
 from __future__ import annotations
 
@@ -17,6 +18,10 @@ def register(add) -> None:
 
     crop_arguments(c)
     c.set_defaults(func=run_crops)
+    a = add("train", "average", "average the parameters of weights files fine-tuned from one starting point (a model soup)")
+    a.add_argument("--weights", required=True, nargs="+", help="two or more learned weights files with the same network")
+    a.add_argument("--out", required=True, help="weights file to write")
+    a.set_defaults(func=run_average)
     r = add("train", "recipe", "run the training recipe (views datasets, then training stages) that made the shipped weights")
     r.add_argument("--recipe", default=None, help="recipe JSON (default: perception/relevancy/recipe.json)")
     r.add_argument("--work-dir", default=None, help="folder for the stages' outputs (default: the recipe's work_dir, runs/recipe)")
@@ -43,6 +48,19 @@ def run_recipe(args: argparse.Namespace) -> int:
     except (ValueError, FileNotFoundError, RuntimeError) as e:
         raise CommandError(str(e)) from e
     write_json(out, args.json)
+    return 0
+
+
+def run_average(args: argparse.Namespace) -> int:
+    from perception.relevancy.learned import average_weights
+    from scripts.cli import CommandError
+    from scripts.common import write_json
+
+    try:
+        out = average_weights(args.weights, args.out)
+    except (ValueError, FileNotFoundError) as e:
+        raise CommandError(str(e)) from e
+    write_json({"weights": str(out), "averaged": list(args.weights)}, None)
     return 0
 
 

@@ -181,6 +181,15 @@ def test_bench_relevancy_bad_input_size(capsys, tmp_path, argv, words):
     _refused(capsys, tmp_path, ["bench", "relevancy", *argv, "--json", str(tmp_path / "r.json")], "--input-size", words)
 
 
+@pytest.mark.parametrize("weights,words", [
+    (["one.pt"], "at least two"),
+    (["missing_a.pt", "missing_b.pt"], "not found"),
+])
+def test_train_average_bad_weights(capsys, tmp_path, weights, words):
+    _refused(capsys, tmp_path, ["train", "average", "--weights", *[str(tmp_path / w) for w in weights],
+                                "--out", str(tmp_path / "soup.pt")], words)
+
+
 def test_huge_test_size(capsys, tmp_path):
     err = _refused(capsys, tmp_path, ["eval", "search", "--test-size", str(10**12), "--quiet",
                                       "--json", str(tmp_path / "s.json")], "--test-size", "too large", "at most")

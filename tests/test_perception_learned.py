@@ -12,7 +12,8 @@ torch = pytest.importorskip("torch")
 from perception.relevancy import DEFAULT_BACKEND, available, get_backend  # noqa: E402
 from perception.relevancy import phrases as P  # noqa: E402
 from perception.relevancy.learned import (  # noqa: E402
-    INPUT_SIZE, WEIGHTS_PATH, LearnedRelevancy, RelevancyNet, load_weights, normalise_images, save_weights)
+    INPUT_SIZE, WEIGHTS_PATH, LearnedRelevancy, RelevancyNet, average_weights, load_weights, normalise_images,
+    save_weights)
 
 TINY = dict(widths=(8, 8, 16, 16, 16), decoder=8, embed=8, depth=(1, 1, 1, 1))
 
@@ -51,6 +52,30 @@ def test_weights_round_trip(tmp_path):
     b = LearnedRelevancy(weights=path, input_size=(64, 48)).relevancy(rgb, ["apple", "mug"])
     assert np.abs(a - b).max() < 2e-2  # fp16 storage
     assert LearnedRelevancy(weights=path).input_size == INPUT_SIZE  # the inference size, not the training one
+
+
+def test_averaged_weights_are_the_mean_of_the_files(tmp_path):
+    """`train average` (a model soup): every float parameter and buffer is the mean of the files',
+    the training kitchens span the lineage's, and files of another network are refused."""
+    cache = _fake_text(["apple", "mug"])
+    paths = []
+    for seed, seeds in ((0, [1000, 1099]), (1, [1500, 1599])):
+        torch.manual_seed(seed)
+        paths.append(save_weights(tmp_path / f"w{seed}.pt", RelevancyNet(**TINY), cache,
+                                  {"vocabulary": ["apple", "mug"], "train_layout_seeds": seeds,
+                                   "init_meta": {"train_layout_seeds": [900, 950]}}))
+    model, cache2, meta = load_weights(average_weights(paths, tmp_path / "soup.pt"))
+    a, b = (load_weights(p)[0].state_dict() for p in paths)
+    for k, v in model.state_dict().items():
+        if v.is_floating_point():
+            assert torch.allclose(v, (a[k] + b[k]) / 2, atol=2e-3), k  # fp16 storage
+    assert meta["train_layout_seeds"] == [900, 1599] and meta["vocabulary"] == ["apple", "mug"]
+    assert set(cache2) == {"apple", "mug"}
+    other = save_weights(tmp_path / "other.pt", RelevancyNet(**{**TINY, "embed": 16}), cache, {})
+    with pytest.raises(ValueError, match="config"):
+        average_weights([paths[0], other], tmp_path / "bad.pt")
+    with pytest.raises(ValueError, match="two"):
+        average_weights(paths[:1], tmp_path / "bad.pt")
 
 
 def test_inference_network_gives_the_models_own_logits():

@@ -219,6 +219,39 @@ def load_weights(path: str | Path | None = None) -> tuple[RelevancyNet, dict[str
     return model, cache, dict(blob.get("meta", {}))
 
 
+def _lineage_seeds(meta: dict | None) -> list[list[int]]:
+    """The training-layout ranges of a weights file and of the ones it was fine-tuned from."""
+    if not isinstance(meta, dict):
+        return []
+    own = [meta["train_layout_seeds"]] if meta.get("train_layout_seeds") else []
+    return own + _lineage_seeds(meta.get("init_meta"))
+
+
+def average_weights(paths: Sequence[str | Path], out: str | Path) -> Path:
+    """Write the mean of several weights files' parameters (a uniform "model soup", Wortsman et al.
+    2022): fine-tunes of one starting point, averaged, often beat each of them at no inference cost.
+    The files must share the network's config; the first one's phrase cache is kept."""
+    if len(paths) < 2:
+        raise ValueError("averaging needs at least two weights files")
+    loaded = [load_weights(p) for p in paths]
+    model, cache, _ = loaded[0]
+    for p, (m, _, _) in zip(paths[1:], loaded[1:]):
+        if m.config != model.config:
+            raise ValueError(f"{p}: network config {m.config} differs from {paths[0]}'s {model.config}")
+    states = [m.state_dict() for m, _, _ in loaded]
+    # integer buffers (BatchNorm's step counters) are not averaged: the first file's are kept
+    model.load_state_dict({k: torch.stack([s[k] for s in states]).mean(0) if v.is_floating_point() else v
+                           for k, v in states[0].items()})
+    metas = [meta for _, _, meta in loaded]
+    if any(m.get("vocabulary") != metas[0].get("vocabulary") for m in metas):
+        raise ValueError("the weights files were trained on different vocabularies")
+    seeds = [r for m in metas for r in _lineage_seeds(m)]
+    meta = {"vocabulary": metas[0].get("vocabulary"), "classes": metas[0].get("classes"), "averaged": [str(p) for p in paths],
+            "averaged_meta": [{k: v for k, v in m.items() if k not in ("init_meta", "vocabulary")} for m in metas],
+            "train_layout_seeds": [min(a for a, _ in seeds), max(b for _, b in seeds)] if seeds else None}
+    return save_weights(out, model, cache, meta)
+
+
 @register("learned")
 class LearnedRelevancy:
     """Relevancy from the learned image encoder and the packaged sentence model.
@@ -301,4 +334,4 @@ class LearnedRelevancy:
         return check_output(rel.numpy(), rgb, phrases)
 
 
-__all__ = ["RelevancyNet", "LearnedRelevancy", "load_weights", "save_weights", "WEIGHTS_PATH"]
+__all__ = ["RelevancyNet", "LearnedRelevancy", "average_weights", "load_weights", "save_weights", "WEIGHTS_PATH"]

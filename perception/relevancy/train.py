@@ -185,7 +185,8 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
     text.encode(P.all_phrases())
     meta = {"train_layout_seeds": [int(seeds.min()), int(seeds.max())], "views": int(N), "classes": classes,
             "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in cfg.__dict__.items()},
-            "minutes": minutes, "final_loss": float(np.mean(losses[-100:])), "input_size": [320, 240],
+            "minutes": minutes, "final_loss": float(np.mean(losses[-100:])),
+            "input_size": [int(rgb_all.shape[2]), int(rgb_all.shape[1])],  # the views' (w, h), not the inference size
             "steps_done": len(losses), "stopped_early_at": stopped, "vocabulary": vocab,
             "pos_weight_per_class": {c: round(float(w), 2) for c, w in zip(classes, pos_w.flatten())},
             "init_meta": init_meta}
