@@ -74,11 +74,29 @@ class SecondLook:
     winner: str | None  # the label most relevant on those pixels (by summed relevancy)
     peak: float = 0.0  # the label's highest relevancy on those pixels, whatever the others
     classifier: float | None = None  # the backend's crop classifier: P(label) at the point (None: it has none)
+    in_view: bool = True  # the point projects into the image in front of the camera (False: out of view)
+    source: str = ""  # which view was looked at: "zoomed" (a new head angle), "first view" (a crop of it)
 
     def to_json(self) -> dict:
         return {"label": self.label, "score": round(self.score, 4), "visible": self.visible,
                 "pixels": self.pixels, "winner": self.winner, "peak": round(self.peak, 4),
-                "classifier": None if self.classifier is None else round(self.classifier, 4)}
+                "classifier": None if self.classifier is None else round(self.classifier, 4),
+                "in_view": self.in_view, "source": self.source}
+
+
+def rejection(look: SecondLook | dict | None, value: float, threshold: float) -> str:
+    """Why a candidate whose second look (`look`, a SecondLook or its JSON) gave evidence `value`
+    was not accepted at `threshold` ("" when it was): no look, point out of view, occluded, or
+    low score (the look saw the point and scored it below the threshold)."""
+    if value >= threshold:
+        return ""
+    if look is None:
+        return "no view sees the point"
+    visible, in_view = (look["visible"], look.get("in_view", True)) if isinstance(look, dict) else (look.visible,
+                                                                                                  look.in_view)
+    if not visible:
+        return "point out of view" if not in_view else "occluded"
+    return f"low score ({value:.2f} < {threshold:.2f})"
 
 
 def crop_view(view: View, center_uv: Sequence[float], zoom: float) -> View:
@@ -120,7 +138,7 @@ def second_look(view: View, point: Sequence[float], label: str, labels: Sequence
     labels = list(dict.fromkeys([label, *labels]))
     (uv,), (z,) = project(point[None], view.K, view.world_from_camera)
     if not (z > 0 and 0 <= uv[0] < view.width and 0 <= uv[1] < view.height):
-        return SecondLook(label, 0.0, False, 0, None)
+        return SecondLook(label, 0.0, False, 0, None, in_view=False)
     crop = crop_view(view, uv, zoom)
     pts, idx = crop.points_world()
     near = idx[np.linalg.norm(pts - point, axis=1) <= radius]
@@ -189,6 +207,6 @@ def best_view(views: Sequence[View], point: Sequence[float]) -> View | None:
     return views[min(scored)[1]] if scored else None
 
 
-__all__ = ["LOOK_MAGNIFICATION", "SecondLook", "evidence", "EVIDENCE_RULES", "EVIDENCE_RULE", "crop_view", "projects_into",
+__all__ = ["LOOK_MAGNIFICATION", "SecondLook", "rejection", "evidence", "EVIDENCE_RULES", "EVIDENCE_RULE", "crop_view", "projects_into",
            "second_look", "best_view", "verify_threshold", "VERIFY_THRESHOLDS", "MIN_VERIFY_THRESHOLD",
            "DETECTION_THRESHOLDS", "detection_threshold", "detection_thresholds"]

@@ -22,6 +22,7 @@ COMMAND_MODULES = [
     "scripts.cmd_perceive",
     "scripts.cmd_bench_localize",
     "scripts.cmd_bench_verify",
+    "scripts.cmd_bench_findable",
     "scripts.cmd_dataset_views",
     "scripts.cmd_train_relevancy",
     "scripts.cmd_bench_relevancy",

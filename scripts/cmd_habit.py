@@ -32,12 +32,15 @@ def run(args: argparse.Namespace) -> int:
     out["wall_s"] = round(time.perf_counter() - t0, 2)
     for d in res.dropped:
         print(f"dropped: {d.object} in {d.receptacle} (weight {d.weight:g}): {d.reason}", file=sys.stderr)
+    for u in res.unseeable:  # placed as the habit says, but no vantage of the robot's shows it
+        print(f"unseeable: {u.object} in {u.receptacle} (weight {u.weight:g}): {u.sightline.reason}", file=sys.stderr)
     print(f"{'object':<9} {'receptacle':<15} {'habit':>6} {'effect':>6} {'real':>6} {'diff':>7}", file=sys.stderr)
     for r in res.rows:
         hab = "-" if r.habit_weight is None else f"{r.habit_weight:.3f}"
         print(f"{r.object:<9} {r.receptacle:<15} {hab:>6} {r.effective_weight:6.3f} {r.frequency:6.3f} "
               f"{r.deviation:+7.3f}", file=sys.stderr)
     print(f"layout {res.layout_seed}: max |realised - effective| {res.max_abs_deviation:.4f} over {res.samples} "
-          f"placements, {res.failed} failed, {len(res.dropped)} clusters dropped", file=sys.stderr)
+          f"placements, {res.failed} failed, {len(res.dropped)} clusters dropped, {len(res.unseeable)} unseeable",
+          file=sys.stderr)
     write_json(out, args.json)
     return 0

@@ -9,10 +9,11 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from tasks.habits import DroppedCluster, Habit, PlacementError, effective_law, place_objects
+from tasks.habits import DroppedCluster, Habit, PlacementError, effective_law, object_shape, place_objects
 from tasks.layout import generate_layout
 from tasks.objects import OBJECT_NAMES
 from tasks.receptacles import layout_receptacles
+from tasks.visibility import Sightline, best_sightline
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,38 @@ class LawRow:
         return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in asdict(self).items()}
 
 
+@dataclass(frozen=True)
+class Unseeable:
+    """A habit cluster whose object the robot cannot see from anywhere it can stand
+    (`tasks.visibility`): every placement it makes is unfindable, a fault of the habit."""
+
+    object: str
+    receptacle: str
+    weight: float
+    sightline: Sightline
+
+    def to_json(self) -> dict:
+        return {"object": self.object, "receptacle": self.receptacle, "weight": round(self.weight, 4),
+                **self.sightline.to_json()}
+
+
+def unseeable_clusters(habit: Habit, receptacles, names) -> list[Unseeable]:
+    """The clusters of `habit` (objects it names, among `names`, that the layout keeps) whose object
+    shows fewer than `tasks.visibility.MIN_ROWS` pixel rows from every vantage."""
+    law = effective_law(habit, receptacles, names)
+    by_id = {r.id: r for r in receptacles}
+    out = []
+    for name in names:
+        if name not in habit.clusters:
+            continue
+        height, radius, _ = object_shape(name)
+        for c in law.clusters[name]:
+            s = best_sightline(by_id[c.receptacle], height, radius, c.mean[:2])
+            if not s.seeable:
+                out.append(Unseeable(name, c.receptacle, c.weight, s))
+    return out
+
+
 @dataclass
 class HabitCheck:
     layout_seed: int
@@ -41,6 +74,7 @@ class HabitCheck:
     failures: dict[str, int]  # their messages, counted
     dropped: list[DroppedCluster]
     rows: list[LawRow]
+    unseeable: list[Unseeable]
 
     @property
     def max_abs_deviation(self) -> float:
@@ -51,7 +85,7 @@ class HabitCheck:
         return {"layout_seed": self.layout_seed, "samples": self.samples,
                 "max_abs_deviation": round(self.max_abs_deviation, 4), "failed": self.failed,
                 "failures": self.failures, "dropped": [d.to_json() for d in self.dropped],
-                "rows": [r.to_json() for r in self.rows]}
+                "unseeable": [u.to_json() for u in self.unseeable], "rows": [r.to_json() for r in self.rows]}
 
 
 def check_habit(habit: Habit, layout_seed: int, samples: int,
@@ -81,4 +115,5 @@ def check_habit(habit: Habit, layout_seed: int, samples: int,
             f = counts[name][rid] / made if made else 0.0
             rows.append(LawRow(name, rid, None if hab is None else hab.get(rid, 0.0), e, f, f - e,
                                float(np.sqrt(e * (1 - e) / max(made, 1)))))
-    return HabitCheck(layout_seed, samples, samples - made, dict(failures), list(law.dropped), rows)
+    return HabitCheck(layout_seed, samples, samples - made, dict(failures), list(law.dropped), rows,
+                      unseeable_clusters(habit, receptacles, names))

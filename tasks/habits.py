@@ -147,7 +147,8 @@ DEFAULT_HABIT = Habit({
     "fork": [_c("drawer_0", 0.8, (0.0, -0.1), 0.04), _c("table_0", 0.2, (0.1, 0.2))],
     "bottle": [_c("fridge_shelf_1", 0.5, (-0.05, -0.12)), _c("countertop_0", 0.5, (0.0, 0.5))],
     "bread": [_c("countertop_0", 0.5, (0.0, -0.5)), _c("cabinet_1", 0.3), _c("drawer_2", 0.2)],
-    "keys": [_c("drawer_1", 0.6, (0.05, 0.1)), _c("table_0", 0.25, (-0.1, -0.3)), _c("shelf_0", 0.15, (0.0, 0.3))],
+    # not the wall shelf: 8 mm of keys above the robot's eyes show a few pixel rows at best (tasks.visibility)
+    "keys": [_c("drawer_1", 0.6, (0.05, 0.1)), _c("table_0", 0.25, (-0.1, -0.3)), _c("countertop_0", 0.15, (0.0, 0.3))],
     "wallet": [_c("drawer_1", 0.5, (0.0, -0.1)), _c("table_0", 0.5, (0.0, 0.3))],
     "phone": [_c("table_0", 0.6, (0.1, 0.0)), _c("countertop_0", 0.3), _c("drawer_2", 0.1)],
     "sponge": [_c("countertop_0", 0.7, (0.05, 0.6)), _c("cabinet_0", 0.3, (0.1, 0.0))],
@@ -171,7 +172,7 @@ class PlacementError(ValueError):
 
 # ------------------------------------------------------------------------------------ fit and law
 @lru_cache(maxsize=None)
-def _shape(name: str) -> tuple[float, float, float]:
+def object_shape(name: str) -> tuple[float, float, float]:
     """(height, footprint radius, lowest z) of an object: read from its meshes once, placing needs them often."""
     spec = get_spec(name)
     lo, hi = spec.bounds()
@@ -180,7 +181,7 @@ def _shape(name: str) -> tuple[float, float, float]:
 
 def _misfit(name: str, rec: Receptacle) -> str:
     """Why `rec` can never hold `name` ("" when it can)."""
-    height, radius, _ = _shape(name)
+    height, radius, _ = object_shape(name)
     if height + HEAD_ROOM > 2 * rec.local_half[2]:
         return f"too tall ({height:.3f} m) for {rec.id} ({2 * rec.local_half[2]:.3f} m high)"
     if radius + WALL_GAP > min(rec.local_half[:2]):
@@ -250,7 +251,7 @@ def effective_law(habit: Habit, receptacles: Sequence[Receptacle], names: Iterab
 # ------------------------------------------------------------------------------------ placing
 def _resting_position(name: str, box: Box, local_xy: np.ndarray) -> np.ndarray:
     """World position of `name` resting on the floor of interior `box` at `local_xy` (interior frame)."""
-    local = np.array([local_xy[0], local_xy[1], -box.half_extents[2] - _shape(name)[2] + 0.003])
+    local = np.array([local_xy[0], local_xy[1], -box.half_extents[2] - object_shape(name)[2] + 0.003])
     return box.center + box.rotation @ local
 
 
@@ -330,13 +331,13 @@ def place_objects(names: list[str], receptacles: list[Receptacle], rng: np.rando
         if not fits(name, recs[rid]):
             raise PlacementError(f"{name!r} does not fit in {rid!r}: {_misfit(name, recs[rid])}")
         mean = None if local is None else tuple(np.asarray(local, float)[:2])
-        bound.setdefault(rid, []).append(_Want(name, _shape(name)[1], mean, pinned=local is not None))
+        bound.setdefault(rid, []).append(_Want(name, object_shape(name)[1], mean, pinned=local is not None))
     for name in [n for n in names if n not in explicit]:
         cl = law.clusters[name]
         w = np.array([c.weight for c in cl], float)
         c = cl[rng.choice(len(cl), p=w / w.sum())]
         mean = tuple(c.mean[:2]) if math.isfinite(c.std) else None
-        bound.setdefault(c.receptacle, []).append(_Want(name, _shape(name)[1], mean, c.std))
+        bound.setdefault(c.receptacle, []).append(_Want(name, object_shape(name)[1], mean, c.std))
     where: dict[str, tuple[str, np.ndarray]] = {}
     for rid, wants in bound.items():
         where.update({n: (rid, xy) for n, xy in _pack(recs[rid], wants, rng, max_tries, max_repacks).items()})

@@ -33,7 +33,7 @@ from mani_skill.utils.structs.pose import Pose
 from mani_skill.utils.structs.types import SimConfig
 from transforms3d.euler import euler2quat
 
-from tasks.camera import HEAD_NATIVE_SIZE, in_head_frame
+from tasks.camera import HEAD_FOVY, HEAD_NATIVE_SIZE, in_head_frame
 from tasks.floorplan import FloorPlan
 from tasks.furniture import build_cabinet, build_drawer_stack, build_fridge, build_room, build_surface_bodies
 from tasks.habits import DEFAULT_HABIT, Habit, Placement, place_objects
@@ -46,7 +46,6 @@ GYM_ID = f"{__name__}:{ENV_ID}"  # gymnasium imports the module of a "module:id"
 # A whole-kitchen sweep by the scripted robot is ~650 s of simulated time, 13000 steps at 20 Hz. Truncation
 # only flags `truncated` (stepping goes on; the skills' Robot steps past it and ignores the flag).
 MAX_EPISODE_STEPS = 20000
-HEAD_FOVY = 0.785  # 45 degrees vertical, about 58 horizontal at 4:3, like Fetch's Primesense head camera
 HEAD_NEAR, HEAD_FAR = 0.05, 8.0  # m: the head camera's clipping planes, also the depth range of "in view"
 OPEN_FRACTION = 0.5  # success: a door or drawer is open past this fraction of its range
 # m, fail: a target out of every receptacle with its centre lower than this is on the floor (the tallest

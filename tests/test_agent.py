@@ -124,11 +124,34 @@ def test_a_look_alike_does_not_stop_the_search(skills_env, tmp_path):
         res = Agent(Robot(env), store, "bayes", LookAlike(), episode="t").find("keys", seed=0)
         first = res.steps[0]
         assert first.chosen == "drawer_1" and first.detection is not None and first.rejected and not first.found
+        assert first.reject_reason.startswith("low score"), first.reject_reason  # the record says why
         assert first.detection["second_look"]["winner"] == "mug"
         assert res.found and res.receptacle == "drawer_2" and res.correct, res.reason
         # the doubtful sighting is stored with its low evidence, and recall rejects it
         weak = [o for o in store.observations("keys") if o.receptacle_id == "drawer_1" and o.episode == "t"]
         assert weak and all(o.score < 0.5 for o in weak)
+
+
+def test_the_wall_shelf_episode_of_layout_0_is_found(skills_env):
+    """Seed 9900 of layout 0 once put the keys flat on the wall shelf, above the robot's eyes, where no
+    vantage shows them (tasks/visibility.py) and every policy, the oracle too, searched everything and
+    gave up. The default habit no longer uses that place; the oracle finds the keys where they are,
+    and the mug on the same shelf (a place the robot can see) is found there too."""
+    from perception.relevancy import get_backend
+    from policies.evaluation.closed_loop import habit_truth, reset_kitchen
+    from policies.robot.agent import Agent
+    from policies.robot.skills.robot import Robot
+    from tasks.habits import DEFAULT_HABIT
+
+    env = skills_env
+    gt = get_backend("groundtruth", noise="none")
+    for placement, target in ((None, "keys"), ({"mug": "shelf_0"}, "mug")):
+        reset_kitchen(env, 9900, 0, DEFAULT_HABIT, placement, target=target)
+        u = env.unwrapped
+        truth = u.ground_truth()[target]["receptacle"]
+        assert target != "keys" or truth != "shelf_0"
+        res = Agent(Robot(env), None, "oracle", gt, truth={target: {truth: 1.0}}).find(target, seed=9900)
+        assert res.found and res.correct and res.receptacle == truth and res.searched == 1, res.reason
 
 
 def test_a_doubtful_day_sighting_is_looked_at_again_where_it_may_be(skills_env):

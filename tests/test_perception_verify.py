@@ -213,3 +213,15 @@ def test_loop_candidates_refuse_held_out_kitchens_and_other_backends():
         loop_candidates([_loop_run([ep])], "learned")
     with pytest.raises(ValueError, match="relevancy 'groundtruth'"):
         loop_candidates([_loop_run([{**ep, "layout": 4}], "groundtruth")], "learned")
+
+
+def test_a_rejection_says_why():
+    from perception.verify import SecondLook, rejection
+
+    seen = SecondLook("keys", 0.2, True, 40, "keys")
+    assert rejection(seen, 0.2, 0.5) == "low score (0.20 < 0.50)"
+    assert rejection(seen, 0.6, 0.5) == ""
+    assert rejection(SecondLook("keys", 0.0, False, 0, None, in_view=False), 0.0, 0.5) == "point out of view"
+    assert rejection(SecondLook("keys", 0.0, False, 0, None), 0.0, 0.5) == "occluded"
+    assert rejection(seen.to_json() | {"visible": False, "in_view": False}, 0.0, 0.5) == "point out of view"
+    assert rejection(None, 0.3, 0.5) == "no view sees the point"

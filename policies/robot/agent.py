@@ -25,8 +25,8 @@ from perception.pipeline import locate
 from perception.query import receptacles_for
 from perception.text import PRIORS, language_prior
 from perception.camera import View
-from perception.verify import (LOOK_MAGNIFICATION, SecondLook, best_view, detection_thresholds, evidence, second_look,
-                               verify_threshold)
+from perception.verify import (LOOK_MAGNIFICATION, SecondLook, best_view, detection_thresholds, evidence, rejection,
+                               second_look, verify_threshold)
 from policies.robot.search import CostModel, make_policy
 from policies.robot.skills.articulate import close_receptacle, open_receptacle
 from policies.robot.skills.look import look_at
@@ -169,23 +169,35 @@ def look_closely(env, point, label: str, labels: Sequence[str], backend,
 
 
 def look_again(robot: Robot, s: Sighting, labels: Sequence[str], backend, receptacle: str,
-               on_view: Callable[[ViewRecord], None] | None = None) -> SecondLook:
-    """Aim the head at the detected point (a new head angle), take a zoomed view and look closely."""
+               on_view: Callable[[ViewRecord], None] | None = None,
+               views: Sequence[ViewRecord] = ()) -> SecondLook:
+    """Aim the head at the detected point (a new head angle) from where the views were taken, take
+    a zoomed view and look closely. When that view does not see the point (out of view, or
+    occluded: the head's new angle moves the camera), the look is a crop of the one of `views`
+    (those the detection came from) that sees it best: a point seen once is not rejected because
+    the new angle hides it."""
     look_at(robot, s.seen_at, s.label)
     view, look = look_closely(robot.env, s.seen_at, s.label, labels, backend,
                               {"receptacle": receptacle, "opened": True, "second_look": s.label})
     if on_view:
         on_view(ViewRecord(view, receptacle, True, None, robot.steps * robot.dt))
+    look = replace(look, source="zoomed")
+    if not look.visible and (first := best_view([r.view for r in views if r.opened], s.seen_at)) is not None:
+        again = second_look(first, s.seen_at, s.label, labels, backend)
+        if again.visible:
+            return replace(again, source="first view")
     return look
 
 
 def verify_inside(robot: Robot, s: Sighting, labels: Sequence[str], backend, chosen: str, seen: Sequence[str],
-                  threshold: float, on_view: Callable[[ViewRecord], None] | None = None) -> Sighting | None:
+                  threshold: float, on_view: Callable[[ViewRecord], None] | None = None,
+                  views: Sequence[ViewRecord] = ()) -> Sighting | None:
     """The second look (`look_again`) at a detection's heaviest cluster, then at its next ones inside
     `seen` (what was opened) until one reaches `threshold` (the heaviest can be a look-alike beside
-    it); returns the first that does, else the one with the most evidence."""
+    it); returns the first that does, else the one with the most evidence. `views`: the views the
+    detection came from, looked at when the new angle does not see a point."""
     return first_verified([s, *[a for a in s.alternatives if a.receptacle in seen]],
-                          lambda c: look_again(robot, c, labels, backend, chosen, on_view), threshold)
+                          lambda c: look_again(robot, c, labels, backend, chosen, on_view, views), threshold)
 
 
 def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Sequence[str], backend,
@@ -231,7 +243,8 @@ def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Se
             for lab in labs:
                 if (s := here.get(lab)) is None or s.receptacle not in ids:
                     continue
-                best = verify_inside(robot, s, labels, backend, stop, ids, verify_threshold(name, lab), on_view)
+                best = verify_inside(robot, s, labels, backend, stop, ids, verify_threshold(name, lab), on_view,
+                                     views)
                 if best is not None:
                     finds[lab][stop] = best
                     if log:
@@ -334,6 +347,7 @@ class SearchStep:
     views: int = 0
     found: bool = False
     rejected: bool = False  # the target was detected here but did not survive the second look
+    reject_reason: str = ""  # why (perception.verify.rejection): point out of view, occluded, low score
     detection: dict | None = None
     others: list[dict] = field(default_factory=list)
     sim_time: float = 0.0  # robot sim seconds at the end of the step
@@ -512,7 +526,7 @@ class Agent:
                 candidate = s is not None and s.receptacle in step.seen
                 if candidate:  # the find's second look: a new head angle, then the next clusters
                     found[target] = s = verify_inside(robot, s, labels, self.backend, chosen, step.seen,
-                                                      cfg.verify_threshold, self.on_view)
+                                                      cfg.verify_threshold, self.on_view, views)
                 check_sightings(found, views, labels, self.backend, skip=[target] if candidate else [])
             now = self._now()
             if cfg.record_others:
@@ -524,8 +538,9 @@ class Agent:
                 step.detection = s.to_json()
             if s is not None and s.receptacle in step.seen and s.evidence < cfg.verify_threshold:
                 step.rejected = True
+                step.reject_reason = rejection(s.check, s.evidence, cfg.verify_threshold)
                 self.log(f"    {target} seen in {s.receptacle} (score {s.score:.2f}) but not on a second look "
-                         f"({s.evidence:.2f} < {cfg.verify_threshold:.2f}): not stopping")
+                         f"({step.reject_reason}): not stopping")
             elif s is not None and s.receptacle in step.seen:
                 step.found = True
                 res.found, res.receptacle = True, s.receptacle

@@ -1,0 +1,201 @@
+"""The findability benchmark (`hideseek bench findable`): can every place a habit uses be found?
+
+For each layout and each (object, receptacle) pair its habit can produce (the clusters of
+`tasks.habits.effective_law`: what placements follow there), the object is placed by that cluster
+alone (its spot drawn from the cluster's mean and spread, every other object by the habit) and
+`oracle` searches for it: told the true receptacle, it opens that one first, so the first stop
+decides (`stops`, default 1). A pair is *found* when the search stops on a detection that survived
+its second look, *right* when that detection is in the receptacle the object is in; otherwise the
+record says why (rejected by the second look: point out of view, occluded, low score; not seen;
+could not open). Each backend runs the same placements.
+
+Work goes through `policies.evaluation.runner.make_executor` (in process, or Ray workers that keep
+their kitchen); every finished pair is appended to a JSONL file, so a run resumes where it stopped.
+"""
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from policies.evaluation.stats import bootstrap_mean
+from tasks.habits import Cluster, Habit, effective_law, object_shape
+from tasks.visibility import best_sightline
+
+PAIR_SEED = 7_000_000  # pair k of layout L, sample s: 7e6 + 10000 L + 10 k + s
+
+
+@dataclass(frozen=True)
+class Pair:
+    """One place a habit can put an object in one layout: the cluster that puts it there."""
+
+    layout_seed: int
+    object: str
+    receptacle: str
+    kind: str
+    weight: float  # the cluster's probability under the layout's law
+    mean: tuple[float, float, float]
+    std: float
+    index: int  # the pair's place in the layout's list (its seed)
+    rows: float = 0.0  # pixel rows of it the best vantage shows (tasks.visibility); below MIN_ROWS: unseeable
+    seeable: bool = True
+
+    def habit(self, habit: Habit) -> Habit:
+        """`habit` with this object placed by this cluster alone."""
+        return Habit({**habit.clusters, self.object: [Cluster(self.receptacle, 1.0, self.mean, self.std)]})
+
+    def seed(self, sample: int) -> int:
+        return PAIR_SEED + 10000 * self.layout_seed + 10 * self.index + sample
+
+
+def habit_pairs(habit: Habit, receptacles: Sequence, layout_seed: int, names: Sequence[str]) -> list[Pair]:
+    """Every cluster of the layout's law (one pair per cluster; a receptacle named by two clusters of
+    one object is two pairs), objects in `names` order."""
+    law = effective_law(habit, receptacles, names)
+    by_id = {r.id: r for r in receptacles}
+    out: list[Pair] = []
+    for name in names:
+        cl = law.clusters[name]
+        tot = sum(c.weight for c in cl)
+        height, radius, _ = object_shape(name)
+        for c in cl:
+            if c.weight > 0 and np.isfinite(c.std):
+                s = best_sightline(by_id[c.receptacle], height, radius, c.mean[:2])
+                out.append(Pair(layout_seed, name, c.receptacle, by_id[c.receptacle].kind, c.weight / tot,
+                                tuple(c.mean), c.std, len(out), min(float(s.rows), 1e6), s.seeable))
+    return out
+
+
+def _why(result: dict) -> str:
+    """Why a search did not stop right ("" when it did)."""
+    if result["found"] and result["correct"]:
+        return ""
+    if result["found"]:
+        return f"wrong receptacle: found in {result['receptacle']}"
+    first = result["steps"][0] if result["steps"] else None
+    if first is None:
+        return result["reason"]
+    if first["opened"] is False:
+        return "could not open: " + next((s["reason"] for s in first["skills"] if not s["success"]), "")
+    if first["rejected"]:
+        return "second look: " + first["reject_reason"]
+    if first["detection"] is None:
+        return "not seen"
+    return f"seen in {first['detection']['receptacle']}, not in {first['chosen']}"
+
+
+class FindableWorker:
+    """Keeps one built kitchen and the backends; runs one pair's searches under each backend."""
+
+    def __init__(self, habit: dict | None, backends: Sequence[str], stops: int = 1) -> None:
+        from perception.relevancy import backend_from_options
+
+        self.habit = Habit.from_dict(habit) if habit else None
+        self.backends = {name: backend_from_options(name) for name in backends}
+        self.stops = stops
+        self.env, self.layout = None, None
+
+    def pid(self) -> int:
+        import os
+
+        return os.getpid()
+
+    def close(self) -> None:
+        if self.env is not None:
+            self.env.close()
+
+    def pair(self, pair: dict, sample: int) -> list[dict]:
+        from policies.evaluation.closed_loop import make_kitchen, run_episode
+        from policies.robot.agent import AgentConfig
+        from tasks.habits import DEFAULT_HABIT
+
+        p = Pair(**{**pair, "mean": tuple(pair["mean"])})
+        if self.layout != p.layout_seed:
+            if self.env is not None:
+                self.env.close()
+            self.env, self.layout = make_kitchen(p.layout_seed), p.layout_seed
+        habit = p.habit(self.habit or DEFAULT_HABIT)
+        out = []
+        for name, backend in self.backends.items():
+            t0 = time.perf_counter()
+            r = run_episode(self.env, None, "oracle", p.object, p.seed(sample), p.layout_seed, habit, backend,
+                            config=AgentConfig(max_searches=self.stops))
+            truth = (r.get("truth") or {}).get("receptacle")
+            first = r["steps"][0] if r["steps"] else {}
+            out.append({**asdict(p), "sample": sample, "seed": p.seed(sample), "backend": name,
+                        "found": bool(r["found"]), "right": bool(r["found"] and r["correct"]),
+                        "placed_in": truth, "found_in": r["receptacle"], "reason": _why(r),
+                        "detection": first.get("detection"), "opened": r["opened"],
+                        "sim_seconds": r["sim_seconds"], "wall_seconds": round(time.perf_counter() - t0, 2)})
+        return out
+
+
+def bench_findable(pairs: Sequence[Pair], backends: Sequence[str], jsonl: Path | None, *, samples: int = 1,
+                   habit: dict | None = None, stops: int = 1, workers: int | None = 1, address: str | None = None,
+                   progress: Callable[[dict], None] | None = None) -> dict:
+    """Run every pair's `samples` placements under each backend (resuming from `jsonl`); the summary."""
+    from policies.evaluation.runner import _read_jsonl, make_executor
+
+    done = _read_jsonl(jsonl) if jsonl is not None else []
+    have = {(r["layout_seed"], r["index"], r["sample"]) for r in done}
+    todo = [(p, s) for p in pairs for s in range(samples) if (p.layout_seed, p.index, s) not in have]
+    t0 = time.perf_counter()
+    if todo:
+        ex = make_executor(FindableWorker, (habit, list(backends), stops), workers, address)
+        try:
+            for _, rows in ex.run([("pair", (asdict(p), s)) for p, s in todo]):
+                done.extend(rows)
+                if jsonl is not None:
+                    with jsonl.open("a") as f:
+                        f.write("".join(json.dumps(r) + "\n" for r in rows))
+                if progress:
+                    for r in rows:
+                        progress(r)
+        finally:
+            ex.close()
+    return summarise(done, backends, wall_s=time.perf_counter() - t0)
+
+
+def _rates(rows: Sequence[dict]) -> dict:
+    """Found and right rates with bootstrap intervals over layouts (pairs of one layout share it)."""
+    layouts = [r["layout_seed"] for r in rows]
+    return {"pairs": len(rows), "found": bootstrap_mean([float(r["found"]) for r in rows], layouts),
+            "right": bootstrap_mean([float(r["right"]) for r in rows], layouts)}
+
+
+def summarise(rows: Sequence[dict], backends: Sequence[str], wall_s: float | None = None) -> dict:
+    """Per backend: the rates, per receptacle kind and per object, and every pair not found right."""
+    out: dict = {"layouts": sorted({r["layout_seed"] for r in rows}), "backends": {}}
+    for b in backends:
+        rs = [r for r in rows if r["backend"] == b]
+        if not rs:
+            continue
+        kinds = sorted({r["kind"] for r in rs})
+        objects = sorted({r["object"] for r in rs})
+        out["backends"][b] = {
+            **_rates(rs),
+            "by_kind": {k: _rates([r for r in rs if r["kind"] == k]) for k in kinds},
+            "by_object": {o: _rates([r for r in rs if r["object"] == o]) for o in objects},
+            "failures": [{k: r.get(k) for k in ("layout_seed", "object", "receptacle", "sample", "seed", "found_in",
+                                                "reason", "rows", "seeable")} for r in sorted(rs, key=lambda r: (r["layout_seed"], r["index"]))
+                         if not r["right"]],
+            "mean_sim_seconds": round(float(np.mean([r["sim_seconds"] for r in rs])), 2),
+            "mean_wall_seconds": round(float(np.mean([r["wall_seconds"] for r in rs])), 2),
+        }
+    if wall_s is not None:
+        out["wall_s"] = round(wall_s, 1)
+    return out
+
+
+def pair_line(r: dict) -> str:
+    """One progress line for a finished pair."""
+    mark = "right" if r["right"] else "FOUND WRONG" if r["found"] else "NOT FOUND"
+    return (f"layout {r['layout_seed']} {r['object']:>8} in {r['receptacle']:<15} {r['backend']:<11} {mark}"
+            + (f": {r['reason']}" if r["reason"] else "") + f" ({r['sim_seconds']:.0f} sim s, {r['wall_seconds']:.0f} s)")
+
+
+__all__ = ["Pair", "habit_pairs", "FindableWorker", "bench_findable", "summarise", "pair_line"]
