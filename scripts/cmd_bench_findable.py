@@ -36,6 +36,7 @@ def run(args: argparse.Namespace) -> int:
     from policies.evaluation.findable_bench import bench_findable, habit_pairs, pair_line
     from scripts.cmd_find import check_habit_layouts
     from scripts.common import check_at_least, check_relevancy, executor_from_args, layouts_from_args, say, write_json
+    from perception.relevancy import available
     from tasks.habits import DEFAULT_HABIT, Habit
     from tasks.layout import generate_layout
     from tasks.objects import OBJECT_NAMES
@@ -48,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
     if not backends:
         raise ValueError("--relevancy names no backend")
     for b in backends:
+        if b not in available():
+            raise ValueError(f"--relevancy: unknown backend {b!r}; available: {', '.join(available())}")
         check_relevancy(b)
     habits = [Habit.load(h) for h in args.habit] if args.habit else [DEFAULT_HABIT, Habit.from_dict(DRAWER_HABIT)]
     for path, h in zip(args.habit or [], habits):
