@@ -19,6 +19,9 @@ def register(add) -> None:
     p.add_argument("--backends", action="store_true",
                    help="one comparison instead: the same suite under two relevancy backends, the reference "
                         "(groundtruth) first, on the same episodes")
+    p.add_argument("--findable", action="store_true",
+                   help="tables of `bench findable --json` summaries instead: right rate per backend and "
+                        "receptacle kind, and every pair not found right")
     p.add_argument("--ap", default=None, metavar="BENCH_RELEVANCY.json",
                    help="with --backends: per-object pixel AP from `bench relevancy --json` output")
     p.set_defaults(func=run)
@@ -31,7 +34,12 @@ def run(args: argparse.Namespace) -> int:
 
     if args.ap and not args.backends:
         raise ValueError("--ap goes with --backends")
-    if args.backends:
+    if args.findable:
+        from policies.evaluation.findable_bench import markdown
+        from policies.evaluation.tables import load_summary
+
+        body = "\n".join(markdown(load_summary(p)) for p in args.summaries)
+    elif args.backends:
         import json
 
         from policies.evaluation.tables import backends_table, load_summary

@@ -191,6 +191,31 @@ def summarise(rows: Sequence[dict], backends: Sequence[str], wall_s: float | Non
     return out
 
 
+def _cell(r: dict) -> str:
+    lo, hi = r["ci95"]
+    return "-" if r["mean"] is None else f"{r['mean']:.3f} [{lo:.2f}, {hi:.2f}]"
+
+
+def markdown(summary: dict) -> str:
+    """The summary as markdown: per backend and receptacle kind the right rate with its interval,
+    then every pair not found right with its reason (what docs/findable.md shows)."""
+    backends = list(summary["backends"])
+    kinds = sorted({k for b in backends for k in summary["backends"][b]["by_kind"]})
+    lines = [f"Layouts {', '.join(map(str, summary['layouts']))}: found in the right receptacle, mean and 95% "
+             "bootstrap interval over layouts.", "",
+             "| backend | pairs | all | " + " | ".join(kinds) + " |", "|---|---|---|" + "---|" * len(kinds)]
+    for b in backends:
+        s = summary["backends"][b]
+        lines.append(f"| {b} | {s['pairs']} | {_cell(s['right'])} | "
+                     + " | ".join(_cell(s["by_kind"][k]["right"]) if k in s["by_kind"] else "-" for k in kinds) + " |")
+    fails = [(b, f) for b in backends for f in summary["backends"][b]["failures"]]
+    lines += ["", "| backend | layout | object | receptacle | why |", "|---|---|---|---|---|"]
+    lines += [f"| {b} | {f['layout_seed']} | {f['object']} | {f['receptacle']} | {f['reason']} |" for b, f in fails]
+    if not fails:
+        lines.append("| - | - | - | - | every pair found in the right receptacle |")
+    return "\n".join(lines) + "\n"
+
+
 def pair_line(r: dict) -> str:
     """One progress line for a finished pair."""
     mark = "right" if r["right"] else "FOUND WRONG" if r["found"] else "NOT FOUND"
@@ -198,4 +223,4 @@ def pair_line(r: dict) -> str:
             + (f": {r['reason']}" if r["reason"] else "") + f" ({r['sim_seconds']:.0f} sim s, {r['wall_seconds']:.0f} s)")
 
 
-__all__ = ["Pair", "habit_pairs", "FindableWorker", "bench_findable", "summarise", "pair_line"]
+__all__ = ["Pair", "habit_pairs", "FindableWorker", "bench_findable", "summarise", "markdown", "pair_line"]
