@@ -40,6 +40,9 @@ RELATION_ALIASES: dict[str, str] = {
     "underneath": "under",
 }
 _ARTICLES = {"a", "an", "the", "some", "my"}
+# Requests a query may be phrased as ("find the keys", "where are the forks"): dropped before parsing.
+_REQUESTS: tuple[tuple[str, ...], ...] = (("where", "is"), ("where", "are"), ("look", "for"), ("search", "for"),
+                                          ("find",))
 _STATES = {"open": "open", "opened": "open", "closed": "closed", "shut": "closed"}
 _WORD = re.compile(r"^[a-z][a-z0-9_\-']*$")
 
@@ -102,10 +105,13 @@ def _noun_phrase(tokens: list[str], what: str, text: str) -> tuple[str, str | No
 
 
 def parse_query(text: str) -> Query:
-    """Parse `target [relation reference]`; raise QueryError on anything else.
+    """Parse `[request] target [relation reference]`; raise QueryError on anything else. A leading
+    request ("find", "where is", "look for") is dropped: "find the keys" asks for the keys.
 
     >>> parse_query("fork in the open cabinet")
     Query(text='fork in the open cabinet', target='fork', relation='in', reference='cabinet', reference_state='open')
+    >>> parse_query("find the keys").target
+    'keys'
     """
     if not isinstance(text, str):
         raise QueryError(f"query must be a string, got {type(text).__name__}")
@@ -113,6 +119,10 @@ def parse_query(text: str) -> Query:
     if not clean:
         raise QueryError("empty query: name an object, e.g. 'apple' or 'apple in fridge'")
     tokens = clean.replace(",", " ").split()
+    for request in _REQUESTS:
+        if tuple(tokens[:len(request)]) == request and len(tokens) > len(request):
+            tokens = tokens[len(request):]
+            break
     bad = [t for t in tokens if not _WORD.match(t)]
     if bad:
         raise QueryError(f"query {text!r}: cannot read {bad[0]!r} (use words, e.g. 'apple in fridge')")

@@ -10,6 +10,7 @@ import argparse
 import importlib
 import os
 import sys
+import traceback
 from typing import Callable
 
 # One entry per command module; each adds its own sub-commands.
@@ -44,10 +45,6 @@ GROUP_HELP = {
 }
 
 
-class CommandError(Exception):
-    """An error the user can fix (bad flag, missing file): printed as one line, exit status 2."""
-
-
 class Parser(argparse.ArgumentParser):
     """argparse with a one-line error (`hideseek: error: <command>: ...`, exit 2), like every other
     bad-input error of the command line, instead of usage plus message."""
@@ -78,7 +75,8 @@ def build_parser() -> argparse.ArgumentParser:
     from scripts.common import HelpFormatter
 
     parser = Parser(prog="hideseek", description=__doc__.splitlines()[0], formatter_class=HelpFormatter,
-                    epilog="exit status: 0 found/ok, 1 not found, 2 bad input, 130 interrupted (Ctrl-C)")
+                    epilog="exit status: 0 found/ok, 1 not found or crashed (with a traceback), 2 bad input, "
+                           "130 interrupted (Ctrl-C)")
     parser.add_argument("--version", action="version", version=f"hideseek {ver}")
     top = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     groups: dict[str, argparse._SubParsersAction] = {}
@@ -97,23 +95,38 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# Flags that name what a command writes, in the order a crash report names them.
+OUTPUT_FLAGS = ("run_dir", "out", "json", "video", "memory")
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command. Exit 2 with one line only for input the command refused (`InputError`,
+    raised by its checks before anything ran); any other exception is a crash: its traceback, a
+    line saying where the partial results are, exit 1 (HIDESEEK_DEBUG=1 re-raises a refusal with its traceback)."""
+    from scripts.options import InputError
+
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as exc:  # --help, --version (0) or a bad flag (2, one line already printed)
         return int(exc.code or 0) if not isinstance(exc.code, str) else 2
     run: Callable[[argparse.Namespace], int | None] = args.func
+    debug = os.environ.get("HIDESEEK_DEBUG", "0") not in ("", "0")
     try:
         return int(run(args) or 0)
-    except (CommandError, ValueError, FileNotFoundError, KeyError) as exc:
-        if os.environ.get("HIDESEEK_DEBUG", "0") not in ("", "0"):
+    except InputError as exc:
+        if debug:
             raise
-        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"hideseek: error: {msg}", file=sys.stderr)
+        print(f"hideseek: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # the long commands wrote what was done first (JSON with "interrupted": true)
         print("\nhideseek: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # noqa: BLE001 - a bug or a failed run, never "bad input"
+        traceback.print_exc()
+        where = [f"--{k.replace('_', '-')} {v}" for k in OUTPUT_FLAGS if (v := getattr(args, k, None))]
+        print(f"hideseek: crashed ({type(exc).__name__}); partial results, if any: "
+              f"{', '.join(where) if where else 'none (this command writes only stdout)'}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

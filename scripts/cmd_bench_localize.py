@@ -7,7 +7,7 @@ from perception.relevancy import DEFAULT_BACKEND
 
 
 def register(add) -> None:
-    from scripts.common import add_layouts_arg, add_relevancy_args, deprecated
+    from scripts.options import add_layouts_arg, add_relevancy_args, deprecated
 
     p = add("bench", "localize", "locate objects hidden in random receptacles of some kitchens "
                                  "(views with the receptacle open); JSON: median error, receptacle accuracy, timings")
@@ -28,15 +28,15 @@ def register(add) -> None:
 def run(args: argparse.Namespace) -> int:
     from perception.relevancy import backend_from_options
     from policies.evaluation.localize_bench import bench_localize
-    from scripts.cmd_perceive import parse_pairs
-    from scripts.common import (check_at_least, check_relevancy, layouts_from_args, progress, say, stage,
-                                write_json, write_partial)
+    from scripts.common import progress, say, stage, write_json, write_partial
+    from scripts.options import check_at_least, check_relevancy, checking, layouts_from_args, parse_pairs
 
     seeds = layouts_from_args(args)
     check_at_least(args.objects_per_layout, "--objects-per-layout")
     options = parse_pairs(args.backend_arg, "--backend-arg", as_json=True)
     check_relevancy(args.relevancy)
-    backend_from_options(args.relevancy, args.noise, 0, options)  # fail on a bad backend before the simulator
+    with checking("--backend-arg"):  # a bad backend fails before the simulator
+        backend_from_options(args.relevancy, args.noise, 0, options)
 
     from tasks.make import make_env
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 
 def register(add) -> None:
-    from scripts.common import add_layouts_arg
+    from scripts.options import add_layouts_arg
 
     p = add("bench", "open", "open and close every drawer and door of some kitchens with the robot's skills")
     add_layouts_arg(p, "0-9", old_count="--seeds", old_first="--first-seed")
@@ -16,10 +16,10 @@ def register(add) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
-
+    from memory.jsonfiles import read_jsonl
     from policies.evaluation.bench_open import bench_open, summarise
-    from scripts.common import layouts_from_args, progress, say, write_json, write_partial
+    from scripts.common import progress, say, write_json, write_partial
+    from scripts.options import layouts_from_args
 
     seeds = layouts_from_args(args)
     jsonl = Path(args.json).with_suffix(".jsonl") if args.json else None
@@ -30,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
         res = bench_open(progress(seeds, "kitchens", unit="kitchen"), jsonl,
                          progress=lambda line: (trials.append(line), say(line)))
     except KeyboardInterrupt:  # the finished trials, from the .jsonl they were appended to
-        done = [json.loads(x) for x in jsonl.read_text().splitlines() if x.strip()] if jsonl and jsonl.exists() else []
+        done = read_jsonl(jsonl) if jsonl else []
         write_partial(summarise(done) if done else {"trials": len(trials)}, args.json)
         raise
     write_json(res, args.json)

@@ -7,7 +7,7 @@ import argparse
 def register(add) -> None:
     p = add("bench", "relevancy", "pixel AP/IoU per object, held-out phrasings, localisation vs groundtruth, "
                                   "speed and the seed paper's robustness probes, on held-out kitchens")
-    from scripts.common import add_layouts_arg, add_relevancy_args, deprecated
+    from scripts.options import add_layouts_arg, add_relevancy_args, deprecated
 
     add_layouts_arg(p, "0-9", help="held-out kitchens, one range below 1000 (training used 1000+)",
                     old_count="--scenes", old_first="--first-seed")
@@ -33,27 +33,26 @@ def register(add) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from policies.evaluation.relevancy_bench import bench_relevancy
-    from scripts.cli import CommandError
-    from scripts.common import (check_at_least, check_relevancy, contiguous, layouts_from_args, progress, write_json,
-                                write_partial)
+    from scripts.common import progress, write_json, write_partial
+    from scripts.options import InputError, check_at_least, check_relevancy, contiguous, layouts_from_args
 
     layouts = layouts_from_args(args)
     first, scenes = contiguous(layouts)
     if layouts[-1] >= 1000:
-        raise CommandError("--layouts: held-out layouts must stay below 1000 (training kitchens are 1000+)")
+        raise InputError("--layouts: held-out layouts must stay below 1000 (training kitchens are 1000+)")
     check_at_least(args.views, "--views")
     check_at_least(args.objects_per_layout, "--objects-per-layout")
     check_relevancy(args.relevancy)
     if args.anchor_temperature is not None and (args.anchor_temperature < 0 or args.relevancy != "learned"):
-        raise CommandError("--anchor-temperature: a temperature of at least 0, with --relevancy learned")
+        raise InputError("--anchor-temperature: a temperature of at least 0, with --relevancy learned")
     input_size = _size(args.input_size) if args.input_size is not None else None
     if input_size is not None and args.relevancy != "learned":
-        raise CommandError("--input-size: only with --relevancy learned")
+        raise InputError("--input-size: only with --relevancy learned")
     if args.weights is not None:
         from pathlib import Path
 
         if not Path(args.weights).is_file():
-            raise CommandError(f"--weights: no weights file at {args.weights}")
+            raise InputError(f"--weights: no weights file at {args.weights}")
     try:
         res = bench_relevancy(scenes=scenes, first_seed=first, views=args.views, objects=args.objects_per_layout,
                               backend=args.relevancy, weights=args.weights, threshold=args.threshold,
@@ -68,12 +67,12 @@ def run(args: argparse.Namespace) -> int:
 
 def _size(text: str) -> tuple[int, int]:
     """"480x360" -> (480, 360), or a one-line error."""
-    from scripts.cli import CommandError
+    from scripts.options import InputError
 
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
-        raise CommandError(f"--input-size: WIDTHxHEIGHT such as 480x360, got {text!r}") from None
+        raise InputError(f"--input-size: WIDTHxHEIGHT such as 480x360, got {text!r}") from None
     if w < 32 or h < 32:
-        raise CommandError(f"--input-size: at least 32x32, got {text!r}")
+        raise InputError(f"--input-size: at least 32x32, got {text!r}")
     return w, h

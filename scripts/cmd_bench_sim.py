@@ -6,7 +6,7 @@ import argparse
 
 def register(add) -> None:
     p = add("bench", "sim", "gym.make, reset and step times with and without the head camera")
-    from scripts.common import deprecated
+    from scripts.options import deprecated
 
     p.add_argument("--layout-seed", type=int, default=0, help="the kitchen: one layout seed")
     deprecated(p, "--seed", "--layout-seed", type=int, note="it was the kitchen here; bench sim has no episode seed")
@@ -17,10 +17,11 @@ def register(add) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from scripts.common import stage, write_json
+    from scripts.options import InputError
     from tasks.bench import bench_sim
 
     if args.steps < 1:
-        raise ValueError("--steps must be at least 1")
+        raise InputError("--steps must be at least 1")
     with stage(f"bench sim: make, reset and {args.steps} steps per camera configuration, layout {args.layout_seed}"):
         res = bench_sim(args.layout_seed, args.steps)
     write_json(res, args.json)

@@ -8,7 +8,7 @@ from perception.relevancy import DEFAULT_BACKEND
 
 
 def register(add) -> None:
-    from scripts.common import add_layouts_arg, add_relevancy_args
+    from scripts.options import add_layouts_arg, add_relevancy_args
 
     p = add("bench", "verify", "candidate detections in every opened receptacle, right or wrong, with the agent's "
                                "second look; JSON: precision/recall per threshold, the threshold chosen per object "
@@ -40,20 +40,23 @@ def run(args: argparse.Namespace) -> int:
     from perception.relevancy import backend_from_options
     from policies.evaluation.verify_bench import bench_verify
     from policies.evaluation.tables import load_summary
-    from scripts.common import check_relevancy, layouts_from_args, progress, write_json
+    from scripts.common import progress, write_json
+    from scripts.options import InputError, check_relevancy, checking, layouts_from_args
 
     if not 0 <= args.max_false < 1:
-        raise ValueError(f"--max-false must lie in [0, 1), got {args.max_false}")
+        raise InputError(f"--max-false must lie in [0, 1), got {args.max_false}")
     if args.width < 16 or args.height < 16:
-        raise ValueError(f"--width and --height must be at least 16 pixels, got {args.width}x{args.height}")
+        raise InputError(f"--width and --height must be at least 16 pixels, got {args.width}x{args.height}")
     if args.clusters < 1:
-        raise ValueError(f"--clusters must be at least 1, got {args.clusters}")
+        raise InputError(f"--clusters must be at least 1, got {args.clusters}")
     if not 0 <= args.max_wrong < 1:
-        raise ValueError(f"--max-wrong must lie in [0, 1), got {args.max_wrong}")
-    loop = [load_summary(f) for f in args.loop]
+        raise InputError(f"--max-wrong must lie in [0, 1), got {args.max_wrong}")
+    with checking("--loop"):
+        loop = [load_summary(f) for f in args.loop]
     seeds = layouts_from_args(args)
     check_relevancy(args.relevancy)
-    backend = backend_from_options(args.relevancy, args.noise, 0, {})
+    with checking():
+        backend = backend_from_options(args.relevancy, args.noise, 0, {})
     from perception.verify import detection_thresholds
     from tasks.objects import OBJECT_NAMES
 

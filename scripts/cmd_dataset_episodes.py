@@ -14,8 +14,7 @@ def register(add) -> None:
     p.add_argument("--json", default=None, help="write the summary here (default: print it on stdout)")
     p.add_argument("--receptacles", default=None, help="partial sweep: comma-separated ids (default: all)")
     p.add_argument("--no-trajectory", action="store_true", help="skip ManiSkill's RecordEpisode trajectory")
-    from scripts.cmd_find import add_kitchen_args
-    from scripts.common import add_executor_args, deprecated
+    from scripts.options import add_executor_args, add_kitchen_args, deprecated
 
     add_kitchen_args(p)
     add_executor_args(p)
@@ -26,20 +25,14 @@ def register(add) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from scripts.cmd_explore import parse_receptacles
-    from scripts.cmd_find import habit_from_args
-    from scripts.common import executor_from_args, progress, say, write_json, write_partial
+    from scripts.common import progress, say, write_json, write_partial
+    from scripts.options import InputError, executor_from_args, habit_from_args, receptacles_from_args
 
     if args.episodes < 1:
-        raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
+        raise InputError(f"--episodes must be at least 1, got {args.episodes}")
     if Path(args.out).exists() and not Path(args.out).is_dir():
-        raise ValueError(f"--out {args.out} is a file; give a folder")
-    recs = parse_receptacles(args.receptacles)
-    if recs:
-        from tasks.layout import generate_layout
-        from tasks.receptacles import check_ids, layout_receptacles
-
-        check_ids(recs, layout_receptacles(generate_layout(args.layout_seed)), "--receptacles")
+        raise InputError(f"--out {args.out} is a file; give a folder")
+    recs = receptacles_from_args(args.receptacles, args.layout_seed)
     habit = habit_from_args(args.habit, args.layout_seed)
     workers, address = executor_from_args(args)
     from policies.datasets.episodes import generate

@@ -6,7 +6,7 @@ import argparse
 
 def register(add) -> None:
     p = add("dataset", "views", "render labelled RGB-D views of random kitchens (HDF5; schema in policies/datasets/schema.py)")
-    from scripts.common import add_executor_args, add_layouts_arg
+    from scripts.options import add_executor_args, add_layouts_arg
 
     add_layouts_arg(p, "1000-1069", help="kitchens, one range (training uses 1000+, evaluation 0..: keep them "
                                          "disjoint)", old_count="--scenes", old_first="--first-seed")
@@ -25,8 +25,8 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from policies.datasets.views import generate
-    from scripts.common import (check_at_least, contiguous, executor_from_args, layouts_from_args, say, write_json,
-                                write_partial)
+    from scripts.common import say, write_json, write_partial
+    from scripts.options import check_at_least, contiguous, executor_from_args, layouts_from_args
 
     first, scenes = contiguous(layouts_from_args(args))
     check_at_least(args.views, "--views")

@@ -40,8 +40,7 @@ def register(add) -> None:
                         "docs/closed_loop.md, Moved objects)")
     p.add_argument("--width", type=int, default=None, help="head camera width (default 320)")
     p.add_argument("--height", type=int, default=None, help="head camera height (default 240)")
-    from scripts.cmd_find import add_prior_arg
-    from scripts.common import add_executor_args, deprecated
+    from scripts.options import add_executor_args, add_prior_arg, deprecated
 
     deprecated(p, "--query", "--objects", dest="_old_query")
     deprecated(p, "--first-seed", "--seed", type=int)
@@ -56,17 +55,18 @@ def register(add) -> None:
 def suite_from_args(args: argparse.Namespace):
     """The suite: a file (or shipped name) with the flags given on top; without one, the flags."""
     from policies.evaluation.suite import Suite
+    from scripts.options import InputError, checking
 
     old_query = getattr(args, "_old_query", None)
     if old_query is not None:
         if args.objects is not None:
-            raise ValueError("give --objects or the old --query, not both")
+            raise InputError("give --objects or the old --query, not both")
         args.objects = old_query
     if args.max_searches is not None and args.max_searches < 1:
-        raise ValueError(f"--max-searches must be at least 1 (omit it to search every receptacle), got {args.max_searches}")
+        raise InputError(f"--max-searches must be at least 1 (omit it to search every receptacle), got {args.max_searches}")
     if args.layout_seed is not None:
         if args.layouts is not None:
-            raise ValueError("give --layouts or --layout-seed, not both")
+            raise InputError("give --layouts or --layout-seed, not both")
         args.layouts = str(args.layout_seed)
     fields = {"layouts": args.layouts, "objects": args.objects, "episodes": args.episodes, "policies": args.policies,
               "train_days": args.train_days, "first_seed": args.seed, "max_searches": args.max_searches,
@@ -74,12 +74,11 @@ def suite_from_args(args: argparse.Namespace):
     given = {k: v for k, v in fields.items() if v is not None}
     if args.width is not None or args.height is not None:
         given["camera"] = (args.width or 320, args.height or 240)
-    if args.scenario is not None:  # the kind only: the suite's other scenario fields stay
-        given["scenario"] = {**(Suite.load(args.suite).to_json()["scenario"] if args.suite else {}), "kind": args.scenario}
-    if args.suite:
-        base = Suite.load(args.suite).to_json()
-        return Suite(**{**base, **given})  # the name stays; the summary records every field
-    return Suite(**{**DEFAULTS, **given})
+    with checking():
+        base = Suite.load(args.suite).to_json() if args.suite else DEFAULTS  # a suite keeps its name
+        if args.scenario is not None:  # the kind only: the suite's other scenario fields stay
+            given["scenario"] = {**base.get("scenario", {}), "kind": args.scenario}
+        return Suite(**{**base, **given})  # the summary records every field
 
 
 def run(args: argparse.Namespace) -> int:
@@ -87,17 +86,15 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from perception.relevancy import backend_from_options
-    from policies.evaluation.runner import run_suite, summary
-    from scripts.common import check_relevancy, executor_from_args, say, write_json, write_partial
+    from policies.evaluation.runner import partial_summary, run_suite, summary
+    from scripts.common import say, write_json, write_partial
+    from scripts.options import InputError, check_relevancy, checking, executor_from_args, habit_from_args
 
     suite = suite_from_args(args)
     check_relevancy(suite.relevancy)
-    backend_from_options(suite.relevancy, suite.noise)  # a bad backend fails before anything starts
-    if suite.max_searches is not None and suite.max_searches < 1:
-        raise ValueError(f"max_searches must be at least 1, got {suite.max_searches}")
+    with checking():  # a bad backend fails before anything starts
+        backend_from_options(suite.relevancy, suite.noise)
     if suite.habit is not None:
-        from scripts.cmd_find import habit_from_args
-
         habit_from_args(suite.habit, list(suite.layouts))  # every kitchen of the suite has its receptacles
     workers, address = executor_from_args(args)
     if args.run_dir:
@@ -105,8 +102,9 @@ def run(args: argparse.Namespace) -> int:
     elif args.json:
         stem = Path(args.json).with_suffix("")
         run_dir = stem.parent / (stem.name + "_run")
+        args.run_dir = str(run_dir)  # where a crash's partial results are
     else:
-        raise ValueError("give --json OUT or --run-dir DIR (where finished episodes are kept)")
+        raise InputError("give --json OUT or --run-dir DIR (where finished episodes are kept)")
     t0 = time.perf_counter()
     path = Path(args.json) if args.json else run_dir / "summary.json"
     used = {"workers": workers or 0}  # on a cluster (--address), the workers it gave: known once they start
@@ -114,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
         records = run_suite(suite, run_dir, workers=workers, address=address, log=say,
                             on_executor=lambda ex: used.update(workers=ex.workers))
     except KeyboardInterrupt:  # the finished episodes (kept in episodes.jsonl: the same command resumes)
-        write_partial(_partial(suite, run_dir, time.perf_counter() - t0, used["workers"]), path)
+        write_partial(partial_summary(suite, run_dir, time.perf_counter() - t0, used["workers"]), path)
         raise
     out = summary(suite, records, run_dir, time.perf_counter() - t0, used["workers"])
     write_json(out, path)
@@ -127,24 +125,3 @@ def run(args: argparse.Namespace) -> int:
     # named after the JSON, like the plot: two runs into one folder (learned, groundtruth) keep both
     report_beside(path, out, name=path.with_suffix(".html").name, plot=path.with_suffix(".png"))
     return 0
-
-
-def _partial(suite, run_dir, wall_s: float, workers: int) -> dict:
-    """The summary of the episodes finished so far (what an interrupted run kept)."""
-    import json
-
-    from policies.evaluation.runner import summary
-
-    jsonl = run_dir / "episodes.jsonl"
-    records = []
-    for line in (jsonl.read_text().splitlines() if jsonl.exists() else []):
-        try:
-            records.append(json.loads(line))
-        except json.JSONDecodeError:
-            pass  # a line cut by the interruption
-    try:
-        out = summary(suite, records, run_dir, wall_s, workers)
-    except Exception as e:  # noqa: BLE001 - too few episodes for the statistics: the records alone
-        out = {"suite": suite.to_json(), "episodes": records, "run_dir": str(run_dir), "statistics_error": str(e)}
-    out["resume"] = "run the same command again: finished episodes are kept in " + str(jsonl)
-    return out

@@ -24,10 +24,13 @@ def run(args: argparse.Namespace) -> int:
     from policies.evaluation.prior_eval import evaluate_prior, prior_table
     from policies.evaluation.suite import parse_layouts
     from scripts.common import write_json
+    from scripts.options import checking
     from tasks.habits import Habit
 
-    layouts = parse_layouts(args.layouts)
-    habit = Habit.load(args.habit) if args.habit else None
+    with checking("--layouts"):
+        layouts = parse_layouts(args.layouts)
+    with checking():
+        habit = Habit.load(args.habit) if args.habit else None
     summary = evaluate_prior(layouts, habit)
     if args.habit:
         summary["habit"] = args.habit

@@ -2,8 +2,6 @@
 from __future__ import annotations
 
 import argparse
-import time
-from dataclasses import replace
 from pathlib import Path
 
 
@@ -15,8 +13,10 @@ def check_test_size(n: int, places: int) -> None:
     up front (a MemoryError deep in numpy is no answer)."""
     import os
 
+    from scripts.options import InputError
+
     if n < 1:
-        raise ValueError(f"--test-size must be at least 1, got {n}")
+        raise InputError(f"--test-size must be at least 1, got {n}")
     per = 64 + 48 * max(places, 1)  # bytes per test placement at the peak of a trial
     try:
         free = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
@@ -24,25 +24,29 @@ def check_test_size(n: int, places: int) -> None:
         free = None
     limit = MAX_TEST_SIZE if free is None else min(MAX_TEST_SIZE, free // 2 // per)
     if n > limit:
-        raise ValueError(f"--test-size {n:,} is too large: at most {limit:,} (about {per} bytes per test placement; "
+        raise InputError(f"--test-size {n:,} is too large: at most {limit:,} (about {per} bytes per test placement; "
                          f"{'the fixed bound' if limit == MAX_TEST_SIZE else 'half the free memory'})")
 
 
 def _floats(text: str, n: int | None = None, what: str = "value") -> tuple[float, ...]:
+    from scripts.options import InputError
+
     try:
         vals = tuple(float(v) for v in text.split(","))
     except ValueError:
-        raise ValueError(f"{what} must be comma-separated numbers, got {text!r}") from None
+        raise InputError(f"{what} must be comma-separated numbers, got {text!r}") from None
     if n is not None and len(vals) != n:
-        raise ValueError(f"{what} needs {n} numbers, got {text!r}")
+        raise InputError(f"{what} needs {n} numbers, got {text!r}")
     return vals
 
 
 def _ints(text: str, what: str) -> tuple[int, ...]:
+    from scripts.options import InputError
+
     try:
         vals = tuple(int(v) for v in text.split(","))
     except ValueError:
-        raise ValueError(f"{what} must be comma-separated integers, got {text!r}") from None
+        raise InputError(f"{what} must be comma-separated integers, got {text!r}") from None
     return vals
 
 
@@ -88,99 +92,49 @@ def register(add) -> None:
     p.set_defaults(func=run)
 
 
-def _merge(parts: list[dict], cfg, habits) -> dict:
-    """run_sweep's summaries of one training size each, as one summary of the sizes done (rows in
-    run_sweep's own order: distribution, then size)."""
-    from dataclasses import asdict
-
-    names = [h.name for h in habits]
-    sizes = [int(s) for s in cfg.sizes]
-    key = lambda r: (names.index(r["distribution"]), sizes.index(r["train_size"]))  # noqa: E731
-    config = asdict(cfg)
-    config["habits"] = parts[0]["config"]["habits"]
-    timing: dict = {"gmm_fit_ms_by_size": {}}
-    kept: dict = {}
-    for p in parts:
-        timing["gmm_fit_ms_by_size"].update(p["timing"]["gmm_fit_ms_by_size"])
-        kept.update(p["_kept"])
-    return {"results": sorted((r for p in parts for r in p["results"]), key=key),
-            "points": sorted((r for p in parts for r in p["points"]), key=key),
-            "config": config, "wall_s": sum(p["wall_s"] for p in parts), "timing": timing, "_kept": kept}
-
-
-def _bench(habit, max_components: int) -> dict:
-    """The speed figures issue 5 asks for: a BIC fit on 500 points, one belief update."""
-    import numpy as np
-
-    from memory.belief import Belief
-    from memory.gmm import LocationGMM
-
-    X, _ = habit.sample(500, np.random.default_rng(123))
-    fits, cpu = [], []
-    for i in range(5):
-        t, c = time.perf_counter(), time.process_time()
-        LocationGMM(max_components, random_state=i).fit(X)
-        fits.append(time.perf_counter() - t)
-        cpu.append(time.process_time() - c)
-    b = Belief([f"r{i}" for i in range(20)], np.arange(1, 21))
-    n = 20000
-    t = time.perf_counter()
-    for i in range(n):
-        b.update_miss(b.ids[i % 20], 0.8)
-    upd = (time.perf_counter() - t) / n
-    # cpu_ms: this process's CPU time, which other jobs on the machine inflate far less than wall time
-    return {"gmm_fit_500pts_ms": {"median": 1000 * float(np.median(fits)), "max": 1000 * float(np.max(fits)),
-                                  "cpu_median": 1000 * float(np.median(cpu)), "max_components": max_components},
-            "belief_update_us": 1e6 * upd}
-
-
 def run(args: argparse.Namespace) -> int:
     from threadpoolctl import threadpool_limits
 
     from policies.evaluation.search_experiment import DEFAULT_CENTERS, SearchConfig, bound_table, default_habits, \
-        load_habit, plot_projection, plot_success, run_sweep
+        load_habit, plot_projection, plot_success
+    from policies.evaluation.search_run import merge_parts, run_by_size
     from scripts.common import progress as bar, say, write_json, write_partial
+    from scripts.options import InputError, checking
 
+    if args.std < 0:
+        raise InputError("--std must be >= 0")
     if args.habit:
         if args.centers:
-            raise ValueError("--centers applies to the default distributions, not with --habit")
-        habits = [load_habit(args.habit, args.std)]
+            raise InputError("--centers applies to the default distributions, not with --habit")
+        with checking():
+            habits = [load_habit(args.habit, args.std)]
     else:
         centers = None
         if args.centers:
             centers = [_floats(c, 3, "each --centers entry") for c in args.centers.split(";")]
-        habits = default_habits(centers or DEFAULT_CENTERS, args.std)
-    if args.std < 0:
-        raise ValueError("--std must be >= 0")
+        with checking("--centers"):
+            habits = default_habits(centers or DEFAULT_CENTERS, args.std)
     check_test_size(args.test_size, max(len(h.clusters) for h in habits))
-    cfg = SearchConfig(
-        sizes=_ints(args.sizes, "--sizes"), policies=tuple(p.strip() for p in args.policies.split(",")),
-        test_size=args.test_size, repeats=args.repeats, target_half_width=args.target_half_width,
-        min_repeats=args.min_repeats, max_repeats=args.max_repeats, radius=args.radius,
-        start=_floats(args.start, 3, "--start"), speed=args.speed, open_time=args.open_time,
-        model=args.model, max_components=args.max_components, prior_weight=args.prior_weight,
-        seed=args.seed)
-    progress = None if args.quiet else say
+    with checking():
+        cfg = SearchConfig(
+            sizes=_ints(args.sizes, "--sizes"), policies=tuple(p.strip() for p in args.policies.split(",")),
+            test_size=args.test_size, repeats=args.repeats, target_half_width=args.target_half_width,
+            min_repeats=args.min_repeats, max_repeats=args.max_repeats, radius=args.radius,
+            start=_floats(args.start, 3, "--start"), speed=args.speed, open_time=args.open_time,
+            model=args.model, max_components=args.max_components, prior_weight=args.prior_weight,
+            seed=args.seed)
+    parts: list[dict] = []
     # Tiny matrices: BLAS threads only add overhead (and fight other jobs on a 2-core machine).
-    cpu0 = time.process_time()
     with threadpool_limits(1):
-        parts: list[dict] = []
-        try:  # one training size at a time (trials are seeded by habit, size and repeat: the same numbers)
-            sizes = cfg.sizes if args.quiet else bar(list(cfg.sizes), "training sizes", unit="size")
-            for size in sizes:
-                parts.append(run_sweep(habits, replace(cfg, sizes=(size,)), keep_size=args.projection_size,
-                                       progress=progress))
+        try:
+            summary = run_by_size(habits, cfg, parts, keep_size=args.projection_size,
+                                  progress=None if args.quiet else say,
+                                  sizes=(lambda s: s) if args.quiet else (lambda s: bar(s, "training sizes", unit="size")))
         except KeyboardInterrupt:
-            if parts:
-                part = _merge(parts, cfg, habits)
-                part.pop("_kept")
-                write_partial(part, args.json)
-            else:
-                write_partial({"results": [], "points": []}, args.json)
+            part = merge_parts(parts, cfg, habits) if parts else {"results": [], "points": [], "_kept": {}}
+            part.pop("_kept")
+            write_partial(part, args.json)
             raise
-        summary = _merge(parts, cfg, habits)
-        summary["timing"]["sweep_cpu_s"] = time.process_time() - cpu0
-        summary["timing"].update(_bench(habits[0], cfg.max_components))
     plots = []
     if args.plots:
         d = Path(args.plots)

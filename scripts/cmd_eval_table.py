@@ -27,17 +27,24 @@ def register(add) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from policies.evaluation.tables import tables
+    from memory.jsonfiles import load_json
+    from policies.evaluation.suite import Suite
+    from policies.evaluation.tables import backends_table, load_summary, reuse_line, tables
+    from scripts.options import InputError, checking
 
     if args.ap and not args.backends:
-        raise ValueError("--ap goes with --backends")
+        raise InputError("--ap goes with --backends")
+    if (args.estimate or args.reuse) and not args.scaling:
+        raise InputError("--estimate and --reuse go with --scaling")
+    with checking():  # every file is readable and of its kind before a table is drawn
+        summaries = [(str(p), load_summary(p)) for p in args.summaries]
+        ap = load_json(args.ap, "bench relevancy JSON") if args.ap else None
+        if args.estimate:
+            Suite.load(args.estimate)
+        if args.reuse:
+            reuse_line(args.reuse)
     if args.backends:
-        import json
-
-        from policies.evaluation.tables import backends_table, load_summary
-
-        body = backends_table([(str(p), load_summary(p)) for p in args.summaries],
-                              json.loads(Path(args.ap).read_text()) if args.ap else None)
+        body = backends_table(summaries, ap)
     else:
         body = tables(args.summaries, scaling=args.scaling, estimate=args.estimate, reuse=args.reuse)
     text = (f"# {args.title}\n\n" if args.title else "") + body

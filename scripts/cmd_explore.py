@@ -13,43 +13,28 @@ def register(add) -> None:
     p.add_argument("--receptacles", default=None,
                    help="partial sweep: comma-separated receptacle ids (default: every receptacle)")
     p.add_argument("--json", default=None, help="write the per-day summary here (default: print it on stdout)")
-    from scripts.cmd_find import add_kitchen_args
-    from scripts.common import deprecated
+    from scripts.options import add_kitchen_args, deprecated
 
     add_kitchen_args(p)
     deprecated(p, "--first-seed", "--seed", type=int)
     p.set_defaults(func=run)
 
 
-def parse_receptacles(text: str | None) -> list[str] | None:
-    if text is None:
-        return None
-    ids = [t.strip() for t in text.split(",") if t.strip()]
-    if not ids:
-        raise ValueError("--receptacles is empty; give ids such as drawer_0,drawer_1")
-    return ids
-
-
 def run(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
-    from scripts.cmd_find import backend_from_args, check_memory, habit_from_args
     from scripts.common import progress, say, stage, write_json, write_partial
+    from scripts.options import (backend_from_args, check_at_least, check_memory, habit_from_args,
+                                 receptacles_from_args)
 
-    if args.days < 1:
-        raise ValueError(f"--days must be at least 1, got {args.days}")
-    recs = parse_receptacles(args.receptacles)
-    if recs:
-        from tasks.layout import generate_layout
-        from tasks.receptacles import check_ids, layout_receptacles
-
-        check_ids(recs, layout_receptacles(generate_layout(args.layout_seed)), "--receptacles")
+    check_at_least(args.days, "--days")
+    recs = receptacles_from_args(args.receptacles, args.layout_seed)
     habit = habit_from_args(args.habit, args.layout_seed)
     check_memory(args.memory, args.layout_seed, must_exist=False)
     backend = backend_from_args(args)
 
-    from policies.evaluation.closed_loop import explore, make_kitchen, open_memory
+    from policies.evaluation.closed_loop import explore, forget_if_empty, make_kitchen, open_memory
 
     t0 = time.perf_counter()
     created = not Path(args.memory).exists()
@@ -71,34 +56,14 @@ def run(args: argparse.Namespace) -> int:
         finally:
             store.close()
     except KeyboardInterrupt:
-        _forget_if_empty(args.memory, created)
+        forget_if_empty(args.memory, created)
         write_partial({**out, "days": [d.to_json() for d in days], "wall_s": round(time.perf_counter() - t0, 1)},
                       args.json)
         raise
     except BaseException:
-        _forget_if_empty(args.memory, created)  # a failed explore leaves no empty memory behind
+        forget_if_empty(args.memory, created)  # a failed explore leaves no empty memory behind
         raise
     finally:
         env.close()
     write_json({**out, "days": [d.to_json() for d in days], "wall_s": round(time.perf_counter() - t0, 1)}, args.json)
     return 0
-
-
-def _forget_if_empty(path: str, created: bool) -> None:
-    """Remove a memory file this run created and filled with nothing (and its kitchen note)."""
-    from pathlib import Path
-
-    from memory.store import ObservationStore
-    from policies.evaluation.closed_loop import meta_path
-
-    p = Path(path)
-    if not created or not p.exists():
-        return
-    try:
-        with ObservationStore(p, create=False) as s:
-            if s.count():
-                return
-    except Exception:  # noqa: BLE001 - unreadable and ours: gone as well
-        pass
-    for f in (p, meta_path(p), p.with_name(p.name + "-wal"), p.with_name(p.name + "-shm")):
-        f.unlink(missing_ok=True)

@@ -22,12 +22,14 @@ def register(add) -> None:
 def run(args: argparse.Namespace) -> int:
     import time
 
-    from scripts.cmd_find import habit_from_args
     from scripts.common import write_json
+    from scripts.options import check_at_least, habit_from_args
     from tasks.habit_check import check_habit
 
+    check_at_least(args.samples, "--samples")
+    habit = habit_from_args(args.habit)  # a receptacle this kitchen lacks is reported as dropped, not refused
     t0 = time.perf_counter()
-    res = check_habit(habit_from_args(args.habit), args.layout_seed, args.samples)
+    res = check_habit(habit, args.layout_seed, args.samples)
     out = res.to_json()
     out["wall_s"] = round(time.perf_counter() - t0, 2)
     for d in res.dropped:

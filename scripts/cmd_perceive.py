@@ -3,15 +3,15 @@ from __future__ import annotations
 
 import argparse
 
-from perception.relevancy import DEFAULT_BACKEND
-import json
 from pathlib import Path
+
+from perception.relevancy import DEFAULT_BACKEND
 
 
 def register(add) -> None:
     p = add(None, "perceive", "look into the receptacles a query names, fuse relevancy, locate the object; "
                               "write heatmap overlays, the fused cloud (PLY), a top-down plot and a JSON detection")
-    from scripts.common import add_kitchen_episode_args, add_relevancy_args
+    from scripts.options import add_kitchen_episode_args, add_relevancy_args
 
     add_kitchen_episode_args(p)
     p.add_argument("--query", required=True, help='e.g. "apple", "apple in fridge", "fork in the open cabinet"')
@@ -29,51 +29,30 @@ def register(add) -> None:
     p.set_defaults(func=run)
 
 
-def parse_pairs(items: list[str], what: str, as_json: bool = False) -> dict:
-    """["a=b", ...] -> {"a": "b"}; a malformed item is a ValueError naming the flag."""
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip() or not value.strip():
-            raise ValueError(f"{what} wants KEY=VALUE, got {item!r}")
-        if as_json:
-            try:
-                value = json.loads(value)
-            except json.JSONDecodeError:
-                pass
-        out[key.strip()] = value.strip() if isinstance(value, str) else value
-    return out
-
-
 def run(args: argparse.Namespace) -> int:
     import imageio.v2 as imageio
 
-    from perception import parse_query
     from perception.export import overlay_heatmap, topdown_plot, write_grid_ply
-    from perception.query import receptacles_for
     from perception.relevancy import backend_from_options
     from policies.evaluation.localize_bench import perceive
-    from policies.robot.agent import check_target
-    from scripts.cmd_find import check_placement
-    from scripts.common import check_relevancy, kitchen_and_episode, new_run_dir, say, stage, write_json
-    from tasks.layout import generate_layout
-    from tasks.receptacles import layout_receptacles
+    from scripts.common import new_run_dir, say, stage, write_json
+    from scripts.options import (check_placement, check_query, check_relevancy, checking, kitchen_and_episode,
+                                 parse_pairs)
 
     # everything that can be wrong with the request fails before the simulator starts
     layout, seed = kitchen_and_episode(args)
-    query = parse_query(args.query)
-    check_target(query)
-    receptacles = layout_receptacles(generate_layout(layout))
-    receptacles_for(query.reference, [r.id for r in receptacles])
+    check_query(args.query, layout)
     place = parse_pairs(args.place, "--place")
     check_placement(place, layout)
     check_relevancy(args.relevancy)
-    backend = backend_from_options(args.relevancy, args.noise, seed,
-                                   parse_pairs(args.backend_arg, "--backend-arg", as_json=True))
+    options = parse_pairs(args.backend_arg, "--backend-arg", as_json=True)
+    with checking("--backend-arg"):
+        backend = backend_from_options(args.relevancy, args.noise, seed, options)
 
     from tasks.make import make_env
 
     out = Path(args.out) if args.out else new_run_dir("perceive")
+    args.out = str(out)  # where a crash's partial results are
     with stage(f"building kitchen layout {layout}"):
         env = make_env(layout, camera_width=args.width, camera_height=args.height,
                        obs_mode="rgb+depth+segmentation")

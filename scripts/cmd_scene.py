@@ -7,7 +7,7 @@ from pathlib import Path
 
 def register(add) -> None:
     p = add(None, "scene", "build a kitchen; write an overview, the head camera's RGB/depth/segmentation, a plan and a JSON")
-    from scripts.common import add_kitchen_episode_args
+    from scripts.options import add_kitchen_episode_args
 
     add_kitchen_episode_args(p)
     p.add_argument("--habit", default=None, help="habit JSON for the placement (default: the built-in habit)")
@@ -20,8 +20,8 @@ def register(add) -> None:
 def run(args: argparse.Namespace) -> int:
     import imageio.v2 as imageio
 
-    from scripts.cmd_find import habit_from_args
-    from scripts.common import kitchen_and_episode, say, stage, write_json
+    from scripts.common import say, stage, write_json
+    from scripts.options import habit_from_args, kitchen_and_episode
 
     layout, seed = kitchen_and_episode(args)
     if args.habit:

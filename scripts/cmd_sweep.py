@@ -7,7 +7,7 @@ from pathlib import Path
 
 def register(add) -> None:
     p = add(None, "sweep", "visit every receptacle: look closed, open it with the gripper, look inside, close it")
-    from scripts.common import add_kitchen_episode_args
+    from scripts.options import add_kitchen_episode_args
 
     add_kitchen_episode_args(p)
     p.add_argument("--receptacles", default=None, help="comma-separated receptacle ids (default: all)")
@@ -18,17 +18,12 @@ def register(add) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from scripts.cmd_explore import parse_receptacles
-    from scripts.common import check_at_least, kitchen_and_episode, progress, say, stage, write_json
-    from tasks.layout import generate_layout
-    from tasks.receptacles import check_ids, layout_receptacles
+    from scripts.common import progress, say, stage, write_json
+    from scripts.options import check_at_least, kitchen_and_episode, receptacles_from_args
 
     layout, seed = kitchen_and_episode(args)
     check_at_least(args.video_every, "--video-every")
-    receptacles = layout_receptacles(generate_layout(layout))
-    ids = parse_receptacles(args.receptacles)
-    if ids:
-        check_ids(ids, receptacles, "--receptacles")  # from the layout, before the simulator
+    ids = receptacles_from_args(args.receptacles, layout)  # from the layout, before the simulator
 
     from policies.evaluation.video import Recorder
     from policies.robot.skills.robot import CONTROL_MODE, Robot

@@ -37,29 +37,33 @@ def register(add) -> None:
 def run_recipe(args: argparse.Namespace) -> int:
     import sys
 
-    from perception.relevancy.recipe import load_recipe, run_recipe as run_stages
-    from scripts.cli import CommandError
+    from perception.relevancy.recipe import check_stages, load_recipe
     from scripts.common import write_json
+    from scripts.options import checking
+    from scripts.recipe import StageFailed, run_recipe as run_stages
 
-    try:
+    only = [x for x in (args.only or "").split(",") if x]
+    with checking():
         recipe = load_recipe(args.recipe)
+        check_stages(recipe, [args.start] * (args.start is not None) + only)
+    try:
         out = run_stages(recipe, args.work_dir, args.start, args.dry_run, log=lambda s: print(s, file=sys.stderr),
-                         only=[x for x in (args.only or "").split(",") if x])
-    except (ValueError, FileNotFoundError, RuntimeError) as e:
-        raise CommandError(str(e)) from e
+                         only=only)
+    except StageFailed as e:  # the stage's own error is above; a failed run, not a bug here
+        print(f"hideseek: {e}", file=sys.stderr)
+        return 1
     write_json(out, args.json)
     return 0
 
 
 def run_average(args: argparse.Namespace) -> int:
-    from perception.relevancy.learned import average_weights
-    from scripts.cli import CommandError
+    from perception.relevancy.learned import average_weights, load_soup
     from scripts.common import write_json
+    from scripts.options import checking
 
-    try:
-        out = average_weights(args.weights, args.out)
-    except (ValueError, FileNotFoundError) as e:
-        raise CommandError(str(e)) from e
+    with checking("--weights"):
+        soup = load_soup(args.weights)
+    out = average_weights(soup, args.out)
     write_json({"weights": str(out), "averaged": list(args.weights)}, None)
     return 0
 
@@ -69,14 +73,14 @@ def run(args: argparse.Namespace) -> int:
 
     from perception.relevancy.train import train
     from perception.relevancy.train_config import config_from_args
-    from scripts.cli import CommandError
+    from perception.views_file import check_views
     from scripts.common import write_json
+    from scripts.options import checking
 
-    try:
+    with checking():
         cfg = config_from_args(args)
-        summary = train(args.data, args.out, cfg, plot=args.plot or str(Path(args.out).with_suffix(".loss.png")))
-    except (ValueError, FileNotFoundError) as e:
-        raise CommandError(str(e)) from e
+        check_views(args.data)
+    summary = train(args.data, args.out, cfg, plot=args.plot or str(Path(args.out).with_suffix(".loss.png")))
     write_json(summary, None)
     return 0
 
@@ -87,14 +91,14 @@ def run_crops(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from perception.relevancy.train_crops import config_from_args, train
-    from scripts.cli import CommandError
+    from perception.views_file import check_views
     from scripts.common import write_json
+    from scripts.options import checking
 
-    try:
-        summary = train(args.data, args.out, config_from_args(args),
-                        plot=args.plot or str(Path(args.out).with_suffix(".loss.png")),
-                        progress=lambda it, desc: tqdm(it, desc=desc, leave=False))
-    except (ValueError, FileNotFoundError) as e:
-        raise CommandError(str(e)) from e
+    with checking():
+        cfg = config_from_args(args)
+        check_views(args.data)
+    summary = train(args.data, args.out, cfg, plot=args.plot or str(Path(args.out).with_suffix(".loss.png")),
+                    progress=lambda it, desc: tqdm(it, desc=desc, leave=False))
     write_json(summary, None)
     return 0

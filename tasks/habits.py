@@ -17,7 +17,6 @@ floor plane) and never leave the receptacle (the footprint stays inside the inte
 """
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
@@ -101,13 +100,10 @@ class Habit:
 
     @classmethod
     def load(cls, path: str | Path) -> "Habit":
+        from memory.jsonfiles import load_json
+
         p = Path(path)
-        if not p.exists():
-            raise FileNotFoundError(f"habit file not found: {p}")
-        try:
-            data = json.loads(p.read_text())
-        except json.JSONDecodeError as e:
-            raise ValueError(f"habit file {p} is not valid JSON: {e}") from None
+        data = load_json(p, "habit file")
         try:
             return cls.from_dict(data)
         except (ValueError, KeyError) as e:  # one line naming the file, then the object and the field

@@ -6,16 +6,10 @@ from __future__ import annotations
 import json
 import sqlite3
 import sys
-import time
 
 import pytest
 
 from scripts.cli import build_parser, main
-
-# The checks themselves, imports done (see _imported): a refusal takes well under a second; a
-# kitchen build takes 10-30 s more. In a fresh process the first import of ManiSkill (through
-# tasks/) adds 5-10 s on a quiet 2-core machine, which this bound does not measure.
-SECONDS = 10.0
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -25,18 +19,25 @@ def _imported():
 
 
 def _refused(capsys, tmp_path, argv, *words) -> str:
-    """Run `hideseek argv` in tmp_path: exit 2, quickly, one line containing `words`, no new file."""
+    """Run `hideseek argv` in tmp_path: exit 2, one line containing `words`, no new file, and no
+    simulator started (a refusal comes before any kitchen is built)."""
+    import tasks.make
+
     before = set(tmp_path.rglob("*"))
-    t0 = time.perf_counter()
-    code = main(argv)
-    took = time.perf_counter() - t0
+    built = []
+    real = tasks.make.make_env
+    tasks.make.make_env = lambda *a, **kw: built.append(a) or real(*a, **kw)
+    try:
+        code = main(argv)
+    finally:
+        tasks.make.make_env = real
     err = "\n".join(x for x in capsys.readouterr().err.strip().splitlines()
                     if not x.startswith("hideseek: warning:"))  # an old spelling's warning may come first
     assert code == 2, err
     assert len(err.splitlines()) == 1 and err.startswith("hideseek: error:"), err
     for w in words:
         assert w in err, err
-    assert took < SECONDS, f"{took:.1f} s to refuse {argv}"
+    assert not built, f"a kitchen was built before refusing {argv}"
     assert set(tmp_path.rglob("*")) == before, "bad input writes nothing"
     return err
 
@@ -142,18 +143,18 @@ def test_failed_explore_removes_the_memory_it_created(tmp_path):
     """What explore does when a run fails after the memory was created (the simulator, a backend):
     an empty memory it made is removed with its kitchen note; one with sightings is kept."""
     from policies.evaluation.closed_loop import meta_path, open_memory
-    from scripts.cmd_explore import _forget_if_empty
+    from policies.evaluation.closed_loop import forget_if_empty
 
     empty, full = tmp_path / "empty.sqlite", tmp_path / "full.sqlite"
     open_memory(empty, layout_seed=0).close()
     with open_memory(full, layout_seed=0) as store:
         store.add_observation("keys", [1.0, 0.5, 0.5], receptacle_id="drawer_1")
-    _forget_if_empty(str(empty), created=True)
-    _forget_if_empty(str(full), created=True)
+    forget_if_empty(str(empty), created=True)
+    forget_if_empty(str(full), created=True)
     assert not empty.exists() and not meta_path(empty).exists()
     assert full.exists()
     open_memory(empty, layout_seed=0).close()
-    _forget_if_empty(str(empty), created=False)  # not this run's: left alone
+    forget_if_empty(str(empty), created=False)  # not this run's: left alone
     assert empty.exists()
 
 
@@ -217,7 +218,7 @@ def test_bad_choice_is_one_line(capsys, tmp_path):
     (["perceive", "--query", "apple", "--episode-seed", "3"], "_old_episode_seed", 3),
 ])
 def test_old_spelling_still_works_with_one_warning(capsys, argv, field, value):
-    from scripts.common import layouts_from_args
+    from scripts.options import layouts_from_args
 
     args = build_parser().parse_args(argv)
     got = layouts_from_args(args) if field == "layouts" else getattr(args, field)
@@ -243,7 +244,7 @@ def test_new_and_old_layout_flags_together_are_refused(capsys, tmp_path):
 def test_seed_is_the_episode_where_it_was_the_kitchen(capsys):
     """scene, sweep and perceive: --seed alone meant the kitchen too; it is the episode now, and
     a note says where the kitchen went."""
-    from scripts.common import kitchen_and_episode
+    from scripts.options import kitchen_and_episode
 
     args = build_parser().parse_args(["scene", "--seed", "3"])
     assert kitchen_and_episode(args) == (0, 3)
@@ -265,7 +266,7 @@ def test_help_shows_defaults_and_exit_codes(capsys):
 def test_ctrl_c_writes_what_is_done_and_exits_130(capsys, tmp_path, monkeypatch):
     """eval search is cut after its first training size: the JSON holds that size's rows and
     "interrupted": true; the exit status is 130."""
-    import policies.evaluation.search_experiment as se
+    import policies.evaluation.search_run as se
 
     real, calls = se.run_sweep, []
 
@@ -294,12 +295,44 @@ def test_find_takes_the_query_either_way(capsys, tmp_path):
 def test_interrupted_closed_loop_keeps_the_finished_episodes(tmp_path):
     """eval closed-loop cut short: the partial summary holds the episodes in episodes.jsonl (a line
     cut by the interruption is skipped) and says how to resume."""
-    from scripts.cmd_eval_closed_loop import _partial, suite_from_args
+    from policies.evaluation.runner import partial_summary
+    from scripts.cmd_eval_closed_loop import suite_from_args
 
     suite = suite_from_args(build_parser().parse_args(["eval", "closed-loop", "--layouts", "100", "--json", "x.json"]))
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     rec = {"layout": 100, "query": "keys", "seed": 0, "policy": "random", "found": True, "correct": True}
     (run_dir / "episodes.jsonl").write_text(json.dumps(rec) + "\n" + '{"layout": 100, "que')
-    out = _partial(suite, run_dir, 1.0, 1)
+    out = partial_summary(suite, run_dir, 1.0, 1)
     assert out["episodes"] == [rec] and "run the same command again" in out["resume"]
+
+
+# ------------------------------------------------------------------ refusal or crash
+def test_a_bug_is_a_crash_with_its_traceback_not_bad_input(capsys, tmp_path, monkeypatch):
+    """A KeyError deep in a command (a bug, not the user's input) exits 1 with its traceback and a
+    line naming where the partial results are; it is never "hideseek: error:" with exit 2."""
+    import policies.evaluation.prior_eval as prior_eval
+
+    def broken(*a, **kw):
+        raise KeyError("drawer_7")
+
+    monkeypatch.setattr(prior_eval, "evaluate_prior", broken)
+    out = tmp_path / "prior.json"
+    assert main(["eval", "prior", "--layouts", "100", "--json", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "Traceback (most recent call last)" in err and "KeyError: 'drawer_7'" in err
+    assert f"partial results, if any: --json {out}" in err
+    assert "hideseek: error:" not in err
+
+
+def test_a_refusal_is_one_line_and_exit_2(capsys, tmp_path):
+    err = _refused(capsys, tmp_path, ["eval", "prior", "--layouts", "9-3"], "--layouts", "runs backwards")
+    assert "Traceback" not in err
+
+
+def test_demo_takes_a_request_like_find(capsys, tmp_path):
+    """The query clean-up is perception.query's: `demo --query "find the unicorn"` is refused for the
+    unicorn, as `find "find the unicorn"` is, not for an object called "find the unicorn"."""
+    for argv in (["demo", "--query", "find the unicorn", "--out", str(tmp_path / "d")],
+                 ["find", "find the unicorn"]):
+        _refused(capsys, tmp_path, argv, "unknown object 'unicorn'")

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from policies.evaluation.runner import _read_jsonl, check_address, run_suite
+from memory.jsonfiles import read_jsonl
+from policies.evaluation.runner import check_address, run_suite
 from policies.evaluation.suite import Suite, parse_layouts, parse_objects
 
 ray = pytest.importorskip("ray")
@@ -59,7 +60,7 @@ SUITE = dict(layouts="100-102", objects=["keys", "apple"], episodes=2, policies=
 
 
 def _records(path: Path) -> list[dict]:
-    return _read_jsonl(path)
+    return read_jsonl(path)
 
 
 def test_suite_parsing_and_bad_input():

@@ -11,7 +11,8 @@ import pytest
 
 from memory.store import Observation, ObservationStore
 from policies.evaluation import closed_loop
-from policies.evaluation.runner import KitchenWorker, _read_jsonl, day_seed, reset_seed, run_suite, summary
+from memory.jsonfiles import read_jsonl
+from policies.evaluation.runner import KitchenWorker, day_seed, reset_seed, run_suite, summary
 from policies.evaluation.suite import (Scenario, Suite, drifted_habit, layout_receptacles_of, move_target,
                                        policy_half_life, split_policy)
 from tasks.habits import DEFAULT_HABIT, effective_law, fits
@@ -218,7 +219,7 @@ def test_the_runner_runs_whole_sequences_and_resumes_them(tmp_path):
     (tmp_path / "episodes.jsonl").write_text("\n".join(lines[:4]) + "\n" + lines[4][:7])  # killed mid-sequence
     again = run_suite(suite, tmp_path, workers=1, worker_cls=SequenceWorker, progress=False)
     assert again == recs
-    keys = {(r["layout"], r["query"], r["seed"], r["policy"], r["day"]) for r in _read_jsonl(tmp_path / "episodes.jsonl")}
+    keys = {(r["layout"], r["query"], r["seed"], r["policy"], r["day"]) for r in read_jsonl(tmp_path / "episodes.jsonl")}
     assert len(keys) == len(recs)
     out = summary(suite, recs, tmp_path, 1.0, 1)
     day2 = out["by_day"]["2"]

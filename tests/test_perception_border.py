@@ -27,4 +27,4 @@ def test_no_forbidden_import_statements():
             for mod in FORBIDDEN:
                 assert not s.startswith((f"import {mod}", f"from {mod}")), f"{path}: {s}"
             if s.startswith(("import memory", "from memory")):
-                assert s.startswith("from memory.boxes import "), f"{path}: {s}"
+                assert s.startswith(("from memory.boxes import ", "from memory.jsonfiles import ")), f"{path}: {s}"

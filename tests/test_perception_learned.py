@@ -12,7 +12,7 @@ torch = pytest.importorskip("torch")
 from perception.relevancy import DEFAULT_BACKEND, available, get_backend  # noqa: E402
 from perception.relevancy import phrases as P  # noqa: E402
 from perception.relevancy.learned import (  # noqa: E402
-    INPUT_SIZE, WEIGHTS_PATH, LearnedRelevancy, RelevancyNet, average_weights, load_weights, normalise_images,
+    INPUT_SIZE, WEIGHTS_PATH, LearnedRelevancy, RelevancyNet, average_weights, load_soup, load_weights, normalise_images,
     save_weights)
 
 TINY = dict(widths=(8, 8, 16, 16, 16), decoder=8, embed=8, depth=(1, 1, 1, 1))
@@ -64,7 +64,7 @@ def test_averaged_weights_are_the_mean_of_the_files(tmp_path):
         paths.append(save_weights(tmp_path / f"w{seed}.pt", RelevancyNet(**TINY), cache,
                                   {"vocabulary": ["apple", "mug"], "train_layout_seeds": seeds,
                                    "init_meta": {"train_layout_seeds": [900, 950]}}))
-    model, cache2, meta = load_weights(average_weights(paths, tmp_path / "soup.pt"))
+    model, cache2, meta = load_weights(average_weights(load_soup(paths), tmp_path / "soup.pt"))
     a, b = (load_weights(p)[0].state_dict() for p in paths)
     for k, v in model.state_dict().items():
         if v.is_floating_point():
@@ -73,9 +73,9 @@ def test_averaged_weights_are_the_mean_of_the_files(tmp_path):
     assert set(cache2) == {"apple", "mug"}
     other = save_weights(tmp_path / "other.pt", RelevancyNet(**{**TINY, "embed": 16}), cache, {})
     with pytest.raises(ValueError, match="config"):
-        average_weights([paths[0], other], tmp_path / "bad.pt")
+        load_soup([paths[0], other])
     with pytest.raises(ValueError, match="two"):
-        average_weights(paths[:1], tmp_path / "bad.pt")
+        load_soup(paths[:1])
 
 
 def test_inference_network_gives_the_models_own_logits():
@@ -212,11 +212,9 @@ def test_views_files_must_agree(tmp_path):
 
 
 def test_views_schema_round_trip(tmp_path):
-    """What the one writer stores, its reader gives back; training reads the same schema."""
-    from perception.relevancy.train import VIEWS_SCHEMA
-    from policies.datasets.schema import SCHEMA, ViewSample, ViewsWriter, iter_views
-
-    assert VIEWS_SCHEMA == SCHEMA
+    """What the one writer stores, its reader gives back, and training's loader reads the file."""
+    from perception.relevancy.train import load_views
+    from policies.datasets.schema import ViewSample, ViewsWriter, iter_views
     rng = np.random.default_rng(0)
     rows = [ViewSample(rgb=rng.integers(0, 255, (6, 8, 3), dtype=np.uint8),
                        depth=rng.uniform(0, 4, (6, 8)).astype(np.float32), label=np.full((6, 8), k, np.uint8),
@@ -240,6 +238,8 @@ def test_views_schema_round_trip(tmp_path):
             (a.layout_seed, a.episode, a.trajectory_step, a.joints, a.metadata)
         assert b.ground_truth == {"apple": {"position": [0.0, 0.0, 0.0]}}
     assert back[1].labels == {7: "thing3"} and back[2].labels == {9: "thing5"}  # each layout's own
+    rgb, label, names, seeds = load_views(tmp_path / "v.h5")
+    assert rgb.shape == (3, 6, 8, 3) and names == ["other", "apple"] and list(seeds) == [3, 3, 5]
 
 
 def test_views_of_another_schema_are_a_clear_error(tmp_path):

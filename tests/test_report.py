@@ -174,7 +174,7 @@ def test_follow_camera_sees_the_robot_at_a_drawer():
     the frame carries its caption (the bottom strip)."""
     from policies.evaluation.closed_loop import make_kitchen, reset_kitchen
     from policies.evaluation.video import Recorder
-    from scripts.cmd_find import habit_from_args
+    from scripts.options import habit_from_args
     from tasks.staging import aim_head, set_open
 
     env = make_kitchen(0)

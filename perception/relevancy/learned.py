@@ -227,24 +227,33 @@ def _lineage_seeds(meta: dict | None) -> list[list[int]]:
     return own + _lineage_seeds(meta.get("init_meta"))
 
 
-def average_weights(paths: Sequence[str | Path], out: str | Path) -> Path:
-    """Write the mean of several weights files' parameters (a uniform "model soup", Wortsman et al.
-    2022): fine-tunes of one starting point, averaged, often beat each of them at no inference cost.
-    The files must share the network's config; the first one's phrase cache is kept."""
+def load_soup(paths: Sequence[str | Path]) -> list[tuple[str, tuple]]:
+    """The weights files to average, loaded and checked: at least two, one network config, one
+    vocabulary (a ValueError naming the file otherwise)."""
     if len(paths) < 2:
         raise ValueError("averaging needs at least two weights files")
-    loaded = [load_weights(p) for p in paths]
-    model, cache, _ = loaded[0]
-    for p, (m, _, _) in zip(paths[1:], loaded[1:]):
+    loaded = [(str(p), load_weights(p)) for p in paths]
+    first, (model, _, meta0) = loaded[0]
+    for p, (m, _, meta) in loaded[1:]:
         if m.config != model.config:
-            raise ValueError(f"{p}: network config {m.config} differs from {paths[0]}'s {model.config}")
+            raise ValueError(f"{p}: network config {m.config} differs from {first}'s {model.config}")
+        if meta.get("vocabulary") != meta0.get("vocabulary"):
+            raise ValueError("the weights files were trained on different vocabularies")
+    return loaded
+
+
+def average_weights(soup: list[tuple[str, tuple]], out: str | Path) -> Path:
+    """Write the mean of several weights files' parameters (a uniform "model soup", Wortsman et al.
+    2022): fine-tunes of one starting point, averaged, often beat each of them at no inference cost.
+    `soup` is `load_soup`'s; the first file's phrase cache is kept."""
+    paths = [p for p, _ in soup]
+    loaded = [w for _, w in soup]
+    model, cache, _ = loaded[0]
     states = [m.state_dict() for m, _, _ in loaded]
     # integer buffers (BatchNorm's step counters) are not averaged: the first file's are kept
     model.load_state_dict({k: torch.stack([s[k] for s in states]).mean(0) if v.is_floating_point() else v
                            for k, v in states[0].items()})
     metas = [meta for _, _, meta in loaded]
-    if any(m.get("vocabulary") != metas[0].get("vocabulary") for m in metas):
-        raise ValueError("the weights files were trained on different vocabularies")
     seeds = [r for m in metas for r in _lineage_seeds(m)]
     meta = {"vocabulary": metas[0].get("vocabulary"), "classes": metas[0].get("classes"), "averaged": [str(p) for p in paths],
             "averaged_meta": [{k: v for k, v in m.items() if k not in ("init_meta", "vocabulary")} for m in metas],
@@ -334,4 +343,4 @@ class LearnedRelevancy:
         return check_output(rel.numpy(), rgb, phrases)
 
 
-__all__ = ["RelevancyNet", "LearnedRelevancy", "average_weights", "load_weights", "save_weights", "WEIGHTS_PATH"]
+__all__ = ["RelevancyNet", "LearnedRelevancy", "average_weights", "load_soup", "load_weights", "save_weights", "WEIGHTS_PATH"]

@@ -22,27 +22,17 @@ from perception.relevancy import phrases as P
 from perception.relevancy.learned import RelevancyNet, normalise_images, save_weights, trained_vocabulary
 from perception.relevancy.train_config import TrainConfig
 from perception.text import TextEncoder
+from perception.views_file import open_views
 
-VIEWS_SCHEMA = "hideseek-views-v2"  # policies/datasets/schema.py's SCHEMA (perception does not import policies)
 
 
 def load_views(paths: str | Path | Sequence[str | Path]) -> tuple[np.ndarray, np.ndarray, list[str], np.ndarray]:
     """rgb (N,H,W,3) uint8, label (N,H,W) uint8, class names, layout seeds from views HDF5 file(s)
     (training needs no depth). Several files are concatenated; they must share the class names and
     the image size."""
-    import h5py
-
     parts = []
     for path in [paths] if isinstance(paths, (str, Path)) else list(paths):
-        path = Path(path)
-        if path.is_dir():
-            path = path / "views.h5"
-        if not path.exists():
-            raise FileNotFoundError(f"views dataset not found: {path} (make one with `hideseek dataset views`)")
-        with h5py.File(path, "r") as f:
-            if (found := f.attrs.get("schema", "none")) != VIEWS_SCHEMA:
-                raise ValueError(f"{path}: views schema {found!r}, training reads {VIEWS_SCHEMA!r}; "
-                                 "regenerate it with `hideseek dataset views`")
+        with open_views(path) as f:
             parts.append((f["rgb"][:], f["label"][:], json.loads(f.attrs["class_names"]), f["layout_seed"][:], path))
     if not parts:
         raise ValueError("no views dataset given")

@@ -23,7 +23,7 @@ import torch
 import torch.nn.functional as F
 
 from perception.relevancy.crops import NONE, CropNet, half_window_px, save_weights, window_at
-from perception.relevancy.train import VIEWS_SCHEMA
+from perception.views_file import open_views
 
 
 @dataclass
@@ -86,19 +86,11 @@ def sample_windows(rgb: np.ndarray, depth: np.ndarray, label: np.ndarray, K: np.
 
 def extract(paths: Sequence[str | Path], cfg: CropTrainConfig, progress=None) -> dict:
     """Windows of every view of the views files: x (N, S, S, 4) float16, y (N,), layout (N,), classes."""
-    import h5py
-
     rng = np.random.default_rng(cfg.seed)
     xs, ys, lay, classes = [], [], [], None
     for path in paths:
         path = Path(path)
-        path = path / "views.h5" if path.is_dir() else path
-        if not path.exists():
-            raise FileNotFoundError(f"views dataset not found: {path} (make one with `hideseek dataset views`)")
-        with h5py.File(path, "r") as f:
-            if (found := f.attrs.get("schema", "none")) != VIEWS_SCHEMA:
-                raise ValueError(f"{path}: views schema {found!r}, training reads {VIEWS_SCHEMA!r}; "
-                                 "regenerate it with `hideseek dataset views`")
+        with open_views(path) as f:
             names = json.loads(f.attrs["class_names"])
             objs = json.loads(f.attrs["object_names"])
             if classes is None:

@@ -36,7 +36,9 @@ from typing import Iterator
 
 import numpy as np
 
-SCHEMA = "hideseek-views-v2"
+from memory.jsonfiles import dumps
+from perception.views_file import SCHEMA, check_schema, open_views
+
 IMAGES = {"rgb": np.uint8, "depth": np.float32, "label": np.uint8, "segmentation": np.int32}
 ARRAYS = {"K": (3, 3), "world_from_camera": (4, 4)}
 INTS = ("layout_seed", "episode", "trajectory_step")
@@ -60,15 +62,6 @@ class ViewSample:
     metadata: dict = field(default_factory=dict)
     episode: int = -1
     trajectory_step: int = -1
-
-
-def json_ready(x):
-    """numpy arrays and scalars inside dicts and lists as plain JSON values."""
-    if isinstance(x, dict):
-        return {str(k): json_ready(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple, np.ndarray)):
-        return [json_ready(v) for v in x]
-    return x.item() if isinstance(x, np.generic) else x
 
 
 class ViewsWriter:
@@ -122,7 +115,7 @@ class ViewsWriter:
         for name in (*IMAGES, *ARRAYS, *INTS):
             self.d[name][i] = getattr(s, name)
         for name in JSONS:
-            self.d[name][i] = json.dumps(json_ready(getattr(s, name)))
+            self.d[name][i] = dumps(getattr(s, name), indent=None)
         self.labels.setdefault(str(s.layout_seed), {str(k): v for k, v in s.labels.items()})
         self.n += 1
 
@@ -130,7 +123,7 @@ class ViewsWriter:
         """Write the segmentation labels and `attrs` (JSON-encoded unless str or number), close the file."""
         self.file.attrs["segmentation_labels"] = json.dumps(self.labels)
         for k, v in attrs.items():
-            self.file.attrs[k] = v if isinstance(v, (str, int, float)) else json.dumps(json_ready(v))
+            self.file.attrs[k] = v if isinstance(v, (str, int, float)) else dumps(v, indent=None)
         self.file.close()
         self.file = None
 
@@ -160,20 +153,9 @@ def merge_views(parts: list[Path], path: str | Path, width: int, height: int, cl
     return n
 
 
-def _check_schema(f, path: str | Path) -> None:
-    """A one-line ValueError unless the open HDF5 file `f` is of SCHEMA."""
-    found = f.attrs.get("schema", "none")
-    if found != SCHEMA:
-        raise ValueError(f"{path}: views schema {found!r}, expected {SCHEMA!r}; regenerate it with "
-                         "`hideseek dataset views` (or `hideseek dataset episodes`)")
-
-
 def iter_views(path: str | Path) -> Iterator[ViewSample]:
     """The views of a views.h5 of SCHEMA, one `ViewSample` at a time (labels from its layout's)."""
-    import h5py
-
-    with h5py.File(path, "r") as f:
-        _check_schema(f, path)
+    with open_views(path) as f:
         labels = {seed: {int(k): v for k, v in lab.items()}
                   for seed, lab in json.loads(f.attrs["segmentation_labels"]).items()}
         for i in range(len(f["rgb"])):

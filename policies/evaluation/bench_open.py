@@ -6,13 +6,13 @@ while it goes; the summary has the rates per receptacle kind, objects displaced,
 """
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 
+from memory.jsonfiles import dumps, read_jsonl
 from policies.robot.skills.articulate import close_receptacle, open_receptacle
 
 
@@ -35,7 +35,7 @@ def bench_open(seeds: Sequence[int], jsonl: Path | None = None, progress: Callab
 
     done: list[dict] = []
     if jsonl is not None and jsonl.exists():
-        done = [json.loads(line) for line in jsonl.read_text().splitlines() if line.strip()]
+        done = read_jsonl(jsonl)
     have = {(t["layout_seed"], t["joint"]) for t in done}
     env = make_env(int(seeds[0]), obs_mode="state", control_mode=CONTROL_MODE)
     t0 = time.perf_counter()
@@ -54,18 +54,13 @@ def bench_open(seeds: Sequence[int], jsonl: Path | None = None, progress: Callab
             done.append(t)
             if jsonl is not None:
                 with jsonl.open("a") as f:
-                    f.write(json.dumps(t, default=_plain) + "\n")
+                    f.write(dumps(t, indent=None) + "\n")
             if progress:
                 progress(f"seed {seed} {rec.joint:15s} open {'ok ' if t['open']['success'] else 'FAIL'} "
                          f"close {'ok ' if t['close']['success'] else 'FAIL'} "
                          f"({t['open']['sim_seconds']:.1f}+{t['close']['sim_seconds']:.1f} sim s)")
     env.close()
     return summarise(done, wall_s=time.perf_counter() - t0)
-
-
-def _plain(o):
-    """numpy scalars and arrays as plain JSON values."""
-    return o.tolist() if hasattr(o, "tolist") else str(o)
 
 
 def summarise(trials: list[dict], wall_s: float | None = None) -> dict:

@@ -15,8 +15,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
-import numpy as np
-
 from memory.store import ObservationStore
 from tasks.habits import DEFAULT_HABIT, Habit, PlacementError, effective_law
 
@@ -85,6 +83,14 @@ DRAWER_HABIT = {"objects": {"keys": [
     {"receptacle": "drawer_0", "weight": 0.25, "mean": [0.0, -0.05, 0.0], "std": 0.04},
     {"receptacle": "drawer_2", "weight": 0.1, "mean": [0.0, 0.0, 0.0], "std": 0.04},
     {"receptacle": "drawer_3", "weight": 0.05, "mean": [0.0, 0.0, 0.0], "std": 0.04}]}}
+
+
+def default_find_habit():
+    """The habit `find`, `explore`, `demo` and `dataset episodes` run with when none is given: the
+    default habit with the keys in the four drawers (DRAWER_HABIT)."""
+    h = Habit(dict(DEFAULT_HABIT.clusters))
+    h.clusters.update(Habit.from_dict(DRAWER_HABIT).clusters)
+    return h
 
 
 def make_kitchen(layout_seed: int, width: int = 320, height: int = 240):
@@ -267,3 +273,16 @@ def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: i
     return result
 
 
+def forget_if_empty(path: str, created: bool) -> None:
+    """Remove a memory file this run created and filled with nothing (and its kitchen note)."""
+    p = Path(path)
+    if not created or not p.exists():
+        return
+    try:
+        with ObservationStore(p, create=False) as s:
+            if s.count():
+                return
+    except Exception:  # noqa: BLE001 - unreadable and ours: gone as well
+        pass
+    for f in (p, meta_path(p), p.with_name(p.name + "-wal"), p.with_name(p.name + "-shm")):
+        f.unlink(missing_ok=True)

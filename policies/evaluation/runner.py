@@ -33,6 +33,7 @@ import tempfile
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
 
+from memory.jsonfiles import read_jsonl
 from policies.evaluation.suite import Suite, policy_half_life, split_policy
 
 TRAIN_SEED_OFFSET = 100000  # training day d of layout L resets with seed 100000 + 1000 L + first_seed + d
@@ -329,17 +330,6 @@ def make_executor(worker_cls: type, args: tuple, workers: int | None, address: s
 
 
 # ------------------------------------------------------------------------------------ the run
-def _read_jsonl(path: Path) -> list[dict]:
-    rows = []
-    if path.exists():
-        for line in path.read_text().splitlines():
-            try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError:
-                pass  # a line cut by a kill: that episode runs again
-    return rows
-
-
 def record_key(r: dict) -> tuple:
     """(layout, query, seed, policy, day): day None in the static scenario."""
     return (r["layout"], r["query"], r["seed"], r["policy"], r.get("day"))
@@ -369,7 +359,7 @@ def run_suite(suite: Suite, run_dir: str | Path, workers: int | None = 1, addres
     prepare_run_dir(run_dir, suite)
     log = log or (lambda s: None)
     jsonl = run_dir / "episodes.jsonl"
-    rows = {record_key(r): r for r in _read_jsonl(jsonl)}
+    rows = {record_key(r): r for r in read_jsonl(jsonl)}
     dynamic = suite.scenario.dynamic
     after = suite.days_after()
     todo = [(lay, q, s, p) for lay, q, s in suite.episode_keys() for p in suite.policies
@@ -510,4 +500,17 @@ def habit_changes(suite: Suite) -> dict:
         out[str(lay)] = {n: {"before": {r: round(p, 4) for r, p in laws[days[0]].distribution(n).items()},
                              "after": [{r: round(p, 4) for r, p in laws[t].distribution(n).items()} for t in days[1:]]}
                          for n in names}
+    return out
+
+
+def partial_summary(suite: Suite, run_dir: Path, wall_s: float, workers: int) -> dict:
+    """The summary of the episodes finished so far (what an interrupted run kept in episodes.jsonl);
+    the records alone when they are too few for the statistics."""
+    jsonl = Path(run_dir) / "episodes.jsonl"
+    records = read_jsonl(jsonl)
+    try:
+        out = summary(suite, records, Path(run_dir), wall_s, workers)
+    except Exception as e:  # noqa: BLE001 - too few episodes for the statistics: the records alone
+        out = {"suite": suite.to_json(), "episodes": records, "run_dir": str(run_dir), "statistics_error": str(e)}
+    out["resume"] = "run the same command again: finished episodes are kept in " + str(jsonl)
     return out

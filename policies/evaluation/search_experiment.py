@@ -29,10 +29,9 @@ per placement and the rest is array indexing.
 from __future__ import annotations
 
 import itertools
-import json
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -41,6 +40,7 @@ import numpy as np
 from memory.belief import Belief
 from memory.boxes import Box
 from memory.gmm import LocationGMM
+from memory.jsonfiles import load_json
 from policies.evaluation.plots import save_figure
 from policies.robot.search import POLICY_NAMES, CostModel, make_policy
 
@@ -124,12 +124,7 @@ def default_habits(centers: Sequence[Sequence[float]] = DEFAULT_CENTERS, std: fl
 def load_habit(path: str | Path, default_std: float = 0.05) -> Habit:
     """A habit from JSON: {"clusters": [{"center": [x, y, z], "weight": w, "std": s}, ...]}."""
     p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"habit file not found: {p}")
-    try:
-        data = json.loads(p.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"habit file {p} is not valid JSON: {exc}") from None
+    data = load_json(p, "habit file")
     clusters = data.get("clusters") if isinstance(data, dict) else None
     if not isinstance(clusters, list) or not clusters:
         raise ValueError(f"habit file {p}: needs a non-empty list under \"clusters\"")

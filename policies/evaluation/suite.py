@@ -27,11 +27,12 @@ keeps learning from each day's search and sweep. `pairs`: the paired differences
 """
 from __future__ import annotations
 
-import json
 import re
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
+
+from memory.jsonfiles import load_json
 
 SUITES_DIR = Path(__file__).parent / "suites"
 PAIRS = (("bayes", "random"), ("bayes", "oracle"), ("bayes", "gmm-sample"))
@@ -291,10 +292,7 @@ class Suite:
         if not p.exists():
             shipped = ", ".join(sorted(q.stem for q in SUITES_DIR.glob("*.json")))
             raise FileNotFoundError(f"suite file not found: {path} (shipped suites: {shipped})")
-        try:
-            data = json.loads(p.read_text())
-        except json.JSONDecodeError as e:
-            raise ValueError(f"suite file {p} is not valid JSON: {e}") from None
+        data = load_json(p, "suite file")
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:

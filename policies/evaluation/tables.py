@@ -2,9 +2,10 @@
 typed: `hideseek eval table SUMMARY.json ... --out docs/results.md`."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Sequence
+
+from memory.jsonfiles import load_json
 
 
 def _ci(s: dict | None, digits: int = 2, pct: bool = False) -> str:
@@ -123,12 +124,7 @@ def estimate_table(summary: dict, suite, cores: Sequence[int] = (1, 2, 64)) -> s
 def load_summary(p: str | Path) -> dict:
     """An `eval closed-loop` summary JSON, or a one-line error naming the file."""
     p = Path(p)
-    if not p.exists():
-        raise FileNotFoundError(f"summary not found: {p}")
-    try:
-        summary = json.loads(p.read_text())
-    except json.JSONDecodeError as e:
-        raise ValueError(f"{p} is not valid JSON: {e}") from None
+    summary = load_json(p, "summary")
     if "suite" not in summary or "policies" not in summary:
         raise ValueError(f"{p} is not an `eval closed-loop` summary (no 'suite' and 'policies' keys)")
     return summary
@@ -137,9 +133,7 @@ def load_summary(p: str | Path) -> dict:
 def reuse_line(bench_sim: str | Path) -> str:
     """What keeping a built kitchen saves per episode, from `hideseek bench sim --json` output."""
     p = Path(bench_sim)
-    if not p.exists():
-        raise FileNotFoundError(f"bench sim JSON not found: {p}")
-    r = json.loads(p.read_text()).get("actor_reuse")
+    r = load_json(p, "bench sim JSON").get("actor_reuse")
     if not r:
         raise ValueError(f"{p} has no 'actor_reuse' (written by `hideseek bench sim --json`)")
     return (f"A worker that keeps its kitchen saves {r['saved_per_episode_s']:.1f} s per episode: a process's "

@@ -1,0 +1,52 @@
+"""The runner of the training recipe (`hideseek train recipe`): each stage is a `hideseek` command
+line, run in its own process (its time is its own) so it lives beside the command line, not in
+`perception/`, which only reads the recipe (`perception.relevancy.recipe`)."""
+from __future__ import annotations
+
+import json
+import shlex
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+from perception.relevancy.recipe import STAGE_BUDGET_MINUTES, stage_argv, stage_outputs
+
+
+class StageFailed(RuntimeError):
+    """A stage's process exited with a non-zero status (its own error is above it on stderr)."""
+
+
+def run_recipe(recipe: dict, work: str | Path | None = None, start: str | None = None, dry_run: bool = False,
+               log: Callable[[str], None] = print, only: list[str] | None = None) -> dict:
+    """Run the recipe's stages in order (skipping those whose outputs exist, unless at or after
+    `start`; with `only`, just those stages); returns the log: per stage its command, minutes and
+    whether it ran. Stage names are checked first (`perception.relevancy.recipe.check_stages`)."""
+    work = Path(work or recipe.get("work_dir", "runs/recipe"))
+    names = [s["name"] for s in recipe["stages"]]
+    first = names.index(start) if start else len(names)
+    work.mkdir(parents=True, exist_ok=True)
+    done = []
+    for k, stage in enumerate(recipe["stages"]):
+        if only and stage["name"] not in only:
+            continue
+        argv = stage_argv(stage, work)
+        outs = stage_outputs(argv)
+        skip = k < first and outs and all(p.exists() for p in outs)
+        entry = {"stage": stage["name"], "command": "hideseek " + shlex.join(argv), "ran": False}
+        if skip or dry_run:
+            entry["skipped"] = "outputs exist" if skip else "dry run"
+            log(f"[{stage['name']}] {'skip (outputs exist)' if skip else 'would run'}: {entry['command']}")
+            done.append(entry)
+            continue
+        log(f"[{stage['name']}] {entry['command']}")
+        t = time.time()
+        rc = subprocess.call([sys.executable, "-m", "scripts.cli", *argv])
+        entry.update(ran=True, minutes=round((time.time() - t) / 60, 2), returncode=rc,
+                     within_budget=(time.time() - t) / 60 <= STAGE_BUDGET_MINUTES)
+        done.append(entry)
+        (work / "recipe_log.json").write_text(json.dumps({"recipe": recipe.get("name"), "stages": done}, indent=2))
+        if rc != 0:
+            raise StageFailed(f"stage {stage['name']} failed with exit status {rc}")
+    return {"recipe": recipe.get("name"), "output": recipe.get("output"), "work_dir": str(work), "stages": done}
