@@ -269,7 +269,8 @@ def check_file(path: str | Path) -> None:
     except sqlite3.DatabaseError as exc:
         what = "is damaged" if "malformed" in str(exc) else "is not a hideseek memory"
         raise ValueError(f"memory {p} {what} ({exc}); it was left as it is") from None
-    problems = [str(r[0]) for r in rows if str(r[0]) != "ok"]
+    # quick_check's rows may hold several lines each: the refusal names the first, on one line
+    problems = [line.strip() for r in rows if str(r[0]) != "ok" for line in str(r[0]).splitlines() if line.strip()]
     if problems:
         more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
         raise ValueError(f"memory {p} is damaged (quick_check: {problems[0]}{more}); it was left as it is")
