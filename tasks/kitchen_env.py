@@ -48,7 +48,8 @@ GYM_ID = f"{__name__}:{ENV_ID}"  # gymnasium imports the module of a "module:id"
 MAX_EPISODE_STEPS = 20000
 HEAD_FOVY = 0.785  # 45 degrees vertical, about 58 horizontal at 4:3, like Fetch's Primesense head camera
 HEAD_NEAR, HEAD_FAR = 0.05, 8.0  # m: the head camera's clipping planes, also the depth range of "in view"
-OPEN_FRACTION = 0.5  # success: a door or drawer is open past this fraction of its range
+SUCCESS_OPEN_FRACTION = 0.5  # task success: a door or drawer counts as open past this fraction of its range
+# (the skills open further, policies.robot.skills.articulate.SKILL_OPEN_FRACTION, to see inside)
 # m, fail: a target out of every receptacle with its centre lower than this is on the floor (the tallest
 # object, the bottle, stands with its centre at 0.125 m; receptacle floors are 0.118 m and higher)
 FLOOR_Z = 0.13
@@ -89,7 +90,7 @@ class KitchenSearchEnv(BaseEnv):
       (the `robot_pose` reset option gives (x, y, yaw) instead). Doors and drawers start closed.
 
     **Success:** the target's centre is inside a receptacle that is open (a surface; a door or drawer
-    past OPEN_FRACTION of its range) and inside the head camera's view frustum (its field of view,
+    past SUCCESS_OPEN_FRACTION of its range) and inside the head camera's view frustum (its field of view,
     HEAD_NEAR to HEAD_FAR m). Geometry only, no render: occlusion (by a door edge, another object or
     the arm) is not checked.
 
@@ -423,7 +424,7 @@ class KitchenSearchEnv(BaseEnv):
         if not r.articulated:
             return True
         lo, hi = r.joint_range
-        return q[r.joint] >= lo + OPEN_FRACTION * (hi - lo)
+        return q[r.joint] >= lo + SUCCESS_OPEN_FRACTION * (hi - lo)
 
     def _in_head_view(self, p: np.ndarray) -> bool:
         """Whether world point `p` is inside the head camera's view frustum (SAPIEN's camera looks along

@@ -25,7 +25,8 @@ PREGRASP = 0.12  # m back from the handle along its normal
 BASE_CLEARANCE = 0.46  # m from the base centre to a moving door (with its handle) or drawer front
 MAX_JOINT_JUMP = 0.6  # rad between consecutive IK solutions along a path
 ARRIVED = (0.1, np.radians(20))  # m, rad: farther than this from the pre-grasp, the arm was stopped
-OPEN_FRACTION = 0.8  # "open": at least this fraction of the joint range
+SKILL_OPEN_FRACTION = 0.8  # what the open skill drives to and checks: this fraction of the joint range
+# (more than the task's success threshold, tasks.kitchen_env.SUCCESS_OPEN_FRACTION, so the camera sees in)
 # Fetch's tucked arm, with shoulder lift and wrist 0.05 and 0.16 rad short of the keyframe's (1.40,
 # 1.66), which has a finger against the torso: a moving arm never gets there. TUCK_VIA is the
 # folded arm raised to shoulder height beside the torso: a straight joint-space move between the
@@ -545,7 +546,7 @@ def open_enough(rec, view_distance: float = 1.0) -> float:
     in front of it (the door's free edge clears the line of sight to the far edge of the opening:
     tan(q) >= 2 * view_distance / width), plus 3 degrees."""
     lo, hi = rec.joint_range
-    q = lo + OPEN_FRACTION * (hi - lo)
+    q = lo + SKILL_OPEN_FRACTION * (hi - lo)
     if rec.joint_type == "revolute":
         q = min(q, float(np.arctan(2 * view_distance / rec.door_width)) + np.radians(3))
     return q
