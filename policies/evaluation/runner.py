@@ -294,6 +294,14 @@ class RayPool:
         self.closes = hasattr(worker_cls, "close")
 
     def run(self, calls: Iterable[Call]) -> Iterator[tuple[Call, Any]]:
+        """Each call on whichever actor is free, yielded with its result as it finishes.
+
+        Not `ray.util.ActorPool.map_unordered`: it yields a result without the call it answers
+        (the pool keeps that pairing private), and the callers need the call (the record's key,
+        which kitchen's training finished); pairing them through ActorPool would take every worker
+        method echoing its arguments, or one extra remote task per call. The retries do not live in
+        this loop: they are the actor options above (max_restarts=-1 restarts a dead actor process,
+        max_task_retries=-1 resubmits the call it had), which ActorPool would keep as well."""
         pending = list(calls)[::-1]
         running: dict = {}
         free = list(self.actors)
