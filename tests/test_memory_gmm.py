@@ -35,13 +35,15 @@ def test_degenerate_inputs():
         empty.sample(3)
     one = LocationGMM().fit([[1.0, 2.0, 3.0]])
     assert one.n_components_ == 1 and np.allclose(one.means_[0], [1, 2, 3])
-    two = LocationGMM(max_components=6).fit([[0, 0, 0], [1, 0, 0]])
-    assert 1 <= two.n_components_ <= 2
+    two = LocationGMM(max_components=6).fit([[0, 0, 0], [1, 0, 0]])  # two places a metre apart: two blobs
+    assert two.n_components_ == 2
+    assert np.allclose(sorted(two.means_[:, 0]), [0, 1], atol=1e-6)
     dup = LocationGMM(max_components=6).fit(np.tile([0.5, 0.5, 0.5], (7, 1)))
     assert dup.n_components_ == 1
     assert np.all(np.isfinite(dup.score_samples([[0.5, 0.5, 0.5]])))
     few = LocationGMM(max_components=6).fit(blobs([(0, 0, 0), (2, 0, 0)], 2))  # 4 points, K = 6
-    assert few.n_components_ <= 4
+    assert few.n_components_ == 2  # one per place, not one per point
+    assert np.allclose(sorted(few.means_[:, 0]), [0, 2], atol=0.1)
     with pytest.raises(ValueError, match="NaN"):
         LocationGMM().fit([[0, 0, 0], [np.nan, 1, 1]])
     with pytest.raises(ValueError, match=r"\(n, d\)"):
@@ -63,7 +65,10 @@ def test_sample_and_score_agree_with_the_fit():
 def test_dirichlet_option_prunes_components():
     X = blobs([(0, 0, 0), (1, 0, 0)], 5)
     g = LocationGMM(max_components=6, method="dirichlet").fit(X)
-    assert 1 <= g.n_components_ <= 6 and np.isclose(g.weights_.sum(), 1)
+    assert np.isclose(g.weights_.sum(), 1)
+    heavy = np.argsort(g.weights_)[-2:]  # ten points of two places: two components carry them
+    assert g.weights_[heavy].sum() > 0.95
+    assert np.allclose(sorted(g.means_[heavy, 0]), [0, 1], atol=0.1)
     big = LocationGMM(max_components=6, method="dirichlet").fit(blobs([(0, 0, 0), (1, 0, 0)], 100))
     assert np.sum(big.weights_ > 0.05) == 2
 
@@ -89,7 +94,8 @@ def test_receptacle_informed_candidate():
     X = blobs([(0, 0, 0), (0.5, 0, 0)], 4, std=0.03)
     g = LocationGMM(max_components=6).fit(X, receptacles=boxes)
     assert "receptacles k=2 spherical" in g.bic_
-    assert g.init_ in ("k-means++", "receptacles-full", "receptacles-spherical")
+    assert g.init_ == "receptacles-spherical"  # 4 points a drawer: too few for full covariances
+    assert g.n_components_ == 2 and np.allclose(sorted(g.means_[:, 0]), [0, 0.5], atol=0.05)
     ids = ["drawer_0"] * 4 + ["drawer_1"] * 4
     g2 = LocationGMM().fit(X, receptacles=boxes, receptacle_ids=ids)
     assert "receptacles k=2 full" in g2.bic_
