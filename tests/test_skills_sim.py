@@ -17,7 +17,7 @@ def test_grid_path_goes_around_obstacles():
     path = grid_path(free, (10, 2), (10, 18))
     assert path[0] == (10, 2) and path[-1] == (10, 18)
     assert all(free[c] for c in path)
-    assert grid_path(np.zeros((3, 3), bool) | np.eye(3, dtype=bool), (0, 0), (2, 2)) is not None
+    assert grid_path(np.zeros((3, 3), bool) | np.eye(3, dtype=bool), (0, 0), (2, 2)) == [(0, 0), (1, 1), (2, 2)]
     blocked = free.copy()
     blocked[:, 10] = False
     assert grid_path(blocked, (10, 2), (10, 18)) is None
@@ -29,7 +29,10 @@ def test_navigate_and_look(skills_env):
     robot = Robot(env)
     rec = env.unwrapped.receptacle("table_0")
     goal = rec.standoff(0.8)
-    assert plan_path(env.unwrapped.floorplan, robot.base_pose()[:2], goal[:2]) is not None
+    plan = env.unwrapped.floorplan
+    path = plan_path(plan, robot.base_pose()[:2], goal[:2])
+    assert np.hypot(*(path[0] - robot.base_pose()[:2])) < 2 * plan.resolution  # from where the robot stands
+    assert all(plan.is_free(p) for p in path[:-1]), "every waypoint on free floor"
     res = navigate_to(robot, goal, rec.id)
     assert res.success, res.reason
     x, y, yaw = robot.base_pose()
