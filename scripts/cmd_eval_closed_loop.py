@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from perception.relevancy import backend_from_options
-    from policies.evaluation.runner import partial_summary, run_suite, summary
+    from policies.evaluation.runner import check_run_dir, partial_summary, run_suite, summary
     from scripts.common import say, write_json, write_partial
     from scripts.options import InputError, check_relevancy, checking, executor_from_args, habit_from_args
 
@@ -105,6 +105,8 @@ def run(args: argparse.Namespace) -> int:
         args.run_dir = str(run_dir)  # where a crash's partial results are
     else:
         raise InputError("give --json OUT or --run-dir DIR (where finished episodes are kept)")
+    with checking("--run-dir"):
+        check_run_dir(run_dir, suite)
     t0 = time.perf_counter()
     path = Path(args.json) if args.json else run_dir / "summary.json"
     used = {"workers": workers or 0}  # on a cluster (--address), the workers it gave: known once they start

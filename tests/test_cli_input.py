@@ -336,3 +336,15 @@ def test_demo_takes_a_request_like_find(capsys, tmp_path):
     for argv in (["demo", "--query", "find the unicorn", "--out", str(tmp_path / "d")],
                  ["find", "find the unicorn"]):
         _refused(capsys, tmp_path, argv, "unknown object 'unicorn'")
+
+
+def test_closed_loop_into_another_suites_run_dir(capsys, tmp_path):
+    """A run folder that holds another suite is refused up front (one line), not mid-run."""
+    from policies.evaluation.runner import prepare_run_dir
+    from scripts.cmd_eval_closed_loop import suite_from_args
+
+    run_dir = tmp_path / "run"
+    other = suite_from_args(build_parser().parse_args(["eval", "closed-loop", "--layouts", "101", "--run-dir", "x"]))
+    prepare_run_dir(run_dir, other)
+    _refused(capsys, tmp_path, ["eval", "closed-loop", "--layouts", "100", "--workers", "1", "--run-dir", str(run_dir)],
+             "--run-dir", "another suite")

@@ -343,17 +343,25 @@ def record_key(r: dict) -> tuple:
     return (r["layout"], r["query"], r["seed"], r["policy"], r.get("day"))
 
 
+def check_run_dir(run_dir: Path, suite: Suite) -> None:
+    """A ValueError if `run_dir` holds a run of another suite (reads only; a new folder passes)."""
+    cfg = Path(run_dir) / "config.json"
+    if not cfg.exists():
+        return
+    mine = {k: v for k, v in suite.to_json().items() if k != "name"}
+    # read as a suite: a field added since the run began takes its default
+    old = {k: v for k, v in Suite.load(cfg).to_json().items() if k != "name"}
+    if old != mine:
+        diff = sorted(k for k in set(old) | set(mine) if old.get(k) != mine.get(k))
+        raise ValueError(f"{run_dir} holds a run of another suite (differs in {', '.join(diff)}); "
+                         "use another --run-dir, or the same flags to resume")
+
+
 def prepare_run_dir(run_dir: Path, suite: Suite) -> None:
     """Create the run folder, or check that it holds this very suite (to resume it)."""
+    check_run_dir(run_dir, suite)
     run_dir.mkdir(parents=True, exist_ok=True)
     cfg = run_dir / "config.json"
-    mine = {k: v for k, v in suite.to_json().items() if k != "name"}
-    if cfg.exists():  # read as a suite: a field added since the run began takes its default
-        old = {k: v for k, v in Suite.load(cfg).to_json().items() if k != "name"}
-        if old != mine:
-            diff = sorted(k for k in set(old) | set(mine) if old.get(k) != mine.get(k))
-            raise ValueError(f"{run_dir} holds a run of another suite (differs in {', '.join(diff)}); "
-                             "use another --run-dir, or the same flags to resume")
     cfg.write_text(json.dumps(suite.to_json(), indent=2) + "\n")
 
 
