@@ -7,7 +7,7 @@ from pathlib import Path
 
 
 def register(add) -> None:
-    from scripts.common import add_executor_args, add_layouts_arg
+    from scripts.options import add_executor_args, add_layouts_arg
 
     p = add("bench", "findable", "place each object in every receptacle its habit can put it in and search with "
                                  "oracle; JSON: found and right per pair, per receptacle kind, and why a pair failed")
@@ -30,13 +30,13 @@ def register(add) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
-
+    from memory.jsonfiles import load_json
+    from perception.relevancy import available
     from policies.evaluation.closed_loop import DRAWER_HABIT
     from policies.evaluation.findable_bench import bench_findable, habit_pairs, pair_line
-    from scripts.cmd_find import check_habit_layouts
-    from scripts.common import check_at_least, check_relevancy, executor_from_args, layouts_from_args, say, write_json
-    from perception.relevancy import available
+    from scripts.common import say, write_json
+    from scripts.options import (InputError, check_at_least, check_relevancy, executor_from_args, habit_from_args,
+                                 layouts_from_args)
     from tasks.habits import DEFAULT_HABIT, Habit
     from tasks.layout import generate_layout
     from tasks.objects import OBJECT_NAMES
@@ -47,20 +47,19 @@ def run(args: argparse.Namespace) -> int:
     check_at_least(args.stops, "--stops")
     backends = [b.strip() for b in args.relevancy.split(",") if b.strip()]
     if not backends:
-        raise ValueError("--relevancy names no backend")
+        raise InputError("--relevancy names no backend")
     for b in backends:
         if b not in available():
-            raise ValueError(f"--relevancy: unknown backend {b!r}; available: {', '.join(available())}")
+            raise InputError(f"--relevancy: unknown backend {b!r}; available: {', '.join(available())}")
         check_relevancy(b)
-    habits = [Habit.load(h) for h in args.habit] if args.habit else [DEFAULT_HABIT, Habit.from_dict(DRAWER_HABIT)]
-    for path, h in zip(args.habit or [], habits):
-        check_habit_layouts(h, path, layouts)
+    habits = ([habit_from_args(h, layouts) for h in args.habit] if args.habit
+              else [DEFAULT_HABIT, Habit.from_dict(DRAWER_HABIT)])
     names = list(OBJECT_NAMES)
     if args.objects:
         names = [n.strip() for n in args.objects.split(",") if n.strip()]
         unknown = [n for n in names if n not in OBJECT_NAMES]
         if unknown:
-            raise ValueError(f"--objects: unknown {', '.join(unknown)}; known: {', '.join(OBJECT_NAMES)}")
+            raise InputError(f"--objects: unknown {', '.join(unknown)}; known: {', '.join(OBJECT_NAMES)}")
     workers, address = executor_from_args(args)
 
     pairs = []
@@ -75,9 +74,9 @@ def run(args: argparse.Namespace) -> int:
                     seen.add(key)
                     pairs.append(p.__class__(**{**p.__dict__, "index": len(seen) - 1}))
     if not pairs:
-        raise ValueError("the habits place none of the objects asked for")
+        raise InputError("the habits place none of the objects asked for")
     # the objects a pair does not move follow the first habit given (default: the default habit)
-    habit = None if not args.habit else json.loads(Path(args.habit[0]).read_text())
+    habit = None if not args.habit else load_json(args.habit[0], "habit file")
     jsonl = Path(args.json).with_suffix(".jsonl") if args.json else None
     if jsonl is not None:
         jsonl.parent.mkdir(parents=True, exist_ok=True)

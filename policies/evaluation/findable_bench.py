@@ -138,9 +138,10 @@ def bench_findable(pairs: Sequence[Pair], backends: Sequence[str], jsonl: Path |
                    habit: dict | None = None, stops: int = 1, workers: int | None = 1, address: str | None = None,
                    progress: Callable[[dict], None] | None = None) -> dict:
     """Run every pair's `samples` placements under each backend (resuming from `jsonl`); the summary."""
-    from policies.evaluation.runner import _read_jsonl, make_executor
+    from memory.jsonfiles import read_jsonl
+    from policies.evaluation.runner import make_executor
 
-    done = _read_jsonl(jsonl) if jsonl is not None else []
+    done = read_jsonl(jsonl) if jsonl is not None else []
     have = {(r["layout_seed"], r["index"], r["sample"]) for r in done}
     todo = [(p, s) for p in pairs for s in range(samples) if (p.layout_seed, p.index, s) not in have]
     t0 = time.perf_counter()

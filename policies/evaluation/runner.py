@@ -33,6 +33,7 @@ import tempfile
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
 
+from memory.jsonfiles import read_jsonl
 from policies.evaluation.suite import Suite, policy_half_life, split_policy
 
 TRAIN_SEED_OFFSET = 100000  # training day d of layout L resets with seed 100000 + 1000 L + first_seed + d
@@ -293,6 +294,14 @@ class RayPool:
         self.closes = hasattr(worker_cls, "close")
 
     def run(self, calls: Iterable[Call]) -> Iterator[tuple[Call, Any]]:
+        """Each call on whichever actor is free, yielded with its result as it finishes.
+
+        Not `ray.util.ActorPool.map_unordered`: it yields a result without the call it answers
+        (the pool keeps that pairing private), and the callers need the call (the record's key,
+        which kitchen's training finished); pairing them through ActorPool would take every worker
+        method echoing its arguments, or one extra remote task per call. The retries do not live in
+        this loop: they are the actor options above (max_restarts=-1 restarts a dead actor process,
+        max_task_retries=-1 resubmits the call it had), which ActorPool would keep as well."""
         pending = list(calls)[::-1]
         running: dict = {}
         free = list(self.actors)
@@ -329,33 +338,30 @@ def make_executor(worker_cls: type, args: tuple, workers: int | None, address: s
 
 
 # ------------------------------------------------------------------------------------ the run
-def _read_jsonl(path: Path) -> list[dict]:
-    rows = []
-    if path.exists():
-        for line in path.read_text().splitlines():
-            try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError:
-                pass  # a line cut by a kill: that episode runs again
-    return rows
-
-
 def record_key(r: dict) -> tuple:
     """(layout, query, seed, policy, day): day None in the static scenario."""
     return (r["layout"], r["query"], r["seed"], r["policy"], r.get("day"))
 
 
+def check_run_dir(run_dir: Path, suite: Suite) -> None:
+    """A ValueError if `run_dir` holds a run of another suite (reads only; a new folder passes)."""
+    cfg = Path(run_dir) / "config.json"
+    if not cfg.exists():
+        return
+    mine = {k: v for k, v in suite.to_json().items() if k != "name"}
+    # read as a suite: a field added since the run began takes its default
+    old = {k: v for k, v in Suite.load(cfg).to_json().items() if k != "name"}
+    if old != mine:
+        diff = sorted(k for k in set(old) | set(mine) if old.get(k) != mine.get(k))
+        raise ValueError(f"{run_dir} holds a run of another suite (differs in {', '.join(diff)}); "
+                         "use another --run-dir, or the same flags to resume")
+
+
 def prepare_run_dir(run_dir: Path, suite: Suite) -> None:
     """Create the run folder, or check that it holds this very suite (to resume it)."""
+    check_run_dir(run_dir, suite)
     run_dir.mkdir(parents=True, exist_ok=True)
     cfg = run_dir / "config.json"
-    mine = {k: v for k, v in suite.to_json().items() if k != "name"}
-    if cfg.exists():  # read as a suite: a field added since the run began takes its default
-        old = {k: v for k, v in Suite.load(cfg).to_json().items() if k != "name"}
-        if old != mine:
-            diff = sorted(k for k in set(old) | set(mine) if old.get(k) != mine.get(k))
-            raise ValueError(f"{run_dir} holds a run of another suite (differs in {', '.join(diff)}); "
-                             "use another --run-dir, or the same flags to resume")
     cfg.write_text(json.dumps(suite.to_json(), indent=2) + "\n")
 
 
@@ -369,7 +375,7 @@ def run_suite(suite: Suite, run_dir: str | Path, workers: int | None = 1, addres
     prepare_run_dir(run_dir, suite)
     log = log or (lambda s: None)
     jsonl = run_dir / "episodes.jsonl"
-    rows = {record_key(r): r for r in _read_jsonl(jsonl)}
+    rows = {record_key(r): r for r in read_jsonl(jsonl)}
     dynamic = suite.scenario.dynamic
     after = suite.days_after()
     todo = [(lay, q, s, p) for lay, q, s in suite.episode_keys() for p in suite.policies
@@ -510,4 +516,17 @@ def habit_changes(suite: Suite) -> dict:
         out[str(lay)] = {n: {"before": {r: round(p, 4) for r, p in laws[days[0]].distribution(n).items()},
                              "after": [{r: round(p, 4) for r, p in laws[t].distribution(n).items()} for t in days[1:]]}
                          for n in names}
+    return out
+
+
+def partial_summary(suite: Suite, run_dir: Path, wall_s: float, workers: int) -> dict:
+    """The summary of the episodes finished so far (what an interrupted run kept in episodes.jsonl);
+    the records alone when they are too few for the statistics."""
+    jsonl = Path(run_dir) / "episodes.jsonl"
+    records = read_jsonl(jsonl)
+    try:
+        out = summary(suite, records, Path(run_dir), wall_s, workers)
+    except Exception as e:  # noqa: BLE001 - too few episodes for the statistics: the records alone
+        out = {"suite": suite.to_json(), "episodes": records, "run_dir": str(run_dir), "statistics_error": str(e)}
+    out["resume"] = "run the same command again: finished episodes are kept in " + str(jsonl)
     return out
