@@ -47,7 +47,6 @@ GYM_ID = f"{__name__}:{ENV_ID}"  # gymnasium imports the module of a "module:id"
 # only flags `truncated` (stepping goes on; the skills' Robot steps past it and ignores the flag).
 MAX_EPISODE_STEPS = 20000
 HEAD_NEAR, HEAD_FAR = 0.05, 8.0  # m: the head camera's clipping planes, also the depth range of "in view"
-SUCCESS_OPEN_FRACTION = 0.5  # task success: a door or drawer counts as open past this fraction of its range
 # (the skills open further, policies.robot.skills.articulate.SKILL_OPEN_FRACTION, to see inside)
 # m, fail: a target out of every receptacle with its centre lower than this is on the floor (the tallest
 # object, the bottle, stands with its centre at 0.125 m; receptacle floors are 0.118 m and higher)
@@ -412,18 +411,11 @@ class KitchenSearchEnv(BaseEnv):
         of the one env only, and containment (about 50 us a receptacle) only where it can decide."""
         p = self.objects[self.target].pose.p[0].cpu().numpy().astype(float)
         q = self.joint_positions()
-        opened = [r for r in self.receptacles if self._is_open(r, q)]
+        opened = [r for r in self.receptacles if r.counts_open(r.joint_in(q))]
         success = self._in_head_view(p) and locate(opened, p, q)[0] is not None
         fail = p[2] < FLOOR_Z and locate(self.receptacles, p, q)[0] is None
         return dict(success=torch.tensor([bool(success)], device=self.device),
                     fail=torch.tensor([bool(fail)], device=self.device))
-
-    @staticmethod
-    def _is_open(r: Receptacle, q: dict[str, float]) -> bool:
-        if not r.articulated:
-            return True
-        lo, hi = r.joint_range
-        return q[r.joint] >= lo + SUCCESS_OPEN_FRACTION * (hi - lo)
 
     def _in_head_view(self, p: np.ndarray) -> bool:
         """Whether world point `p` is inside the head camera's view frustum (SAPIEN's camera looks along

@@ -27,6 +27,7 @@ FRIDGE_WALL = 0.04
 FRIDGE_DOOR = 0.05
 DRAWER_GAP = 0.004
 STANDOFF = 0.75  # default distance of the robot's base centre from a front
+SUCCESS_OPEN_FRACTION = 0.5  # a door or drawer counts as open (task success, a look inside) past this fraction of its range
 
 
 def _rz(a: float) -> np.ndarray:
@@ -92,6 +93,14 @@ class Receptacle:
     def _door_angle(self, q: float) -> float:
         """Rotation about +z of a door opened to `q` (positive q swings the free edge out of the front)."""
         return (1.0 if self.hinge == "right" else -1.0) * q if self.joint_type == "revolute" else 0.0
+
+    def counts_open(self, q: float | None) -> bool:
+        """Whether the joint at `q` counts as open: past SUCCESS_OPEN_FRACTION of its range (a surface
+        always; None: not known, closed). The task's success and the agent's looks use this."""
+        if not self.articulated:
+            return True
+        lo, hi = self.joint_range
+        return q is not None and q >= lo + SUCCESS_OPEN_FRACTION * (hi - lo)
 
     def joint_in(self, joints: Mapping[str, float]) -> float:
         """This receptacle's joint position in `joints` (joint name -> position; absent or no joint: closed)."""

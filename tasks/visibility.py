@@ -7,9 +7,9 @@ is the habit's. The model is a side view through the receptacle's front: the obj
 depth, the camera stands in front at a distance and an eye height the robot can reach, and what
 the front's edges hide is cut away: an open surface above the eye hides what is below the ray
 over its front edge; a shelf behind a door (fridge, cabinet) is seen through its opening, between
-its floor and the board above. A drawer is looked into from above once pulled out, which this
-model does not limit. The answer is the most pixel rows of the object any such vantage shows, at
-the head camera's native density (the second look's), against MIN_ROWS.
+its floor and the board above; an open drawer is seen from above, past the top of its front wall,
+which hides the floor just behind it. The answer is the most pixel rows of the object any such
+vantage shows, at the head camera's native density (the second look's), against MIN_ROWS.
 """
 from __future__ import annotations
 
@@ -23,10 +23,10 @@ from tasks.camera import HEAD_FOVY, HEAD_NATIVE_SIZE
 # (up to 0.76 rad up), from the camera link's pose on ManiSkill's Fetch (tests/test_visibility.py's sim
 # test reads it again): 1.032 m (torso down, tilted down) to 1.479 m (torso up, tilted fully up)
 EYE_HEIGHTS = (1.032, 1.479)
-# m, horizontal, from a receptacle's front to the camera: the base stands at least 0.45 m off a front
-# (its radius, the skills' STANDOFF less a margin) and the camera sits 0.16 m ahead of the base centre;
-# 3 m is about the depth of the kitchens' free floor
-DISTANCES = (0.6, 3.0)
+# m, horizontal, from a receptacle's front (an open drawer's front wall) to the camera: the base centre
+# stands at least 0.46 m off a moving front (the skills' BASE_CLEARANCE) and the camera sits 0.16 m
+# ahead of it; 3 m is about the depth of the kitchens' free floor
+DISTANCES = (0.3, 3.0)
 PX_PER_RAD = HEAD_NATIVE_SIZE[1] / 2 / np.tan(HEAD_FOVY / 2)  # 579 rows per radian near the image centre
 MIN_ROWS = 4.0  # rows of the object the second look needs: fewer is a sliver no detector tells from noise
 
@@ -50,17 +50,19 @@ class Sightline:
 
 
 def visible_rows(depth: float, height: float, size: float, floor: float, opening: float | None,
-                 distance: float, eye: float) -> float:
+                 distance: float, eye: float, wall: float | None = None) -> float:
     """Pixel rows of an object (`size` deep, `height` tall, its near face `depth` behind the front
     edge, resting at `floor`) seen from `distance` in front of the edge at height `eye`; `opening`:
-    the height of the board above (None: open above). Rows are the span of elevation angles of the
-    object's side-view corners left above (and below) the edges' sightlines, at PX_PER_RAD."""
+    the height of the board above (None: open above); `wall`: the height of the front's top edge
+    (None: the floor's own edge). Rows are the span of elevation angles of the object's side-view
+    corners left between the edges' sightlines, at PX_PER_RAD."""
     xs = distance + np.array([depth, depth, depth + size, depth + size])
     zs = np.array([floor, floor + height, floor, floor + height]) - eye
     a = np.arctan2(zs, xs)
     lo, hi = float(a.min()), float(a.max())
-    if floor > eye:  # the floor's front edge hides what lies below the ray over it
-        lo = max(lo, float(np.arctan2(floor - eye, distance)))
+    # the front's lower edge hides what lies below the ray over it (a shelf's board above the eye,
+    # a drawer's front wall seen from above; a surface below the eye shows everything behind its edge)
+    lo = max(lo, float(np.arctan2((floor if wall is None else wall) - eye, distance)))
     if opening is not None and opening < eye:  # the board above the opening hides what lies above its ray
         hi = min(hi, float(np.arctan2(opening - eye, distance)))
     return max(0.0, hi - lo) * PX_PER_RAD
@@ -71,16 +73,17 @@ def best_sightline(rec, height: float, radius: float, local_xy=(0.0, 0.0), steps
     `height` and footprint `radius` resting in receptacle `rec` at `local_xy` (interior frame,
     relative to its centre: x towards the front)."""
     box = rec.box
-    floor = float(box.center[2] - box.half_extents[2])
-    if rec.kind == "drawer":  # pulled out and looked into from above
-        return Sightline(np.inf, float(DISTANCES[0]), EYE_HEIGHTS[1])
-    edge = float(rec.front_x - rec.local_center[0])  # the front edge, from the interior's centre
+    floor, top = float(box.center[2] - box.half_extents[2]), float(box.center[2] + box.half_extents[2])
+    drawer = rec.kind == "drawer"  # pulled out, open above, its front wall as high as its interior
+    # the front edge, from the interior's centre: a drawer's inner front wall, another front's face
+    edge = float(box.half_extents[0]) if drawer else float(rec.front_x - rec.local_center[0])
     depth = max(0.0, edge - (float(local_xy[0]) + radius))
-    opening = None if rec.kind == "surface" else float(box.center[2] + box.half_extents[2])
+    opening = None if rec.kind == "surface" or drawer else top
+    wall = top if drawer else None
     best = Sightline(-1.0, 0.0, 0.0)
     for eye in np.linspace(*EYE_HEIGHTS, 5):
         for d in np.linspace(*DISTANCES, steps):
-            rows = visible_rows(depth, height, 2 * radius, floor, opening, float(d), float(eye))
+            rows = visible_rows(depth, height, 2 * radius, floor, opening, float(d), float(eye), wall)
             if rows > best.rows:
                 best = Sightline(rows, float(d), float(eye))
     if best.rows < MIN_ROWS:

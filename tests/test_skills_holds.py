@@ -74,3 +74,16 @@ def test_drive_stops_when_blocked():
     blocked = _Base(wall_x=0.5)
     assert not _drive_to(blocked, np.array([1.0, 0.0]), final=True)
     assert blocked.pose[0] == pytest.approx(0.5) and blocked.steps < 0.5 / (0.6 * 0.05) + STALL_STEPS + 5
+
+
+def test_a_door_stuck_past_half_its_range_is_looked_into():
+    from policies.robot.skills.articulate import can_look_in
+    from policies.robot.skills.robot import SkillResult
+
+    door = next(r for r in layout_receptacles(generate_layout(1)) if r.id == "cabinet_1")
+    lo, hi = door.joint_range
+    stuck = lambda q: SkillResult("open", door.id, False, reason="joint stuck", info={"joint": q})  # noqa: E731
+    assert can_look_in(door, stuck(lo + 0.59 * (hi - lo)))  # layout 1's cabinet_1 stuck at 1.04 rad of 1.75
+    assert not can_look_in(door, stuck(lo + 0.3 * (hi - lo)))
+    assert not can_look_in(door, SkillResult("open", door.id, False, reason="budget"))  # no joint known
+    assert can_look_in(door, SkillResult("open", door.id, True))

@@ -68,3 +68,18 @@ def test_the_eye_heights_are_the_robots(state_env):
         zs.append(float(u.agent.head_camera_link.pose.sp.p[2]))
     assert zs[0] == pytest.approx(EYE_HEIGHTS[0], abs=0.005) and zs[1] == pytest.approx(EYE_HEIGHTS[1], abs=0.005)
     state_env.reset(seed=0)
+
+
+def test_a_drawers_front_wall_hides_the_floor_just_behind_it_from_low_and_far():
+    # keys 8 mm tall, 2 cm behind a 13 cm front wall on a floor at 0.72 m
+    low_far = visible_rows(0.02, 0.008, 0.08, 0.72, None, 1.0, 1.1, wall=0.85)
+    high_near = visible_rows(0.02, 0.008, 0.08, 0.72, None, 0.3, 1.479, wall=0.85)
+    assert low_far < high_near and low_far < MIN_ROWS < high_near
+    no_wall = visible_rows(0.02, 0.008, 0.08, 0.72, None, 1.0, 1.1)
+    assert no_wall > low_far
+
+
+def test_keys_in_a_drawer_are_seeable_near_its_front_wall_from_above():
+    drawer = _rec(1, "drawer_0")
+    for x in (0.15, 0.0, -0.15):
+        assert best_sightline(drawer, 0.008, 0.04, (x, 0.0)).seeable

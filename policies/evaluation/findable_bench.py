@@ -66,7 +66,7 @@ def habit_pairs(habit: Habit, receptacles: Sequence, layout_seed: int, names: Se
             if c.weight > 0 and np.isfinite(c.std):
                 s = best_sightline(by_id[c.receptacle], height, radius, c.mean[:2])
                 out.append(Pair(layout_seed, name, c.receptacle, by_id[c.receptacle].kind, c.weight / tot,
-                                tuple(c.mean), c.std, len(out), min(float(s.rows), 1e6), s.seeable))
+                                tuple(c.mean), c.std, len(out), float(s.rows), s.seeable))
     return out
 
 
@@ -199,7 +199,8 @@ def _cell(r: dict) -> str:
 
 def markdown(summary: dict) -> str:
     """The summary as markdown: per backend and receptacle kind the right rate with its interval,
-    then every pair not found right with its reason (what docs/findable.md shows)."""
+    then every pair not found right with the rows of it the best vantage shows (`tasks.visibility`)
+    and its reason (what docs/findable.md shows)."""
     backends = list(summary["backends"])
     kinds = sorted({k for b in backends for k in summary["backends"][b]["by_kind"]})
     lines = [f"Layouts {', '.join(map(str, summary['layouts']))}: found in the right receptacle, mean and 95% "
@@ -210,10 +211,11 @@ def markdown(summary: dict) -> str:
         lines.append(f"| {b} | {s['pairs']} | {_cell(s['right'])} | "
                      + " | ".join(_cell(s["by_kind"][k]["right"]) if k in s["by_kind"] else "-" for k in kinds) + " |")
     fails = [(b, f) for b in backends for f in summary["backends"][b]["failures"]]
-    lines += ["", "| backend | layout | object | receptacle | why |", "|---|---|---|---|---|"]
-    lines += [f"| {b} | {f['layout_seed']} | {f['object']} | {f['receptacle']} | {f['reason']} |" for b, f in fails]
+    lines += ["", "| backend | layout | object | receptacle | rows (seeable) | why |", "|---|---|---|---|---|---|"]
+    lines += [f"| {b} | {f['layout_seed']} | {f['object']} | {f['receptacle']} | "
+              f"{f.get('rows', 0):.1f} ({'yes' if f.get('seeable', True) else 'no'}) | {f['reason']} |" for b, f in fails]
     if not fails:
-        lines.append("| - | - | - | - | every pair found in the right receptacle |")
+        lines.append("| - | - | - | - | - | every pair found in the right receptacle |")
     return "\n".join(lines) + "\n"
 
 

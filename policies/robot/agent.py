@@ -28,7 +28,7 @@ from perception.camera import View
 from perception.verify import (LOOK_MAGNIFICATION, SecondLook, best_view, detection_thresholds, evidence, rejection,
                                second_look, verify_threshold)
 from policies.robot.search import CostModel, make_policy
-from policies.robot.skills.articulate import close_receptacle, open_receptacle
+from policies.robot.skills.articulate import can_look_in, close_receptacle, open_receptacle
 from policies.robot.skills.look import look_at
 from policies.robot.skills.robot import Robot, SkillResult
 from policies.robot.sweep import ViewRecord, capture_views, greedy_order, stops
@@ -233,10 +233,10 @@ def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Se
             log(f"  again at {rec.joint or stop}: {', '.join(labs)}")
         opened = open_receptacle(robot, rec)
         skills.append(opened)
-        if not opened.success:
-            if log:
-                log(f"    could not open {rec.joint}: {opened.reason}")
-        else:
+        if not opened.success and log:
+            log(f"    could not open {rec.joint} fully: {opened.reason}"
+                + ("; looking in anyway" if can_look_in(rec, opened) else ""))
+        if can_look_in(rec, opened):
             views = capture_views(robot, group, opened=True, on_view=on_view)
             here = detect(robot.env, views, labels, backend, thresholds, check=False,
                           within={lab: ids for lab in labs}, top=clusters)
@@ -342,7 +342,7 @@ class SearchStep:
     chosen: str  # the receptacle the policy chose
     seen: list[str]  # every receptacle opened with it (the fridge's shelves share a door)
     belief: dict[str, float]  # the belief before choosing
-    opened: bool | None  # None: a surface, nothing to open
+    opened: bool | None  # open enough to look in (articulate.can_look_in); None: a surface, nothing to open
     skills: list[dict] = field(default_factory=list)
     views: int = 0
     found: bool = False
@@ -510,10 +510,11 @@ class Agent:
         if rec.articulated:
             opened = open_receptacle(robot, rec)
             skills.append(opened)
-            step.opened = opened.success
+            step.opened = can_look_in(rec, opened)
             res.opened += 1
             if not opened.success:
-                self.log(f"    could not open {rec.joint}: {opened.reason}")
+                self.log(f"    could not open {rec.joint} fully: {opened.reason}"
+                         + ("; looking in anyway" if step.opened else ""))
         if step.opened is not False:
             views = capture_views(robot, group, opened=True, on_view=self.on_view)
             step.views = len(views)

@@ -16,7 +16,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from perception import View
-from policies.robot.skills.articulate import TUCK_TORSO, close_receptacle, open_receptacle
+from policies.robot.skills.articulate import TUCK_TORSO, can_look_in, close_receptacle, open_receptacle
 from policies.robot.skills.look import look_at
 from policies.robot.skills.navigate import navigate_to
 from policies.robot.skills.robot import Robot, SkillResult
@@ -24,7 +24,9 @@ from policies.robot.skills.robot import Robot, SkillResult
 VIEW_DISTANCE = 1.0  # m from the front, to see an open interior whole
 HIGH = 1.2  # interiors centred above this are seen with the torso raised
 LOW_TORSO = TUCK_TORSO  # m: the torso lift for views of low interiors, where the tucked arm keeps it
-HIGH_TORSO = 0.38  # m: raised for interiors above HIGH (the views dataset samples up to it too)
+# m: raised for interiors above HIGH, and for open drawers: from higher up the camera looks down past
+# a drawer's front wall at the floor just behind it (docs/findable.md; the views dataset samples up to it too)
+HIGH_TORSO = 0.38
 
 
 @dataclass
@@ -95,7 +97,7 @@ def capture_views(robot: Robot, recs: list, opened: bool, log: Callable[[str], N
     out = []
     q = robot.u.joint_positions()
     first = recs[0]
-    high = any(r.box.center[2] > HIGH for r in recs)
+    high = any(r.box.center[2] > HIGH or (opened and r.kind == "drawer") for r in recs)
     robot.torso_target = HIGH_TORSO if high else LOW_TORSO
     res = navigate_to(robot, view_pose(robot, first), first.id)
     if not res.success and log:
@@ -133,7 +135,7 @@ def sweep(robot: Robot, receptacle_ids: Sequence[str] | None = None, closed_view
             result.skills.append(opened)
             if log and not opened.success:
                 log(f"  open {name} failed: {opened.reason}")
-            if opened.success:
+            if can_look_in(rec, opened):
                 result.views += capture_views(robot, group, opened=True, log=log, on_view=on_view)
             closed = close_receptacle(robot, rec)
             result.skills.append(closed)

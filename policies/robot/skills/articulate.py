@@ -26,7 +26,7 @@ BASE_CLEARANCE = 0.46  # m from the base centre to a moving door (with its handl
 MAX_JOINT_JUMP = 0.6  # rad between consecutive IK solutions along a path
 ARRIVED = (0.1, np.radians(20))  # m, rad: farther than this from the pre-grasp, the arm was stopped
 SKILL_OPEN_FRACTION = 0.8  # what the open skill drives to and checks: this fraction of the joint range
-# (more than the task's success threshold, tasks.kitchen_env.SUCCESS_OPEN_FRACTION, so the camera sees in)
+# (more than the task's success threshold, tasks.receptacles.SUCCESS_OPEN_FRACTION, so the camera sees in)
 # Fetch's tucked arm, with shoulder lift and wrist 0.05 and 0.16 rad short of the keyframe's (1.40,
 # 1.66), which has a finger against the torso: a moving arm never gets there. TUCK_VIA is the
 # folded arm raised to shoulder height beside the torso: a straight joint-space move between the
@@ -567,6 +567,13 @@ def open_receptacle(robot: Robot, rec, **kw) -> SkillResult:
     enough = open_enough(rec)
     goal = min(hi, enough + DOOR_OPEN_MARGIN) if rec.joint_type == "revolute" else hi
     return actuate(robot, rec, goal, "open", tol=goal - enough, **kw)
+
+
+def can_look_in(rec, opened: SkillResult) -> bool:
+    """Whether an open attempt left `rec` open enough to look in: the skill reached its goal, or the
+    joint ended where the task counts it open (`Receptacle.counts_open`: a door stuck at 60% of its
+    range against the furniture still shows most of its interior)."""
+    return opened.success or rec.counts_open(opened.info.get("joint"))
 
 
 def close_receptacle(robot: Robot, rec, **kw) -> SkillResult:
