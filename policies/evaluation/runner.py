@@ -282,7 +282,8 @@ class RayPool:
         except ImportError:
             raise ValueError("Ray is not installed: pip install 'ray>=2.9', or run with --workers 1") from None
         self.ray = ray
-        if not ray.is_initialized():
+        self.started = not ray.is_initialized()  # a cluster this pool started, it also stops
+        if self.started:
             if address:
                 ray.init(address=address, include_dashboard=False, log_to_driver=False)
             else:
@@ -326,6 +327,8 @@ class RayPool:
                 pass
         for a in self.actors:
             self.ray.kill(a)
+        if self.started:  # the actors' processes outlived the driver, each busy at ~40% of a core
+            self.ray.shutdown()
 
 
 def make_executor(worker_cls: type, args: tuple, workers: int | None, address: str | None):
