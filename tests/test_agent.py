@@ -64,18 +64,18 @@ def test_memory_makes_bayes_open_fewer_than_the_worst_order(skills_env, tmp_path
 
 
 def test_a_receptacle_that_will_not_open_is_reported_and_the_search_goes_on(skills_env, tmp_path, monkeypatch):
-    import policies.robot.agent as agent_mod
+    import policies.robot.sweep as sweep_mod
     from policies.evaluation.closed_loop import open_memory
     from policies.robot.skills.robot import SkillResult
 
-    real_open = agent_mod.open_receptacle
+    real_open = sweep_mod.open_receptacle  # every visit of a stop opens through policies.robot.sweep.visit
 
     def stuck_drawer_2(robot, rec, **kw):
         if rec.id == "drawer_2":
             return SkillResult("open", rec.id, False, reason="joint stuck at q=0.00 (simulated)")
         return real_open(robot, rec, **kw)
 
-    monkeypatch.setattr(agent_mod, "open_receptacle", stuck_drawer_2)
+    monkeypatch.setattr(sweep_mod, "open_receptacle", stuck_drawer_2)
     env = skills_env
     env.reset(seed=3, options={"layout_seed": 0, "placement": {"keys": "drawer_3"}})
     u = env.unwrapped

@@ -28,10 +28,9 @@ from perception.camera import View
 from perception.verify import (LOOK_MAGNIFICATION, SecondLook, best_view, detection_thresholds, evidence, rejection,
                                second_look, verify_threshold)
 from policies.robot.search import CostModel, make_policy
-from policies.robot.skills.articulate import can_look_in, close_receptacle, open_receptacle
 from policies.robot.skills.look import look_at
 from policies.robot.skills.robot import Robot, SkillResult
-from policies.robot.sweep import ViewRecord, capture_views, greedy_order, stops
+from policies.robot.sweep import ViewRecord, greedy_order, stops, visit
 from tasks.camera import capture_view, max_zoom
 from tasks.objects import OBJECT_NAMES
 from tasks.receptacles import boxes_at
@@ -231,13 +230,8 @@ def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Se
         ids, labs = [r.id for r in group], sorted(wanted[stop])
         if log:
             log(f"  again at {rec.joint or stop}: {', '.join(labs)}")
-        opened = open_receptacle(robot, rec)
-        skills.append(opened)
-        if not opened.success and log:
-            log(f"    could not open {rec.joint} fully: {opened.reason}"
-                + ("; looking in anyway" if can_look_in(rec, opened) else ""))
-        if can_look_in(rec, opened):
-            views = capture_views(robot, group, opened=True, on_view=on_view)
+
+        def inspect(views: list[ViewRecord]) -> None:
             here = detect(robot.env, views, labels, backend, thresholds, check=False,
                           within={lab: ids for lab in labs}, top=clusters)
             for lab in labs:
@@ -249,10 +243,9 @@ def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Se
                     finds[lab][stop] = best
                     if log:
                         log(f"    {lab} in {best.receptacle}: evidence {best.evidence:.2f}")
-        if rec.articulated:
-            skills.append(close_receptacle(robot, rec))
-            if log and not skills[-1].success:
-                log(f"    could not close {rec.joint}: {skills[-1].reason}")
+
+        v, _ = visit(robot, group, inspect, log=log, on_view=on_view)
+        skills += v.skills
     for lab, cands in doubtful.items():
         t = verify_threshold(name, lab)
         order = list(dict.fromkeys(groups[c.receptacle][0].id for c in cands if c.receptacle is not None))
@@ -506,17 +499,8 @@ class Agent:
         rec = group[0]
         step = SearchStep(chosen, [r.id for r in group], belief.as_dict(), None)
         self.log(f"  search {chosen} (p={belief[chosen]:.2f})" + (f" with {', '.join(step.seen[1:])}" if len(group) > 1 else ""))
-        skills: list[SkillResult] = []
-        if rec.articulated:
-            opened = open_receptacle(robot, rec)
-            skills.append(opened)
-            step.opened = can_look_in(rec, opened)
-            res.opened += 1
-            if not opened.success:
-                self.log(f"    could not open {rec.joint} fully: {opened.reason}"
-                         + ("; looking in anyway" if step.opened else ""))
-        if step.opened is not False:
-            views = capture_views(robot, group, opened=True, on_view=self.on_view)
+
+        def inspect(views: list[ViewRecord]) -> None:
             step.views = len(views)
             # the target is looked for inside what was opened: a brighter look-alike elsewhere in
             # the views must not hide it (the others are sightings wherever they are)
@@ -549,11 +533,12 @@ class Agent:
                 res.seen_at = [round(float(v), 4) for v in s.seen_at]
             self.log(f"    {len(views)} views; {target}: " + (f"seen in {s.receptacle} (score {s.score:.2f})" if s else "not seen")
                      + (f"; also saw {', '.join(o['label'] for o in step.others)}" if step.others else ""))
-        if rec.articulated and step.opened and not step.found:
-            closed = close_receptacle(robot, rec)
-            skills.append(closed)
-            if not closed.success:
-                self.log(f"    could not close {rec.joint}: {closed.reason}")
+
+        v, _ = visit(robot, group, inspect, keep_open=lambda _: step.found, log=self.log, on_view=self.on_view)
+        if rec.articulated:
+            step.opened = v.looked
+            res.opened += 1
+        skills = v.skills
         res.skill_failures += sum(not s.success for s in skills)
         step.skills = [s.to_json() for s in skills]
         step.sim_time = robot.steps * robot.dt

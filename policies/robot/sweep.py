@@ -1,4 +1,9 @@
-"""The sweep: visit every receptacle, look at it closed, open it with the gripper, look inside, close it.
+"""Visiting a stop, and the sweep: visit every receptacle, look at it closed, open it with the
+gripper, look inside, close it.
+
+`visit` is the one way the robot visits a stop, for the search, the sweep and a day's revisit: view
+it closed if asked, open it (a surface: nothing to open), view it open, let the caller inspect the
+open views while it is still open, close it unless the caller keeps it open (a find).
 
 Receptacles that share a door (the fridge's shelves) are one stop. Stops are visited in greedy
 nearest-neighbour order from where the robot stands (the kitchen has a dozen stops, for which a
@@ -11,7 +16,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -113,6 +118,50 @@ def capture_views(robot: Robot, recs: list, opened: bool, log: Callable[[str], N
     return out
 
 
+@dataclass
+class Visit:
+    """One stop visited: its views (closed ones first, if taken), and what opening and closing did."""
+
+    group: list
+    views: list[ViewRecord] = field(default_factory=list)
+    opened: SkillResult | None = None  # None: a surface, nothing to open
+    closed: SkillResult | None = None  # None: a surface, or kept open
+    looked: bool = True  # open enough to look in (articulate.can_look_in); a surface always
+
+    @property
+    def skills(self) -> list[SkillResult]:
+        return [s for s in (self.opened, self.closed) if s is not None]
+
+
+def visit(robot: Robot, group: list, inspect: Callable[[list[ViewRecord]], Any] | None = None, *,
+          closed_views: bool = False, keep_open: Callable[[Any], bool] | None = None,
+          log: Callable[[str], None] | None = None,
+          on_view: Callable[[ViewRecord], None] | None = None) -> tuple[Visit, Any]:
+    """Visit one stop (`group`: the receptacles one joint opens): view it closed (`closed_views`),
+    open it with the gripper, view it open if it is open enough to look in, `inspect` those views
+    while it is open, then close it unless `keep_open(inspect's result)`. Returns the visit and what
+    `inspect` returned (None when nothing was looked at)."""
+    rec = group[0]
+    v, result = Visit(list(group)), None
+    if rec.articulated:
+        if closed_views:
+            v.views += capture_views(robot, group, opened=False, log=log, on_view=on_view)
+        v.opened = open_receptacle(robot, rec)
+        v.looked = can_look_in(rec, v.opened)
+        if log and not v.opened.success:
+            log(f"    could not open {rec.joint} fully: {v.opened.reason}" + ("; looking in anyway" if v.looked else ""))
+    if v.looked:
+        inside = capture_views(robot, group, opened=True, log=log, on_view=on_view)
+        v.views += inside
+        if inspect is not None:
+            result = inspect(inside)
+    if rec.articulated and not (keep_open is not None and v.looked and keep_open(result)):
+        v.closed = close_receptacle(robot, rec)
+        if log and not v.closed.success:
+            log(f"    could not close {rec.joint}: {v.closed.reason}")
+    return v, result
+
+
 def sweep(robot: Robot, receptacle_ids: Sequence[str] | None = None, closed_views: bool = True,
           on_stop: Callable[[str, int, int], None] | None = None, log: Callable[[str], None] | None = None,
           on_view: Callable[[ViewRecord], None] | None = None) -> SweepResult:
@@ -128,21 +177,9 @@ def sweep(robot: Robot, receptacle_ids: Sequence[str] | None = None, closed_view
         result.order.append(name)
         if on_stop:
             on_stop(name, k, len(tour))
-        if rec.articulated:
-            if closed_views:
-                result.views += capture_views(robot, group, opened=False, log=log, on_view=on_view)
-            opened = open_receptacle(robot, rec)
-            result.skills.append(opened)
-            if log and not opened.success:
-                log(f"  open {name} failed: {opened.reason}")
-            if can_look_in(rec, opened):
-                result.views += capture_views(robot, group, opened=True, log=log, on_view=on_view)
-            closed = close_receptacle(robot, rec)
-            result.skills.append(closed)
-            if log and not closed.success:
-                log(f"  close {name} failed: {closed.reason}")
-        else:
-            result.views += capture_views(robot, group, opened=True, log=log, on_view=on_view)
+        v, _ = visit(robot, group, closed_views=closed_views, log=log, on_view=on_view)
+        result.views += v.views
+        result.skills += v.skills
     robot.torso_target = LOW_TORSO
     result.wall_seconds = time.perf_counter() - t0
     result.sim_seconds = (robot.steps - s0) * robot.dt
