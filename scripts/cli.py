@@ -35,6 +35,7 @@ COMMAND_MODULES = [
     "scripts.cmd_eval_prior",
     "scripts.cmd_dataset_episodes",
     "scripts.cmd_habit",
+    "scripts.cmd_assets",
 ]
 
 GROUP_HELP = {
@@ -43,6 +44,7 @@ GROUP_HELP = {
     "dataset": "generate datasets of views",
     "train": "train models",
     "habit": "check habits against the placements they produce",
+    "assets": "build, list and show the object catalogue's assets",
 }
 
 

@@ -1,0 +1,107 @@
+"""`hideseek assets build` and `hideseek assets list`: the object catalogue's compact assets, rebuilt
+from the source folders and the selection manifest (or a user's folder with its manifest.json), and
+the instances of a split."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from scripts.options import InputError
+
+
+def register(add) -> None:
+    p = add("assets", "build", "build the catalogue's textured object assets (GLB + convex collision) from source "
+                               "folders and a selection manifest")
+    p.add_argument("--manifest", default=None,
+                   help="selection manifest JSON (default: tasks/assets/selection.json; a user's import: the "
+                        "manifest.json in the folder of their models, docs/objects.md)")
+    p.add_argument("--source", action="append", default=[], metavar="NAME=DIR",
+                   help="a source folder: pybullet-urdf=<.../urdf_models/models>, ycb-sim=<YCB_sim checkout> "
+                        "(repeat the option)")
+    p.add_argument("--out", default=None, help="output folder (default: tasks/assets/objects)")
+    p.add_argument("--max-texture", type=int, default=None, help="longest texture side in px (default 512)")
+    p.add_argument("--max-faces", type=int, default=None, help="visual triangles per instance (default 3000)")
+    p.set_defaults(func=run_build)
+    q = add("assets", "list", "list the catalogue's instances of a split, as JSON")
+    q.add_argument("--instances", default="all", help="train, heldout or all (default all)")
+    q.add_argument("--folder", action="append", default=[], help="a built assets folder (default: the shipped one)")
+    q.set_defaults(func=run_list)
+    r = add("assets", "show", "render instances on a table in front of the head camera (16 a frame) and write PNGs "
+                              "and one contact sheet")
+    r.add_argument("--instances", default="all", help="train, heldout or all (default all)")
+    r.add_argument("--category", default=None, help="only this category")
+    r.add_argument("--folder", action="append", default=[], help="a built assets folder (default: the shipped one)")
+    r.add_argument("--size", default="640x480", help="frame size WxH (default 640x480)")
+    r.add_argument("--out", required=True, help="output folder: table_<k>.png and sheet.png")
+    r.set_defaults(func=run_show)
+
+
+def _sources(items: list[str]) -> dict[str, str]:
+    out = {}
+    for item in items:
+        name, sep, path = item.partition("=")
+        if not sep or not name or not path:
+            raise InputError(f"--source {item!r}: expected NAME=DIR, e.g. pybullet-urdf=/path/to/urdf_models/models")
+        out[name] = path
+    return out
+
+
+def run_build(args: argparse.Namespace) -> int:
+    import time
+
+    from tasks.asset_build import MAX_FACES, MAX_TEXTURE, build_assets
+    from tasks.catalogue import OBJECTS_DIR, SELECTION
+
+    t0 = time.perf_counter()
+    res = build_assets(args.manifest or SELECTION, _sources(args.source), args.out or OBJECTS_DIR,
+                       max_texture=args.max_texture or MAX_TEXTURE, max_faces=args.max_faces or MAX_FACES)
+    print(f"built {res.instances} instances in {res.categories} categories into {res.out} "
+          f"({res.bytes / 1e6:.1f} MB, {time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+    return 0
+
+
+def run_list(args: argparse.Namespace) -> int:
+    from tasks.catalogue import check_split, load_catalogue
+
+    check_split(args.instances)
+    cat = load_catalogue(*args.folder)
+    rows = [{"id": i.id, "category": i.category, "split": i.split, "source": i.source, "model": i.model,
+             "mass": i.mass, "extents": list(i.extents)} for i in cat.instances(args.instances)]
+    json.dump({"instances": args.instances, "count": len(rows),
+               "categories": len({r["category"] for r in rows}), "rows": rows}, sys.stdout, indent=1)
+    print()
+    return 0
+
+
+def run_show(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    import cv2
+    import numpy as np
+
+    from tasks.catalogue import check_split, load_catalogue
+
+    check_split(args.instances)
+    try:
+        w, h = (int(x) for x in args.size.lower().split("x"))
+    except ValueError:
+        raise InputError(f"--size {args.size!r}: expected WxH, e.g. 640x480") from None
+    insts = load_catalogue(*args.folder).instances(args.instances, category=args.category)
+    if not insts:
+        raise InputError("no instances to show")
+    from tasks.object_actors import render_showcase
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    frames = render_showcase(insts, w, h)
+    for k, f in enumerate(frames):
+        cv2.imwrite(str(out / f"table_{k}.png"), cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
+    cols = min(3, len(frames))
+    rows = -(-len(frames) // cols)
+    blank = np.zeros_like(frames[0])
+    grid = [np.hstack([frames[r * cols + c] if r * cols + c < len(frames) else blank for c in range(cols)])
+            for r in range(rows)]
+    cv2.imwrite(str(out / "sheet.png"), cv2.cvtColor(np.vstack(grid), cv2.COLOR_RGB2BGR))
+    print(f"{len(insts)} instances in {len(frames)} frames: {out / 'sheet.png'}", file=sys.stderr)
+    return 0
