@@ -1,37 +1,40 @@
-"""`hideseek assets build` and `hideseek assets list`: the object catalogue's compact assets, rebuilt
-from the source folders and the selection manifest (or a user's folder with its manifest.json), and
-the instances of a split."""
+"""`hideseek assets build`, `list` and `show`: the object catalogue's compact assets, built from the
+selection manifest (procedural and robosuite instances ship; the GitHub sets are built from one's own
+checkouts into a folder of one's own) or from a user's folder with its manifest.json; the instances of
+a split; renders of them. Extra built folders are merged through HIDESEEK_ASSETS (tasks/catalogue.py)."""
 from __future__ import annotations
 
 import argparse
 import json
 import sys
 
-from scripts.options import InputError
+from scripts.options import InputError, checking
 
 
 def register(add) -> None:
-    p = add("assets", "build", "build the catalogue's textured object assets (GLB + convex collision) from source "
-                               "folders and a selection manifest")
+    p = add("assets", "build", "build the catalogue's textured object assets (GLB + convex collision) from the "
+                               "selection manifest and the source folders at hand, or import a user's folder")
     p.add_argument("--manifest", default=None,
                    help="selection manifest JSON (default: tasks/assets/selection.json; a user's import: the "
                         "manifest.json in the folder of their models, docs/objects.md)")
     p.add_argument("--source", action="append", default=[], metavar="NAME=DIR",
-                   help="a source folder: pybullet-urdf=<.../urdf_models/models>, ycb-sim=<YCB_sim checkout> "
-                        "(repeat the option)")
-    p.add_argument("--out", default=None, help="output folder (default: tasks/assets/objects)")
+                   help="a source folder (repeat the option): robosuite=<unpacked robosuite 1.5.2 wheel>, "
+                        "pybullet-urdf=<pybullet-URDF-models checkout>/urdf_models/models, ycb-sim=<YCB_sim "
+                        "checkout>; without one, its instances are kept as shipped or left out (one line says which)")
+    p.add_argument("--out", default=None, help="output folder (default: tasks/assets/objects, the shipped one, for "
+                                               "the selection; a user's manifest needs a folder of its own)")
     p.add_argument("--max-texture", type=int, default=None, help="longest texture side in px (default 512)")
     p.add_argument("--max-faces", type=int, default=None, help="visual triangles per instance (default 3000)")
     p.set_defaults(func=run_build)
-    q = add("assets", "list", "list the catalogue's instances of a split, as JSON")
+    q = add("assets", "list", "list the catalogue's instances of a split (the shipped folder and those of "
+                              "HIDESEEK_ASSETS), as JSON")
     q.add_argument("--instances", default="all", help="train, heldout or all (default all)")
-    q.add_argument("--folder", action="append", default=[], help="a built assets folder (default: the shipped one)")
+    q.add_argument("--category", default=None, help="only this category")
     q.set_defaults(func=run_list)
     r = add("assets", "show", "render instances on a table in front of the head camera (16 a frame) and write PNGs "
                               "and one contact sheet")
     r.add_argument("--instances", default="all", help="train, heldout or all (default all)")
     r.add_argument("--category", default=None, help="only this category")
-    r.add_argument("--folder", action="append", default=[], help="a built assets folder (default: the shipped one)")
     r.add_argument("--size", default="640x480", help="frame size WxH (default 640x480)")
     r.add_argument("--out", required=True, help="output folder: table_<k>.png and sheet.png")
     r.set_defaults(func=run_show)
@@ -42,7 +45,7 @@ def _sources(items: list[str]) -> dict[str, str]:
     for item in items:
         name, sep, path = item.partition("=")
         if not sep or not name or not path:
-            raise InputError(f"--source {item!r}: expected NAME=DIR, e.g. pybullet-urdf=/path/to/urdf_models/models")
+            raise InputError(f"--source {item!r}: expected NAME=DIR, e.g. robosuite=/path/to/unpacked/wheel")
         out[name] = path
     return out
 
@@ -50,24 +53,35 @@ def _sources(items: list[str]) -> dict[str, str]:
 def run_build(args: argparse.Namespace) -> int:
     import time
 
-    from tasks.asset_build import MAX_FACES, MAX_TEXTURE, build_assets
+    from scripts.common import warn
+    from tasks.asset_build import MAX_FACES, MAX_TEXTURE, plan_build, run_build as build
     from tasks.catalogue import OBJECTS_DIR, SELECTION
 
+    with checking():
+        plan = plan_build(args.manifest or SELECTION, _sources(args.source), args.out or OBJECTS_DIR,
+                          max_texture=args.max_texture or MAX_TEXTURE, max_faces=args.max_faces or MAX_FACES)
     t0 = time.perf_counter()
-    res = build_assets(args.manifest or SELECTION, _sources(args.source), args.out or OBJECTS_DIR,
-                       max_texture=args.max_texture or MAX_TEXTURE, max_faces=args.max_faces or MAX_FACES)
-    print(f"built {res.instances} instances in {res.categories} categories into {res.out} "
+    res = build(plan)
+    if res.left_out_line():
+        warn(res.left_out_line())
+    kept = f", {len(res.kept)} kept as shipped" if res.kept else ""
+    print(f"built {res.instances} instances in {res.categories} categories into {res.out}{kept} "
           f"({res.bytes / 1e6:.1f} MB, {time.perf_counter() - t0:.0f} s)", file=sys.stderr)
     return 0
 
 
-def run_list(args: argparse.Namespace) -> int:
+def _instances(which: str, category: str | None):
     from tasks.catalogue import check_split, load_catalogue
 
-    check_split(args.instances)
-    cat = load_catalogue(*args.folder)
+    with checking():
+        check_split(which)
+        return load_catalogue().instances(which, category=category)
+
+
+def run_list(args: argparse.Namespace) -> int:
+    insts = _instances(args.instances, args.category)
     rows = [{"id": i.id, "category": i.category, "split": i.split, "source": i.source, "model": i.model,
-             "mass": i.mass, "extents": list(i.extents)} for i in cat.instances(args.instances)]
+             "mass": i.mass, "extents": list(i.extents)} for i in insts]
     json.dump({"instances": args.instances, "count": len(rows),
                "categories": len({r["category"] for r in rows}), "rows": rows}, sys.stdout, indent=1)
     print()
@@ -80,14 +94,11 @@ def run_show(args: argparse.Namespace) -> int:
     import cv2
     import numpy as np
 
-    from tasks.catalogue import check_split, load_catalogue
-
-    check_split(args.instances)
     try:
         w, h = (int(x) for x in args.size.lower().split("x"))
     except ValueError:
         raise InputError(f"--size {args.size!r}: expected WxH, e.g. 640x480") from None
-    insts = load_catalogue(*args.folder).instances(args.instances, category=args.category)
+    insts = _instances(args.instances, args.category)
     if not insts:
         raise InputError("no instances to show")
     from tasks.object_actors import render_showcase

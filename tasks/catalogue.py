@@ -1,14 +1,18 @@
 """The object catalogue: categories (with the phrases queries name them by) and their instances, each
 with a fixed split (`train` or `heldout`) and its built asset files (textured visual GLB, convex
-collision OBJ) under tasks/assets/objects/.
+collision OBJ).
 
-The catalogue is read from the `catalogue.json` that `hideseek assets build` writes beside the assets;
-the split is part of the selection manifest, never drawn at run time, so a held-out instance stays
-held out in every run. No simulator import here: tests and the command line read it cheaply.
+The catalogue is read from the `catalogue.json` that `hideseek assets build` writes beside the assets:
+the shipped one under tasks/assets/objects (procedural and robosuite instances), merged with the
+folders named in the HIDESEEK_ASSETS environment variable (a user's build of the models that may not
+ship here, or their own imports; docs/objects.md). The split is part of the selection manifest, never
+drawn at run time, so a held-out instance stays held out in every run. No simulator import here:
+tests and the command line read it cheaply.
 """
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,6 +21,7 @@ ASSETS_DIR = Path(__file__).resolve().parent / "assets"
 OBJECTS_DIR = ASSETS_DIR / "objects"
 SELECTION = ASSETS_DIR / "selection.json"
 CATALOGUE_FILE = "catalogue.json"
+ASSETS_ENV = "HIDESEEK_ASSETS"  # more built folders to merge after the shipped one, os.pathsep between them
 SPLITS = ("train", "heldout")
 SPLIT_CHOICES = ("train", "heldout", "all")
 # the 13 objects of tasks/objects.py, which queries and habits name today
@@ -35,7 +40,7 @@ class Instance:
     id: str
     category: str
     split: str
-    source: str  # pybullet-urdf, ycb-sim, procedural, folder
+    source: str  # procedural, robosuite (these two ship), pybullet-urdf, ycb-sim, folder (a user's)
     model: str  # the source's model name (or the procedural generator, or a path in the user's folder)
     mass: float  # kg
     friction: float = 0.8
@@ -152,6 +157,9 @@ def validate_manifest(data: Any, where: str = "manifest") -> dict:
             _fail(w, "give 'scale' (a factor) or 'size' (the longest side in m), not both")
         if "rotate" in rec and (not isinstance(rec["rotate"], list) or len(rec["rotate"]) != 3):
             _fail(w, "'rotate' must be three angles in degrees (x, y, z)")
+        if "texture_image" in rec and (not isinstance(rec["texture_image"], str) or not rec["texture_image"]
+                                       or "/" in rec["texture_image"] or "\\" in rec["texture_image"]):
+            _fail(w, "'texture_image' must be a file name in the source's textures folder")
         if "color" in rec and (not isinstance(rec["color"], list) or len(rec["color"]) != 3
                                or not all(isinstance(x, (int, float)) and 0 <= x <= 1 for x in rec["color"])):
             _fail(w, "'color' must be three numbers in 0..1 (r, g, b)")
@@ -176,31 +184,42 @@ def read_manifest(path: str | Path) -> dict:
 
 
 # ------------------------------------------------------------------------------------ loading
+def user_folders() -> list[Path]:
+    """The built folders HIDESEEK_ASSETS names (os.pathsep between them), in order."""
+    return [Path(p) for p in os.environ.get(ASSETS_ENV, "").split(os.pathsep) if p.strip()]
+
+
 def load_catalogue(*folders: str | Path) -> Catalogue:
-    """The catalogue of built assets in `folders` (default tasks/assets/objects), merged in order:
-    a category named in several folders gathers their instances and phrases."""
-    folders = folders or (OBJECTS_DIR,)
+    """The catalogue of built assets in `folders`, merged in order; by default the shipped folder
+    (tasks/assets/objects) and then those of HIDESEEK_ASSETS. A category named in several folders
+    gathers their instances and phrases. An instance id already loaded is replaced by a later
+    folder's copy when both are the same manifest entry (category, split, source, model: a full
+    build beside the shipped one), and refused otherwise."""
+    folders = folders or (OBJECTS_DIR, *user_folders())
     cats: dict[str, dict] = {}
-    seen: set[str] = set()
+    seen: dict[str, dict] = {}
     for folder in map(Path, folders):
         path = folder / CATALOGUE_FILE
         if not path.is_file():
-            raise FileNotFoundError(f"{path}: no built catalogue (run `hideseek assets build`)")
+            raise FileNotFoundError(f"{path}: no built catalogue (run `hideseek assets build`"
+                                    f"{'' if folder == OBJECTS_DIR else ' --out ' + str(folder)})")
         data = json.loads(path.read_text())
         validate_manifest(data, str(path))
         for name, c in data["categories"].items():
-            entry = cats.setdefault(name, {"phrases": [], "instances": []})
+            entry = cats.setdefault(name, {"phrases": [], "instances": {}})
             entry["phrases"] += [p for p in c["phrases"] if p not in entry["phrases"]]
         for rec in data["instances"]:
-            if rec["id"] in seen:
-                raise ManifestError(f"{path}: instance {rec['id']!r} is already in an earlier folder")
-            seen.add(rec["id"])
-            cats[rec["category"]]["instances"].append(Instance(
+            key = {k: rec[k] for k in ("category", "split", "source", "model")}
+            if rec["id"] in seen and seen[rec["id"]] != key:
+                raise ManifestError(f"{path}: instance {rec['id']!r} is already in an earlier folder as another "
+                                    f"model ({seen[rec['id']]['source']} {seen[rec['id']]['model']!r}); rename it")
+            seen[rec["id"]] = key
+            cats[rec["category"]]["instances"][rec["id"]] = Instance(
                 id=rec["id"], category=rec["category"], split=rec["split"], source=rec["source"],
                 model=rec["model"], mass=float(rec["mass"]), friction=float(rec.get("friction", 0.8)),
                 extents=tuple(rec.get("extents", (0.0, 0.0, 0.0))),
                 visual=folder / rec["visual"] if rec.get("visual") else None,
                 collision=folder / rec["collision"] if rec.get("collision") else None,
-                texture=rec.get("texture", "source"), attribution=rec.get("attribution", "")))
-    return Catalogue({n: Category(n, tuple(c["phrases"]), tuple(c["instances"])) for n, c in cats.items()},
+                texture=rec.get("texture", "source"), attribution=rec.get("attribution", ""))
+    return Catalogue({n: Category(n, tuple(c["phrases"]), tuple(c["instances"].values())) for n, c in cats.items()},
                      Path(folders[0]))
