@@ -534,8 +534,9 @@ def plan_build(manifest: str | Path, sources: dict[str, str | Path], out: str | 
             if src != "procedural":
                 path = _model_file(src, manifest.parent if src == "folder" else srcs[src], rec["model"])
                 if not path.is_file():
+                    where = "beside the manifest" if src == "folder" else f"in the {src} folder"
                     raise ManifestError(f"{manifest}: instance {rec['id']!r}: no {path} (model {rec['model']!r} is "
-                                        f"not in the {src} folder)")
+                                        f"not {where})")
             steps.append((rec, "build"))
         elif SOURCES[src].ships and default_budgets and rec["id"] in old and _same_entry(rec, old[rec["id"]]) \
                 and f"{src}.txt" in licences:

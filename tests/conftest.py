@@ -36,3 +36,23 @@ def skills_env():
     env = _session_env(camera_width=320, camera_height=240)
     yield env
     env.close()
+
+
+# Shipped catalogue instances of each kind (tests/test_catalogue_sim.py): robosuite models with their own
+# textures (a printed label, printed box art, green glass) and a procedural variant.
+SHOWCASE_IDS = ("can_soda", "cereal_box", "bottle_glass", "sponge_blue")
+
+
+@pytest.fixture(scope="session")
+def showcase_env():
+    """A tiny scene (floor, table, Fetch) with the SHOWCASE_IDS instances of the shipped catalogue in
+    front of the head camera at 320x240 (tasks.object_actors.make_showcase), reset with seed 0."""
+    from tasks.catalogue import OBJECTS_DIR, load_catalogue
+    from tasks.object_actors import make_showcase
+
+    cat = load_catalogue(OBJECTS_DIR)  # the shipped folder only, whatever HIDESEEK_ASSETS says
+    env = make_showcase([cat.instance(i) for i in SHOWCASE_IDS],
+                        sensor_configs=dict(fetch_head=dict(width=320, height=240)))
+    env.reset(seed=0)
+    yield env
+    env.close()

@@ -1,7 +1,10 @@
-"""The object catalogue without the simulator: counts, the fixed held-out split, every asset file
-loading within its budget, one-line manifest errors, and a user's import from a folder."""
+"""The shipped object catalogue without the simulator: what ships (counts, sources, licences), the
+fixed held-out split, every asset within its budget, a build without sources reproducing the shipped
+folder byte for byte, one-line refusals, the robosuite source on a tiny folder of its shape, and a
+user's import merged through HIDESEEK_ASSETS."""
 from __future__ import annotations
 
+import filecmp
 import json
 from pathlib import Path
 
@@ -11,30 +14,63 @@ import pytest
 import trimesh
 
 from scripts.cli import main
-from tasks.asset_build import MAX_PIECES, MAX_TEXTURE, build_assets
-from tasks.catalogue import (OBJECTS_DIR, QUERY_CATEGORIES, SELECTION, ManifestError, load_catalogue, read_manifest,
-                             validate_manifest)
+from tasks.asset_build import MAX_FACES, MAX_PIECES, MAX_TEXTURE, SOURCES, build_assets, plan_build
+from tasks.catalogue import (ASSETS_ENV, OBJECTS_DIR, QUERY_CATEGORIES, SELECTION, ManifestError, load_catalogue,
+                             read_manifest, validate_manifest)
 from tasks.objects import OBJECT_NAMES
 
 TOTAL_BYTES = 40 * 1024 * 1024
 GLB_BYTES = 400 * 1024  # one instance's visual: about 3000 triangles and a 512 px JPEG
 COLLISION_BYTES = 100 * 1024
-MAX_VISUAL_FACES = 6000  # the decimation's target is 3000; UV seams held fixed may keep more
+SHIPPING = {name for name, info in SOURCES.items() if info.ships}
 
 
 @pytest.fixture(scope="module")
 def cat():
-    return load_catalogue()
+    return load_catalogue(OBJECTS_DIR)  # the shipped folder only, whatever HIDESEEK_ASSETS says
 
 
-def test_counts(cat):
-    assert len(cat.categories) >= 25
-    assert len(cat.instances()) >= 80
+@pytest.fixture(autouse=True)
+def _no_user_assets(monkeypatch):
+    monkeypatch.delenv(ASSETS_ENV, raising=False)
+
+
+def test_what_ships(cat):
+    assert SHIPPING == {"procedural", "robosuite"}
+    assert len(cat.categories) == 17 and len(cat.instances()) == 46
     assert set(QUERY_CATEGORIES) == set(OBJECT_NAMES)  # the 13 query objects keep their names
     for name in QUERY_CATEGORIES:
         assert len(cat.category(name).instances) >= 3, name
-    real = [i for i in cat.instances() if i.source in ("pybullet-urdf", "ycb-sim")]
-    assert len(real) >= 40 and sum(i.texture == "source" for i in real) >= 35
+    assert {i.source for i in cat.instances()} == SHIPPING
+    real = [i for i in cat.instances() if i.source == "robosuite"]
+    assert len(real) == 7 and all(i.texture == "source" for i in real)
+    # the selection keeps naming the models that may not ship, for a build from one's own checkouts
+    sel = read_manifest(SELECTION)["instances"]
+    assert sum(r["source"] in ("pybullet-urdf", "ycb-sim") for r in sel) == 59
+    assert {r["id"] for r in sel if r["source"] in SHIPPING} == {i.id for i in cat.instances()}
+
+
+def test_shipped_folder_holds_only_what_may_ship(cat):
+    """Every file under tasks/assets/objects is a shipped instance's, a shipping source's licence, the
+    catalogue or the attribution: nothing built from a source that may not ship."""
+    expected = {"catalogue.json", "ATTRIBUTION.md"} | {f"LICENSES/{s}.txt" for s in SHIPPING if SOURCES[s].licence_files}
+    for i in cat.instances():
+        expected |= {str(i.visual.relative_to(OBJECTS_DIR)), str(i.collision.relative_to(OBJECTS_DIR))}
+    files = {str(p.relative_to(OBJECTS_DIR)) for p in OBJECTS_DIR.rglob("*") if p.is_file()}
+    assert files == expected
+
+
+def test_licences_for_every_shipped_source(cat):
+    for src in {i.source for i in cat.instances()}:
+        if SOURCES[src].licence_files:
+            text = (OBJECTS_DIR / "LICENSES" / f"{src}.txt").read_text()
+            assert SOURCES[src].licence.split()[0] in text.replace("MIT License", "MIT"), src
+    assert "Stanford Vision and Learning Lab" in (OBJECTS_DIR / "LICENSES" / "robosuite.txt").read_text()
+    attribution = (OBJECTS_DIR / "ATTRIBUTION.md").read_text()
+    assert all(f"| {i.id} |" in attribution for i in cat.instances())
+    assert "**robosuite**" in attribution and "MIT" in attribution
+    for i in cat.instances():
+        assert i.attribution, i.id
 
 
 def test_split_is_fixed_and_held_out_per_category(cat):
@@ -42,11 +78,15 @@ def test_split_is_fixed_and_held_out_per_category(cat):
     assert {i.id for i in train} | {i.id for i in held} == {i.id for i in every}
     assert not {i.id for i in train} & {i.id for i in held}
     for c in cat.categories.values():
+        assert c.split("train"), c.name  # a shipped category is never held out whole
         if len(c.instances) >= 2:
-            assert c.split("heldout") and c.split("train"), c.name
+            assert c.split("heldout"), c.name
     # the split is the selection manifest's, not drawn: the built catalogue carries it unchanged
     selection = {r["id"]: r["split"] for r in read_manifest(SELECTION)["instances"]}
-    assert {i.id: i.split for i in every} == selection
+    assert all(selection[i.id] == i.split for i in every)
+    assert {i.id for i in held} == {"apple_green", "tomato_plum", "lettuce_romaine", "potato_red", "bowl_terracotta",
+                                    "mug_striped", "fork_steel", "bottle_water", "bread_baguette", "keys_steel",
+                                    "wallet_black", "phone_white", "sponge_pink", "can_tin"}
 
 
 def test_bad_split_is_one_clear_line(cat):
@@ -58,6 +98,8 @@ def test_bad_split_is_one_clear_line(cat):
 
 
 def test_every_asset_loads_within_budget(cat):
+    from tasks.object_actors import collision_volume
+
     total = sum(p.stat().st_size for p in OBJECTS_DIR.rglob("*") if p.is_file())
     assert total <= TOTAL_BYTES, f"assets {total / 1e6:.1f} MB"
     for i in cat.instances():
@@ -65,7 +107,7 @@ def test_every_asset_loads_within_budget(cat):
         assert i.collision.stat().st_size <= COLLISION_BYTES, i.id
         scene = trimesh.load(str(i.visual))
         (mesh,) = scene.geometry.values()
-        assert len(mesh.faces) <= MAX_VISUAL_FACES, i.id
+        assert len(mesh.faces) <= MAX_FACES, i.id
         img = mesh.visual.material.baseColorTexture
         assert img is not None and max(img.size) <= MAX_TEXTURE, i.id
         uv = np.asarray(mesh.visual.uv)
@@ -77,19 +119,43 @@ def test_every_asset_loads_within_budget(cat):
         assert np.allclose((lo + hi) / 2, 0, atol=2e-3), i.id
         assert 0.01 <= max(i.extents) <= 0.5, (i.id, i.extents)
         assert np.allclose(mesh.extents, i.extents, atol=1e-3), i.id
-        from tasks.object_actors import collision_volume
-
         density = i.mass / collision_volume(i)
         assert 10 <= density <= 20000, (i.id, density)
-    for src in ("pybullet-urdf", "ycb-sim"):
-        assert (OBJECTS_DIR / "LICENSES" / f"{src}.txt").is_file()
-    attribution = (OBJECTS_DIR / "ATTRIBUTION.md").read_text()
-    assert all(f"| {i.id} |" in attribution for i in cat.instances())
 
 
 def test_phrases_name_each_category(cat):
     for c in cat.categories.values():
         assert len(c.phrases) >= 2 and all(p == p.strip() and p for p in c.phrases), c.name
+
+
+def test_build_without_sources_is_the_shipped_folder(tmp_path, capsys):
+    """No --source: the procedural instances are rebuilt, the robosuite ones kept as shipped, the
+    pybullet-urdf and ycb-sim ones left out with one line; the folder equals the shipped one byte
+    for byte."""
+    out = tmp_path / "again"
+    assert main(["assets", "build", "--out", str(out)]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and err[1].startswith("built 46 instances in 17 categories"), err
+    assert "left out 59 instances" in err[0] and "49 pybullet-urdf, 10 ycb-sim" in err[0], err[0]
+    assert "--source pybullet-urdf=DIR --source ycb-sim=DIR --out runs/assets" in err[0]
+    cmp = filecmp.dircmp(out, OBJECTS_DIR)
+    files = {str(p.relative_to(OBJECTS_DIR)) for p in OBJECTS_DIR.rglob("*") if p.is_file()}
+    assert files == {str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()}, cmp.report()
+    _, mismatch, errors = filecmp.cmpfiles(out, OBJECTS_DIR, sorted(files), shallow=False)
+    assert not mismatch and not errors, mismatch
+
+
+def test_a_changed_shipped_instance_needs_its_source(tmp_path):
+    """A robosuite instance whose selection entry changed is not kept from the old build: left out."""
+    sel = json.loads(SELECTION.read_text())
+    for rec in sel["instances"]:
+        if rec["id"] == "can_soda":
+            rec["mass"] = 0.4
+    (tmp_path / "sel.json").write_text(json.dumps(sel))
+    plan = plan_build(tmp_path / "sel.json", {}, tmp_path / "out")
+    assert plan.left_out["robosuite"] == ["can_soda"]
+    assert {r["id"] for r, how in plan.steps if how == "keep"} == {i for i in plan.kept} and "can_tin" in plan.kept
+    assert not (tmp_path / "out").exists(), "planning writes nothing"
 
 
 GOOD = {"categories": {"widget": {"phrases": ["widget", "gadget"]}},
@@ -107,6 +173,7 @@ GOOD = {"categories": {"widget": {"phrases": ["widget", "gadget"]}},
     (lambda d: d["instances"][0].update(category="gizmo"), "category 'gizmo' is not among"),
     (lambda d: d["instances"][0].update(scale=2, size=0.1), "not both"),
     (lambda d: d["instances"][0].update(color=[1, 2, 3]), "'color'"),
+    (lambda d: d["instances"][0].update(texture_image="../x.png"), "'texture_image'"),
     (lambda d: d["instances"].append(dict(d["instances"][0])), "duplicate id"),
     (lambda d: d["instances"].append(dict(d["instances"][0], id="widget_b")), "none held out"),
 ])
@@ -126,6 +193,17 @@ def test_manifest_file_errors(tmp_path):
     (tmp_path / "bad.json").write_text("{not json")
     with pytest.raises(ManifestError, match="not valid JSON"):
         read_manifest(tmp_path / "bad.json")
+
+
+
+
+def test_unshippable_sources_never_build_into_the_shipped_folder(tmp_path, capsys):
+    before = (OBJECTS_DIR / "catalogue.json").stat().st_mtime_ns
+    (tmp_path / "LICENSE").write_text("MIT")
+    assert main(["assets", "build", "--source", f"pybullet-urdf={tmp_path}"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "may not be committed here" in err and "--out" in err, err
+    assert (OBJECTS_DIR / "catalogue.json").stat().st_mtime_ns == before
 
 
 def _user_folder(tmp_path: Path) -> Path:
@@ -159,7 +237,7 @@ def _user_folder(tmp_path: Path) -> Path:
     return d
 
 
-def test_user_import_from_a_folder(tmp_path):
+def test_user_import_from_a_folder(tmp_path, monkeypatch):
     d = _user_folder(tmp_path)
     out = tmp_path / "built"
     assert main(["assets", "build", "--manifest", str(d / "manifest.json"), "--out", str(out)]) == 0
@@ -172,32 +250,102 @@ def test_user_import_from_a_folder(tmp_path):
     img = np.asarray(mesh.visual.material.baseColorTexture.convert("RGB"))
     assert img[..., 0].max() > 150 and img[..., 2].max() > 150  # the user's texture, both halves
     assert mine.category("widget").split("heldout") == (b,)
-    # merged with the shipped catalogue: the user's mug joins the mugs, the widget is a new category
-    both = load_catalogue(OBJECTS_DIR, out)
-    assert "widget" in both.categories and both.instance("mug_user") in both.category("mug").instances
-    assert len(both.instances()) == len(load_catalogue().instances()) + 3
     assert "CC0" in (out / "ATTRIBUTION.md").read_text()
+    # merged with the shipped catalogue through HIDESEEK_ASSETS: the user's mug joins the mugs, the
+    # widget is a new category; every command that loads the catalogue sees them
+    monkeypatch.setenv(ASSETS_ENV, str(out))
+    both = load_catalogue()
+    assert "widget" in both.categories and both.instance("mug_user") in both.category("mug").instances
+    assert len(both.instances()) == len(load_catalogue(OBJECTS_DIR).instances()) + 3
+    assert main(["assets", "list", "--category", "widget"]) == 0
+
+
+def test_a_later_folder_replaces_a_rebuilt_instance_and_refuses_another_model(tmp_path):
+    """A full build beside the shipped one (same ids, same entries) merges; an id reused for another
+    model is refused in one line."""
+    (tmp_path / "full").mkdir()
+    shipped = json.loads((OBJECTS_DIR / "catalogue.json").read_text())
+    full = {"categories": shipped["categories"], "instances": [
+        dict(r, visual=str(OBJECTS_DIR / r["visual"]), collision=str(OBJECTS_DIR / r["collision"]))
+        for r in shipped["instances"]]}
+    (tmp_path / "full" / "catalogue.json").write_text(json.dumps(full))
+    both = load_catalogue(OBJECTS_DIR, tmp_path / "full")
+    assert len(both.instances()) == len(shipped["instances"])
+    full["instances"][0]["model"] = "something_else"
+    (tmp_path / "full" / "catalogue.json").write_text(json.dumps(full))
+    with pytest.raises(ManifestError, match="already in an earlier folder as another model") as exc:
+        load_catalogue(OBJECTS_DIR, tmp_path / "full")
+    assert "\n" not in str(exc.value)
 
 
 def test_build_refusals_are_one_line(tmp_path, capsys):
     d = _user_folder(tmp_path)
     m = json.loads((d / "manifest.json").read_text())
-    m["instances"].append({"id": "fork_x", "category": "mug", "source": "pybullet-urdf", "model": "fork",
+    m["instances"].append({"id": "fork_x", "category": "mug", "source": "folder", "model": "missing.obj",
                            "mass": 0.04, "split": "heldout"})
-    (d / "manifest.json").write_text(json.dumps(m))
+    (d / "bad.json").write_text(json.dumps(m))
     for argv, words in [
-        (["assets", "build", "--manifest", str(d / "manifest.json"), "--out", str(tmp_path / "o")],
-         "needs --source pybullet-urdf=DIR"),
-        (["assets", "build", "--manifest", str(d / "manifest.json"), "--source", "pybullet-urdf",
+        (["assets", "build", "--manifest", str(d / "manifest.json"), "--source", "robosuite",
           "--out", str(tmp_path / "o")], "expected NAME=DIR"),
         (["assets", "build", "--manifest", str(d / "manifest.json"), "--source", f"nope={tmp_path}",
           "--out", str(tmp_path / "o")], "unknown source 'nope'"),
+        (["assets", "build", "--manifest", str(d / "manifest.json"), "--source", f"robosuite={tmp_path / 'none'}",
+          "--out", str(tmp_path / "o")], "no such folder"),
+        (["assets", "build", "--manifest", str(d / "manifest.json"), "--source", f"robosuite={d}",
+          "--out", str(tmp_path / "o")], "no robosuite-1.5.2.dist-info/licenses/LICENSE"),
+        (["assets", "build", "--manifest", str(d / "bad.json"), "--out", str(tmp_path / "o")],
+         "missing.obj (model 'missing.obj' is not beside the manifest)"),
+        (["assets", "build", "--manifest", str(d / "manifest.json")], "only the selection manifest builds into"),
         (["assets", "list", "--instances", "test"], "train, heldout, all"),
     ]:
         assert main(argv) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and words in err, err
         assert not (tmp_path / "o").exists(), "a refused build writes nothing"
+
+
+def _robosuite_folder(tmp_path: Path) -> Path:
+    """A folder shaped like the unpacked robosuite wheel: one object's MuJoCo XML (a mesh with a
+    scale, a material with a texture), its STL's OBJ twin with UVs, the PNG and the licence."""
+    root = tmp_path / "wheel"
+    objects = root / "robosuite" / "models" / "assets" / "objects"
+    (objects / "meshes").mkdir(parents=True)
+    (root / "robosuite" / "models" / "assets" / "textures").mkdir()
+    box = trimesh.creation.box(extents=(0.04, 0.02, 0.1))
+    box.unmerge_vertices()
+    uv = (box.vertices[:, [0, 2]] - box.vertices[:, [0, 2]].min(0)) / np.ptp(box.vertices[:, [0, 2]], 0)
+    box.visual = trimesh.visual.TextureVisuals(uv=uv)
+    (objects / "meshes" / "juice.obj").write_text(trimesh.exchange.obj.export_obj(box, include_texture=True))
+    tex = np.zeros((64, 64, 3), np.uint8)
+    tex[:32] = (20, 160, 240)  # BGR: orange top half
+    cv2.imwrite(str(root / "robosuite" / "models" / "assets" / "textures" / "juice.png"), tex)
+    (objects / "juice.xml").write_text(
+        '<mujoco model="juice"><asset><mesh file="meshes/juice.stl" name="juice_mesh" scale="2 2 2"/>'
+        '<texture file="../textures/juice.png" type="2d" name="tex-juice"/>'
+        '<material name="juice" texrepeat="3 3" texture="tex-juice"/></asset>'
+        '<worldbody><body><body name="object"><geom mesh="juice_mesh" type="mesh" material="juice"/></body>'
+        '</body></worldbody></mujoco>')
+    lic = root / "robosuite-1.5.2.dist-info" / "licenses"
+    lic.mkdir(parents=True)
+    (lic / "LICENSE").write_text("MIT License\nCopyright (c) the test\n")
+    return root
+
+
+def test_robosuite_source_reads_xml_mesh_and_texture(tmp_path):
+    root = _robosuite_folder(tmp_path)
+    m = {"categories": {"juice": {"phrases": ["juice", "juice box"]}},
+         "instances": [{"id": "juice_box", "category": "juice", "source": "robosuite", "model": "juice",
+                        "mass": 0.2, "split": "train"}]}
+    (tmp_path / "m.json").write_text(json.dumps(m))
+    res = build_assets(tmp_path / "m.json", {"robosuite": root}, tmp_path / "out")
+    assert res.instances == 1 and not res.left_out
+    (juice,) = load_catalogue(tmp_path / "out").instances()
+    assert juice.texture == "source" and np.allclose(juice.extents, (0.08, 0.04, 0.2), atol=1e-5)  # XML scale 2
+    (mesh,) = trimesh.load(str(juice.visual)).geometry.values()
+    img = np.asarray(mesh.visual.material.baseColorTexture.convert("RGB"))
+    assert (img[..., 0] > 200).any() and (img[..., 0] < 40).any()  # robosuite's texture, both halves
+    assert "Copyright (c) the test" in (tmp_path / "out" / "LICENSES" / "robosuite.txt").read_text()
+    assert "juice from robosuite 1.5.2" in juice.attribution
 
 
 def test_untextured_model_needs_a_colour(tmp_path):
@@ -216,25 +364,24 @@ def test_untextured_model_needs_a_colour(tmp_path):
     assert cube.texture == "generated" and np.allclose(cube.extents, 0.1)
 
 
+def test_decimation_keeps_uvs_within_budget():
+    """The GitHub sets' meshes are decimated (the shipped ones need none); fast_simplification is a
+    dependency of the project (`make setup` installs it)."""
+    pytest.importorskip("fast_simplification", reason="fast_simplification is not installed (make setup installs "
+                                                       "it): only building the GitHub sets needs it")
+    from tasks.asset_build import decimate
+
+    sphere = trimesh.creation.icosphere(5, 0.05)  # 20480 faces
+    uv = (sphere.vertices[:, :2] - sphere.vertices[:, :2].min(0)) / np.ptp(sphere.vertices[:, :2], 0)
+    mesh, out_uv = decimate(sphere, uv, MAX_FACES)
+    assert len(mesh.faces) <= MAX_FACES * 1.05 and out_uv.shape == (len(mesh.vertices), 2)
+    # a kept vertex keeps its own UV: about the same function of its (slightly moved) position as before
+    expect = (mesh.vertices[:, :2] - sphere.vertices[:, :2].min(0)) / np.ptp(sphere.vertices[:, :2], 0)
+    err = np.abs(out_uv - expect)
+    assert np.median(err) < 0.02 and err.max() < 0.15
+
+
 def test_assets_list_heldout(capsys, cat):
     assert main(["assets", "list", "--instances", "heldout"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["count"] == len(cat.instances("heldout")) and all(r["split"] == "heldout" for r in out["rows"])
-
-
-def test_procedural_instances_rebuild_the_same(tmp_path, cat):
-    """The build is reproducible: the procedural instances (no source folder needed) rebuild to the
-    shipped sizes and triangle counts."""
-    sel = read_manifest(SELECTION)
-    proc = [r for r in sel["instances"] if r["source"] == "procedural"][:6]
-    m = {"categories": {r["category"]: sel["categories"][r["category"]] for r in proc},
-         "instances": [dict(r, split="heldout") for r in proc]}
-    (tmp_path / "m.json").write_text(json.dumps(m))
-    build_assets(tmp_path / "m.json", {}, tmp_path / "out")
-    again = load_catalogue(tmp_path / "out")
-    shipped = json.loads((OBJECTS_DIR / "catalogue.json").read_text())["instances"]
-    faces = {r["id"]: r["faces"] for r in shipped}
-    for i in again.instances():
-        assert np.allclose(i.extents, cat.instance(i.id).extents, atol=1e-5), i.id
-        (mesh,) = trimesh.load(str(i.visual)).geometry.values()
-        assert len(mesh.faces) == faces[i.id], i.id

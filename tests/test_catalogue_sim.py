@@ -1,6 +1,6 @@
-"""Catalogue instances as SAPIEN actors: they build from their files, show in the head camera's
-segmentation with their textures' colours (not the grey of an untextured mesh), weigh what the
-catalogue says and rest on the table."""
+"""Shipped catalogue instances as SAPIEN actors: they build from their files, show in the head
+camera's segmentation with their textures' colours (not the grey of an untextured mesh), weigh what
+the catalogue says and rest on the table."""
 import numpy as np
 import pytest
 
@@ -23,26 +23,26 @@ def test_instances_render_textured(showcase_env):
         px = view.rgb[mask].astype(float)
         chroma = float(np.ptp(px, axis=1).mean())  # 0 for grey pixels, whatever their brightness
         assert chroma > 25, (iid, chroma, px.mean(0))
-    # textures, not flat colours: a textured real model shows many colours over its pixels
-    can = view.rgb[view.segmentation == u.objects["can_coffee"].per_scene_id.item()].astype(float)
-    assert can.std(0).mean() > 15
+    # textures, not flat colours: a printed label or box shows many colours over its pixels
+    for iid in ("can_soda", "cereal_box"):
+        px = view.rgb[view.segmentation == u.objects[iid].per_scene_id.item()].astype(float)
+        assert px.std(0).mean() > 15, (iid, px.std(0))
 
 
 def test_instances_have_their_mass_and_collision(showcase_env):
     import sapien
 
     from tasks.asset_build import read_pieces
-    from tasks.catalogue import load_catalogue
+    from tasks.catalogue import OBJECTS_DIR, load_catalogue
 
     u = showcase_env.unwrapped
-    cat = load_catalogue()
+    cat = load_catalogue(OBJECTS_DIR)
     for iid in SHOWCASE_IDS:
         inst = cat.instance(iid)
+        assert inst.source in ("procedural", "robosuite"), iid  # shipped ones only
         body = u.objects[iid]._objs[0].find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)
         assert len(body.collision_shapes) == len(read_pieces(inst.collision)), iid
         assert body.mass == pytest.approx(inst.mass, rel=0.15), iid
-    assert len(u.objects["mug_ycb"]._objs[0].find_component_by_type(
-        sapien.physx.PhysxRigidDynamicComponent).collision_shapes) > 1  # the source's convex decomposition
 
 
 def test_instances_rest_on_the_table(showcase_env):
