@@ -159,7 +159,7 @@ def test_a_doubtful_day_sighting_is_looked_at_again_where_it_may_be(skills_env):
     its clusters, looks closely, and keeps the cluster that verifies; the drawers end closed."""
     from perception.relevancy import get_backend
     from perception.verify import SecondLook
-    from policies.robot.agent import Sighting, revisit_doubtful
+    from policies.robot.sightings import Sighting, revisit_doubtful
     from policies.robot.skills.robot import Robot
 
     env = skills_env

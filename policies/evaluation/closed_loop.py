@@ -173,7 +173,7 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
     its day passes, and the days go on. `threshold`: the detections' fused relevancy (None: the
     backend's per object, `perception.verify.detection_threshold`)."""
     from perception.verify import detection_thresholds
-    from policies.robot.agent import detect, record_sightings, revisit_doubtful
+    from policies.robot.sightings import detect, record_sightings, revisit_doubtful
     from policies.robot.skills.robot import Robot
     from policies.robot.sweep import sweep
 

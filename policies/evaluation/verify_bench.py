@@ -33,7 +33,7 @@ from perception.pipeline import locate
 from perception.verify import (EVIDENCE_RULE, EVIDENCE_RULES, MIN_VERIFY_THRESHOLD, best_view, detection_threshold,
                                evidence, second_look, verify_threshold)
 from policies.evaluation.localize_bench import boxes_as_observed
-from policies.robot.agent import look_closely
+from policies.robot.sightings import look_closely
 from tasks.staging import aim_head, observe_receptacle, set_open
 
 REPORT_LAYOUTS = range(100, 200)  # the kitchens results are reported on: never chosen on
