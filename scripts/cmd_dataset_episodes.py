@@ -26,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from scripts.common import progress, say, write_json, write_partial
-    from scripts.options import InputError, executor_from_args, habit_from_args, receptacles_from_args
+    from scripts.options import InputError, checking, executor_from_args, habit_from_args, receptacles_from_args
 
     if args.episodes < 1:
         raise InputError(f"--episodes must be at least 1, got {args.episodes}")
@@ -35,7 +35,12 @@ def run(args: argparse.Namespace) -> int:
     recs = receptacles_from_args(args.receptacles, args.layout_seed)
     habit = habit_from_args(args.habit, args.layout_seed)
     workers, address = executor_from_args(args)
-    from policies.datasets.episodes import generate
+    from policies.datasets.episodes import generate, run_config
+    from policies.datasets.schema import check_parts
+
+    with checking("--out"):
+        check_parts(Path(args.out) / "parts", run_config(args.episodes, args.layout_seed, habit, args.seed, recs,
+                                                         args.width, args.height, not args.no_trajectory))
 
     with progress(None, "episodes", total=args.episodes, unit="ep") as bar:
         def tick(done: int, total: int) -> None:

@@ -22,24 +22,24 @@ def register(add) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import json
-    from pathlib import Path
 
-    from policies.datasets.views import generate
+    from policies.datasets.schema import check_parts
+    from policies.datasets.views import generate, output_paths, run_config
     from scripts.common import say, write_json, write_partial
-    from scripts.options import check_at_least, contiguous, executor_from_args, layouts_from_args
+    from scripts.options import check_at_least, checking, contiguous, executor_from_args, layouts_from_args
 
     first, scenes = contiguous(layouts_from_args(args))
     check_at_least(args.views, "--views")
     check_at_least(args.width, "--width")
     check_at_least(args.height, "--height")
     workers, address = executor_from_args(args)
+    with checking("--out"):
+        check_parts(output_paths(args.out)[1], run_config(scenes, args.views, first, args.width, args.height, args.seed))
     try:
         path = generate(args.out, scenes, args.views, first_seed=first, width=args.width,
                         height=args.height, seed=args.seed, workers=workers, address=address)
     except KeyboardInterrupt:  # finished kitchens stay in <file>.parts: the same command resumes
-        out = Path(args.out)
-        parts = (out if out.suffix in (".h5", ".hdf5") else out / "views.h5")
-        parts = parts.with_name(parts.name + ".parts")
+        parts = output_paths(args.out)[1]
         write_partial({"out": args.out, "layouts": [first, first + scenes - 1], "parts": str(parts),
                        "done": len(list(parts.glob("*.h5"))) + len(list(parts.glob("*.skipped"))) if parts.exists() else 0,
                        "resume": "run the same command again"}, args.json)

@@ -348,3 +348,18 @@ def test_closed_loop_into_another_suites_run_dir(capsys, tmp_path):
     prepare_run_dir(run_dir, other)
     _refused(capsys, tmp_path, ["eval", "closed-loop", "--layouts", "100", "--workers", "1", "--run-dir", str(run_dir)],
              "--run-dir", "another suite")
+
+
+def test_datasets_resuming_a_run_made_with_other_flags_are_refused(capsys, tmp_path):
+    import json
+
+    views = tmp_path / "views"
+    (views / "views.h5.parts").mkdir(parents=True)
+    (views / "views.h5.parts" / "config.json").write_text(json.dumps({"scenes": 1, "views": 99}))
+    _refused(capsys, tmp_path, ["dataset", "views", "--layouts", "1000", "--views", "2", "--workers", "1",
+                                "--out", str(views)], "--out", "other settings")
+    eps = tmp_path / "eps"
+    (eps / "parts").mkdir(parents=True)
+    (eps / "parts" / "config.json").write_text(json.dumps({"episodes": 7}))
+    _refused(capsys, tmp_path, ["dataset", "episodes", "--episodes", "1", "--workers", "1", "--out", str(eps)],
+             "--out", "other settings")

@@ -78,6 +78,14 @@ class EpisodesWorker:
         return out
 
 
+def run_config(episodes: int, layout_seed: int, habit, first_seed: int, receptacles, width: int, height: int,
+               trajectory: bool) -> dict:
+    """The settings a cut-short run in `<out>/parts` must share to be resumed (`schema.check_parts`)."""
+    return {"episodes": episodes, "layout_seed": layout_seed, "habit": habit.to_dict(), "first_seed": first_seed,
+            "receptacles": list(receptacles) if receptacles else None, "width": width, "height": height,
+            "trajectory": trajectory}
+
+
 def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_seed: int = 0,
              receptacles: Sequence[str] | None = None, width: int = 320, height: int = 240,
              trajectory: bool = True, log: Callable[[str], None] | None = None, workers: int = 1,
@@ -88,7 +96,7 @@ def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_s
     are kept in out/parts/ until all are done (the same command resumes), then merged: views in
     episode order, trajectories with ManiSkill's merge_trajectories (traj_<episode>). `on_episode(done,
     episodes)` is called as episodes finish (a progress bar)."""
-    from policies.datasets.schema import merge_views, write_views
+    from policies.datasets.schema import merge_views, start_parts, write_views
     from policies.datasets.views import class_names
     from policies.evaluation.runner import make_executor
     from tasks.objects import OBJECT_NAMES
@@ -97,14 +105,7 @@ def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_s
     log = log or (lambda s: None)
     out, t0 = Path(out), time.perf_counter()
     parts = out / "parts"
-    parts.mkdir(parents=True, exist_ok=True)
-    config = {"episodes": episodes, "layout_seed": layout_seed, "habit": habit.to_dict(), "first_seed": first_seed,
-              "receptacles": list(receptacles) if receptacles else None, "width": width, "height": height,
-              "trajectory": trajectory}
-    cfg = parts / "config.json"
-    if cfg.exists() and json.loads(cfg.read_text()) != config:
-        raise ValueError(f"{parts} holds a cut-short run with other settings; remove it or use the same flags")
-    cfg.write_text(json.dumps(config))
+    start_parts(parts, run_config(episodes, layout_seed, habit, first_seed, receptacles, width, height, trajectory))
     names = class_names()
     todo = [e for e in range(episodes) if not (parts / f"ep_{e}" / "done.json").exists()]
     log(f"{episodes - len(todo)} episodes already in {parts}; {len(todo)} to run")

@@ -163,3 +163,19 @@ def iter_views(path: str | Path) -> Iterator[ViewSample]:
             row.update({name: int(f[name][i]) for name in INTS})
             row.update({name: json.loads(f[name][i]) for name in JSONS})
             yield ViewSample(**row, labels=labels.get(str(row["layout_seed"]), {}))
+
+
+def check_parts(parts: Path, config: dict) -> None:
+    """A ValueError if the parts folder of a cut-short run holds one made with other settings than
+    `config` (reads only; a new folder passes): a command checks this before it starts."""
+    cfg = Path(parts) / "config.json"
+    if cfg.exists() and json.loads(cfg.read_text()) != config:
+        raise ValueError(f"{parts} holds a cut-short run with other settings; remove it or use the same flags")
+
+
+def start_parts(parts: Path, config: dict) -> None:
+    """Create (or resume) the parts folder of a run made with `config`; see `check_parts`."""
+    check_parts(parts, config)
+    Path(parts).mkdir(parents=True, exist_ok=True)
+    (Path(parts) / "config.json").write_text(json.dumps(config))
+

@@ -166,6 +166,20 @@ class ViewsWorker:
             return {"layout_seed": layout_seed, "skipped": str(e)}
 
 
+def output_paths(out: str | Path) -> tuple[Path, Path]:
+    """The views file a run writes (`out` itself when it names an .h5 file, else `out/views.h5`) and
+    the parts folder beside it where finished kitchens wait until all are done."""
+    out = Path(out)
+    path = out if out.suffix in (".h5", ".hdf5") else out / "views.h5"
+    return path, path.with_name(path.name + ".parts")
+
+
+def run_config(scenes: int, views_per_scene: int, first_seed: int, width: int, height: int, seed: int) -> dict:
+    """The settings a cut-short run must share to be resumed (`schema.check_parts`)."""
+    return {"scenes": scenes, "views": views_per_scene, "first_seed": first_seed, "width": width,
+            "height": height, "seed": seed}
+
+
 def generate(out: str | Path, scenes: int, views_per_scene: int = 20, first_seed: int = TRAIN_FIRST_SEED,
              width: int = 320, height: int = 240, seed: int = 0, progress: bool = True, workers: int = 1,
              address: str | None = None) -> Path:
@@ -174,25 +188,16 @@ def generate(out: str | Path, scenes: int, views_per_scene: int = 20, first_seed
     Each kitchen is one task of the benchmark's executor (`workers`, `address`: see
     policies/evaluation/runner.py); finished kitchens are kept in `<file>.parts/` until all are
     done, so the same command resumes a run cut short."""
-    import json
     import shutil
 
     from tqdm import tqdm
 
-    from policies.datasets.schema import merge_views, write_views
+    from policies.datasets.schema import merge_views, start_parts, write_views
     from policies.evaluation.runner import make_executor
     from tasks.objects import OBJECT_NAMES
 
-    out = Path(out)
-    path = out if out.suffix in (".h5", ".hdf5") else out / "views.h5"
-    parts = path.with_name(path.name + ".parts")
-    parts.mkdir(parents=True, exist_ok=True)
-    config = {"scenes": scenes, "views": views_per_scene, "first_seed": first_seed, "width": width,
-              "height": height, "seed": seed}
-    cfg = parts / "config.json"
-    if cfg.exists() and json.loads(cfg.read_text()) != config:
-        raise ValueError(f"{parts} holds a cut-short run with other settings; remove it or use the same flags")
-    cfg.write_text(json.dumps(config))
+    path, parts = output_paths(out)
+    start_parts(parts, run_config(scenes, views_per_scene, first_seed, width, height, seed))
     names, seeds = class_names(), list(range(first_seed, first_seed + scenes))
     done = lambda s: (parts / f"{s}.h5").exists() or (parts / f"{s}.skipped").exists()  # noqa: E731
     todo = [s for s in seeds if not done(s)]
