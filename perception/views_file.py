@@ -41,10 +41,15 @@ def open_views(path: str | Path) -> Iterator:
         yield f
 
 
-def check_views(paths: Sequence[str | Path]) -> None:
-    """Every views dataset exists and is of SCHEMA (what training checks before it starts)."""
+def check_views(paths: Sequence[str | Path], batch: int | None = None) -> int:
+    """Every views dataset exists and is of SCHEMA, and together they hold at least `batch` views
+    (what training checks before it starts); returns how many views they hold."""
     if not paths:
         raise ValueError("no views dataset given")
+    n = 0
     for p in paths:
-        with open_views(p):
-            pass
+        with open_views(p) as f:
+            n += len(f["rgb"])
+    if batch is not None and n < batch:
+        raise ValueError(f"a batch of {batch} views needs at least that many; the datasets hold {n} (lower --batch)")
+    return n

@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
 
     with checking():
         cfg = config_from_args(args)
-        check_views(args.data)
+        check_views(args.data, cfg.batch)
     summary = train(args.data, args.out, cfg, plot=args.plot or str(Path(args.out).with_suffix(".loss.png")))
     write_json(summary, None)
     return 0

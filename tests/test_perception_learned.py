@@ -346,3 +346,14 @@ def test_absent_objects_get_low_relevancy_everywhere(table_views):
         maps = b.relevancy(v.rgb, list(P.ABSENT))
         assert np.percentile(maps, 99.9) < 0.3, [float(m.max()) for m in maps]
         assert maps.mean() < 0.05
+
+
+def test_train_refuses_a_batch_larger_than_the_views_before_it_starts(tmp_path, capsys):
+    from scripts.cli import main
+
+    _synthetic_views(tmp_path / "a.h5", n=4, seed=0)
+    code = main(["train", "relevancy", "--data", str(tmp_path / "a.h5"), "--out", str(tmp_path / "w.pt"),
+                 "--batch", "8", "--steps", "1"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "hold 4" in err and "--batch" in err, err
+    assert not (tmp_path / "w.pt").exists()
