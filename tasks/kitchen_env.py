@@ -76,6 +76,10 @@ class KitchenFetch(Fetch):
 class KitchenSearchEnv(BaseEnv):
     """An articulated kitchen to search for hidden objects in.
 
+    **Reward:** `sparse` (the default): ManiSkill's +1 on success, -1 on fail, 0 otherwise; or `none`.
+    There is no dense reward: a shaped reward for search is not defined here, and a mode that returned
+    zeros could not be told from a real one.
+
     **Task:** find the target object (`target`): bring it into the head camera's view, which for an
     object in a drawer, a cabinet or the fridge means opening that first.
 
@@ -110,6 +114,7 @@ class KitchenSearchEnv(BaseEnv):
     """
 
     SUPPORTED_ROBOTS = ["kitchen_fetch", "fetch"]
+    SUPPORTED_REWARD_MODES = ("sparse", "none")  # the first is the default; see the class docstring
     agent: Fetch
     _spec: EnvSpec | None = None
 
@@ -424,11 +429,6 @@ class KitchenSearchEnv(BaseEnv):
         tan_x, tan_y = self._head_tan
         return bool(HEAD_NEAR <= x <= HEAD_FAR and abs(y) <= x * tan_x and abs(z) <= x * tan_y)
 
-    def compute_dense_reward(self, obs: Any, action: torch.Tensor, info: dict):
-        return torch.zeros(self.num_envs, device=self.device)
-
-    def compute_normalized_dense_reward(self, obs: Any, action: torch.Tensor, info: dict):
-        return self.compute_dense_reward(obs, action, info)
 
 
 def _tree_map(fn, tree):

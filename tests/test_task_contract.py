@@ -59,8 +59,16 @@ def test_success_needs_an_open_receptacle_in_view_and_fail_is_the_floor(state_en
 
     fx, fy = u.floorplan.sample_free(np.random.default_rng(0))
     u.objects["potato"].set_pose(sapien.Pose(p=[fx, fy, 0.04]))
-    _, _, terminated, _, info = env.step(hold_action(env))
+    _, reward, terminated, _, info = env.step(hold_action(env))
     assert info["fail"].tolist() == [True] and info["success"].tolist() == [False] and terminated.tolist() == [True]
+    assert reward.tolist() == [-1.0]  # the sparse reward, the default and only one
+
+
+def test_only_the_rewards_the_task_defines_are_offered():
+    from tasks.make import make_env
+
+    with pytest.raises(NotImplementedError, match="dense"):
+        make_env(0, obs_mode="state", reward_mode="dense")
 
 
 def test_target_is_in_extra_and_a_reset_option(state_env):
