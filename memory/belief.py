@@ -87,6 +87,13 @@ class Belief:
     def most_likely(self) -> str:
         return self.ids[int(np.argmax(self.p))]
 
+    def restricted(self, ids: Sequence[str]) -> "Belief":
+        """The belief conditioned on the object being in one of `ids` (what "in the fridge" means);
+        uniform over them when it gives them no mass."""
+        keep = np.array([i in set(ids) for i in self.ids])
+        p = np.where(keep, self.p, 0.0)
+        return Belief(self.ids, p if p.sum() > 0 else keep.astype(float))
+
     # -- evidence ------------------------------------------------------------------------------
     def update_miss(self, rid: str, q: float = 1.0) -> "Belief":
         """Searched `rid`, not found, with detection probability q: p_rid *= 1 - q; renormalise.

@@ -51,9 +51,13 @@ def _ints(text: str, what: str) -> tuple[int, ...]:
 
 
 def register(add) -> None:
+    from scripts.options import deprecated
+
     p = add("eval", "search", "the seed paper's abstract search experiment: policies x training sizes")
-    p.add_argument("--habit", metavar="FILE", help='custom distribution, JSON {"clusters": '
-                   '[{"center": [x,y,z], "weight": w, "std": s}, ...]} (default: distributions one and two)')
+    p.add_argument("--point-habit", metavar="FILE", help='custom distribution of one object over points in space, '
+                   'JSON {"clusters": [{"center": [x,y,z], "weight": w, "std": s}, ...]} (default: distributions one '
+                   'and two); not the kitchen habit file other commands take as --habit')
+    deprecated(p, "--habit", "--point-habit", note="this command's distribution is over points, not receptacles")
     p.add_argument("--centers", default=None, metavar="X,Y,Z;X,Y,Z;X,Y,Z",
                    help="the three cluster centres of distributions one and two (default: the seed code's)")
     p.add_argument("--std", type=float, default=0.05, help="placement noise per axis, m (default 0.05)")
@@ -95,25 +99,25 @@ def register(add) -> None:
 def run(args: argparse.Namespace) -> int:
     from threadpoolctl import threadpool_limits
 
-    from policies.evaluation.search_experiment import DEFAULT_CENTERS, SearchConfig, bound_table, default_habits, \
-        load_habit, plot_projection, plot_success
+    from policies.evaluation.search_experiment import DEFAULT_CENTERS, SearchConfig, bound_table, default_point_habits, \
+        load_point_habit, plot_projection, plot_success
     from policies.evaluation.search_run import merge_parts, run_by_size
     from scripts.common import progress as bar, say, write_json, write_partial
     from scripts.options import InputError, checking
 
     if args.std < 0:
         raise InputError("--std must be >= 0")
-    if args.habit:
+    if args.point_habit:
         if args.centers:
-            raise InputError("--centers applies to the default distributions, not with --habit")
+            raise InputError("--centers applies to the default distributions, not with --point-habit")
         with checking():
-            habits = [load_habit(args.habit, args.std)]
+            habits = [load_point_habit(args.point_habit, args.std)]
     else:
         centers = None
         if args.centers:
             centers = [_floats(c, 3, "each --centers entry") for c in args.centers.split(";")]
         with checking("--centers"):
-            habits = default_habits(centers or DEFAULT_CENTERS, args.std)
+            habits = default_point_habits(centers or DEFAULT_CENTERS, args.std)
     check_test_size(args.test_size, max(len(h.clusters) for h in habits))
     with checking():
         cfg = SearchConfig(

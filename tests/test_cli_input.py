@@ -216,6 +216,7 @@ def test_bad_choice_is_one_line(capsys, tmp_path):
     (["eval", "closed-loop", "--first-seed", "7"], "seed", 7),
     (["eval", "closed-loop", "--query", "keys"], "_old_query", "keys"),
     (["perceive", "--query", "apple", "--episode-seed", "3"], "_old_episode_seed", 3),
+    (["eval", "search", "--habit", "h.json"], "point_habit", "h.json"),
 ])
 def test_old_spelling_still_works_with_one_warning(capsys, argv, field, value):
     from scripts.options import layouts_from_args

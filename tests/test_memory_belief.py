@@ -38,3 +38,11 @@ def test_from_gmm_mass_and_prior():
     empty = Belief.from_gmm(LocationGMM().fit(np.zeros((0, 3))), boxes, prior={"fridge_0": 3, "drawer_0": 1})
     assert np.allclose(empty.p, [0.25, 0, 0.75])
     assert as_belief({"a": 1, "b": 3})["b"] == 0.75
+
+
+def test_a_belief_restricted_to_some_receptacles():
+    b = Belief(["a", "b", "c"], [0.5, 0.3, 0.2])
+    r = b.restricted(["b", "c"])
+    assert r.as_dict() == pytest.approx({"a": 0.0, "b": 0.6, "c": 0.4})
+    assert Belief(["a", "b", "c"], [1.0, 0.0, 0.0]).restricted(["b", "c"]).as_dict() == \
+        pytest.approx({"a": 0.0, "b": 0.5, "c": 0.5})  # no mass there: uniform over them

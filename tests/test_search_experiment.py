@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from policies.robot.search import make_policy
-from policies.evaluation.search_experiment import (Cluster, Habit, SearchConfig, bound_table, default_habits,
-                                                   expected_outcomes, ideal_order_distribution, load_habit,
+from policies.evaluation.search_experiment import (PointCluster, PointHabit, SearchConfig, bound_table, default_point_habits,
+                                                   expected_outcomes, ideal_order_distribution, load_point_habit,
                                                    run_sweep, run_trial, score_orders)
 
 # Far-apart places, no placement noise: every placement is found exactly at its own place.
-TOY = Habit("toy", (Cluster((0, 0, 0), 0.6, 0.0), Cluster((4, 0, 0), 0.3, 0.0), Cluster((0, 3, 0), 0.1, 0.0)))
+TOY = PointHabit("toy", (PointCluster((0, 0, 0), 0.6, 0.0), PointCluster((4, 0, 0), 0.3, 0.0), PointCluster((0, 3, 0), 0.1, 0.0)))
 START = np.array([0.0, -1.0, 0.0])
 
 
@@ -48,7 +48,7 @@ def test_toy_case_matches_closed_form():
 
 
 def test_pattern_counting_equals_per_placement_scoring():
-    habit = default_habits()[0]
+    habit = default_point_habits()[0]
     places = habit.places()
     pts = np.array([p.center for p in places])
     rng = np.random.default_rng(0)
@@ -67,7 +67,7 @@ def test_pattern_counting_equals_per_placement_scoring():
 
 def test_paper_result_and_beating_it_small_sweep():
     cfg = SearchConfig(sizes=(1, 50), repeats=3, test_size=20_000)
-    out = run_sweep(default_habits(), cfg, keep_size=None)
+    out = run_sweep(default_point_habits(), cfg, keep_size=None)
     r = {(x["distribution"], x["policy"], x["train_size"]): x for x in out["results"]}
     ft = lambda d, p, n: r[(d, p, n)]["first_try_success"]["mean"]
     assert ft("one", "gmm-sample", 50) > ft("one", "random", 50) + 0.1  # learned beats random
@@ -77,7 +77,7 @@ def test_paper_result_and_beating_it_small_sweep():
     assert r[("one", "bayes", 50)]["expected_checks"] <= 1.05 * r[("one", "oracle", 50)]["expected_checks"]
     lo, hi = r[("one", "random", 1)]["first_try_success"]["ci95"]
     assert lo <= ft("one", "random", 1) <= hi
-    again = run_sweep(default_habits(), cfg, keep_size=None)
+    again = run_sweep(default_point_habits(), cfg, keep_size=None)
     assert again["results"] == out["results"]  # same seed, same numbers
 
 
@@ -85,7 +85,7 @@ def test_load_habit_and_bad_input(tmp_path):
     good = tmp_path / "keys.json"
     good.write_text(json.dumps({"clusters": [{"center": [0, 0, 1], "weight": 3, "std": 0.02},
                                              {"center": [2, 0, 1], "weight": 1}]}))
-    h = load_habit(good, default_std=0.04)
+    h = load_point_habit(good, default_std=0.04)
     assert h.name == "keys" and np.allclose(h.weights, [0.75, 0.25]) and np.allclose(h.stds[1], 0.04)
     for text, msg in (("{", "not valid JSON"), ('{"clusters": []}', "non-empty"),
                       ('{"clusters": [{"center": [0, 0]}]}', "3 finite"),
@@ -94,9 +94,9 @@ def test_load_habit_and_bad_input(tmp_path):
         bad = tmp_path / "bad.json"
         bad.write_text(text)
         with pytest.raises(ValueError, match=msg):
-            load_habit(bad)
+            load_point_habit(bad)
     with pytest.raises(FileNotFoundError):
-        load_habit(tmp_path / "nope.json")
+        load_point_habit(tmp_path / "nope.json")
     with pytest.raises(ValueError, match="unknown policies"):
         SearchConfig(policies=("random", "psychic"))
 
@@ -110,7 +110,7 @@ def test_command_writes_json_and_plots(tmp_path):
     habit = tmp_path / "h.json"
     habit.write_text(json.dumps({"clusters": [{"center": [0, 0, 0], "weight": 0.8},
                                               {"center": [1, 0, 0], "weight": 0.2}]}))
-    args = parser.parse_args(["search", "--habit", str(habit), "--sizes", "1,5", "--repeats", "2",
+    args = parser.parse_args(["search", "--point-habit", str(habit), "--sizes", "1,5", "--repeats", "2",
                               "--test-size", "2000", "--start", "0,1,0", "--projection-size", "5",
                               "--json", str(tmp_path / "out.json"), "--plots", str(tmp_path / "plots"),
                               "--table", str(tmp_path / "table.md"), "--quiet"])
@@ -169,8 +169,8 @@ def test_ideal_learner_matches_exact_multinomial():
     for n, issue in ((10, 0.436), (20, 0.462), (50, 0.489)):  # the issue's Monte Carlo
         assert exact[n][0] == pytest.approx(issue, abs=1e-3)
     # Three well-separated places, 2 m apart with 2 cm noise: a check finds exactly its cluster's.
-    habit = Habit("w532", (Cluster((0, 0, 0), w[0], 0.02), Cluster((2, 0, 0), w[1], 0.02),
-                           Cluster((0, 2, 0), w[2], 0.02)))
+    habit = PointHabit("w532", (PointCluster((0, 0, 0), w[0], 0.02), PointCluster((2, 0, 0), w[1], 0.02),
+                           PointCluster((0, 2, 0), w[2], 0.02)))
     cfg = SearchConfig(sizes=(10, 20, 50), policies=("ideal", "oracle"), test_size=5000)
     out = run_sweep([habit], cfg, keep_size=None)
     rows = {(r["policy"], r["train_size"]): r for r in out["results"]}
@@ -188,7 +188,7 @@ def test_ideal_learner_matches_exact_multinomial():
 
 
 def test_adaptive_repeats_gaps_and_table():
-    habit = default_habits()[0]
+    habit = default_point_habits()[0]
     cfg = SearchConfig(sizes=(20,), test_size=5000, target_half_width=0.03, min_repeats=5, max_repeats=60)
     out = run_sweep([habit], cfg, keep_size=None)
     (point,) = out["points"]

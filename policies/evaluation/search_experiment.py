@@ -53,18 +53,22 @@ EXPERIMENT_POLICIES = POLICY_NAMES[:-1] + ("ideal",) + POLICY_NAMES[-1:]
 
 
 @dataclass(frozen=True)
-class Cluster:
+class PointCluster:
+    """One place of a point habit: a centre in space, its weight and the placement noise."""
+
     center: tuple[float, float, float]
     weight: float
     std: float | tuple[float, float, float]
 
 
 @dataclass(frozen=True)
-class Habit:
-    """Where an object tends to be put: weighted clusters with Gaussian placement noise."""
+class PointHabit:
+    """Where one object tends to be put in the abstract experiment: weighted points in space with
+    Gaussian placement noise. Not the kitchen's habit (`tasks.habits.Habit`: per object, clusters
+    inside receptacles), hence the name and its own file format."""
 
     name: str
-    clusters: tuple[Cluster, ...]
+    clusters: tuple[PointCluster, ...]
 
     def __post_init__(self) -> None:
         if not self.clusters:
@@ -113,15 +117,15 @@ class Habit:
         return [Box(f"place_{i}", c[i], np.full(3, half_extent), kind="cluster") for i in range(len(c))]
 
 
-def default_habits(centers: Sequence[Sequence[float]] = DEFAULT_CENTERS, std: float = 0.05
-                   ) -> list[Habit]:
+def default_point_habits(centers: Sequence[Sequence[float]] = DEFAULT_CENTERS, std: float = 0.05
+                   ) -> list[PointHabit]:
     if len(centers) != 3:
         raise ValueError(f"distributions one and two are over three centres, got {len(centers)}")
-    return [Habit(name, tuple(Cluster(tuple(map(float, c)), w, std) for c, w in zip(centers, ws)))
+    return [PointHabit(name, tuple(PointCluster(tuple(map(float, c)), w, std) for c, w in zip(centers, ws)))
             for name, ws in DISTRIBUTIONS.items()]
 
 
-def load_habit(path: str | Path, default_std: float = 0.05) -> Habit:
+def load_point_habit(path: str | Path, default_std: float = 0.05) -> PointHabit:
     """A habit from JSON: {"clusters": [{"center": [x, y, z], "weight": w, "std": s}, ...]}."""
     p = Path(path)
     data = load_json(p, "habit file")
@@ -139,8 +143,8 @@ def load_habit(path: str | Path, default_std: float = 0.05) -> Habit:
         if std.size not in (1, 3) or np.any(std < 0) or not np.all(np.isfinite(std)):
             raise ValueError(f"habit file {p}: cluster {i} std must be one or three numbers >= 0")
         weight = float(c.get("weight", 1.0))
-        out.append(Cluster(tuple(center), weight, float(std[0]) if std.size == 1 else tuple(std)))
-    return Habit(str(data.get("name", p.stem)), tuple(out))
+        out.append(PointCluster(tuple(center), weight, float(std[0]) if std.size == 1 else tuple(std)))
+    return PointHabit(str(data.get("name", p.stem)), tuple(out))
 
 
 @dataclass
@@ -265,11 +269,11 @@ def _fit_model(cfg: SearchConfig, X: np.ndarray, places: list[Box], seed: int) -
 _MODEL_POLICIES = ("gmm-sample", "gmm-map", "bayes")
 
 
-def run_trial(habit: Habit, n_train: int, cfg: SearchConfig, rng: np.random.Generator,
+def run_trial(habit: PointHabit, n_train: int, cfg: SearchConfig, rng: np.random.Generator,
               places: list[Box] | None = None) -> tuple[dict[str, dict[str, float]], dict[str, Any]]:
     """One repeat at one training size: fit, build the belief, score every policy on the same
     test placements. Returns per-policy means and what the plots need (train set, model).
-    Place i is cluster i's (as `Habit.places` makes them): the ideal learner counts by it.
+    Place i is cluster i's (as `PointHabit.places` makes them): the ideal learner counts by it.
     One stream, drawn in a fixed order (training set, model, belief, test placements, then the
     policies in turn; the ideal learner draws nothing while its tied orders can be listed), so
     adding the ideal learner changed none of the other rows. With no policy that needs the
@@ -295,7 +299,7 @@ def run_trial(habit: Habit, n_train: int, cfg: SearchConfig, rng: np.random.Gene
     for name in cfg.policies:
         if name == "ideal":
             if len(places) != len(habit.clusters):
-                raise ValueError("the ideal learner needs one place per cluster (Habit.places)")
+                raise ValueError("the ideal learner needs one place per cluster (PointHabit.places)")
             orders, probs = ideal_order_distribution(np.bincount(lab, minlength=len(places)), rng)
         else:
             pol = make_policy(name, places, cost=cost, truth=truth)
@@ -355,7 +359,7 @@ def _more_repeats(first: dict[str, np.ndarray], cfg: SearchConfig) -> int:
     return min(cfg.max_repeats, max(need, r + 10))
 
 
-def run_sweep(habits: Sequence[Habit], cfg: SearchConfig, *, keep_size: int | None = 100,
+def run_sweep(habits: Sequence[PointHabit], cfg: SearchConfig, *, keep_size: int | None = 100,
               progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Every habit x training size x repeat; summary in the JSON layout of issue 5, plus per
     (distribution, size) the repeats run, the widest half width and `gap_to_ideal`. Each trial

@@ -11,10 +11,10 @@ import numpy as np
 
 from memory.belief import Belief
 from memory.gmm import LocationGMM
-from policies.evaluation.search_experiment import Habit, SearchConfig, run_sweep
+from policies.evaluation.search_experiment import PointHabit, SearchConfig, run_sweep
 
 
-def run_by_size(habits: Sequence[Habit], cfg: SearchConfig, parts: list[dict], keep_size: int | None = None,
+def run_by_size(habits: Sequence[PointHabit], cfg: SearchConfig, parts: list[dict], keep_size: int | None = None,
                 progress: Callable[[str], None] | None = None,
                 sizes: Callable[[list[int]], Iterable[int]] = lambda s: s) -> dict:
     """`run_sweep` for each training size in turn, each part appended to `parts` as it finishes
@@ -29,7 +29,7 @@ def run_by_size(habits: Sequence[Habit], cfg: SearchConfig, parts: list[dict], k
     return summary
 
 
-def merge_parts(parts: list[dict], cfg: SearchConfig, habits: Sequence[Habit]) -> dict:
+def merge_parts(parts: list[dict], cfg: SearchConfig, habits: Sequence[PointHabit]) -> dict:
     """run_sweep's summaries of one training size each, as one summary of the sizes done (rows in
     run_sweep's own order: distribution, then size)."""
     names = [h.name for h in habits]
@@ -47,7 +47,7 @@ def merge_parts(parts: list[dict], cfg: SearchConfig, habits: Sequence[Habit]) -
             "config": config, "wall_s": sum(p["wall_s"] for p in parts), "timing": timing, "_kept": kept}
 
 
-def bench_speed(habit: Habit, max_components: int) -> dict:
+def bench_speed(habit: PointHabit, max_components: int) -> dict:
     """The speed figures issue 5 asks for: a BIC fit on 500 points, one belief update."""
     X, _ = habit.sample(500, np.random.default_rng(123))
     fits, cpu = [], []

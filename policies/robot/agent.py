@@ -47,15 +47,6 @@ def belief_from_memory(store: ObservationStore | None, target: str, boxes: Seque
     return belief, evidence.sightings
 
 
-def restrict(belief: Belief, ids: Sequence[str]) -> Belief:
-    """The belief conditioned on the object being in one of `ids` (what "in the fridge" means)."""
-    keep = set(ids)
-    p = np.array([p if i in keep else 0.0 for i, p in zip(belief.ids, belief.p)])
-    if p.sum() <= 0:
-        p = np.array([1.0 if i in keep else 0.0 for i in belief.ids])
-    return Belief(belief.ids, p)
-
-
 # ------------------------------------------------------------------------------------ the agent
 def check_target(query: Query) -> None:
     """The query's target must be one of the kitchen's objects."""
@@ -220,9 +211,9 @@ class Agent:
                 break
             # the query's reference first; the rest only if the object is not where the user said
             phase = [i for i in left if i in referenced] or left
-            b = restrict(belief, phase)
+            b = belief.restricted(phase)
             if self.policy_name == "oracle":
-                policy.truth = restrict(Belief.from_mapping(truth), phase) if sum(truth[i] for i in phase) > 0 else b
+                policy.truth = Belief.from_mapping(truth).restricted(phase) if sum(truth[i] for i in phase) > 0 else b
             chosen = policy.next(b, self._position(), set(ids) - set(phase), rng)
             step = self._search(chosen, b, target, labels, res, cfg)
             res.steps.append(step)
