@@ -126,10 +126,15 @@ class FindableWorker:
                             config=AgentConfig(max_searches=self.stops))
             truth = (r.get("truth") or {}).get("receptacle")
             first = r["steps"][0] if r["steps"] else {}
+            opens = [k for k in first.get("skills", []) if k["skill"] == "open"]
             out.append({**asdict(p), "sample": sample, "seed": p.seed(sample), "backend": name,
                         "found": bool(r["found"]), "right": bool(r["found"] and r["correct"]),
                         "placed_in": truth, "found_in": r["receptacle"], "reason": _why(r),
                         "detection": first.get("detection"), "opened": r["opened"],
+                        # the open skill's own verdict and where the joint ended (a door stuck ajar past
+                        # half its range is looked into, articulate.can_look_in)
+                        "open_success": opens[0]["success"] if opens else None,
+                        "open_joint": opens[0]["info"].get("joint") if opens else None,
                         "sim_seconds": r["sim_seconds"], "wall_seconds": round(time.perf_counter() - t0, 2)})
         return out
 
