@@ -3,6 +3,7 @@ searched for by `oracle`, under each backend; found / right / why per pair, rate
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
 
@@ -72,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
                 key = (p.object, p.receptacle, p.mean, p.std)
                 if key not in seen:
                     seen.add(key)
-                    pairs.append(p.__class__(**{**p.__dict__, "index": len(seen) - 1}))
+                    pairs.append(replace(p, index=len(seen) - 1))
     if not pairs:
         raise InputError("the habits place none of the objects asked for")
     # the objects a pair does not move follow the first habit given (default: the default habit)

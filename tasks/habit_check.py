@@ -49,10 +49,11 @@ class Unseeable:
                 **self.sightline.to_json()}
 
 
-def unseeable_clusters(habit: Habit, receptacles, names) -> list[Unseeable]:
-    """The clusters of `habit` (objects it names, among `names`, that the layout keeps) whose object
-    shows fewer than `tasks.visibility.MIN_ROWS` pixel rows from every vantage."""
-    law = effective_law(habit, receptacles, names)
+def unseeable_clusters(habit: Habit, receptacles, names, law=None) -> list[Unseeable]:
+    """The clusters of `habit` (objects it names, among `names`, that the layout keeps: `law`, the
+    layout's `effective_law`, computed when not given) whose object shows fewer than
+    `tasks.visibility.MIN_ROWS` pixel rows from every vantage."""
+    law = law or effective_law(habit, receptacles, names)
     by_id = {r.id: r for r in receptacles}
     out = []
     for name in names:
@@ -116,4 +117,4 @@ def check_habit(habit: Habit, layout_seed: int, samples: int,
             rows.append(LawRow(name, rid, None if hab is None else hab.get(rid, 0.0), e, f, f - e,
                                float(np.sqrt(e * (1 - e) / max(made, 1)))))
     return HabitCheck(layout_seed, samples, samples - made, dict(failures), list(law.dropped), rows,
-                      unseeable_clusters(habit, receptacles, names))
+                      unseeable_clusters(habit, receptacles, names, law))
