@@ -6,22 +6,35 @@ import argparse
 
 def register(add) -> None:
     p = add("bench", "sim", "gym.make, reset and step times with and without the head camera")
-    from scripts.options import deprecated
+    from scripts.options import add_layouts_arg, add_world_args, deprecated
 
     p.add_argument("--layout-seed", type=int, default=0, help="the kitchen: one layout seed")
     deprecated(p, "--seed", "--layout-seed", type=int, note="it was the kitchen here; bench sim has no episode seed")
     p.add_argument("--steps", type=int, default=30, help="timed steps per configuration")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
+    p.add_argument("--worlds", action="store_true",
+                   help="instead: the classic world against the new one (--instances, --styles, --clutter as given), "
+                        "kitchen build and view times as ratios over --layouts, and memory per process")
+    add_layouts_arg(p, "100-104", "the kitchens of --worlds")
+    add_world_args(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from scripts.common import stage, write_json
-    from scripts.options import InputError
-    from tasks.bench import bench_sim
+    from scripts.options import InputError, layouts_from_args, world_from_args
+    from tasks.bench import bench_sim, bench_worlds
 
     if args.steps < 1:
         raise InputError("--steps must be at least 1")
+    if args.worlds:
+        layouts = layouts_from_args(args)
+        args.world = "new"
+        new = world_from_args(args)
+        with stage(f"bench sim --worlds: classic against {new.label()} on {len(layouts)} kitchens"):
+            res = bench_worlds(layouts, {"classic": {"name": "classic"}, "new": new.to_dict()})
+        write_json(res, args.json)
+        return 0
     with stage(f"bench sim: make, reset and {args.steps} steps per camera configuration, layout {args.layout_seed}"):
         res = bench_sim(args.layout_seed, args.steps)
     write_json(res, args.json)

@@ -8,6 +8,8 @@ import sys
 
 
 def register(add) -> None:
+    from scripts.options import add_world_args
+
     p = add("habit", "check", "place the objects N times (no simulator) and compare where they land with the "
                               "habit's law; JSON")
     p.add_argument("--habit", default=None, help="habit JSON (default: the one find, explore and demo use, "
@@ -16,6 +18,7 @@ def register(add) -> None:
     p.add_argument("--layout-seed", type=int, default=0, help="the kitchen layout (default 0)")
     p.add_argument("--samples", type=int, default=2000, help="placements, seeds 0 .. N-1 (default 2000)")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
+    add_world_args(p)
     p.set_defaults(func=run)
 
 
@@ -23,13 +26,14 @@ def run(args: argparse.Namespace) -> int:
     import time
 
     from scripts.common import write_json
-    from scripts.options import check_at_least, habit_from_args
+    from scripts.options import check_at_least, habit_from_args, world_from_args
     from tasks.habit_check import check_habit
 
     check_at_least(args.samples, "--samples")
+    world = world_from_args(args)
     habit = habit_from_args(args.habit)  # a receptacle this kitchen lacks is reported as dropped, not refused
     t0 = time.perf_counter()
-    res = check_habit(habit, args.layout_seed, args.samples)
+    res = check_habit(habit, args.layout_seed, args.samples, world=world)
     out = res.to_json()
     out["wall_s"] = round(time.perf_counter() - t0, 2)
     for d in res.dropped:
@@ -44,5 +48,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"layout {res.layout_seed}: max |realised - effective| {res.max_abs_deviation:.4f} over {res.samples} "
           f"placements, {res.failed} failed, {len(res.dropped)} clusters dropped, {len(res.unseeable)} unseeable",
           file=sys.stderr)
+    if res.clutter:
+        print(f"clutter: {res.clutter['distractors']} distractors, {res.clutter['placed_mean']:.2f} placed a sample "
+              f"on average (fewest {res.clutter['placed_min']}); {world.label()}", file=sys.stderr)
     write_json(out, args.json)
     return 0

@@ -1,4 +1,4 @@
-"""`hideseek scene`: build one kitchen and write what it looks like."""
+"""`hideseek scene`: build one kitchen and write what it looks like, or a contact sheet of several."""
 from __future__ import annotations
 
 import argparse
@@ -6,14 +6,19 @@ from pathlib import Path
 
 
 def register(add) -> None:
-    p = add(None, "scene", "build a kitchen; write an overview, the head camera's RGB/depth/segmentation, a plan and a JSON")
-    from scripts.options import add_kitchen_episode_args
+    p = add(None, "scene", "build a kitchen; write an overview, the head camera's RGB/depth/segmentation, a plan and "
+                           "a JSON (or, with --sheet, one overview per kitchen of --layouts on a contact sheet)")
+    from scripts.options import add_kitchen_episode_args, add_layouts_arg, add_world_args
 
     add_kitchen_episode_args(p)
+    add_world_args(p)
     p.add_argument("--habit", default=None, help="habit JSON for the placement (default: the built-in habit)")
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--out", default="runs/scene", help="output folder")
+    p.add_argument("--sheet", default=None, metavar="PNG",
+                   help="write a contact sheet of the overviews of --layouts (4 a row, each labelled with its style) here")
+    add_layouts_arg(p, None, "the kitchens of --sheet")
     p.set_defaults(func=run)
 
 
@@ -21,19 +26,24 @@ def run(args: argparse.Namespace) -> int:
     import imageio.v2 as imageio
 
     from scripts.common import say, stage, write_json
-    from scripts.options import habit_from_args, kitchen_and_episode
+    from scripts.options import InputError, habit_from_args, kitchen_and_episode, layouts_from_args, world_from_args
 
     layout, seed = kitchen_and_episode(args)
+    world = world_from_args(args)
     if args.habit:
         habit_from_args(args.habit, layout)  # a bad habit file fails here, before the simulator
+    if (args.sheet is None) != (args.layouts is None):
+        raise InputError("--sheet and --layouts go together: --sheet PNG --layouts 100-115")
+    if args.sheet:
+        return _sheet(layouts_from_args(args), seed, world, args)
     from tasks.camera import view_from_obs
     from tasks.make import make_env
     from tasks.snapshot import depth_image, plan_image, scene_record, segmentation_image
 
     out = Path(args.out)
-    with stage(f"building kitchen layout {layout} (the first render compiles shaders)"):
+    with stage(f"building kitchen layout {layout}, {world.label()} world (the first render compiles shaders)"):
         env = make_env(layout, habit=args.habit, camera_width=args.width, camera_height=args.height,
-                       render_mode="rgb_array")
+                       render_mode="rgb_array", world=world)
         obs, _ = env.reset(seed=seed)
     out.mkdir(parents=True, exist_ok=True)
     head = view_from_obs(env, obs)
@@ -45,5 +55,31 @@ def run(args: argparse.Namespace) -> int:
     record = scene_record(env)
     write_json(record, out / "scene.json")
     env.close()
+    if record["style"]:
+        say(f"style {record['style']['index']} ({record['style']['split']}): {record['style']['name']}")
     say(f"wrote {out}/overview.png, head_rgb.png, head_depth.png, head_segmentation.png, plan.png, scene.json")
+    return 0
+
+
+def _sheet(layouts: list[int], seed: int, world, args: argparse.Namespace) -> int:
+    import imageio.v2 as imageio
+
+    from scripts.common import progress, say
+    from tasks.make import make_env
+    from tasks.snapshot import contact_sheet, scene_label
+
+    frames, labels = [], []
+    env = make_env(layouts[0], habit=args.habit, camera_width=64, camera_height=48, render_mode="rgb_array",
+                   world=world, sensor_configs={})
+    try:
+        for lay in progress(layouts, "kitchens", unit="kitchen"):
+            env.reset(seed=seed, options={"layout_seed": lay})
+            frames.append(env.unwrapped.render_rgb_array("render_camera")[0].cpu().numpy())
+            labels.append(scene_label(env))
+    finally:
+        env.close()
+    path = Path(args.sheet)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    imageio.imwrite(path, contact_sheet(frames, labels, width=args.width // 2))
+    say(f"wrote {path} ({len(frames)} kitchens)")
     return 0

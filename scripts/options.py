@@ -222,6 +222,39 @@ def add_kitchen_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--height", type=int, default=240, help="head camera height (default 240)")
 
 
+def add_world_args(p: argparse.ArgumentParser, instances: str = "train", styles: str = "train") -> None:
+    """--world and the new world's --instances, --styles, --clutter (tasks/world.py)."""
+    from tasks.catalogue import SPLIT_CHOICES
+    from tasks.world import MAX_CLUTTER, WORLDS
+
+    g = p.add_argument_group("world")
+    g.add_argument("--world", default="classic", choices=WORLDS,
+                   help="classic (default: the 13 procedural objects, the layout's colours, as docs/ was made) or "
+                        "new (catalogue instances, kitchen styles, clutter)")
+    g.add_argument("--instances", default=None, choices=SPLIT_CHOICES,
+                   help=f"new world: the instance split objects are drawn from (default {instances})")
+    g.add_argument("--styles", default=None, choices=SPLIT_CHOICES,
+                   help=f"new world: the style split kitchens are drawn from (default {styles})")
+    g.add_argument("--clutter", type=int, default=None,
+                   help=f"new world: N distractors in each receptacle that some distractor category is kept in, 0..{MAX_CLUTTER} "
+                        "(default 0)")
+    p.set_defaults(_world_defaults=(instances, styles))
+
+
+def world_from_args(args: argparse.Namespace):
+    """The World the flags describe; the new world's flags without --world new are refused."""
+    from tasks.world import World
+
+    instances, styles = args._world_defaults
+    given = [f for f, v in (("--instances", args.instances), ("--styles", args.styles), ("--clutter", args.clutter))
+             if v is not None]
+    if args.world == "classic" and given:
+        raise InputError(f"{given[0]} needs --world new (the classic world has one instance per object, "
+                         "the layout's colours and no clutter)")
+    with checking():
+        return World(args.world, args.instances or instances, args.styles or styles, args.clutter or 0)
+
+
 def add_prior_arg(p: argparse.ArgumentParser, default: str | None = "uniform") -> None:
     """--prior: what the search starts from before the memory has evidence of the object."""
     from perception.text import PRIORS

@@ -74,3 +74,85 @@ def bench_reuse(layout_seed: int = 100, repeats: int = 3) -> dict:
     reuse = float(np.median(again))
     return {"layout_seed": layout_seed, "first_kitchen_s": round(first, 3), "fresh_scene_s_median": round(reuse, 3),
             "saved_per_episode_s": round(first - reuse, 3)}
+
+
+def _world_worker(conn, world: dict, sizes: list[tuple[int, int]], views: int) -> None:
+    """One process of `bench_worlds`: kitchens of one world, on request, timed; its peak memory at the end."""
+    import resource
+
+    from tasks.camera import capture_view
+    from tasks.make import make_env
+
+    envs: dict = {}
+    while True:
+        lay = conn.recv()
+        if lay is None:
+            conn.send({"max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024})
+            conn.close()
+            return
+        out: dict = {}
+        for w, h in sizes:
+            if (w, h) not in envs:
+                envs[(w, h)] = make_env(lay, world=world, control_mode="pd_joint_pos", camera_width=w, camera_height=h)
+                envs[(w, h)].reset(seed=0)
+                capture_view(envs[(w, h)])  # the first render of a process compiles shaders
+            env = envs[(w, h)]
+            t = time.perf_counter()
+            env.reset(seed=1, options={"layout_seed": lay})  # a fresh scene of this kitchen
+            build = time.perf_counter() - t
+            times = []
+            for _ in range(views):
+                t = time.perf_counter()
+                capture_view(env)
+                times.append(time.perf_counter() - t)
+            out[f"{w}x{h}"] = {"build_s": build, "view_ms": 1000 * float(np.median(times))}
+        conn.send(out)
+
+
+def bench_worlds(layouts: list[int], worlds: dict[str, dict], sizes=((320, 240), (640, 480)), views: int = 5) -> dict:
+    """Kitchen build time (a seeded reset's fresh scene) and head-camera view time (render, read back)
+    of each world, one process per world kept for the whole run and asked in turn, layout by layout,
+    so both share the machine's load; ratios to the first world per layout, and each process's peak
+    memory (both hold one kitchen per camera size)."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    pipes, procs = {}, {}
+    for name, world in worlds.items():
+        parent, child = ctx.Pipe()
+        procs[name] = ctx.Process(target=_world_worker, args=(child, world, list(sizes), views))
+        procs[name].start()
+        pipes[name] = parent
+    rows = []
+    try:
+        for lay in layouts:
+            row = {"layout_seed": lay}
+            for name in worlds:
+                pipes[name].send(lay)
+                row[name] = pipes[name].recv()
+            rows.append(row)
+        memory = {}
+        for name in worlds:
+            pipes[name].send(None)
+            memory[name] = round(pipes[name].recv()["max_rss_mb"], 1)
+    finally:
+        for p in procs.values():
+            p.join(timeout=30)
+            if p.is_alive():
+                p.kill()
+    base = next(iter(worlds))
+    summary: dict = {}
+    for name in worlds:
+        summary[name] = {"max_rss_mb": memory[name]}
+        for w, h in sizes:
+            key = f"{w}x{h}"
+            for metric in ("build_s", "view_ms"):
+                vals = [r[name][key][metric] for r in rows]
+                entry = {"median": round(float(np.median(vals)), 4)}
+                if name != base:
+                    ratios = [r[name][key][metric] / r[base][key][metric] for r in rows]
+                    entry.update(ratio_median=round(float(np.median(ratios)), 3),
+                                 ratio_min=round(float(np.min(ratios)), 3), ratio_max=round(float(np.max(ratios)), 3))
+                summary[name][f"{metric}_{key}"] = entry
+    return {"layouts": list(layouts), "worlds": worlds, "views_per_kitchen": views, "summary": summary,
+            "per_layout": rows}

@@ -23,6 +23,7 @@ from tasks.layout import (
     Unit,
 )
 from tasks.receptacles import DRAWER_GAP, FRIDGE_DOOR, FRIDGE_WALL, TOE_KICK, Receptacle, fridge_geometry
+from tasks.styles import ROLES, Style, texture_file
 
 # Joint dynamics. PhysX's joint friction is a coefficient on the joint's reaction force (a heavy
 # fridge door on its hinge would need a large torque to start), so it stays small; the damping
@@ -44,57 +45,88 @@ def _mat(color, roughness: float = 0.6, metallic: float = 0.0) -> sapien.render.
 HANDLE_MAT = dict(color=(0.75, 0.75, 0.78), roughness=0.25, metallic=0.9)
 
 
-def _box(b, center, half, color, phys=None, collide: bool = True, density: float = WOOD_DENSITY,
-         roughness: float = 0.6, metallic: float = 0.0) -> None:
+class Look:
+    """The materials of the furniture's parts. Without a style (the classic world) a part wears the
+    colour its layout drew, as it always has; with one, the style's finish for the part's role
+    (tasks.styles.ROLES), textured where the finish says so."""
+
+    def __init__(self, style: Style | None = None):
+        self.style = style
+        self._textures: dict[str, sapien.render.RenderTexture2D] = {}
+
+    def material(self, role: str, color, roughness: float = 0.6, metallic: float = 0.0,
+                 size: float = 1.0) -> sapien.render.RenderMaterial:
+        """The material of a part of `role`; `color`, `roughness`, `metallic`: the classic look's;
+        `size`: the part's larger face side in m (how often a style's texture repeats on it)."""
+        if self.style is None:
+            return _mat(color, roughness, metallic)
+        f = self.style.finish(role)
+        if f.texture == "none":
+            return _mat(f.color, f.roughness, f.metallic)
+        repeats = float(max(1, min(8, round(f.scale * size))))
+        path = texture_file(f.texture, f.color, seed=self.style.index * 31 + ROLES.index(role), repeats=repeats)
+        if path not in self._textures:
+            self._textures[path] = sapien.render.RenderTexture2D(path)
+        mat = _mat((1.0, 1.0, 1.0), f.roughness, f.metallic)
+        mat.base_color_texture = self._textures[path]
+        return mat
+
+
+CLASSIC_LOOK = Look()
+
+
+def _box(b, center, half, look: Look, role: str, color, phys=None, collide: bool = True,
+         density: float = WOOD_DENSITY, roughness: float = 0.6, metallic: float = 0.0) -> None:
     pose = sapien.Pose(p=list(map(float, center)))
     if collide:
         b.add_box_collision(pose=pose, half_size=list(map(float, half)), material=phys, density=density)
-    b.add_box_visual(pose=pose, half_size=list(map(float, half)), material=_mat(color, roughness, metallic))
+    mat = look.material(role, color, roughness, metallic, size=2 * float(max(half)))
+    b.add_box_visual(pose=pose, half_size=list(map(float, half)), material=mat)
 
 
-def _bar_handle(b, center: np.ndarray, axis: str, length: float, phys) -> None:
+def _bar_handle(b, center: np.ndarray, axis: str, length: float, phys, look: Look) -> None:
     """A bar handle standing off the front (+x) by HANDLE_OFFSET: a bar and two posts."""
     c = np.asarray(center, dtype=float)
     r = HANDLE_RADIUS
     half = [r, length / 2, r] if axis == "horizontal" else [r, r, length / 2]
-    _box(b, c, half, HANDLE_MAT["color"], phys, roughness=0.25, metallic=0.9, density=2000)
+    _box(b, c, half, look, "handle", HANDLE_MAT["color"], phys, roughness=0.25, metallic=0.9, density=2000)
     for s in (-1, 1):
         off = np.array([0, s * (length / 2 - r), 0]) if axis == "horizontal" else np.array([0, 0, s * (length / 2 - r)])
         post_c = c + off - np.array([HANDLE_OFFSET / 2, 0, 0])
-        _box(b, post_c, [HANDLE_OFFSET / 2 - 0.001, r * 0.8, r * 0.8], HANDLE_MAT["color"], phys,
+        _box(b, post_c, [HANDLE_OFFSET / 2 - 0.001, r * 0.8, r * 0.8], look, "handle", HANDLE_MAT["color"], phys,
              roughness=0.25, metallic=0.9, density=2000)
 
 
-def _carcass(b, u: Unit, phys, front_closed_below: float | None = None) -> None:
+def _carcass(b, u: Unit, phys, look: Look, front_closed_below: float | None = None) -> None:
     """Base-unit carcass in the unit frame: bottom, top, sides, back, toe kick; open at the front."""
     d, w, h, p = u.depth, u.width, BASE_HEIGHT, PANEL
     col = u.color
-    _box(b, [0, 0, TOE_KICK + p / 2], [d / 2, w / 2, p / 2], col, phys)  # bottom
-    _box(b, [0, 0, h - p / 2], [d / 2, w / 2, p / 2], col, phys)  # top
+    _box(b, [0, 0, TOE_KICK + p / 2], [d / 2, w / 2, p / 2], look, "carcass", col, phys)  # bottom
+    _box(b, [0, 0, h - p / 2], [d / 2, w / 2, p / 2], look, "carcass", col, phys)  # top
     for s in (-1, 1):
-        _box(b, [0, s * (w / 2 - p / 2), h / 2], [d / 2, p / 2, h / 2], col, phys)  # sides
-    _box(b, [-d / 2 + p / 2, 0, h / 2], [p / 2, w / 2, h / 2], col, phys)  # back
-    _box(b, [d / 2 - 0.05, 0, TOE_KICK / 2], [p / 2, w / 2 - p, TOE_KICK / 2], tuple(c * 0.5 for c in col), phys)
+        _box(b, [0, s * (w / 2 - p / 2), h / 2], [d / 2, p / 2, h / 2], look, "carcass", col, phys)  # sides
+    _box(b, [-d / 2 + p / 2, 0, h / 2], [p / 2, w / 2, h / 2], look, "carcass", col, phys)  # back
+    _box(b, [d / 2 - 0.05, 0, TOE_KICK / 2], [p / 2, w / 2 - p, TOE_KICK / 2], look, "toe_kick", tuple(c * 0.5 for c in col), phys)
     if front_closed_below is not None:  # fixed front panel under the drawers
         z0, z1 = TOE_KICK, front_closed_below
-        _box(b, [d / 2 + p / 2, 0, (z0 + z1) / 2], [p / 2, w / 2, (z1 - z0) / 2], col, phys)
+        _box(b, [d / 2 + p / 2, 0, (z0 + z1) / 2], [p / 2, w / 2, (z1 - z0) / 2], look, "front", col, phys)
 
 
-def build_cabinet(scene, u: Unit, rec: Receptacle, phys):
+def build_cabinet(scene, u: Unit, rec: Receptacle, phys, look: Look = CLASSIC_LOOK):
     """A base cabinet with one revolute door (hinged on `u.hinge`), as a fixed-root articulation."""
     b = scene.create_articulation_builder()
     b.initial_pose = _pose(u.x, u.y, u.yaw)
     body = b.create_link_builder()
     body.set_name(f"{u.id}_body")
-    _carcass(b=body, u=u, phys=phys)
+    _carcass(b=body, u=u, phys=phys, look=look)
     door = b.create_link_builder(body)
     door.set_name(f"{u.id}_door_link")
     door.set_joint_name(rec.joint)
     _door_joint(door, rec, axis_pose_z=0.0)
     d, w, p = u.depth, u.width, PANEL
     z0, z1 = TOE_KICK + 0.005, BASE_HEIGHT - 0.003
-    _box(door, [d / 2 + p / 2, 0, (z0 + z1) / 2], [p / 2, w / 2 - 0.002, (z1 - z0) / 2], u.color, phys)
-    _bar_handle(door, rec.handle_local, "vertical", 0.14, phys)
+    _box(door, [d / 2 + p / 2, 0, (z0 + z1) / 2], [p / 2, w / 2 - 0.002, (z1 - z0) / 2], look, "front", u.color, phys)
+    _bar_handle(door, rec.handle_local, "vertical", 0.14, phys, look)
     art = b.build(name=u.id, fix_root_link=True)
     _set_dynamics(art, DOOR_FRICTION, DOOR_DAMPING)
     return art
@@ -109,19 +141,19 @@ def _door_joint(link, rec: Receptacle, axis_pose_z: float) -> None:
     link.set_joint_properties("revolute", limits=[list(rec.joint_range)], pose_in_parent=frame, pose_in_child=frame)
 
 
-def build_drawer_stack(scene, u: Unit, recs: list[Receptacle], phys):
+def build_drawer_stack(scene, u: Unit, recs: list[Receptacle], phys, look: Look = CLASSIC_LOOK):
     """A base unit with `len(recs)` drawers (prismatic, pulling out along the unit's +x)."""
     b = scene.create_articulation_builder()
     b.initial_pose = _pose(u.x, u.y, u.yaw)
     body = b.create_link_builder()
     body.set_name(f"{u.id}_body")
     lowest = BASE_HEIGHT - len(recs) * DRAWER_FRONT_H
-    _carcass(body, u, phys, front_closed_below=lowest)
+    _carcass(body, u, phys, look, front_closed_below=lowest)
     d, w, p = u.depth, u.width, PANEL
     # Dividers: each drawer slides in its own closed slot.
     for j in range(1, len(recs) + 1):
         z = BASE_HEIGHT - j * DRAWER_FRONT_H
-        _box(body, [0, 0, z + p / 2], [d / 2 - p, w / 2 - p, p / 2], u.color, phys)
+        _box(body, [0, 0, z + p / 2], [d / 2 - p, w / 2 - p, p / 2], look, "carcass", u.color, phys)
     for j, rec in enumerate(recs):
         top = BASE_HEIGHT - j * DRAWER_FRONT_H
         bottom = top - DRAWER_FRONT_H
@@ -132,25 +164,25 @@ def build_drawer_stack(scene, u: Unit, recs: list[Receptacle], phys):
                                 pose_in_child=sapien.Pose())
         # front panel
         _box(lb, [d / 2 + p / 2, 0, (top + bottom) / 2], [p / 2, w / 2 - DRAWER_GAP, DRAWER_FRONT_H / 2 - DRAWER_GAP],
-             u.color, phys)
+             look, "front", u.color, phys)
         # tray: bottom, two sides, back, inner front (inside the slot, clear of the carcass)
         c, hx = rec.local_center, rec.local_half
         tray_bottom = c[2] - hx[2] - 0.008
         side_h = 2 * hx[2] + 0.008
         tw = hx[1] + 0.008
         inner = tuple(min(1.0, x * 1.15) for x in u.color)
-        _box(lb, [c[0], 0, tray_bottom + 0.004], [hx[0] + 0.008, tw, 0.004], inner, phys)
+        _box(lb, [c[0], 0, tray_bottom + 0.004], [hx[0] + 0.008, tw, 0.004], look, "drawer_inner", inner, phys)
         for s in (-1, 1):
-            _box(lb, [c[0], s * (hx[1] + 0.004), tray_bottom + side_h / 2], [hx[0] + 0.008, 0.004, side_h / 2], inner, phys)
-        _box(lb, [c[0] - hx[0] - 0.004, 0, tray_bottom + side_h / 2], [0.004, tw, side_h / 2], inner, phys)
-        _box(lb, [c[0] + hx[0] + 0.004, 0, tray_bottom + side_h / 2], [0.004, tw, side_h / 2], inner, phys)
-        _bar_handle(lb, rec.handle_local, "horizontal", 0.16, phys)
+            _box(lb, [c[0], s * (hx[1] + 0.004), tray_bottom + side_h / 2], [hx[0] + 0.008, 0.004, side_h / 2], look, "drawer_inner", inner, phys)
+        _box(lb, [c[0] - hx[0] - 0.004, 0, tray_bottom + side_h / 2], [0.004, tw, side_h / 2], look, "drawer_inner", inner, phys)
+        _box(lb, [c[0] + hx[0] + 0.004, 0, tray_bottom + side_h / 2], [0.004, tw, side_h / 2], look, "drawer_inner", inner, phys)
+        _bar_handle(lb, rec.handle_local, "horizontal", 0.16, phys, look)
     art = b.build(name=u.id, fix_root_link=True)
     _set_dynamics(art, DRAWER_FRICTION, DRAWER_DAMPING)
     return art
 
 
-def build_fridge(scene, u: Unit, recs: list[Receptacle], phys):
+def build_fridge(scene, u: Unit, recs: list[Receptacle], phys, look: Look = CLASSIC_LOOK):
     """A fridge: insulated box with shelves (fixed) and one revolute door with a vertical handle."""
     b = scene.create_articulation_builder()
     b.initial_pose = _pose(u.x, u.y, u.yaw)
@@ -159,23 +191,23 @@ def build_fridge(scene, u: Unit, recs: list[Receptacle], phys):
     d, w, h, t = u.depth, u.width, u.height, FRIDGE_WALL
     col = u.color
     inner_col = (0.97, 0.97, 0.97)
-    _box(body, [0, 0, TOE_KICK / 2 + 0.02], [d / 2 - 0.05, w / 2 - 0.02, TOE_KICK / 2 + 0.02], (0.2, 0.2, 0.2), phys)
-    _box(body, [0, 0, TOE_KICK + t / 2], [d / 2, w / 2, t / 2], inner_col, phys)  # floor
-    _box(body, [0, 0, h - t / 2], [d / 2, w / 2, t / 2], col, phys)  # top
+    _box(body, [0, 0, TOE_KICK / 2 + 0.02], [d / 2 - 0.05, w / 2 - 0.02, TOE_KICK / 2 + 0.02], look, "fridge_plinth", (0.2, 0.2, 0.2), phys)
+    _box(body, [0, 0, TOE_KICK + t / 2], [d / 2, w / 2, t / 2], look, "fridge_inner", inner_col, phys)  # floor
+    _box(body, [0, 0, h - t / 2], [d / 2, w / 2, t / 2], look, "fridge", col, phys)  # top
     for s in (-1, 1):
-        _box(body, [0, s * (w / 2 - t / 2), (TOE_KICK + h) / 2], [d / 2, t / 2, (h - TOE_KICK) / 2], col, phys)
-    _box(body, [-d / 2 + t / 2, 0, (TOE_KICK + h) / 2], [t / 2, w / 2, (h - TOE_KICK) / 2], col, phys)
+        _box(body, [0, s * (w / 2 - t / 2), (TOE_KICK + h) / 2], [d / 2, t / 2, (h - TOE_KICK) / 2], look, "fridge", col, phys)
+    _box(body, [-d / 2 + t / 2, 0, (TOE_KICK + h) / 2], [t / 2, w / 2, (h - TOE_KICK) / 2], look, "fridge", col, phys)
     g = fridge_geometry(u)
     for z in g["boards"][1:-1]:
         _box(body, [(g["x0"] + g["x1"]) / 2, 0, z + PANEL / 2], [(g["x1"] - g["x0"]) / 2, g["y"], PANEL / 2],
-             (0.85, 0.92, 0.95), phys, roughness=0.1)
+             look, "fridge_shelf", (0.85, 0.92, 0.95), phys, roughness=0.1)
     door = b.create_link_builder(body)
     door.set_name("fridge_door_link")
     door.set_joint_name("fridge_door")
     _door_joint(door, recs[0], axis_pose_z=0.0)
     _box(door, [d / 2 + FRIDGE_DOOR / 2, 0, (TOE_KICK + h) / 2], [FRIDGE_DOOR / 2, w / 2 - 0.002, (h - TOE_KICK) / 2 - 0.002],
-         col, phys, density=300)
-    _bar_handle(door, recs[0].handle_local, "vertical", 0.3, phys)
+         look, "fridge", col, phys, density=300)
+    _bar_handle(door, recs[0].handle_local, "vertical", 0.3, phys, look)
     art = b.build(name="fridge", fix_root_link=True)
     _set_dynamics(art, DOOR_FRICTION, FRIDGE_DOOR_DAMPING)
     return art
@@ -187,46 +219,48 @@ def _set_dynamics(art, friction: float, damping: float) -> None:
         j.set_drive_properties(stiffness=0.0, damping=damping)
 
 
-def build_surface_bodies(scene, layout: KitchenLayout, phys) -> list:
+def build_surface_bodies(scene, layout: KitchenLayout, phys, look: Look = CLASSIC_LOOK) -> list:
     """Countertops, the wall shelf (board and brackets) and the table, as static bodies."""
     out = []
     for s in layout.surfaces:
         b = scene.create_actor_builder()
         b.initial_pose = _pose(s.x, s.y, s.yaw)
         if s.id.startswith("countertop"):
-            _box(b, [0, 0, s.top - COUNTER_THICKNESS / 2], [s.depth / 2, s.width / 2, COUNTER_THICKNESS / 2], s.color, phys,
+            _box(b, [0, 0, s.top - COUNTER_THICKNESS / 2], [s.depth / 2, s.width / 2, COUNTER_THICKNESS / 2], look, "countertop", s.color, phys,
                  roughness=0.3)
         elif s.id.startswith("shelf"):
-            _box(b, [0, 0, s.top - PANEL / 2], [s.depth / 2, s.width / 2, PANEL / 2], s.color, phys)
+            _box(b, [0, 0, s.top - PANEL / 2], [s.depth / 2, s.width / 2, PANEL / 2], look, "shelf", s.color, phys)
             for k in (-1, 1):
                 _box(b, [s.depth / 2 - 0.12, k * (s.width / 2 - 0.05), s.top - PANEL - 0.06], [0.12, 0.01, 0.06],
-                     (0.3, 0.3, 0.3), phys)
+                     look, "bracket", (0.3, 0.3, 0.3), phys)
         else:  # table
-            _box(b, [0, 0, s.top - 0.02], [s.depth / 2, s.width / 2, 0.02], s.color, phys)
+            _box(b, [0, 0, s.top - 0.02], [s.depth / 2, s.width / 2, 0.02], look, "table", s.color, phys)
             for kx in (-1, 1):
                 for ky in (-1, 1):
                     _box(b, [kx * (s.depth / 2 - 0.05), ky * (s.width / 2 - 0.05), (s.top - 0.04) / 2],
-                         [0.025, 0.025, (s.top - 0.04) / 2], tuple(c * 0.7 for c in s.color), phys)
+                         [0.025, 0.025, (s.top - 0.04) / 2], look, "table_leg",
+                         tuple(c * 0.7 for c in s.color), phys)
         out.append(b.build_static(name=s.id))
     return out
 
 
-def build_room(scene, layout: KitchenLayout, phys) -> list:
+def build_room(scene, layout: KitchenLayout, phys, look: Look = CLASSIC_LOOK) -> list:
     """Floor and four walls, static; the room is centred on the origin."""
     lx, ly = layout.room
     t = 0.1
     b = scene.create_actor_builder()
     b.add_plane_collision(sapien.Pose(p=[0, 0, 0], q=[0.7071068, 0, -0.7071068, 0]), material=phys)
-    b.add_box_visual(sapien.Pose(p=[0, 0, -0.01]), half_size=[lx / 2 + t, ly / 2 + t, 0.01], material=_mat(layout.floor_color, 0.8))
+    b.add_box_visual(sapien.Pose(p=[0, 0, -0.01]), half_size=[lx / 2 + t, ly / 2 + t, 0.01],
+                     material=look.material("floor", layout.floor_color, 0.8, size=max(lx, ly)))
     b.initial_pose = sapien.Pose()
     floor = b.build_static(name="floor")
     w = scene.create_actor_builder()
     for cx, cy, hx, hy in [(lx / 2 + t / 2, 0, t / 2, ly / 2 + t), (-lx / 2 - t / 2, 0, t / 2, ly / 2 + t),
                            (0, ly / 2 + t / 2, lx / 2, t / 2), (0, -ly / 2 - t / 2, lx / 2, t / 2)]:
-        _box(w, [cx, cy, WALL_HEIGHT / 2], [hx, hy, WALL_HEIGHT / 2], layout.wall_color, phys, roughness=0.9)
+        _box(w, [cx, cy, WALL_HEIGHT / 2], [hx, hy, WALL_HEIGHT / 2], look, "wall", layout.wall_color, phys, roughness=0.9)
     # a ceiling to look at, visual only (the lights hang below it)
     w.add_box_visual(sapien.Pose(p=[0, 0, WALL_HEIGHT + 0.01]), half_size=[lx / 2 + t, ly / 2 + t, 0.01],
-                     material=_mat(layout.wall_color, 0.9))
+                     material=look.material("ceiling", layout.wall_color, 0.9))
     w.initial_pose = sapien.Pose()
     walls = w.build_static(name="walls")
     return [floor, walls]

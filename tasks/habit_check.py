@@ -14,6 +14,7 @@ from tasks.layout import generate_layout
 from tasks.objects import OBJECT_NAMES
 from tasks.receptacles import layout_receptacles
 from tasks.visibility import Sightline, best_sightline
+from tasks.world import CLASSIC, World, choose_clutter, choose_instances, instance_shape, place_clutter
 
 
 @dataclass(frozen=True)
@@ -49,17 +50,17 @@ class Unseeable:
                 **self.sightline.to_json()}
 
 
-def unseeable_clusters(habit: Habit, receptacles, names, law=None) -> list[Unseeable]:
+def unseeable_clusters(habit: Habit, receptacles, names, law=None, shapes=None) -> list[Unseeable]:
     """The clusters of `habit` (objects it names, among `names`, that the layout keeps: `law`, the
-    layout's `effective_law`, computed when not given) whose object shows fewer than
-    `tasks.visibility.MIN_ROWS` pixel rows from every vantage."""
-    law = law or effective_law(habit, receptacles, names)
+    layout's `effective_law`, computed when not given) whose object (of its shape in `shapes`, else
+    the classic object's) shows fewer than `tasks.visibility.MIN_ROWS` pixel rows from every vantage."""
+    law = law or effective_law(habit, receptacles, names, shapes)
     by_id = {r.id: r for r in receptacles}
     out = []
     for name in names:
         if name not in habit.clusters:
             continue
-        height, radius, _ = object_shape(name)
+        height, radius, _ = shapes[name] if shapes and name in shapes else object_shape(name)
         for c in law.clusters[name]:
             s = best_sightline(by_id[c.receptacle], height, radius, c.mean[:2])
             if not s.seeable:
@@ -76,6 +77,8 @@ class HabitCheck:
     dropped: list[DroppedCluster]
     rows: list[LawRow]
     unseeable: list[Unseeable]
+    world: World = CLASSIC
+    clutter: dict | None = None  # the new world's distractors: how many, how many placed per sample
 
     @property
     def max_abs_deviation(self) -> float:
@@ -86,24 +89,36 @@ class HabitCheck:
         return {"layout_seed": self.layout_seed, "samples": self.samples,
                 "max_abs_deviation": round(self.max_abs_deviation, 4), "failed": self.failed,
                 "failures": self.failures, "dropped": [d.to_json() for d in self.dropped],
-                "unseeable": [u.to_json() for u in self.unseeable], "rows": [r.to_json() for r in self.rows]}
+                "unseeable": [u.to_json() for u in self.unseeable], "world": self.world.to_dict(),
+                "clutter": self.clutter, "rows": [r.to_json() for r in self.rows]}
 
 
 def check_habit(habit: Habit, layout_seed: int, samples: int,
-                names: tuple[str, ...] = OBJECT_NAMES) -> HabitCheck:
-    """Place `names` with seeds 0..samples-1 in layout `layout_seed`; rows per object and receptacle."""
+                names: tuple[str, ...] = OBJECT_NAMES, world: World = CLASSIC) -> HabitCheck:
+    """Place `names` with seeds 0..samples-1 in layout `layout_seed` of `world` (the new world: its
+    instances' shapes, then its clutter, as the environment places them); rows per object and receptacle."""
     if samples < 1:
         raise ValueError(f"samples must be at least 1, got {samples}")
     receptacles = layout_receptacles(generate_layout(layout_seed))
-    law = effective_law(habit, receptacles, names)
+    shapes: dict = {}
+    distractors = []
+    if not world.classic:
+        shapes = {n: instance_shape(i) for n, i in choose_instances(layout_seed, names, world.instances).items()}
+        distractors = choose_clutter(layout_seed, receptacles, world)
+        shapes.update({d.name: instance_shape(d.instance) for d in distractors})
+    law = effective_law(habit, receptacles, names, shapes)
     counts: dict[str, Counter] = {n: Counter() for n in names}
     failures: Counter = Counter()
+    clutter_placed = []
     for seed in range(samples):
+        rng = np.random.default_rng(seed)
         try:
-            placed = place_objects(list(names), receptacles, np.random.default_rng(seed), habit=habit)
+            placed = place_objects(list(names), receptacles, rng, habit=habit, shapes=shapes)
         except PlacementError as e:
             failures[str(e)] += 1
             continue
+        if distractors:
+            clutter_placed.append(len(place_clutter(distractors, receptacles, placed, shapes, rng)))
         for p in placed:
             counts[p.name][p.receptacle] += 1
     made = samples - sum(failures.values())
@@ -116,5 +131,8 @@ def check_habit(habit: Habit, layout_seed: int, samples: int,
             f = counts[name][rid] / made if made else 0.0
             rows.append(LawRow(name, rid, None if hab is None else hab.get(rid, 0.0), e, f, f - e,
                                float(np.sqrt(e * (1 - e) / max(made, 1)))))
+    clutter = None if world.classic else {
+        "distractors": len(distractors), "placed_mean": round(float(np.mean(clutter_placed)), 3) if clutter_placed else 0.0,
+        "placed_min": int(min(clutter_placed, default=0))}
     return HabitCheck(layout_seed, samples, samples - made, dict(failures), list(law.dropped), rows,
-                      unseeable_clusters(habit, receptacles, names, law))
+                      unseeable_clusters(habit, receptacles, names, law, shapes), world, clutter)

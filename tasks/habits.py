@@ -21,7 +21,7 @@ import math
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -167,17 +167,25 @@ class PlacementError(ValueError):
 
 
 # ------------------------------------------------------------------------------------ fit and law
+Shape = tuple[float, float, float]  # (height, footprint radius, lowest z) in metres
+
+
 @lru_cache(maxsize=None)
-def object_shape(name: str) -> tuple[float, float, float]:
+def object_shape(name: str) -> Shape:
     """(height, footprint radius, lowest z) of an object: read from its meshes once, placing needs them often."""
     spec = get_spec(name)
     lo, hi = spec.bounds()
     return float(hi[2] - lo[2]), spec.footprint_radius(), float(lo[2])
 
 
-def _misfit(name: str, rec: Receptacle) -> str:
-    """Why `rec` can never hold `name` ("" when it can)."""
-    height, radius, _ = object_shape(name)
+def _shape(name: str, shapes: Mapping[str, Shape] | None) -> Shape:
+    """`name`'s shape: from `shapes` (a world's instances) when it names it, else the classic object's."""
+    return shapes[name] if shapes and name in shapes else object_shape(name)
+
+
+def _misfit(name: str | Shape, rec: Receptacle) -> str:
+    """Why `rec` can never hold `name` (an object, or a Shape) ("" when it can)."""
+    height, radius, _ = object_shape(name) if isinstance(name, str) else name
     if height + HEAD_ROOM > 2 * rec.local_half[2]:
         return f"too tall ({height:.3f} m) for {rec.id} ({2 * rec.local_half[2]:.3f} m high)"
     if radius + WALL_GAP > min(rec.local_half[:2]):
@@ -186,8 +194,8 @@ def _misfit(name: str, rec: Receptacle) -> str:
     return ""
 
 
-def fits(name: str, rec: Receptacle) -> bool:
-    """Whether receptacle `rec` can hold object `name`: head room above it, and a free spot for its
+def fits(name: str | Shape, rec: Receptacle) -> bool:
+    """Whether receptacle `rec` can hold object `name` (or an object of that Shape): head room above it, and a free spot for its
     footprint disc away from the walls (the rule placement uses)."""
     return not _misfit(name, rec)
 
@@ -218,11 +226,13 @@ class Law:
         return _distribution(self.clusters[name])
 
 
-def effective_law(habit: Habit, receptacles: Sequence[Receptacle], names: Iterable[str] | None = None) -> Law:
+def effective_law(habit: Habit, receptacles: Sequence[Receptacle], names: Iterable[str] | None = None,
+                  shapes: Mapping[str, Shape] | None = None) -> Law:
     """The law placements of `names` (default: the habit's objects) follow among `receptacles`.
 
     Clusters whose receptacle cannot hold the object are dropped (and reported) before any
-    sampling; objects the habit does not mention go uniformly to any receptacle they fit. An object
+    sampling; objects the habit does not mention go uniformly to any receptacle they fit. `shapes`:
+    the objects' shapes where they are not the classic objects' (a world's instances). An object
     left with no cluster of positive weight is a PlacementError, so it fails before the simulator.
     """
     recs = {r.id: r for r in receptacles}
@@ -232,7 +242,7 @@ def effective_law(habit: Habit, receptacles: Sequence[Receptacle], names: Iterab
     for name in (habit.clusters if names is None else names):
         cl: list[Cluster] = []
         for c in habit.clusters.get(name) or [Cluster(r.id, 1.0, std=math.inf) for r in receptacles]:
-            why = _misfit(name, recs[c.receptacle])
+            why = _misfit(_shape(name, shapes), recs[c.receptacle])
             if not why:
                 cl.append(c)
             elif name in habit.clusters:
@@ -245,9 +255,10 @@ def effective_law(habit: Habit, receptacles: Sequence[Receptacle], names: Iterab
 
 
 # ------------------------------------------------------------------------------------ placing
-def _resting_position(name: str, box: Box, local_xy: np.ndarray) -> np.ndarray:
-    """World position of `name` resting on the floor of interior `box` at `local_xy` (interior frame)."""
-    local = np.array([local_xy[0], local_xy[1], -box.half_extents[2] - object_shape(name)[2] + 0.003])
+def resting_position(shape: Shape, box: Box, local_xy: np.ndarray) -> np.ndarray:
+    """World position of an object of `shape` resting on the floor of interior `box` at `local_xy`
+    (interior frame)."""
+    local = np.array([local_xy[0], local_xy[1], -box.half_extents[2] - shape[2] + 0.003])
     return box.center + box.rotation @ local
 
 
@@ -300,16 +311,35 @@ def _pack(rec: Receptacle, wants: list[_Want], rng: np.random.Generator, tries: 
     raise PlacementError(f"no free spot for {w.name!r} in {rec.id!r} beside {others} (packed {repacks + 1} times)")
 
 
+def pack_more(rec: Receptacle, placed: Sequence[tuple[str, float, np.ndarray]],
+              more: Sequence[tuple[str, float]], rng: np.random.Generator, tries: int) -> dict[str, np.ndarray]:
+    """Spots (interior frame) for `more` objects (name, footprint radius) in `rec` beside those
+    already `placed` there (name, radius, world position), uniform draws; an object with no free spot
+    after `tries` draws is left out of the answer (clutter: placed where there is room)."""
+    box = rec.box
+    taken = [((box.rotation.T @ (np.asarray(p, float) - box.center))[:2], r) for _, r, p in placed]
+    spots = {}
+    for name, radius in more:
+        half = rec.local_half[:2] - radius - WALL_GAP
+        if np.any(half < 0):
+            continue
+        xy = _first_free(rng.uniform(-1, 1, (tries, 2)) * half, half, taken, radius)
+        if xy is not None:
+            taken.append((xy, radius))
+            spots[name] = xy
+    return spots
+
+
 def place_objects(names: list[str], receptacles: list[Receptacle], rng: np.random.Generator,
                   habit: Habit | None = None, explicit: dict | None = None, max_tries: int = 200,
-                  max_repacks: int = 50) -> list[Placement]:
+                  max_repacks: int = 50, shapes: Mapping[str, Shape] | None = None) -> list[Placement]:
     """Sample a placement for every object in `names`.
 
     `explicit` maps object -> receptacle id, or -> {"receptacle": id, "local": [x, y]} (in the
     interior frame, relative to its centre); other objects follow `effective_law(habit)` (default
     DEFAULT_HABIT): each draws a cluster and keeps its receptacle whatever the spots do (see
     `_pack`); a receptacle that cannot take its objects after `max_repacks` packings is a
-    PlacementError naming object and receptacle.
+    PlacementError naming object and receptacle. `shapes`: as for `effective_law`.
     """
     habit = habit or DEFAULT_HABIT
     recs = {r.id: r for r in receptacles}
@@ -317,26 +347,26 @@ def place_objects(names: list[str], receptacles: list[Receptacle], rng: np.rando
     for n in explicit:
         if n not in names:
             raise PlacementError(f"explicit placement names {n!r}, which is not in this kitchen's objects: {', '.join(names)}")
-    law = effective_law(habit, receptacles, [n for n in names if n not in explicit])
+    law = effective_law(habit, receptacles, [n for n in names if n not in explicit], shapes)
     bound: dict[str, list[_Want]] = {}  # receptacle -> its objects, explicit ones first
     for name in [n for n in names if n in explicit]:
         e = explicit[name]
         rid, local = (e, None) if isinstance(e, str) else (e.get("receptacle"), e.get("local"))
         if rid not in recs:
             raise PlacementError(f"explicit placement of {name!r} names unknown receptacle {rid!r}")
-        if not fits(name, recs[rid]):
-            raise PlacementError(f"{name!r} does not fit in {rid!r}: {_misfit(name, recs[rid])}")
+        if not fits(_shape(name, shapes), recs[rid]):
+            raise PlacementError(f"{name!r} does not fit in {rid!r}: {_misfit(_shape(name, shapes), recs[rid])}")
         mean = None if local is None else tuple(np.asarray(local, float)[:2])
-        bound.setdefault(rid, []).append(_Want(name, object_shape(name)[1], mean, pinned=local is not None))
+        bound.setdefault(rid, []).append(_Want(name, _shape(name, shapes)[1], mean, pinned=local is not None))
     for name in [n for n in names if n not in explicit]:
         cl = law.clusters[name]
         w = np.array([c.weight for c in cl], float)
         c = cl[rng.choice(len(cl), p=w / w.sum())]
         mean = tuple(c.mean[:2]) if math.isfinite(c.std) else None
-        bound.setdefault(c.receptacle, []).append(_Want(name, object_shape(name)[1], mean, c.std))
+        bound.setdefault(c.receptacle, []).append(_Want(name, _shape(name, shapes)[1], mean, c.std))
     where: dict[str, tuple[str, np.ndarray]] = {}
     for rid, wants in bound.items():
         where.update({n: (rid, xy) for n, xy in _pack(recs[rid], wants, rng, max_tries, max_repacks).items()})
     boxes = {rid: recs[rid].box for rid in bound}  # a Box is built per call of `.box`: once each here
-    return [Placement(n, where[n][0], _resting_position(n, boxes[where[n][0]], where[n][1]),
+    return [Placement(n, where[n][0], resting_position(_shape(n, shapes), boxes[where[n][0]], where[n][1]),
                       float(rng.uniform(-np.pi, np.pi))) for n in names]

@@ -34,12 +34,16 @@ from mani_skill.utils.structs.types import SimConfig
 from transforms3d.euler import euler2quat
 
 from tasks.camera import HEAD_FOVY, HEAD_NATIVE_SIZE, in_head_frame
+from tasks.catalogue import Instance
 from tasks.floorplan import FloorPlan
-from tasks.furniture import build_cabinet, build_drawer_stack, build_fridge, build_room, build_surface_bodies
-from tasks.habits import DEFAULT_HABIT, Habit, Placement, place_objects
+from tasks.furniture import Look, build_cabinet, build_drawer_stack, build_fridge, build_room, build_surface_bodies
+from tasks.habits import DEFAULT_HABIT, Habit, Placement, Shape, place_objects
 from tasks.layout import KitchenLayout, generate_layout
 from tasks.objects import OBJECT_NAMES, get_spec, mesh_file
+from tasks.object_actors import build_instance_actor
 from tasks.receptacles import Receptacle, layout_receptacles, locate
+from tasks.styles import Style, style_for_layout
+from tasks.world import Distractor, World, choose_clutter, choose_instances, instance_shape, place_clutter
 
 ENV_ID = "KitchenSearch-v1"
 GYM_ID = f"{__name__}:{ENV_ID}"  # gymnasium imports the module of a "module:id" before making it
@@ -85,7 +89,8 @@ class KitchenSearchEnv(BaseEnv):
 
     **Randomizations:**
     - the kitchen (room, units, receptacles, colours) from `layout_seed`; the `layout_seed` reset
-      option rebuilds the scene
+      option rebuilds the scene. In the new world (`world`, tasks/world.py) the layout seed also fixes
+      each query object's instance, the kitchen's style (materials, lights) and its clutter
     - from the episode seed: each object's receptacle and spot in it, drawn from the habit (`habit`
       kwarg or reset option; the `placement` reset option pins objects), and the robot's start: a free
       floor spot out of every door's swing and drawer's travel, facing the receptacles +-0.4 rad
@@ -107,7 +112,8 @@ class KitchenSearchEnv(BaseEnv):
     Args beyond BaseEnv's: `layout_seed` (the kitchen), `objects` (names, default all 13), `target`
     (default the first object; a reset option overrides it for the episode), `habit` (a Habit, a dict
     in the JSON form or a path; default DEFAULT_HABIT), `camera_width` / `camera_height` of the head
-    camera (default 640x480). One environment per process (`num_envs` 1).
+    camera (default 640x480), `world` (a tasks.world.World or its dict; default the classic world).
+    One environment per process (`num_envs` 1).
 
     Episodes draw from gymnasium's `np_random`, seeded with ManiSkill's episode seed whenever ManiSkill
     sets one (a seeded reset): a seeded episode replays exactly from its recorded seed.
@@ -121,7 +127,8 @@ class KitchenSearchEnv(BaseEnv):
     def __init__(self, *args, robot_uids: str = "kitchen_fetch", layout_seed: int = 0,
                  objects: list[str] | tuple[str, ...] | None = None, target: str | None = None,
                  habit: Habit | dict | str | Path | None = None, camera_width: int = 640, camera_height: int = 480,
-                 obs_mode: str = "rgb+depth+segmentation", num_envs: int = 1, **kwargs):
+                 obs_mode: str = "rgb+depth+segmentation", num_envs: int = 1, world: World | dict | str | None = None,
+                 **kwargs):
         if num_envs != 1:
             raise ValueError(f"{ENV_ID} runs one environment per process, not num_envs={num_envs} "
                              "(vectorise with gymnasium's AsyncVectorEnv)")
@@ -131,6 +138,7 @@ class KitchenSearchEnv(BaseEnv):
         self.default_target = self._check_target(target if target is not None else self.object_names[0])
         self.target = self.default_target
         self.habit = _as_habit(habit) or DEFAULT_HABIT
+        self.world = World.of(world)
         if camera_width < 16 or camera_height < 16:
             raise ValueError("camera_width and camera_height must be at least 16 pixels")
         sensor_configs = dict(kwargs.pop("sensor_configs", {}) or {})
@@ -139,6 +147,7 @@ class KitchenSearchEnv(BaseEnv):
         self._head_tan = (tan_y * camera_width / camera_height, tan_y)  # half-angle tangents, across and up
         self._set_layout(int(layout_seed))
         self.placements: list[Placement] = []
+        self.clutter_placements: list[Placement] = []
         # When False, steps skip rendering the cameras (the skills step a lot and look rarely);
         # `capture()` renders them on demand.
         self.sensors_enabled = True
@@ -162,6 +171,16 @@ class KitchenSearchEnv(BaseEnv):
         self.layout: KitchenLayout = generate_layout(layout_seed)
         self.receptacles: list[Receptacle] = layout_receptacles(self.layout)
         self.floorplan = FloorPlan.from_layout(self.layout)
+        # the new world's things and look, fixed by the layout seed (tasks/world.py)
+        self.instances: dict[str, Instance] = {}
+        self.distractors: list[Distractor] = []
+        self.style: Style | None = None
+        if not self.world.classic:
+            self.instances = choose_instances(layout_seed, self.object_names, self.world.instances)
+            self.distractors = choose_clutter(layout_seed, self.receptacles, self.world)
+            self.style = style_for_layout(layout_seed, self.world.styles)
+        self.shapes: dict[str, Shape] = {n: instance_shape(i) for n, i in self.instances.items()}
+        self.shapes.update({d.name: instance_shape(d.instance) for d in self.distractors})
 
     def _check_target(self, name: str) -> str:
         if name not in self.object_names:
@@ -193,6 +212,19 @@ class KitchenSearchEnv(BaseEnv):
 
     def _load_lighting(self, options: dict):
         lx, ly = self.layout.room
+        if self.style is not None:
+            light = self.style.lighting
+            self.scene.set_ambient_light([light.ambient] * 3)
+            self.scene.add_directional_light(list(light.sun_direction), light.color(light.sun), shadow=False)
+            n = light.ceiling_lights
+            cols = 1 if n == 1 else 2
+            rows = -(-n // cols)
+            for k in range(n):
+                r, c = divmod(k, cols)
+                x = 0.0 if cols == 1 else (-lx / 4, lx / 4)[c]
+                y = 0.0 if rows == 1 else (-ly / 4, ly / 4)[r]
+                self.scene.add_point_light([x, y, 2.3], light.color(light.ceiling), shadow=False)
+            return
         self.scene.set_ambient_light([0.45, 0.45, 0.45])
         self.scene.add_directional_light([0.3, 0.4, -1.0], [0.6, 0.6, 0.58], shadow=False)
         for x in (-lx / 4, lx / 4):
@@ -204,7 +236,8 @@ class KitchenSearchEnv(BaseEnv):
             self._set_layout(int(options["layout_seed"]))
         scene = self.scene
         wood = sapien.physx.PhysxMaterial(static_friction=0.6, dynamic_friction=0.5, restitution=0.0)
-        room = build_room(scene, self.layout, wood)
+        look = Look(self.style)
+        room = build_room(scene, self.layout, wood, look)
         # The base moves on planar joints: its wheels must not touch the floor.
         room[0].set_collision_group_bit(group=2, bit_idx=FETCH_WHEELS_COLLISION_BIT, bit=1)
         room[0].set_collision_group_bit(group=2, bit_idx=FETCH_BASE_COLLISION_BIT, bit=1)
@@ -214,19 +247,31 @@ class KitchenSearchEnv(BaseEnv):
             by_unit.setdefault(r.unit_id, []).append(r)
         for u in self.layout.units:
             if u.kind == "cabinet":
-                self.articulations[u.id] = build_cabinet(scene, u, by_unit[u.id][0], wood)
+                self.articulations[u.id] = build_cabinet(scene, u, by_unit[u.id][0], wood, look)
             elif u.kind == "drawers":
-                self.articulations[u.id] = build_drawer_stack(scene, u, by_unit[u.id], wood)
+                self.articulations[u.id] = build_drawer_stack(scene, u, by_unit[u.id], wood, look)
             elif u.kind == "fridge":
-                self.articulations[u.id] = build_fridge(scene, u, by_unit[u.id], wood)
-        self.static_bodies = build_surface_bodies(scene, self.layout, wood)
+                self.articulations[u.id] = build_fridge(scene, u, by_unit[u.id], wood, look)
+        self.static_bodies = build_surface_bodies(scene, self.layout, wood, look)
         self.joints: dict[str, Any] = {}
         for art in self.articulations.values():
             for j in art.active_joints:
                 self.joints[_strip_scene_prefix(j.name)] = j
         self.objects: dict[str, Any] = {}
         for i, name in enumerate(self.object_names):
-            self.objects[name] = _build_object(scene, name, i)
+            if name in self.instances:
+                self.objects[name] = build_instance_actor(scene, self.instances[name], name, self._parking(i))
+            else:
+                self.objects[name] = _build_object(scene, name, i)
+        self.clutter: dict[str, Any] = {
+            d.name: build_instance_actor(scene, d.instance, d.name, self._parking(len(self.object_names) + k))
+            for k, d in enumerate(self.distractors)}
+
+    def _parking(self, k: int) -> sapien.Pose:
+        """Where the k-th object waits when an episode does not place it: on the floor outside the
+        room, behind the walls (below the floor, PhysX's ground plane would push it up)."""
+        lx, ly = self.layout.room
+        return sapien.Pose(p=[lx / 2 + 1.0 + 0.3 * (k % 10), -ly / 2 + 0.3 * (k // 10), 0.15])
 
     # ------------------------------------------------------------------ episodes
     def reset(self, seed=None, options=None):
@@ -254,12 +299,17 @@ class KitchenSearchEnv(BaseEnv):
             self.target = self._check_target(options.get("target", self.default_target))
             habit = _as_habit(options.get("habit")) or self.habit
             self.placements = place_objects(list(self.object_names), self.receptacles, rng, habit=habit,
-                                            explicit=options.get("placement"))
+                                            explicit=options.get("placement"), shapes=self.shapes)
+            self.clutter_placements = place_clutter(self.distractors, self.receptacles, self.placements,
+                                                    self.shapes, rng) if self.distractors else []
             for art in self.articulations.values():
                 art.set_qpos(torch.zeros((b, art.max_dof)))
                 art.set_qvel(torch.zeros((b, art.max_dof)))
-            for p in self.placements:
-                obj = self.objects[p.name]
+            for k, d in enumerate(self.distractors):
+                park = self._parking(len(self.object_names) + k)
+                self.clutter[d.name].set_pose(Pose.create_from_pq(torch.tensor([list(park.p)] * b, dtype=torch.float32)))
+            for p in [*self.placements, *self.clutter_placements]:
+                obj = self.objects[p.name] if p.name in self.objects else self.clutter[p.name]
                 obj.set_pose(Pose.create_from_pq(torch.tensor(p.position, dtype=torch.float32).repeat(b, 1),
                                                  torch.tensor(euler2quat(0, 0, p.yaw), dtype=torch.float32)))
                 obj.set_linear_velocity(torch.zeros((b, 3)))
@@ -406,7 +456,7 @@ class KitchenSearchEnv(BaseEnv):
     def segmentation_labels(self) -> dict[int, str]:
         """Segmentation id -> name: objects by their label, links and bodies by their names."""
         out = {}
-        name_of = {obj: name for name, obj in self.objects.items()}
+        name_of = {obj: name for name, obj in [*self.objects.items(), *self.clutter.items()]}
         for sid, entity in self.segmentation_id_map.items():
             out[int(sid)] = name_of.get(entity, _strip_scene_prefix(entity.name))
         return out

@@ -86,14 +86,45 @@ def plan_image(env, path: Path) -> None:
 
 
 def scene_record(env) -> dict:
-    """Receptacles (id, kind, interior box, joint range, standoff) and objects (label, pose, receptacle)."""
+    """The world, the style, receptacles (id, kind, interior box, joint range, standoff), objects
+    (label, instance, pose, receptacle) and clutter (name, instance, receptacle, position)."""
     u = env.unwrapped
     gt = u.ground_truth()
+    inst = {n: i.id for n, i in u.instances.items()}
+    by_name = {d.name: d for d in u.distractors}
     return {
         "layout_seed": u.layout_seed,
+        "world": u.world.to_dict(),
+        "style": None if u.style is None else {"index": u.style.index, "name": u.style.name, "split": u.style.split},
         "room": list(u.layout.room),
         "robot_pose": list(u.robot_pose()),
         "receptacles": [r.to_json() for r in u.receptacles],
-        "objects": [{"label": n, "position": g["position"].tolist(), "quaternion": g["quaternion"].tolist(),
-                     "receptacle": g["receptacle"]} for n, g in gt.items()],
+        "objects": [{"label": n, "instance": inst.get(n), "position": g["position"].tolist(),
+                     "quaternion": g["quaternion"].tolist(), "receptacle": g["receptacle"]} for n, g in gt.items()],
+        "clutter": [{"name": p.name, "instance": by_name[p.name].instance.id, "receptacle": p.receptacle,
+                     "position": np.asarray(p.position).tolist()} for p in u.clutter_placements],
     }
+
+
+def scene_label(env) -> str:
+    """One line naming a kitchen: its layout seed and, in the new world, its style."""
+    u = env.unwrapped
+    if u.style is None:
+        return f"layout {u.layout_seed}"
+    return f"layout {u.layout_seed}, style {u.style.index} ({u.style.split})"
+
+
+def contact_sheet(frames: list[np.ndarray], labels: list[str], width: int = 320, cols: int = 4) -> np.ndarray:
+    """The frames (RGB uint8, one size) scaled to `width`, `cols` a row, each with its label below."""
+    h, w = frames[0].shape[:2]
+    tw, th = width, int(round(width * h / w))
+    tiles = []
+    for f, text in zip(frames, labels):
+        tile = np.full((th + 18, tw, 3), 255, np.uint8)
+        tile[:th] = cv2.resize(f[..., :3], (tw, th), interpolation=cv2.INTER_AREA)
+        cv2.putText(tile, text, (4, th + 13), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (20, 20, 20), 1, cv2.LINE_AA)
+        tiles.append(tile)
+    while len(tiles) % cols:
+        tiles.append(np.full_like(tiles[0], 255))
+    rows = [np.concatenate(tiles[k:k + cols], axis=1) for k in range(0, len(tiles), cols)]
+    return np.concatenate(rows, axis=0)

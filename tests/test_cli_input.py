@@ -364,3 +364,20 @@ def test_datasets_resuming_a_run_made_with_other_flags_are_refused(capsys, tmp_p
     (eps / "parts" / "config.json").write_text(json.dumps({"episodes": 7}))
     _refused(capsys, tmp_path, ["dataset", "episodes", "--episodes", "1", "--workers", "1", "--out", str(eps)],
              "--out", "other settings")
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["scene", "--clutter", "2"], ["--clutter needs --world new"]),
+    (["bench", "open", "--instances", "heldout"], ["--instances needs --world new"]),
+    (["habit", "check", "--world", "new", "--clutter", "9"], ["clutter must be an integer 0..6"]),
+    (["scene", "--world", "new", "--sheet", "x.png"], ["--sheet and --layouts go together"]),
+])
+def test_bad_world_flags(capsys, tmp_path, argv, words):
+    _refused(capsys, tmp_path, argv, *words)
+
+
+def test_bench_open_does_not_resume_another_worlds_trials(capsys, tmp_path):
+    (tmp_path / "open.jsonl").write_text(json.dumps({"layout_seed": 0, "joint": "drawer_0", "world": {
+        "name": "classic", "instances": "train", "styles": "train", "clutter": 0}}) + "\n")
+    _refused(capsys, tmp_path, ["bench", "open", "--layouts", "0", "--world", "new",
+                                "--json", str(tmp_path / "open.json")], "another world")

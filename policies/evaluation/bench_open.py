@@ -14,6 +14,7 @@ import numpy as np
 
 from memory.jsonfiles import dumps, read_jsonl
 from policies.robot.skills.articulate import close_receptacle, open_receptacle
+from tasks.world import CLASSIC, World
 
 
 def _trial(robot, rec) -> dict:
@@ -28,16 +29,27 @@ def _trial(robot, rec) -> dict:
             "close": closed.to_json(), "objects_inside": inside, "objects_displaced": moved}
 
 
-def bench_open(seeds: Sequence[int], jsonl: Path | None = None, progress: Callable[[str], None] | None = None) -> dict:
-    """Run the trials over layout seeds and summarise them."""
+def finished_trials(jsonl: Path | None, world: World) -> list[dict]:
+    """The trials a `jsonl` already holds, to resume; a ValueError if they were made in another world."""
+    done = read_jsonl(jsonl) if jsonl is not None and jsonl.exists() else []
+    other = next((t.get("world") for t in done if t.get("world", CLASSIC.to_dict()) != world.to_dict()), None)
+    if other is not None:
+        raise ValueError(f"{jsonl} holds trials of another world ({World.of(other).label()}): "
+                         "give another --json, or the same world")
+    return done
+
+
+def bench_open(seeds: Sequence[int], jsonl: Path | None = None, progress: Callable[[str], None] | None = None,
+               world: World | None = None) -> dict:
+    """Run the trials over layout seeds in `world` (default classic) and summarise them; a `jsonl`
+    of finished trials is resumed, when they were made in the same world."""
     from policies.robot.skills.robot import CONTROL_MODE, Robot
     from tasks.make import make_env
 
-    done: list[dict] = []
-    if jsonl is not None and jsonl.exists():
-        done = read_jsonl(jsonl)
+    world = world or CLASSIC
+    done = finished_trials(jsonl, world)
     have = {(t["layout_seed"], t["joint"]) for t in done}
-    env = make_env(int(seeds[0]), obs_mode="state", control_mode=CONTROL_MODE)
+    env = make_env(int(seeds[0]), obs_mode="state", control_mode=CONTROL_MODE, world=world)
     t0 = time.perf_counter()
     for seed in seeds:
         env.reset(seed=int(seed), options={"layout_seed": int(seed)})
@@ -51,6 +63,7 @@ def bench_open(seeds: Sequence[int], jsonl: Path | None = None, progress: Callab
                 continue
             t = _trial(robot, rec)
             t["layout_seed"] = int(seed)
+            t["world"] = world.to_dict()
             done.append(t)
             if jsonl is not None:
                 with jsonl.open("a") as f:
@@ -91,6 +104,7 @@ def summarise(trials: list[dict], wall_s: float | None = None) -> dict:
         "open_wall_s_median": float(np.median(wall)) if wall else None,
         "open_wall_s_p90": float(np.percentile(wall, 90)) if wall else None,
         "layout_seeds": sorted({t["layout_seed"] for t in trials}),
+        "world": trials[0].get("world", CLASSIC.to_dict()) if trials else None,
         "failure_reasons": dict(sorted(failures.items(), key=lambda kv: -kv[1])),
         "wall_s": wall_s,
     }

@@ -1,0 +1,63 @@
+"""The new world in the simulator: catalogue instances for the query objects, clutter resting where it
+was placed, the style's materials on the furniture; the classic world as it was."""
+import numpy as np
+import pytest
+
+from tasks.camera import capture_view
+
+pytestmark = pytest.mark.sim
+
+
+@pytest.fixture(scope="module")
+def new_env():
+    from tasks.make import make_env
+
+    env = make_env(101, control_mode="pd_joint_pos", camera_width=160, camera_height=120,
+                   world={"name": "new", "clutter": 2})
+    env.reset(seed=4)
+    yield env
+    env.close()
+
+
+def test_new_world_objects_are_the_kitchens_instances(new_env):
+    u = new_env.unwrapped
+    assert set(u.instances) == set(u.object_names)
+    for name, inst in u.instances.items():
+        assert inst.category == name and inst.split == "train"
+        # the catalogue's mass (PhysX cooks the convex pieces a little unlike trimesh: thin ones differ most)
+        mass = float(u.objects[name].mass.reshape(-1)[0])
+        assert mass == pytest.approx(inst.mass, rel=0.15), name
+    assert u.style is not None and u.style.split == "train"
+
+
+def test_clutter_rests_in_its_receptacle(new_env):
+    from tasks.receptacles import locate
+
+    u = new_env.unwrapped
+    assert len(u.clutter_placements) >= len(u.distractors) // 2 > 0
+    for _ in range(30):  # a second and a half: anything badly placed would fall or jump
+        new_env.step(None)
+    names = [p.name for p in u.clutter_placements]
+    pos = np.stack([u.clutter[n].pose.p.reshape(-1).cpu().numpy() for n in names]).astype(float)
+    where = locate(u.receptacles, pos, u.joint_positions())
+    assert list(where) == [p.receptacle for p in u.clutter_placements]
+    assert np.abs(pos - np.stack([p.position for p in u.clutter_placements])).max() < 0.03
+    labels = set(u.segmentation_labels().values())
+    assert set(names) <= labels and set(u.object_names) <= labels
+
+
+def test_a_style_dresses_the_kitchen(new_env, camera_env):
+    """The same kitchen in two looks: the style's materials and lights change its pixels; the
+    geometry (depth) stays."""
+    u = new_env.unwrapped
+    c = camera_env.unwrapped
+    c.reset(seed=4, options={"layout_seed": 101})
+    for env in (u, c):
+        env.set_robot_pose(0.0, 0.0, 0.6, head=(0.0, 0.3))
+    new, old = capture_view(u), capture_view(c)
+    old_rgb = old.rgb[::2, ::2] if old.rgb.shape[0] == 2 * new.rgb.shape[0] else None
+    assert old_rgb is not None and old_rgb.shape == new.rgb.shape
+    assert np.abs(new.rgb.astype(float) - old_rgb).mean() > 10
+    d_new, d_old = new.depth, old.depth[::2, ::2]
+    both = (d_new > 0) & (d_old > 0)
+    assert np.median(np.abs(d_new[both] - d_old[both])) < 0.05
