@@ -26,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from scripts.common import progress, say, write_json, write_partial
-    from scripts.options import InputError, checking, executor_from_args, habit_from_args, receptacles_from_args
+    from scripts.options import InputError, checking, executor_from_args, habit_from_args, receptacles_from_args, world_from_args
 
     if args.episodes < 1:
         raise InputError(f"--episodes must be at least 1, got {args.episodes}")
@@ -35,12 +35,13 @@ def run(args: argparse.Namespace) -> int:
     recs = receptacles_from_args(args.receptacles, args.layout_seed)
     habit = habit_from_args(args.habit, args.layout_seed)
     workers, address = executor_from_args(args)
+    world = world_from_args(args)
     from policies.datasets.episodes import generate, run_config
     from policies.datasets.schema import check_parts
 
     with checking("--out"):
         check_parts(Path(args.out) / "parts", run_config(args.episodes, args.layout_seed, habit, args.seed, recs,
-                                                         args.width, args.height, not args.no_trajectory))
+                                                         args.width, args.height, not args.no_trajectory, world))
 
     with progress(None, "episodes", total=args.episodes, unit="ep") as bar:
         def tick(done: int, total: int) -> None:
@@ -50,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             res = generate(args.out, args.episodes, args.layout_seed, habit, first_seed=args.seed,
                            receptacles=recs, width=args.width, height=args.height, trajectory=not args.no_trajectory,
-                           log=say, workers=workers, address=address, on_episode=tick)
+                           log=say, workers=workers, address=address, on_episode=tick, world=world)
         except KeyboardInterrupt:  # finished episodes stay in <out>/parts: the same command resumes
             parts = Path(args.out) / "parts"
             done = len(list(parts.glob("ep_*/done.json"))) if parts.exists() else 0

@@ -6,7 +6,7 @@ import argparse
 
 def register(add) -> None:
     p = add("dataset", "views", "render labelled RGB-D views of random kitchens (HDF5; schema in policies/datasets/schema.py)")
-    from scripts.options import add_executor_args, add_layouts_arg
+    from scripts.options import add_executor_args, add_layouts_arg, add_world_args
 
     add_layouts_arg(p, "1000-1069", help="kitchens, one range (training uses 1000+, evaluation 0..: keep them "
                                          "disjoint)", old_count="--scenes", old_first="--first-seed")
@@ -14,6 +14,7 @@ def register(add) -> None:
     p.add_argument("--width", type=int, default=320)
     p.add_argument("--height", type=int, default=240)
     p.add_argument("--seed", type=int, default=0, help="seed of habits, open states and camera poses")
+    add_world_args(p)
     add_executor_args(p)
     p.add_argument("--out", required=True, help="output folder (writes views.h5) or .h5 path")
     p.add_argument("--json", default=None, help="write the summary here (default: print it on stdout)")
@@ -26,18 +27,20 @@ def run(args: argparse.Namespace) -> int:
     from policies.datasets.schema import check_parts
     from policies.datasets.views import generate, output_paths, run_config
     from scripts.common import say, write_json, write_partial
-    from scripts.options import check_at_least, checking, contiguous, executor_from_args, layouts_from_args
+    from scripts.options import check_at_least, checking, contiguous, executor_from_args, layouts_from_args, world_from_args
 
     first, scenes = contiguous(layouts_from_args(args))
     check_at_least(args.views, "--views")
     check_at_least(args.width, "--width")
     check_at_least(args.height, "--height")
     workers, address = executor_from_args(args)
+    world = world_from_args(args)
     with checking("--out"):
-        check_parts(output_paths(args.out)[1], run_config(scenes, args.views, first, args.width, args.height, args.seed))
+        check_parts(output_paths(args.out)[1], run_config(scenes, args.views, first, args.width, args.height, args.seed,
+                                                          world))
     try:
         path = generate(args.out, scenes, args.views, first_seed=first, width=args.width,
-                        height=args.height, seed=args.seed, workers=workers, address=address)
+                        height=args.height, seed=args.seed, workers=workers, address=address, world=world)
     except KeyboardInterrupt:  # finished kitchens stay in <file>.parts: the same command resumes
         parts = output_paths(args.out)[1]
         write_partial({"out": args.out, "layouts": [first, first + scenes - 1], "parts": str(parts),

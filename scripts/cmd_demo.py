@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     from policies.robot.search import check_policy_names
     from scripts.common import new_run_dir, progress, say, stage
     from scripts.options import (backend_from_args, check_at_least, check_query, checking, habit_from_args,
-                                 receptacles_from_args)
+                                 receptacles_from_args, world_from_args)
 
     check_at_least(args.days, "--days")
     check_at_least(args.video_every, "--video-every")
@@ -41,10 +41,11 @@ def run(args: argparse.Namespace) -> int:
     recs = None if args.receptacles == "all" else receptacles_from_args(args.receptacles, args.layout_seed)
     habit = habit_from_args(args.habit, args.layout_seed)
     backend = backend_from_args(args)
+    world = world_from_args(args)
     out = Path(args.out) if args.out else new_run_dir("demo")
     args.out = str(out)  # where a crash's partial results are
     summary = run_demo(out, args.query, policies, args.days, args.layout_seed, args.seed, habit, backend,
-                       receptacles=recs, prior=args.prior, width=args.width, height=args.height,
+                       receptacles=recs, prior=args.prior, width=args.width, height=args.height, world=world,
                        video_every=None if args.no_video else args.video_every, log=say, stage=stage,
                        days_bar=lambda n: progress(None, "days", total=n, unit="day"))
     say("done")

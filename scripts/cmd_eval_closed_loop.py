@@ -40,12 +40,13 @@ def register(add) -> None:
                         "docs/closed_loop.md, Moved objects)")
     p.add_argument("--width", type=int, default=None, help="head camera width (default 320)")
     p.add_argument("--height", type=int, default=None, help="head camera height (default 240)")
-    from scripts.options import add_executor_args, add_prior_arg, deprecated
+    from scripts.options import add_executor_args, add_prior_arg, add_world_args, deprecated
 
     deprecated(p, "--query", "--objects", dest="_old_query")
     deprecated(p, "--first-seed", "--seed", type=int)
 
     add_prior_arg(p, default=None)
+    add_world_args(p, instances="heldout", styles="heldout")
     add_executor_args(p)
     p.add_argument("--run-dir", default=None, help="where memories and episodes.jsonl live (default: beside --json)")
     p.add_argument("--json", default=None, help="summary JSON (default <run-dir>/summary.json)")
@@ -55,7 +56,7 @@ def register(add) -> None:
 def suite_from_args(args: argparse.Namespace):
     """The suite: a file (or shipped name) with the flags given on top; without one, the flags."""
     from policies.evaluation.suite import Suite
-    from scripts.options import InputError, checking
+    from scripts.options import InputError, checking, world_from_args
 
     old_query = getattr(args, "_old_query", None)
     if old_query is not None:
@@ -78,6 +79,8 @@ def suite_from_args(args: argparse.Namespace):
         base = Suite.load(args.suite).to_json() if args.suite else DEFAULTS  # a suite keeps its name
         if args.scenario is not None:  # the kind only: the suite's other scenario fields stay
             given["scenario"] = {**base.get("scenario", {}), "kind": args.scenario}
+    given["world"] = world_from_args(args, base.get("world")).to_dict()
+    with checking():
         return Suite(**{**base, **given})  # the summary records every field
 
 

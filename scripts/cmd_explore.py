@@ -26,20 +26,21 @@ def run(args: argparse.Namespace) -> int:
 
     from scripts.common import progress, say, stage, write_json, write_partial
     from scripts.options import (backend_from_args, check_at_least, check_memory, habit_from_args,
-                                 receptacles_from_args)
+                                 receptacles_from_args, world_from_args)
 
     check_at_least(args.days, "--days")
     recs = receptacles_from_args(args.receptacles, args.layout_seed)
     habit = habit_from_args(args.habit, args.layout_seed)
     check_memory(args.memory, args.layout_seed, must_exist=False)
     backend = backend_from_args(args)
+    world = world_from_args(args)
 
     from policies.evaluation.closed_loop import explore, forget_if_empty, make_kitchen, open_memory
 
     t0 = time.perf_counter()
     created = not Path(args.memory).exists()
     with stage(f"building kitchen layout {args.layout_seed}"):
-        env = make_kitchen(args.layout_seed, args.width, args.height)
+        env = make_kitchen(args.layout_seed, args.width, args.height, world)
     days: list = []
     out = {"memory": args.memory, "layout_seed": args.layout_seed}
     try:

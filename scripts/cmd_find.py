@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     from policies.robot.search import check_policy_names
     from scripts.common import say, stage, write_json
     from scripts.options import (InputError, backend_from_args, check_at_least, check_memory, check_placement,
-                                 check_query, checking, habit_from_args, parse_pairs)
+                                 check_query, checking, habit_from_args, parse_pairs, world_from_args)
 
     check_at_least(args.video_every, "--video-every")
     if (args.query is None) == (args.query_flag is None):
@@ -53,12 +53,13 @@ def run(args: argparse.Namespace) -> int:
     placement = parse_pairs(args.place, "--place")
     check_placement(placement, args.layout_seed)
     backend = backend_from_args(args)
+    world = world_from_args(args)
 
     from policies.evaluation.closed_loop import make_kitchen, run_episode
     from policies.robot.agent import AgentConfig
 
     with stage(f"building kitchen layout {args.layout_seed}"):
-        env = make_kitchen(args.layout_seed, args.width, args.height)
+        env = make_kitchen(args.layout_seed, args.width, args.height, world)
     try:
         result = run_episode(env, args.memory, policy, query, args.seed, args.layout_seed, habit, backend,
                              video=args.video, video_every=args.video_every, placement=placement, log=say,

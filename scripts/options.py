@@ -220,6 +220,7 @@ def add_kitchen_args(p: argparse.ArgumentParser) -> None:
     add_relevancy_args(p, DEFAULT_BACKEND)  # learned; groundtruth is the oracle reference
     p.add_argument("--width", type=int, default=320, help="head camera width (default 320)")
     p.add_argument("--height", type=int, default=240, help="head camera height (default 240)")
+    add_world_args(p)
 
 
 def add_world_args(p: argparse.ArgumentParser, instances: str = "train", styles: str = "train") -> None:
@@ -228,9 +229,9 @@ def add_world_args(p: argparse.ArgumentParser, instances: str = "train", styles:
     from tasks.world import MAX_CLUTTER, WORLDS
 
     g = p.add_argument_group("world")
-    g.add_argument("--world", default="classic", choices=WORLDS,
-                   help="classic (default: the 13 procedural objects, the layout's colours, as docs/ was made) or "
-                        "new (catalogue instances, kitchen styles, clutter)")
+    g.add_argument("--world", default=None, choices=WORLDS,
+                   help="classic (the default, unless a suite names another world: the 13 procedural objects, the "
+                        "layout's colours, as docs/ was made) or new (catalogue instances, kitchen styles, clutter)")
     g.add_argument("--instances", default=None, choices=SPLIT_CHOICES,
                    help=f"new world: the instance split objects are drawn from (default {instances})")
     g.add_argument("--styles", default=None, choices=SPLIT_CHOICES,
@@ -241,18 +242,25 @@ def add_world_args(p: argparse.ArgumentParser, instances: str = "train", styles:
     p.set_defaults(_world_defaults=(instances, styles))
 
 
-def world_from_args(args: argparse.Namespace):
-    """The World the flags describe; the new world's flags without --world new are refused."""
-    from tasks.world import World
+def world_from_args(args: argparse.Namespace, default=None):
+    """The World the flags describe. Without --world: `default` (a suite's world; else classic), with
+    the new world's flags on top of it when it is a new world; those flags on a classic world are
+    refused."""
+    from tasks.world import CLASSIC, World
 
-    instances, styles = args._world_defaults
-    given = [f for f, v in (("--instances", args.instances), ("--styles", args.styles), ("--clutter", args.clutter))
-             if v is not None]
-    if args.world == "classic" and given:
-        raise InputError(f"{given[0]} needs --world new (the classic world has one instance per object, "
+    base = World.of(default) if default is not None else CLASSIC
+    if args.world == "new" and base.classic:
+        instances, styles = args._world_defaults
+        base = World("new", instances, styles)
+    elif args.world == "classic":
+        base = CLASSIC
+    given = {k: v for k, v in (("instances", args.instances), ("styles", args.styles), ("clutter", args.clutter))
+             if v is not None}
+    if base.classic and given:
+        raise InputError(f"--{next(iter(given))} needs --world new (the classic world has one instance per object, "
                          "the layout's colours and no clutter)")
     with checking():
-        return World(args.world, args.instances or instances, args.styles or styles, args.clutter or 0)
+        return World(**{**base.to_dict(), **given})
 
 
 def add_prior_arg(p: argparse.ArgumentParser, default: str | None = "uniform") -> None:

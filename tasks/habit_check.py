@@ -14,7 +14,7 @@ from tasks.layout import generate_layout
 from tasks.objects import OBJECT_NAMES
 from tasks.receptacles import layout_receptacles
 from tasks.visibility import Sightline, best_sightline
-from tasks.world import CLASSIC, World, choose_clutter, choose_instances, instance_shape, place_clutter
+from tasks.world import CLASSIC, World, kitchen_things, place_clutter
 
 
 @dataclass(frozen=True)
@@ -100,12 +100,8 @@ def check_habit(habit: Habit, layout_seed: int, samples: int,
     if samples < 1:
         raise ValueError(f"samples must be at least 1, got {samples}")
     receptacles = layout_receptacles(generate_layout(layout_seed))
-    shapes: dict = {}
-    distractors = []
-    if not world.classic:
-        shapes = {n: instance_shape(i) for n, i in choose_instances(layout_seed, names, world.instances).items()}
-        distractors = choose_clutter(layout_seed, receptacles, world)
-        shapes.update({d.name: instance_shape(d.instance) for d in distractors})
+    things = kitchen_things(layout_seed, names, receptacles, world)
+    shapes, distractors = things.shapes, things.distractors
     law = effective_law(habit, receptacles, names, shapes)
     counts: dict[str, Counter] = {n: Counter() for n in names}
     failures: Counter = Counter()

@@ -43,7 +43,7 @@ from tasks.objects import OBJECT_NAMES, get_spec, mesh_file
 from tasks.object_actors import build_instance_actor
 from tasks.receptacles import Receptacle, layout_receptacles, locate
 from tasks.styles import Style, style_for_layout
-from tasks.world import Distractor, World, choose_clutter, choose_instances, instance_shape, place_clutter
+from tasks.world import Distractor, World, kitchen_things, place_clutter
 
 ENV_ID = "KitchenSearch-v1"
 GYM_ID = f"{__name__}:{ENV_ID}"  # gymnasium imports the module of a "module:id" before making it
@@ -172,15 +172,11 @@ class KitchenSearchEnv(BaseEnv):
         self.receptacles: list[Receptacle] = layout_receptacles(self.layout)
         self.floorplan = FloorPlan.from_layout(self.layout)
         # the new world's things and look, fixed by the layout seed (tasks/world.py)
-        self.instances: dict[str, Instance] = {}
-        self.distractors: list[Distractor] = []
-        self.style: Style | None = None
-        if not self.world.classic:
-            self.instances = choose_instances(layout_seed, self.object_names, self.world.instances)
-            self.distractors = choose_clutter(layout_seed, self.receptacles, self.world)
-            self.style = style_for_layout(layout_seed, self.world.styles)
-        self.shapes: dict[str, Shape] = {n: instance_shape(i) for n, i in self.instances.items()}
-        self.shapes.update({d.name: instance_shape(d.instance) for d in self.distractors})
+        things = kitchen_things(layout_seed, self.object_names, self.receptacles, self.world)
+        self.instances: dict[str, Instance] = things.instances
+        self.distractors: list[Distractor] = things.distractors
+        self.shapes: dict[str, Shape] = things.shapes
+        self.style: Style | None = None if self.world.classic else style_for_layout(layout_seed, self.world.styles)
 
     def _check_target(self, name: str) -> str:
         if name not in self.object_names:

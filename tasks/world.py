@@ -152,6 +152,29 @@ def choose_clutter(layout_seed: int, receptacles: Sequence[Receptacle], world: W
     return out
 
 
+@dataclass(frozen=True)
+class KitchenThings:
+    """What the kitchen of a layout holds in a world: the query objects' instances (none in the
+    classic world), its distractors, and the shapes of both by actor name (for placing them)."""
+
+    instances: dict[str, Instance]
+    distractors: list[Distractor]
+    shapes: dict[str, Shape]
+
+
+def kitchen_things(layout_seed: int, names: Sequence[str], receptacles: Sequence[Receptacle],
+                   world: World) -> KitchenThings:
+    """The instances, distractors and shapes of the kitchen of `layout_seed` in `world`."""
+    if world.classic:
+        return KitchenThings({}, [], {})
+    cat = load_catalogue()
+    instances = choose_instances(layout_seed, names, world.instances, cat)
+    distractors = choose_clutter(layout_seed, receptacles, world, cat)
+    shapes = {n: instance_shape(i) for n, i in instances.items()}
+    shapes.update({d.name: instance_shape(d.instance) for d in distractors})
+    return KitchenThings(instances, distractors, shapes)
+
+
 def place_clutter(distractors: Sequence[Distractor], receptacles: Sequence[Receptacle],
                   placed: Sequence[Placement], shapes: Mapping[str, Shape], rng: np.random.Generator,
                   tries: int = 60) -> list[Placement]:

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from policies.datasets.schema import SCHEMA
+from tasks.world import CLASSIC, World
 
 
 class EpisodesWorker:
@@ -29,9 +30,10 @@ class EpisodesWorker:
     episode's own trajectory files, so no file system need be shared with the caller."""
 
     def __init__(self, layout_seed: int, habit: dict, receptacles: Sequence[str] | None, width: int, height: int,
-                 trajectory: bool) -> None:
+                 trajectory: bool, world: dict | None = None) -> None:
         from tasks.habits import Habit
 
+        self.world = world
         self.layout_seed, self.habit, self.receptacles = layout_seed, Habit.from_dict(habit), receptacles
         self.width, self.height, self.trajectory = width, height, trajectory
         self.base = None
@@ -45,7 +47,7 @@ class EpisodesWorker:
         from tasks.habits import PlacementError
 
         if self.base is None:
-            self.base = make_kitchen(self.layout_seed, self.width, self.height)
+            self.base = make_kitchen(self.layout_seed, self.width, self.height, self.world)
         env, d = self.base, self.tmp / f"ep_{e}"
         shutil.rmtree(d, ignore_errors=True)
         if self.trajectory:
@@ -79,18 +81,21 @@ class EpisodesWorker:
 
 
 def run_config(episodes: int, layout_seed: int, habit, first_seed: int, receptacles, width: int, height: int,
-               trajectory: bool) -> dict:
-    """The settings a cut-short run in `<out>/parts` must share to be resumed (`schema.check_parts`)."""
-    return {"episodes": episodes, "layout_seed": layout_seed, "habit": habit.to_dict(), "first_seed": first_seed,
-            "receptacles": list(receptacles) if receptacles else None, "width": width, "height": height,
-            "trajectory": trajectory}
+               trajectory: bool, world: World = CLASSIC) -> dict:
+    """The settings a cut-short run in `<out>/parts` must share to be resumed (`schema.check_parts`);
+    the classic world's runs have no "world" key, as before it existed."""
+    cfg = {"episodes": episodes, "layout_seed": layout_seed, "habit": habit.to_dict(), "first_seed": first_seed,
+           "receptacles": list(receptacles) if receptacles else None, "width": width, "height": height,
+           "trajectory": trajectory}
+    return cfg if world.classic else {**cfg, "world": world.to_dict()}
 
 
 def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_seed: int = 0,
              receptacles: Sequence[str] | None = None, width: int = 320, height: int = 240,
              trajectory: bool = True, log: Callable[[str], None] | None = None, workers: int = 1,
-             address: str | None = None, on_episode: Callable[[int, int], None] | None = None) -> dict:
-    """Sweep `episodes` episodes (reset seeds first_seed..) and write out/views.h5 (+ trajectory).
+             address: str | None = None, on_episode: Callable[[int, int], None] | None = None,
+             world: World = CLASSIC) -> dict:
+    """Sweep `episodes` episodes (reset seeds first_seed..) of `world` and write out/views.h5 (+ trajectory).
 
     Each episode is one task of the benchmark's executor (`workers`, `address`); finished episodes
     are kept in out/parts/ until all are done (the same command resumes), then merged: views in
@@ -105,7 +110,7 @@ def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_s
     log = log or (lambda s: None)
     out, t0 = Path(out), time.perf_counter()
     parts = out / "parts"
-    start_parts(parts, run_config(episodes, layout_seed, habit, first_seed, receptacles, width, height, trajectory))
+    start_parts(parts, run_config(episodes, layout_seed, habit, first_seed, receptacles, width, height, trajectory, world))
     names = class_names()
     todo = [e for e in range(episodes) if not (parts / f"ep_{e}" / "done.json").exists()]
     log(f"{episodes - len(todo)} episodes already in {parts}; {len(todo)} to run")
@@ -113,8 +118,8 @@ def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_s
     finished = episodes - len(todo)
     tick(finished, episodes)
     if todo:
-        ex = make_executor(EpisodesWorker, (layout_seed, habit.to_dict(), receptacles, width, height, trajectory),
-                           workers, address)
+        ex = make_executor(EpisodesWorker, (layout_seed, habit.to_dict(), receptacles, width, height, trajectory,
+                                            world.to_dict()), workers, address)
         try:
             for _, r in ex.run(("episode", (e, first_seed + e)) for e in todo):
                 d = parts / f"ep_{r['e']}"

@@ -16,6 +16,7 @@ from typing import Iterator
 import numpy as np
 
 from policies.datasets.schema import ViewSample
+from tasks.world import CLASSIC, World
 
 FURNITURE = ("cabinet", "drawer", "fridge", "countertop", "shelf", "table", "floor", "wall", "robot")
 TRAIN_FIRST_SEED = 1000  # training kitchens start here; evaluation uses 0.. (disjoint)
@@ -75,14 +76,15 @@ def sample_of(view, lut: np.ndarray, env, **row) -> ViewSample:
                       joints=u.joint_positions(), ground_truth=u.ground_truth(), **row)
 
 
-def random_habit(receptacles, rng: np.random.Generator) -> dict:
-    """A habit dict: each object in one or two random receptacles it fits, spread widely."""
+def random_habit(receptacles, rng: np.random.Generator, shapes: dict | None = None) -> dict:
+    """A habit dict: each object in one or two random receptacles it fits (of its shape in `shapes`, a
+    new world's instances, else the classic object's), spread widely."""
     from tasks.habits import fits
     from tasks.objects import OBJECT_NAMES
 
     objects = {}
     for name in OBJECT_NAMES:
-        ok = [r for r in receptacles if fits(name, r)]
+        ok = [r for r in receptacles if fits((shapes or {}).get(name, name), r)]
         pick = rng.choice(len(ok), size=min(len(ok), int(rng.integers(1, 3))), replace=False)
         objects[name] = [{"receptacle": ok[i].id, "weight": float(rng.uniform(0.3, 1.0)),
                           "mean": [0.0, 0.0, 0.0], "std": 0.25} for i in pick]
@@ -103,13 +105,16 @@ def scene_views(env, layout_seed: int, views: int, rng: np.random.Generator, nam
     from tasks.layout import generate_layout
     from tasks.receptacles import layout_receptacles
     from tasks.staging import aim_head, set_joints
+    from tasks.world import kitchen_things
 
     u = env.unwrapped
     receptacles = layout_receptacles(generate_layout(layout_seed))  # the layout's, before it is built
+    shapes = kitchen_things(layout_seed, u.object_names, receptacles, u.world).shapes
     for attempt in range(5):
         try:  # layout and random habit in one reset: the default habit may not fit a cramped layout
             episode = int(rng.integers(1 << 30))
-            env.reset(seed=episode, options={"layout_seed": layout_seed, "habit": random_habit(receptacles, rng)})
+            env.reset(seed=episode, options={"layout_seed": layout_seed,
+                                             "habit": random_habit(receptacles, rng, shapes)})
             break
         except PlacementError:
             continue
@@ -147,8 +152,9 @@ class ViewsWorker:
     `hideseek dataset views` work, in process or as a Ray actor). A kitchen's random draws come
     from (seed, layout seed) alone, so a file is the same for any number of workers."""
 
-    def __init__(self, width: int, height: int, seed: int, views_per_scene: int) -> None:
+    def __init__(self, width: int, height: int, seed: int, views_per_scene: int, world: dict | None = None) -> None:
         self.width, self.height, self.seed, self.views = width, height, seed, views_per_scene
+        self.world = world
         self.env = None
 
     def scene(self, layout_seed: int) -> dict:
@@ -157,7 +163,7 @@ class ViewsWorker:
 
         if self.env is None:
             self.env = make_env(layout_seed, camera_width=self.width, camera_height=self.height,
-                                obs_mode="rgb+depth+segmentation")
+                                obs_mode="rgb+depth+segmentation", world=self.world)
         rng = np.random.default_rng([self.seed, layout_seed])
         try:
             return {"layout_seed": layout_seed, "samples": list(scene_views(self.env, layout_seed, self.views, rng,
@@ -174,16 +180,20 @@ def output_paths(out: str | Path) -> tuple[Path, Path]:
     return path, path.with_name(path.name + ".parts")
 
 
-def run_config(scenes: int, views_per_scene: int, first_seed: int, width: int, height: int, seed: int) -> dict:
-    """The settings a cut-short run must share to be resumed (`schema.check_parts`)."""
-    return {"scenes": scenes, "views": views_per_scene, "first_seed": first_seed, "width": width,
-            "height": height, "seed": seed}
+def run_config(scenes: int, views_per_scene: int, first_seed: int, width: int, height: int, seed: int,
+               world: World = CLASSIC) -> dict:
+    """The settings a cut-short run must share to be resumed (`schema.check_parts`); the classic
+    world's runs have no "world" key, as before it existed."""
+    cfg = {"scenes": scenes, "views": views_per_scene, "first_seed": first_seed, "width": width,
+           "height": height, "seed": seed}
+    return cfg if world.classic else {**cfg, "world": world.to_dict()}
 
 
 def generate(out: str | Path, scenes: int, views_per_scene: int = 20, first_seed: int = TRAIN_FIRST_SEED,
              width: int = 320, height: int = 240, seed: int = 0, progress: bool = True, workers: int = 1,
-             address: str | None = None) -> Path:
-    """Write `scenes` x `views_per_scene` views of layouts first_seed.. to `out` (a folder or .h5 path).
+             address: str | None = None, world: World = CLASSIC) -> Path:
+    """Write `scenes` x `views_per_scene` views of layouts first_seed.. of `world` to `out` (a folder or
+    .h5 path; the file's `world` attribute names it).
 
     Each kitchen is one task of the benchmark's executor (`workers`, `address`: see
     policies/evaluation/runner.py); finished kitchens are kept in `<file>.parts/` until all are
@@ -197,13 +207,13 @@ def generate(out: str | Path, scenes: int, views_per_scene: int = 20, first_seed
     from tasks.objects import OBJECT_NAMES
 
     path, parts = output_paths(out)
-    start_parts(parts, run_config(scenes, views_per_scene, first_seed, width, height, seed))
+    start_parts(parts, run_config(scenes, views_per_scene, first_seed, width, height, seed, world))
     names, seeds = class_names(), list(range(first_seed, first_seed + scenes))
     done = lambda s: (parts / f"{s}.h5").exists() or (parts / f"{s}.skipped").exists()  # noqa: E731
     todo = [s for s in seeds if not done(s)]
     bar = tqdm(total=len(seeds), initial=len(seeds) - len(todo), desc="kitchens", unit="kitchen", disable=not progress)
     if todo:
-        ex = make_executor(ViewsWorker, (width, height, seed, views_per_scene), workers, address)
+        ex = make_executor(ViewsWorker, (width, height, seed, views_per_scene, world.to_dict()), workers, address)
         try:
             for _, res in ex.run(("scene", (s,)) for s in todo):
                 s = res["layout_seed"]
@@ -220,6 +230,6 @@ def generate(out: str | Path, scenes: int, views_per_scene: int = 20, first_seed
     skipped = [s for s in seeds if (parts / f"{s}.skipped").exists()]
     merge_views([parts / f"{s}.h5" for s in seeds if s not in skipped], path, width, height, names, OBJECT_NAMES,
                 "hideseek dataset views", layout_seeds=[s for s in seeds if s not in skipped],
-                skipped_layout_seeds=skipped)
+                skipped_layout_seeds=skipped, world=world.to_dict())
     shutil.rmtree(parts)
     return path

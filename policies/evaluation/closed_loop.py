@@ -93,12 +93,13 @@ def default_find_habit():
     return h
 
 
-def make_kitchen(layout_seed: int, width: int = 320, height: int = 240):
-    """KitchenSearch-v1 for the skills (pd_joint_pos) with the head camera at width x height."""
+def make_kitchen(layout_seed: int, width: int = 320, height: int = 240, world=None):
+    """KitchenSearch-v1 for the skills (pd_joint_pos) with the head camera at width x height, in
+    `world` (a tasks.world.World or its dict; default classic)."""
     from tasks.make import make_env
 
     return make_env(layout_seed, control_mode="pd_joint_pos", camera_width=width, camera_height=height,
-                    render_mode="rgb_array")
+                    render_mode="rgb_array", world=world)
 
 
 def reset_kitchen(env, seed: int, layout_seed: int, habit: Habit, placement: dict | None = None,
@@ -218,10 +219,12 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
 
 
 # ------------------------------------------------------------------------------------ one episode
-def habit_truth(habit: Habit, receptacles: Sequence, names: Sequence[str]) -> dict[str, dict[str, float]]:
+def habit_truth(habit: Habit, receptacles: Sequence, names: Sequence[str],
+                shapes: dict | None = None) -> dict[str, dict[str, float]]:
     """Per object, the true probability of each receptacle (the oracle's knowledge): the law the
-    placements follow in this layout (`effective_law`), not the habit's raw weights."""
-    law = effective_law(habit, receptacles, names)
+    placements follow in this layout (`effective_law`, with the kitchen's object `shapes` in the new
+    world), not the habit's raw weights."""
+    law = effective_law(habit, receptacles, names, shapes)
     return {n: {r.id: law.distribution(n).get(r.id, 0.0) for r in receptacles} for n in names}
 
 
@@ -248,7 +251,7 @@ def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: i
         robot = Robot(env, on_step=rec.on_step if rec else None)
         ids = [r.id for r in u.receptacles]
         agent = Agent(robot, store, policy, backend, episode=f"find-{policy}-{seed}", config=config,
-                      truth=habit_truth(habit, u.receptacles, u.object_names), log=log, on_search=on_search,
+                      truth=habit_truth(habit, u.receptacles, u.object_names, u.shapes), log=log, on_search=on_search,
                       on_view=(lambda v: setattr(rec, "inset", v.view.rgb)) if rec else None, day=day)
         if rec is not None:
             rec.attach(agent)

@@ -21,7 +21,7 @@ EPISODE_FIELDS = ("found", "reason", "receptacle", "truth", "opened", "searched"
 
 def run_demo(out: Path, query: str, policies: Sequence[str], days: int, layout_seed: int, seed: int, habit, backend,
              receptacles: list[str] | None = None, prior: str = "uniform", width: int = 320, height: int = 240,
-             video_every: int | None = 5, log: Callable[[str], None] = print,
+             world=None, video_every: int | None = 5, log: Callable[[str], None] = print,
              stage: Callable[[str], object] | None = None, days_bar: Callable[[int], object] | None = None) -> dict:
     """Run the demo into `out` and return its summary (also written as summary.json, with
     explore.json, find_<policy>.json and the plots). `video_every=None` writes no video. On
@@ -36,10 +36,10 @@ def run_demo(out: Path, query: str, policies: Sequence[str], days: int, layout_s
     out.mkdir(parents=True, exist_ok=True)
     memory = out / "memory.sqlite"
     with (stage or (lambda d: nullcontext()))(f"building kitchen layout {layout_seed}"):
-        env = make_kitchen(layout_seed, width, height)
+        env = make_kitchen(layout_seed, width, height, world)
     summary: dict = {"out": str(out), "query": query, "seed": seed, "layout_seed": layout_seed,
                      "habit": {target: habit.distribution(target)} if target in habit.clusters else None,
-                     "relevancy": backend.name, "prior": prior, "episodes": {}}
+                     "relevancy": backend.name, "prior": prior, "world": env.unwrapped.world.to_dict(), "episodes": {}}
     try:
         say(f"{days} days of habits: the robot sweeps {', '.join(receptacles) if receptacles else 'every receptacle'} each day")
         store = open_memory(memory, layout_seed)

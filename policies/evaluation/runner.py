@@ -91,7 +91,7 @@ class KitchenWorker:
 
         if self.env is None:
             w, h = self.suite.camera
-            self.env = make_kitchen(layout, w, h)
+            self.env = make_kitchen(layout, w, h, world=self.suite.world)
             self.backend = backend_from_options(self.suite.relevancy, self.suite.noise, seed=0)
         return self.env
 

@@ -23,7 +23,9 @@ is the day after training), "moved" (after the training days each of the suite's
 new receptacle and stays) or "drift" (every day each cluster's weight changes a little); in the
 last two a task is a sequence of `days` episodes, one a day after training, on one memory that
 keeps learning from each day's search and sweep. `pairs`: the paired differences to report
-(default `PAIRS`, those the policies allow).
+(default `PAIRS`, those the policies allow). `world`: the world the kitchens are built in
+(tasks/world.py: {"name": "new", "instances": "heldout", "styles": "heldout", "clutter": 2});
+default the classic world.
 """
 from __future__ import annotations
 
@@ -33,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from memory.jsonfiles import load_json
+from tasks.world import World
 
 SUITES_DIR = Path(__file__).parent / "suites"
 PAIRS = (("bayes", "random"), ("bayes", "oracle"), ("bayes", "gmm-sample"))
@@ -250,6 +253,7 @@ class Suite:
     prior: str = "uniform"
     scenario: Scenario = field(default_factory=Scenario)
     pairs: list[list[str]] | None = None
+    world: dict = field(default_factory=lambda: {"name": "classic"})  # tasks.world.World's fields
     name: str = "custom"
 
     def __post_init__(self) -> None:
@@ -264,6 +268,7 @@ class Suite:
         if len(set(self.policies)) != len(self.policies):
             raise ValueError(f"a policy is named twice in {', '.join(self.policies)}")
         self.scenario = Scenario.of(self.scenario)
+        self.world = World.of(self.world).to_dict()
         if self.pairs is not None:
             self.pairs = [[str(a), str(b)] for a, b in self.pairs]
             bad = sorted({p for pair in self.pairs for p in pair} - set(self.policies))
