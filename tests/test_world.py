@@ -111,3 +111,12 @@ def test_colour_temperature_is_warm_to_cool():
     warm, cool = kelvin_rgb(2700), kelvin_rgb(6500)
     assert warm[0] == 1.0 and warm[2] < 0.6
     assert min(cool) > 0.9
+
+
+@pytest.mark.parametrize("split", ["train", "heldout", "all"])
+def test_the_default_habit_places_every_split_with_clutter(split):
+    """Every split's instances fit where the default habit keeps them, beside each other and the
+    clutter (a 0.4 m baguette once crowded the bowl out of cabinet_1 in one sample of six)."""
+    for lay in (0, 7, 101):
+        res = check_habit(DEFAULT_HABIT, lay, 150, world=World("new", split, clutter=2))
+        assert res.failed == 0, (lay, res.failures)
