@@ -92,6 +92,16 @@ def test_in_process_resumes_and_refuses_another_suite(tmp_path):
             if "policy" in r} >= {(r["layout"], r["query"], r["seed"], r["policy"]) for r in first}
     with pytest.raises(ValueError, match="another suite"):
         run_suite(Suite(**{**SUITE, "train_days": 3}), tmp_path, workers=1, worker_cls=FakeWorker, progress=False)
+    with pytest.raises(ValueError, match="differs in world"):
+        run_suite(Suite(**{**SUITE, "world": {"name": "new"}}), tmp_path, workers=1, worker_cls=FakeWorker, progress=False)
+
+
+def test_a_suite_names_its_world():
+    w = Suite.load("hideseek-world").world
+    assert w == {"name": "new", "instances": "heldout", "styles": "heldout", "clutter": 2}
+    assert Suite.load("hideseek-smoke").world["name"] == "classic"  # older suites: the classic world
+    with pytest.raises(ValueError, match="unknown world"):
+        Suite(layouts="1", objects="keys", world={"name": "moon"})
 
 
 def closing_worker(folder: Path) -> type:

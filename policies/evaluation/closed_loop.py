@@ -268,6 +268,9 @@ def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: i
         if store is not None:
             store.close()
     result.update({"seed": seed, "layout_seed": layout_seed})
+    target = parse_query(query).target
+    if target in u.instances:  # the new world: which instance was looked for, in which style
+        result.update({"instance": u.instances[target].id, "style": u.style.index if u.style else None})
     if rec is not None:
         p = rec.write(video)
         result["video"] = str(p) if p else None
