@@ -19,6 +19,7 @@ from tasks.kinematics import ArmIK
 from tasks.robot_model import robot_contacts
 
 CONTROL_MODE = "pd_joint_pos"
+HOLD_GAIN = 4.0  # 1/s: how fast a standing base is brought back to where it stopped (Robot._hold)
 ARM = ("shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint", "elbow_flex_joint",
        "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
 
@@ -61,6 +62,7 @@ class Robot:
         self.steps = 0
         self.u.sensors_enabled = False  # steps skip the cameras; `capture()` renders them
         self._budget_end: int | None = None
+        self._anchor: np.ndarray | None = None  # base joints (x, y, yaw) held while no velocity is given
         q = self.qpos()
         self.arm_target = np.array([q[self.ik.index[n]] for n in ARM])
         self.gripper_cmd = 1.0
@@ -95,11 +97,18 @@ class Robot:
         return capture_view(self.env, metadata)
 
     def step(self, base: tuple[float, float] = (0.0, 0.0), n: int = 1) -> None:
-        """Step `n` control steps towards the current targets with base velocity `base`."""
+        """Step `n` control steps towards the current targets with base velocity `base`. With no base
+        velocity the base holds where it stopped (`_hold`)."""
         for _ in range(n):
             if self._budget_end is not None and self.steps >= self._budget_end:
                 raise BudgetExceeded(f"step budget of the skill exhausted after {self.steps} steps")
             q = self.qpos()
+            if any(base):
+                self._anchor = None
+            else:
+                if self._anchor is None:
+                    self._anchor = q[:3].copy()
+                base = self._hold(q[:3])
             body = np.array([self.head_target[0] - q[self.ik.index["head_pan_joint"]],
                              self.head_target[1] - q[self.ik.index["head_tilt_joint"]],
                              self.torso_target - q[self.ik.index["torso_lift_joint"]]])
@@ -122,6 +131,18 @@ class Robot:
                 return True
             self.step()
         return False
+
+    def _hold(self, joints: np.ndarray) -> tuple[float, float]:
+        """(forward velocity, yaw rate) back to the anchor. Fetch's base joints are driven by a velocity
+        (ManiSkill's PDBaseForwardVelController, damping only): given none, a swinging arm pushes
+        the base 10-20 cm and 0.15 rad over a move, and a hand sent to a pose solved for the base
+        where it was misses by as much. A drift across the base's heading cannot be undone by a
+        forward-only base; along it and in yaw it is, proportionally."""
+        d = self._anchor - joints
+        yaw = joints[2]
+        along = d[0] * np.cos(yaw) + d[1] * np.sin(yaw)
+        turn = (d[2] + np.pi) % (2 * np.pi) - np.pi
+        return (float(np.clip(HOLD_GAIN * along, -0.2, 0.2)), float(np.clip(HOLD_GAIN * turn, -0.5, 0.5)))
 
     # ---------------------------------------------------------------- bookkeeping
     def run(self, skill: str, target: str, body: Callable[[], tuple[bool, str, dict]], budget: int) -> SkillResult:
