@@ -69,3 +69,28 @@ def test_open_and_close_with_the_gripper(skills_env, rid):
     closed = close_receptacle(robot, rec)
     assert closed.success, closed.reason
     assert u.joint_positions()[rec.joint] <= 0.02 * rec.joint_range[1] + 1e-3
+
+
+
+def test_a_standing_base_holds_where_it_stopped(skills_env):
+    """Fetch's base joints take a velocity only: given none, a swinging arm pushed the base 10-20 cm
+    and 0.15 rad (layouts 105 and 109: the hand missed the fridge handle's pre-grasp by as much). A
+    base given no velocity is steered back along its heading and in yaw; here it is shoved there."""
+    import torch
+
+    env = skills_env
+    env.reset(seed=0, options={"layout_seed": 0})
+    robot = Robot(env)
+    robot.step()  # standing: the base's place is held from here
+    anchor = robot.qpos()[:3].copy()
+    art = env.unwrapped.agent.robot
+    q = art.get_qpos().clone()
+    yaw = float(anchor[2])
+    q[0, 0] += 0.08 * np.cos(yaw)
+    q[0, 1] += 0.08 * np.sin(yaw)
+    q[0, 2] += 0.12
+    art.set_qpos(q)
+    art.set_qvel(torch.zeros_like(q))
+    robot.step(n=40)
+    err = robot.qpos()[:3] - anchor
+    assert np.hypot(*err[:2]) < 0.015 and abs(err[2]) < 0.01, err

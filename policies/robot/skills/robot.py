@@ -103,17 +103,18 @@ class Robot:
             if self._budget_end is not None and self.steps >= self._budget_end:
                 raise BudgetExceeded(f"step budget of the skill exhausted after {self.steps} steps")
             q = self.qpos()
+            drive = base
             if any(base):
                 self._anchor = None
             else:
                 if self._anchor is None:
                     self._anchor = q[:3].copy()
-                base = self._hold(q[:3])
+                drive = self._hold(q[:3])
             body = np.array([self.head_target[0] - q[self.ik.index["head_pan_joint"]],
                              self.head_target[1] - q[self.ik.index["head_tilt_joint"]],
                              self.torso_target - q[self.ik.index["torso_lift_joint"]]])
             # the body controller's action is normalised: +-1 is a +-0.1 rad (m) step
-            action = np.concatenate([self.arm_target, [self.gripper_cmd], np.clip(body / 0.1, -1, 1), base]).astype(np.float32)
+            action = np.concatenate([self.arm_target, [self.gripper_cmd], np.clip(body / 0.1, -1, 1), drive]).astype(np.float32)
             self.env.step(action)
             self.steps += 1
             if self.on_step is not None:
