@@ -46,13 +46,14 @@ def test_clutter_is_other_categories_in_receptacles_they_are_kept_in():
     d = choose_clutter(100, recs, world)
     assert d == choose_clutter(100, recs, world)
     assert d and not any(x.instance.category in QUERY_CATEGORIES for x in d)
-    assert all(x.instance.split == "train" for x in d)
+    assert {x.instance.split for x in choose_clutter(100, recs, World("new", clutter=4))} == {"train", "heldout"}
     kept = {r for c in CLUTTER_HABIT.values() for r in c}
     assert all(x.receptacle in kept for x in d)
     per = {r: sum(x.receptacle == r for x in d) for r in {x.receptacle for x in d}}
     assert max(per.values()) <= 2
     assert choose_clutter(100, recs, World("new")) == []
-    assert all(x.instance.split == "heldout" for x in choose_clutter(100, recs, World("new", "heldout", clutter=3)))
+    # the split is the query objects': distractors are never asked for, so any instance is one
+    assert choose_clutter(100, recs, World("new", "heldout", clutter=2)) == d
 
 
 def test_clutter_is_placed_inside_its_receptacle_apart_from_everything():
