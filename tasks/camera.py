@@ -60,6 +60,7 @@ def view_from_obs(env, obs: dict, metadata: dict | None = None, camera: str = HE
 # The head camera's sensor resolution (Fetch's Primesense; tasks.kitchen_env's CameraConfig). Runs
 # render it smaller (320x240 by default) for speed; a zoomed render may go back up to this density.
 HEAD_NATIVE_SIZE = (640, 480)
+HEAD_NEAR, HEAD_FAR = 0.05, 8.0  # m: the head camera's clipping planes, also the depth range of "in view"
 HEAD_FOVY = 0.785  # 45 degrees vertical, about 58 horizontal at 4:3, like Fetch's Primesense head camera
 
 

@@ -22,8 +22,6 @@ import sapien
 import torch
 from gymnasium.envs.registration import EnvSpec
 from gymnasium.utils import seeding
-from mani_skill.agents.base_agent import Keyframe
-from mani_skill.agents.registration import register_agent
 from mani_skill.agents.robots.fetch import FETCH_WHEELS_COLLISION_BIT, FETCH_BASE_COLLISION_BIT, Fetch
 from mani_skill.envs.sapien_env import BaseEnv
 from mani_skill.sensors.camera import CameraConfig
@@ -33,7 +31,7 @@ from mani_skill.utils.structs.pose import Pose
 from mani_skill.utils.structs.types import SimConfig
 from transforms3d.euler import euler2quat
 
-from tasks.camera import HEAD_FOVY, HEAD_NATIVE_SIZE, in_head_frame
+from tasks.camera import HEAD_FAR, HEAD_FOVY, HEAD_NEAR, in_head_frame
 from tasks.catalogue import Instance
 from tasks.floorplan import FloorPlan
 from tasks.furniture import Look, build_cabinet, build_drawer_stack, build_fridge, build_room, build_surface_bodies
@@ -42,6 +40,7 @@ from tasks.layout import KitchenLayout, generate_layout
 from tasks.objects import OBJECT_NAMES, get_spec, mesh_file
 from tasks.object_actors import build_instance_actor
 from tasks.receptacles import Receptacle, layout_receptacles, locate
+from tasks.robot_model import KitchenFetch  # noqa: F401  registers the kitchen_fetch robot
 from tasks.styles import Style, style_for_layout
 from tasks.world import Distractor, World, kitchen_things, place_clutter
 
@@ -50,30 +49,11 @@ GYM_ID = f"{__name__}:{ENV_ID}"  # gymnasium imports the module of a "module:id"
 # A whole-kitchen sweep by the scripted robot is ~650 s of simulated time, 13000 steps at 20 Hz. Truncation
 # only flags `truncated` (stepping goes on; the skills' Robot steps past it and ignores the flag).
 MAX_EPISODE_STEPS = 20000
-HEAD_NEAR, HEAD_FAR = 0.05, 8.0  # m: the head camera's clipping planes, also the depth range of "in view"
 # (the skills open further, policies.robot.skills.articulate.SKILL_OPEN_FRACTION, to see inside)
 # m, fail: a target out of every receptacle with its centre lower than this is on the floor (the tallest
 # object, the bottle, stands with its centre at 0.125 m; receptacle floors are 0.118 m and higher)
 FLOOR_Z = 0.13
 
-
-@register_agent()
-class KitchenFetch(Fetch):
-    """ManiSkill's Fetch with a realistic head RGB-D camera (and no hand camera to render)."""
-
-    uid = "kitchen_fetch"
-    # Fetch's own "tuck": the arm folded beside the torso, clear of the head camera's view.
-    keyframes = dict(
-        Fetch.keyframes,
-        tuck=Keyframe(pose=sapien.Pose(), qpos=np.array(
-            [0, 0, 0, 0.3, 0, 1.32, 0.45, 1.40, -0.2, 1.72, 0.0, 1.66, 0.0, 0.04, 0.04])),  # fmt: skip
-    )
-
-    @property
-    def _sensor_configs(self):
-        return [CameraConfig(uid="fetch_head", pose=Pose.create_from_pq([0, 0, 0], [1, 0, 0, 0]),
-                             width=HEAD_NATIVE_SIZE[0], height=HEAD_NATIVE_SIZE[1],
-                             fov=HEAD_FOVY, near=HEAD_NEAR, far=HEAD_FAR, entity_uid="head_camera_link")]
 
 
 @register_env(ENV_ID, max_episode_steps=MAX_EPISODE_STEPS)

@@ -1,8 +1,7 @@
 """From a catalogue instance to a SAPIEN actor: the textured visual straight from its GLB (the file's
 own material and texture), collision from its convex pieces, the instance's mass spread over them.
 
-Nothing in the default kitchen uses it yet (tasks/kitchen_env.py builds the classic objects); the
-wiring into the kitchen (a `--world` option) comes next. `ShowcaseEnv` is a tiny ManiSkill scene
+The new world's kitchens build their objects with it (tasks/kitchen_env.py, tasks/world.py). `ShowcaseEnv` is a tiny ManiSkill scene
 (floor, Fetch, a few instances in front of its head camera) for checking that instances build and
 render, and for looking at them.
 """
@@ -75,7 +74,7 @@ def _register_showcase() -> Any:
     from mani_skill.utils.registration import register_env
     from mani_skill.utils.structs.pose import Pose
 
-    import tasks.kitchen_env  # noqa: F401  registers the kitchen_fetch robot with its head camera
+    import tasks.robot_model  # noqa: F401  registers the kitchen_fetch robot with its head camera
 
     @register_env("CatalogueShowcase-v1", max_episode_steps=50)
     class ShowcaseEnv(BaseEnv):

@@ -1,8 +1,36 @@
-"""The robot as the simulator holds it: its SAPIEN articulation (for a kinematic model of the arm)
-and what it touches (for skills to say what blocked a motion)."""
+"""The robot as the simulator holds it: the kitchen's Fetch (its head camera, its tuck), its SAPIEN
+articulation (for a kinematic model of the arm) and what it touches (for skills to say what
+blocked a motion)."""
 from __future__ import annotations
 
 import numpy as np
+import sapien
+from mani_skill.agents.base_agent import Keyframe
+from mani_skill.agents.registration import register_agent
+from mani_skill.agents.robots.fetch import Fetch
+from mani_skill.sensors.camera import CameraConfig
+from mani_skill.utils.structs.pose import Pose
+
+from tasks.camera import HEAD_FAR, HEAD_FOVY, HEAD_NATIVE_SIZE, HEAD_NEAR
+
+
+@register_agent()
+class KitchenFetch(Fetch):
+    """ManiSkill's Fetch with a realistic head RGB-D camera (and no hand camera to render)."""
+
+    uid = "kitchen_fetch"
+    # Fetch's own "tuck": the arm folded beside the torso, clear of the head camera's view.
+    keyframes = dict(
+        Fetch.keyframes,
+        tuck=Keyframe(pose=sapien.Pose(), qpos=np.array(
+            [0, 0, 0, 0.3, 0, 1.32, 0.45, 1.40, -0.2, 1.72, 0.0, 1.66, 0.0, 0.04, 0.04])),  # fmt: skip
+    )
+
+    @property
+    def _sensor_configs(self):
+        return [CameraConfig(uid="fetch_head", pose=Pose.create_from_pq([0, 0, 0], [1, 0, 0, 0]),
+                             width=HEAD_NATIVE_SIZE[0], height=HEAD_NATIVE_SIZE[1],
+                             fov=HEAD_FOVY, near=HEAD_NEAR, far=HEAD_FAR, entity_uid="head_camera_link")]
 
 
 def sapien_articulation(env):
