@@ -24,13 +24,19 @@ def run(args: argparse.Namespace) -> int:
     from scripts.common import stage, write_json
     from scripts.options import InputError, layouts_from_args, world_from_args
     from tasks.bench import bench_sim, bench_worlds
+    from tasks.world import World
 
     if args.steps < 1:
         raise InputError("--steps must be at least 1")
+    if not args.worlds and (any(v is not None for v in (args.world, args.instances, args.styles, args.clutter))
+                            or args.layouts != args._layouts_default):
+        raise InputError("--layouts and the world flags go with --worlds here (bench sim alone times one "
+                         "classic kitchen, --layout-seed)")
     if args.worlds:
         layouts = layouts_from_args(args)
-        args.world = "new"
-        new = world_from_args(args)
+        if args.world == "classic":
+            raise InputError("--worlds compares the classic world with a new one: leave out --world classic")
+        new = world_from_args(args, default=World("new", *args._world_defaults))
         with stage(f"bench sim --worlds: classic against {new.label()} on {len(layouts)} kitchens"):
             res = bench_worlds(layouts, {"classic": {"name": "classic"}, "new": new.to_dict()})
         write_json(res, args.json)

@@ -381,3 +381,12 @@ def test_bench_open_does_not_resume_another_worlds_trials(capsys, tmp_path):
         "name": "classic", "instances": "train", "styles": "train", "clutter": 0}}) + "\n")
     _refused(capsys, tmp_path, ["bench", "open", "--layouts", "0", "--world", "new",
                                 "--json", str(tmp_path / "open.json")], "another world")
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["bench", "sim", "--world", "new"], ["go with --worlds"]),
+    (["bench", "sim", "--layouts", "3-4"], ["go with --worlds"]),
+    (["bench", "sim", "--worlds", "--world", "classic"], ["leave out --world classic"]),
+])
+def test_bench_sim_world_flags(capsys, tmp_path, argv, words):
+    _refused(capsys, tmp_path, argv, *words)
