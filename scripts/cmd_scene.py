@@ -70,7 +70,7 @@ def _sheet(layouts: list[int], seed: int, world, args: argparse.Namespace) -> in
 
     frames, labels = [], []
     env = make_env(layouts[0], habit=args.habit, camera_width=64, camera_height=48, render_mode="rgb_array",
-                   world=world, sensor_configs={})
+                   world=world)  # the overview camera is what the sheet shows: the head camera small
     try:
         for lay in progress(layouts, "kitchens", unit="kitchen"):
             env.reset(seed=seed, options={"layout_seed": lay})

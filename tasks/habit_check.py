@@ -9,7 +9,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from tasks.habits import DroppedCluster, Habit, PlacementError, effective_law, object_shape, place_objects
+from tasks.habits import DroppedCluster, Habit, PlacementError, effective_law, place_objects, shape_of
 from tasks.layout import generate_layout
 from tasks.objects import OBJECT_NAMES
 from tasks.receptacles import layout_receptacles
@@ -60,7 +60,7 @@ def unseeable_clusters(habit: Habit, receptacles, names, law=None, shapes=None) 
     for name in names:
         if name not in habit.clusters:
             continue
-        height, radius, _ = shapes[name] if shapes and name in shapes else object_shape(name)
+        height, radius, _ = shape_of(name, shapes)
         for c in law.clusters[name]:
             s = best_sightline(by_id[c.receptacle], height, radius, c.mean[:2])
             if not s.seeable:

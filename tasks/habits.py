@@ -178,7 +178,7 @@ def object_shape(name: str) -> Shape:
     return float(hi[2] - lo[2]), spec.footprint_radius(), float(lo[2])
 
 
-def _shape(name: str, shapes: Mapping[str, Shape] | None) -> Shape:
+def shape_of(name: str, shapes: Mapping[str, Shape] | None = None) -> Shape:
     """`name`'s shape: from `shapes` (a world's instances) when it names it, else the classic object's."""
     return shapes[name] if shapes and name in shapes else object_shape(name)
 
@@ -242,7 +242,7 @@ def effective_law(habit: Habit, receptacles: Sequence[Receptacle], names: Iterab
     for name in (habit.clusters if names is None else names):
         cl: list[Cluster] = []
         for c in habit.clusters.get(name) or [Cluster(r.id, 1.0, std=math.inf) for r in receptacles]:
-            why = _misfit(_shape(name, shapes), recs[c.receptacle])
+            why = _misfit(shape_of(name, shapes), recs[c.receptacle])
             if not why:
                 cl.append(c)
             elif name in habit.clusters:
@@ -354,19 +354,19 @@ def place_objects(names: list[str], receptacles: list[Receptacle], rng: np.rando
         rid, local = (e, None) if isinstance(e, str) else (e.get("receptacle"), e.get("local"))
         if rid not in recs:
             raise PlacementError(f"explicit placement of {name!r} names unknown receptacle {rid!r}")
-        if not fits(_shape(name, shapes), recs[rid]):
-            raise PlacementError(f"{name!r} does not fit in {rid!r}: {_misfit(_shape(name, shapes), recs[rid])}")
+        if not fits(shape_of(name, shapes), recs[rid]):
+            raise PlacementError(f"{name!r} does not fit in {rid!r}: {_misfit(shape_of(name, shapes), recs[rid])}")
         mean = None if local is None else tuple(np.asarray(local, float)[:2])
-        bound.setdefault(rid, []).append(_Want(name, _shape(name, shapes)[1], mean, pinned=local is not None))
+        bound.setdefault(rid, []).append(_Want(name, shape_of(name, shapes)[1], mean, pinned=local is not None))
     for name in [n for n in names if n not in explicit]:
         cl = law.clusters[name]
         w = np.array([c.weight for c in cl], float)
         c = cl[rng.choice(len(cl), p=w / w.sum())]
         mean = tuple(c.mean[:2]) if math.isfinite(c.std) else None
-        bound.setdefault(c.receptacle, []).append(_Want(name, _shape(name, shapes)[1], mean, c.std))
+        bound.setdefault(c.receptacle, []).append(_Want(name, shape_of(name, shapes)[1], mean, c.std))
     where: dict[str, tuple[str, np.ndarray]] = {}
     for rid, wants in bound.items():
         where.update({n: (rid, xy) for n, xy in _pack(recs[rid], wants, rng, max_tries, max_repacks).items()})
     boxes = {rid: recs[rid].box for rid in bound}  # a Box is built per call of `.box`: once each here
-    return [Placement(n, where[n][0], resting_position(_shape(n, shapes), boxes[where[n][0]], where[n][1]),
+    return [Placement(n, where[n][0], resting_position(shape_of(n, shapes), boxes[where[n][0]], where[n][1]),
                       float(rng.uniform(-np.pi, np.pi))) for n in names]

@@ -140,8 +140,8 @@ def choose_clutter(layout_seed: int, receptacles: Sequence[Receptacle], world: W
     pools = {c: p for c, p in pools.items() if p}
     rng = np.random.default_rng([layout_seed, 2802])
     out: list[Distractor] = []
+    names = sorted(pools)
     for rec in receptacles:
-        names = sorted(pools)
         w = np.array([CLUTTER_HABIT.get(c, {}).get(rec.id, 0.0 if c in CLUTTER_HABIT else 0.05) for c in names])
         for _ in range(world.clutter):
             if w.sum() <= 0:
@@ -181,7 +181,8 @@ def place_clutter(distractors: Sequence[Distractor], receptacles: Sequence[Recep
                   placed: Sequence[Placement], shapes: Mapping[str, Shape], rng: np.random.Generator,
                   tries: int = 60) -> list[Placement]:
     """Spots for the distractors where there is room beside what is already placed (`placed`, with
-    their `shapes`); a distractor with no free spot is left out (it stays parked under the floor)."""
+    their `shapes`, the distractors' included); a distractor with no free spot is left out (the
+    environment leaves it waiting outside the room)."""
     recs = {r.id: r for r in receptacles}
     out = []
     for rid in sorted({d.receptacle for d in distractors}):
@@ -189,11 +190,11 @@ def place_clutter(distractors: Sequence[Distractor], receptacles: Sequence[Recep
         mine = [d for d in distractors if d.receptacle == rid]
         there = [p for p in placed if p.receptacle == rid]
         spots = pack_more(rec, [(p.name, shapes[p.name][1], p.position) for p in there],
-                          [(d.name, instance_shape(d.instance)[1]) for d in mine], rng, tries)
+                          [(d.name, shapes[d.name][1]) for d in mine], rng, tries)
         box = rec.box
         for d in mine:
             if d.name in spots:
-                out.append(Placement(d.name, rid, resting_position(instance_shape(d.instance), box, spots[d.name]),
+                out.append(Placement(d.name, rid, resting_position(shapes[d.name], box, spots[d.name]),
                                      float(rng.uniform(-np.pi, np.pi))))
     return out
 

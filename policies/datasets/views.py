@@ -79,12 +79,12 @@ def sample_of(view, lut: np.ndarray, env, **row) -> ViewSample:
 def random_habit(receptacles, rng: np.random.Generator, shapes: dict | None = None) -> dict:
     """A habit dict: each object in one or two random receptacles it fits (of its shape in `shapes`, a
     new world's instances, else the classic object's), spread widely."""
-    from tasks.habits import fits
+    from tasks.habits import fits, shape_of
     from tasks.objects import OBJECT_NAMES
 
     objects = {}
     for name in OBJECT_NAMES:
-        ok = [r for r in receptacles if fits((shapes or {}).get(name, name), r)]
+        ok = [r for r in receptacles if fits(shape_of(name, shapes), r)]
         pick = rng.choice(len(ok), size=min(len(ok), int(rng.integers(1, 3))), replace=False)
         objects[name] = [{"receptacle": ok[i].id, "weight": float(rng.uniform(0.3, 1.0)),
                           "mean": [0.0, 0.0, 0.0], "std": 0.25} for i in pick]
