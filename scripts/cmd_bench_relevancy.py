@@ -25,6 +25,13 @@ def register(add) -> None:
     p.add_argument("--input-size", default=None, metavar="WxH",
                    help="learned: the size the image is resized to before the network, such as 320x240 "
                         "(default: the shipped choice, perception.relevancy.learned.INPUT_SIZE)")
+    from scripts.options import add_world_args
+
+    add_world_args(p, instances="heldout", styles="heldout")
+    p.add_argument("--axes", action="store_true",
+                   help="new world: the pixel metrics once per generalisation axis (held-out layouts with train "
+                        "instances and styles; held-out instances; held-out styles; all held out), each with a "
+                        "95%% interval over layouts, and the recolour probe (the objects in other plausible colours)")
     p.add_argument("--threshold", type=float, default=0.5, help="relevancy threshold for IoU and detections")
     p.add_argument("--probe-dir", default=None, help="write the probes' images here (e.g. docs/relevancy_probes)")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
@@ -34,7 +41,8 @@ def register(add) -> None:
 def run(args: argparse.Namespace) -> int:
     from policies.evaluation.relevancy_bench import bench_relevancy
     from scripts.common import progress, write_json, write_partial
-    from scripts.options import InputError, check_at_least, check_relevancy, contiguous, layouts_from_args
+    from scripts.options import (InputError, check_at_least, check_relevancy, contiguous, layouts_from_args,
+                                 world_from_args)
 
     layouts = layouts_from_args(args)
     first, scenes = contiguous(layouts)
@@ -43,6 +51,11 @@ def run(args: argparse.Namespace) -> int:
     check_at_least(args.views, "--views")
     check_at_least(args.objects_per_layout, "--objects-per-layout")
     check_relevancy(args.relevancy)
+    world = world_from_args(args)
+    if args.axes and world.classic:
+        raise InputError("--axes: the generalisation axes are the new world's; add --world new")
+    if args.axes and (args.instances is not None or args.styles is not None):
+        raise InputError("--axes chooses the instance and style splits itself (one axis each); drop --instances/--styles")
     if args.anchor_temperature is not None and (args.anchor_temperature < 0 or args.relevancy != "learned"):
         raise InputError("--anchor-temperature: a temperature of at least 0, with --relevancy learned")
     input_size = _size(args.input_size) if args.input_size is not None else None
@@ -57,9 +70,9 @@ def run(args: argparse.Namespace) -> int:
         res = bench_relevancy(scenes=scenes, first_seed=first, views=args.views, objects=args.objects_per_layout,
                               backend=args.relevancy, weights=args.weights, threshold=args.threshold,
                               anchor_temperature=args.anchor_temperature, input_size=input_size,
-                              probe_dir=args.probe_dir, progress=lambda s, what: progress(s, what, unit="kitchen"))
+                              probe_dir=args.probe_dir, world=world, axes=args.axes, progress=lambda s, what: progress(s, what, unit="kitchen"))
     except KeyboardInterrupt:
-        write_partial({"relevancy": args.relevancy, "layouts": layouts}, args.json)
+        write_partial({"relevancy": args.relevancy, "layouts": layouts, "world": world.to_dict()}, args.json)
         raise
     write_json(res, args.json)
     return 0

@@ -371,6 +371,8 @@ def test_datasets_resuming_a_run_made_with_other_flags_are_refused(capsys, tmp_p
     (["bench", "open", "--instances", "heldout"], ["--instances needs --world new"]),
     (["habit", "check", "--world", "new", "--clutter", "9"], ["clutter must be an integer 0..6"]),
     (["scene", "--world", "new", "--sheet", "x.png"], ["--sheet and --layouts go together"]),
+    (["bench", "relevancy", "--axes"], ["--axes", "add --world new"]),
+    (["bench", "relevancy", "--axes", "--world", "new", "--styles", "train"], ["--axes chooses", "--styles"]),
 ])
 def test_bad_world_flags(capsys, tmp_path, argv, words):
     _refused(capsys, tmp_path, argv, *words)

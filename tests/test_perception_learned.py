@@ -269,6 +269,58 @@ def test_pixel_ap_accumulator():
     assert acc2.ap() == pytest.approx(0.3)
 
 
+def test_layout_bootstrap_of_pooled_ap():
+    """Resampling layouts: identical layouts give no spread; a perfect and a chance layout give an
+    interval from about chance to 1 that holds the pooled AP."""
+    from policies.evaluation.relevancy_bench import PixelAP, bootstrap_mean_ap, interval
+
+    rng = np.random.default_rng(0)
+    mask = np.zeros((20, 20), bool)
+    mask[:5] = True
+
+    def layout(perfect: bool) -> dict:
+        acc = {"a": PixelAP(), "b": PixelAP()}
+        for acc_ in acc.values():
+            acc_.add(mask * 0.9 if perfect else rng.random((20, 20)), mask)
+        return acc
+
+    same = [layout(True) for _ in range(4)]
+    assert interval(bootstrap_mean_ap(same, n_boot=200)) == pytest.approx([1.0, 1.0])
+    mixed = [layout(True), layout(False), layout(True), layout(False)]
+    lo, hi = interval(bootstrap_mean_ap(mixed, n_boot=500))
+    pooled = PixelAP()
+    for acc in mixed:
+        pooled.pos += acc["a"].pos
+        pooled.neg += acc["a"].neg
+    assert lo < 0.5 < pooled.ap() < hi <= 1.0
+    # one seed, the same resamples: a statistic minus itself is exactly zero
+    assert np.all(bootstrap_mean_ap(mixed, n_boot=50, seed=3) - bootstrap_mean_ap(mixed, n_boot=50, seed=3) == 0)
+
+
+def test_recolour_keeps_the_pattern_and_takes_the_farthest_plausible_colour():
+    import cv2
+
+    from tasks.recolour import PLAUSIBLE, other_colour, tinted
+    from tasks.objects import OBJECT_NAMES
+
+    assert set(OBJECT_NAMES) <= set(PLAUSIBLE)
+    assert other_colour("apple", (0.45, 0.72, 0.2)) != (0.45, 0.72, 0.2)  # a green apple turns another colour
+    assert other_colour("mug", (0.92, 0.92, 0.9)) == (0.15, 0.15, 0.15)  # a white mug: the black one
+    with pytest.raises(KeyError, match="PLAUSIBLE"):
+        other_colour("teapot", (0.5, 0.5, 0.5))
+    rng = np.random.default_rng(0)
+    red = np.zeros((32, 32, 4), np.uint8)
+    red[..., 0] = rng.integers(120, 230, (32, 32))  # a red with a pattern in it
+    red[..., 1:3] = 20
+    red[..., 3] = 200
+    green = tinted(red, (0.45, 0.72, 0.2))
+    assert green.dtype == np.uint8 and np.all(green[..., 3] == 200)
+    assert green[..., 1].mean() > green[..., 0].mean() > green[..., 2].mean()
+    v_old = cv2.cvtColor(red[..., :3], cv2.COLOR_RGB2HSV)[..., 2].astype(float).ravel()
+    v_new = cv2.cvtColor(green[..., :3], cv2.COLOR_RGB2HSV)[..., 2].astype(float).ravel()
+    assert np.corrcoef(v_old, v_new)[0, 1] > 0.95  # the texture's pattern survives
+
+
 # ----------------------------------------------------------------------------------- shipped weights
 def test_shipped_weights_load_small_and_cache_every_phrase():
     assert WEIGHTS_PATH.exists(), "train with `hideseek train relevancy` (README: Learned relevancy)"

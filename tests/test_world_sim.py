@@ -61,3 +61,26 @@ def test_a_style_dresses_the_kitchen(new_env, camera_env):
     d_new, d_old = new.depth, old.depth[::2, ::2]
     both = (d_new > 0) & (d_old > 0)
     assert np.median(np.abs(d_new[both] - d_old[both])) < 0.05
+
+
+def test_recoloured_objects_change_colour_and_come_back(new_env):
+    """The recolour probe repaints the objects inside its block, and the kitchen looks as before after it."""
+    from tasks.recolour import recoloured
+    from tasks.staging import open_only, views_towards
+
+    u = new_env.unwrapped
+    gt = u.ground_truth()
+    name = next(n for n, g in gt.items() if g["receptacle"])
+    rid = gt[name]["receptacle"]
+    open_only(new_env, rid)
+    before = views_towards(new_env, rid, gt[name]["position"], laterals=(0.0,))[0]
+    with recoloured(new_env, list(u.object_names)) as given:
+        during = capture_view(u)
+    after = capture_view(u)
+    assert set(given) == set(u.object_names)
+    ids = [i for i, lab in before.labels.items() if lab in u.object_names]
+    seen = np.isin(before.segmentation, ids)
+    assert seen.sum() > 20, "no object in view"
+    assert np.abs(during.rgb[seen].astype(float) - before.rgb[seen]).mean() > 15
+    assert np.array_equal(after.rgb, before.rgb)
+    open_only(new_env, rid, 0.0)

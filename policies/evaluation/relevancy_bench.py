@@ -13,6 +13,7 @@ Joins the simulator (tasks) and perception, so it lives here. Four parts:
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -21,6 +22,7 @@ import numpy as np
 from perception.pipeline import locate
 from perception.relevancy import phrases as P
 from policies.evaluation.localize_bench import bench_localize
+from policies.evaluation.stats import N_BOOT
 from tasks.receptacles import boxes_at
 from tasks.staging import open_only, set_object_pose, views_towards
 
@@ -69,48 +71,159 @@ def _mean(xs) -> float | None:
     return float(np.mean(xs)) if xs else None
 
 
+def _ap_rows(pos: np.ndarray, neg: np.ndarray) -> np.ndarray:
+    """PixelAP.ap of each row of histograms (n x N_BINS); NaN where a row has no positives."""
+    tp = np.cumsum(pos[:, ::-1], axis=1)
+    fp = np.cumsum(neg[:, ::-1], axis=1)
+    total = pos.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ap = (tp / np.maximum(tp + fp, 1) * pos[:, ::-1]).sum(axis=1) / total
+    return np.where(total > 0, ap, np.nan)
+
+
+def bootstrap_mean_ap(per_layout: Sequence[dict], n_boot: int = N_BOOT, seed: int = 0) -> np.ndarray:
+    """The mean over keys of the pooled pixel AP, for `n_boot` resamples of the layouts with replacement
+    (`per_layout`: one {key: PixelAP} per layout). Pooled AP is not a mean of per-layout APs, so this
+    resamples the layouts' histograms (stats.bootstrap_mean resamples values); one seed gives the same
+    resamples for any statistic of the same layouts, so two can be differenced pairwise."""
+    n = len(per_layout)
+    rng = np.random.default_rng(seed)
+    weights = np.stack([np.bincount(row, minlength=n) for row in rng.integers(0, n, size=(n_boot, n))]).astype(float)
+    keys = sorted({k for acc in per_layout for k in acc}, key=str)
+    aps = []
+    for k in keys:
+        pos = np.stack([acc[k].pos if k in acc else np.zeros(N_BINS) for acc in per_layout]).astype(float)
+        neg = np.stack([acc[k].neg if k in acc else np.zeros(N_BINS) for acc in per_layout]).astype(float)
+        aps.append(_ap_rows(weights @ pos, weights @ neg))
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a resample without any positive of a key
+        return np.nanmean(np.stack(aps), axis=0)
+
+
+def interval(boots: np.ndarray) -> list[float]:
+    """The 95% percentile interval of bootstrap values."""
+    lo, hi = np.nanpercentile(boots, [2.5, 97.5])
+    return [float(lo), float(hi)]
+
+
+def _pooled(per_layout: Sequence[dict], key) -> PixelAP:
+    out = PixelAP()
+    for acc in per_layout:
+        if key in acc:
+            out.pos += acc[key].pos
+            out.neg += acc[key].neg
+            out.inter += acc[key].inter
+            out.union += acc[key].union
+    return out
+
+
 # ----------------------------------------------------------------------------------- pixels
-def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: float = 0.5) -> dict:
+def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: float = 0.5,
+                  recolour: bool = False) -> dict:
+    """Pixel AP and IoU per object (pooled over the views of `seeds`) with 95% intervals over layouts,
+    for the objects' names and their other phrasings. `recolour`: every view is rendered again with each
+    object repainted in another plausible colour (tasks.recolour), scored the same way."""
+    from tasks.camera import capture_view
     from tasks.objects import OBJECT_NAMES
-    from policies.datasets.views import class_names, scene_views
+    from policies.datasets.views import class_names, sample_of, scene_lut, scene_views
 
     names = class_names()
     objs = list(OBJECT_NAMES)
-    train_acc = {o: PixelAP(threshold) for o in objs}
     # other phrasings of the objects: held out (a test) and validation (for choosing)
     other = [(o, p) for o in objs for phr in (P.HELDOUT, P.VALIDATION) for p in phr.get(o, ())]
-    other_acc = {(o, p): PixelAP(threshold) for o, p in other}
+    train_acc: list[dict[str, PixelAP]] = []
+    other_acc: list[dict[tuple[str, str], PixelAP]] = []
+    recol_acc: list[dict[str, PixelAP]] = []
+    colours: dict[str, dict[str, int]] = {o: {} for o in objs}
     absent_max: list[float] = []
     near: dict[str, list[float]] = {p: [] for p in P.NEAR_MISS}
     n = 0
     for s in seeds:
         rng = np.random.default_rng(50_000 + s)
+        train_acc.append({o: PixelAP(threshold) for o in objs})
+        other_acc.append({(o, p): PixelAP(threshold) for o, p in other})
+        recol_acc.append({o: PixelAP(threshold) for o in objs})
+        lut = None
         for v in scene_views(env, s, views, rng, names):
             maps = backend.relevancy(v.rgb, objs + [p for _, p in other] + list(P.ABSENT) + list(P.NEAR_MISS))
             for i, o in enumerate(objs):
-                train_acc[o].add(maps[i], v.label == names.index(o))
+                train_acc[-1][o].add(maps[i], v.label == names.index(o))
             for j, (o, p) in enumerate(other):
-                other_acc[(o, p)].add(maps[len(objs) + j], v.label == names.index(o))
+                other_acc[-1][(o, p)].add(maps[len(objs) + j], v.label == names.index(o))
             k0 = len(objs) + len(other)
             absent_max.extend(float(m.max()) for m in maps[k0:k0 + len(P.ABSENT)])
             for p, m in zip(P.NEAR_MISS, maps[k0 + len(P.ABSENT):]):
                 near[p].append(float(m.max()))
+            if recolour:  # the same pose, the objects repainted
+                from tasks.recolour import recoloured
+
+                lut = scene_lut(env, names) if lut is None else lut
+                with recoloured(env, objs) as given:
+                    w = sample_of(capture_view(env), lut, env, layout_seed=s)
+                for i, m in enumerate(backend.relevancy(w.rgb, objs)):
+                    recol_acc[-1][objs[i]].add(m, w.label == names.index(objs[i]))
+                for o, c in given.items():
+                    key = ",".join(f"{x:.2f}" for x in c)
+                    colours[o][key] = colours[o].get(key, 0) + 1
             n += 1
+    boots = bootstrap_mean_ap(train_acc)
+    held = [{k: a for k, a in acc.items() if k[1] in P.HELDOUT.get(k[0], ())} for acc in other_acc]
+    held_boots = bootstrap_mean_ap(held)
     per_class = {}
     for o in objs:
-        per_class[o] = {"ap": train_acc[o].ap(), "iou": train_acc[o].iou(), "positive_pixels": train_acc[o].positives}
+        pooled = _pooled(train_acc, o)
+        per_class[o] = {"ap": pooled.ap(), "iou": pooled.iou(), "positive_pixels": pooled.positives}
         for key, phr in (("heldout", P.HELDOUT), ("validation", P.VALIDATION)):
-            aps = {p: other_acc[(o, p)].ap() for p in phr.get(o, ())}
+            aps = {p: _pooled(other_acc, (o, p)).ap() for p in phr.get(o, ())}
             per_class[o].update({f"ap_{key}_phrases": _mean(aps.values()), key: aps})
-    return {"views": n, "per_class": per_class,
-            "mean_ap": _mean(c["ap"] for c in per_class.values()),
-            "mean_iou": _mean(c["iou"] for c in per_class.values()),
-            "mean_ap_heldout_phrases": _mean(c["ap_heldout_phrases"] for c in per_class.values()),
-            "mean_ap_validation_phrases": _mean(c["ap_validation_phrases"] for c in per_class.values()),
-            "absent_phrases": list(P.ABSENT),
-            "absent_max_relevancy": {"median": float(np.median(absent_max)), "p95": float(np.percentile(absent_max, 95)),
-                                     "max": float(np.max(absent_max))},
-            "near_miss_max_relevancy": {p: float(np.median(v)) for p, v in near.items()}}
+    out = {"views": n, "layouts": len(train_acc), "per_class": per_class,
+           "mean_ap": _mean(c["ap"] for c in per_class.values()), "mean_ap_ci95": interval(boots),
+           "min_class_ap": min((c["ap"], o) for o, c in per_class.items() if c["ap"] is not None)[0],
+           "mean_iou": _mean(c["iou"] for c in per_class.values()),
+           "mean_ap_heldout_phrases": _mean(c["ap_heldout_phrases"] for c in per_class.values()),
+           "mean_ap_heldout_phrases_ci95": interval(held_boots),
+           "mean_ap_validation_phrases": _mean(c["ap_validation_phrases"] for c in per_class.values()),
+           "absent_phrases": list(P.ABSENT),
+           "absent_max_relevancy": {"median": float(np.median(absent_max)), "p95": float(np.percentile(absent_max, 95)),
+                                    "max": float(np.max(absent_max))},
+           "near_miss_max_relevancy": {p: float(np.median(v)) for p, v in near.items()}}
+    if recolour:
+        rb = bootstrap_mean_ap(recol_acc)
+        rc = {o: _pooled(recol_acc, o).ap() for o in objs}
+        out["recolour"] = {
+            "mean_ap_usual": out["mean_ap"], "mean_ap_recoloured": _mean(rc.values()), "mean_ap_recoloured_ci95": interval(rb),
+            "difference": (None if _mean(rc.values()) is None else _mean(rc.values()) - out["mean_ap"]),
+            "difference_ci95": interval(rb - boots),
+            "per_class": {o: {"ap_usual": per_class[o]["ap"], "ap_recoloured": rc[o], "colours": colours[o]} for o in objs},
+            "note": "the same views rendered twice: as the kitchen is, and with every object repainted in the plausible "
+                    "colour farthest from its own (tasks.recolour.PLAUSIBLE); difference = recoloured - usual"}
+    return out
+
+
+# Generalisation axes of the new world (bench relevancy --axes): what is held out besides the layouts.
+AXES: dict[str, tuple[str, str]] = {"layouts": ("train", "train"), "instances": ("heldout", "train"),
+                                    "styles": ("train", "heldout"), "all": ("heldout", "heldout")}
+
+
+def axes_metrics(backend, seeds: Sequence[int], views: int, clutter: int, threshold: float = 0.5,
+                 width: int = 320, height: int = 240, wrap: Callable = lambda s, what: s) -> dict:
+    """`pixel_metrics` on held-out layouts `seeds` in each of the new world's AXES (instance split,
+    style split; the same clutter), with the recolour probe on the `layouts` axis (train instances and
+    styles: colour is then the only thing changed)."""
+    from tasks.make import make_env
+    from tasks.world import World
+
+    out = {}
+    for axis, (instances, styles) in AXES.items():
+        world = World("new", instances, styles, clutter)
+        env = make_env(seeds[0], camera_width=width, camera_height=height, obs_mode="rgb+depth+segmentation",
+                       world=world)
+        try:
+            res = pixel_metrics(backend, env, wrap(seeds, f"axis {axis}"), views, threshold, recolour=axis == "layouts")
+        finally:
+            env.close()
+        out[axis] = {"world": world.to_dict(), **res}
+    return out
 
 
 # ----------------------------------------------------------------------------------- localisation
@@ -210,7 +323,7 @@ def _pair_probe(name: str, view, a: str, b: str, backend, threshold: float, png,
 
 def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float = 0.5) -> list[dict]:
     """The seed paper's robustness probes on held-out kitchen `seed`; each a dict with `passed`."""
-    from tasks.objects import get_spec
+    from tasks.habits import shape_of
 
     u = env.unwrapped
     out_dir = Path(out_dir) if out_dir else None
@@ -231,8 +344,8 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
     # 1. potato in a bowl in a cabinet: does "bowl" light the bowl or the potato?
     reset({"bowl": {"receptacle": cab_a, "local": [0.0, 0.0]}, "potato": {"receptacle": cab_a, "local": [0.0, 0.15]}})
     bowl = u.ground_truth()["bowl"]["position"]
-    lo, _ = get_spec("potato").bounds()
-    set_object_pose(env, "potato", bowl + np.array([0, 0, -0.03 + 0.006 - lo[2] + 0.003]))
+    lowest = shape_of("potato", u.shapes)[2]  # the potato's lowest point below its centre (its instance's)
+    set_object_pose(env, "potato", bowl + np.array([0, 0, -0.03 + 0.006 - lowest + 0.003]))
     open_only(env, cab_a)
     v = views_towards(env, cab_a, bowl[:3], laterals=(0.0,))[0]
     res.append(_pair_probe("potato_in_bowl_in_cabinet", v, "bowl", "potato", backend, threshold, png,
@@ -335,9 +448,14 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
                     backend: str = "learned", weights: str | None = None, threshold: float = 0.5,
                     probe_dir: str | None = None, width: int = 320, height: int = 240, threads: int = 1,
                     anchor_temperature: float | None = None, input_size: tuple[int, int] | None = None,
+                    world=None, axes: bool = False,
                     progress: Callable[[Sequence[int], str], Sequence[int]] | None = None) -> dict:
-    """The whole bench on layouts first_seed..first_seed+scenes-1; `progress(seeds, what)` may wrap
-    the seeds of each pass (the command line draws a bar with it)."""
+    """The whole bench on layouts first_seed..first_seed+scenes-1 of `world` (a tasks.world.World; None:
+    classic); `axes`: the pixel metrics once per generalisation axis of the new world (AXES, with the
+    world's clutter) instead of once in `world`. `progress(seeds, what)` may wrap the seeds of each pass
+    (the command line draws a bar with it)."""
+    from tasks.world import World
+
     from perception.relevancy import get_backend
     from tasks.make import make_env
 
@@ -351,15 +469,21 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
     b = get_backend(backend, **kw)
     seeds = list(range(first_seed, first_seed + scenes))
     t0 = time.time()
-    env = make_env(seeds[0], camera_width=width, camera_height=height, obs_mode="rgb+depth+segmentation")
+    world = World.of(world)
+    if axes and world.classic:
+        raise ValueError("the generalisation axes are the new world's: pass a new world")
+    env = make_env(seeds[0], camera_width=width, camera_height=height, obs_mode="rgb+depth+segmentation", world=world)
     env.reset(seed=seeds[0])
-    out: dict[str, Any] = {"backend": backend, "layout_seeds": [seeds[0], seeds[-1]],
+    out: dict[str, Any] = {"backend": backend, "layout_seeds": [seeds[0], seeds[-1]], "world": world.to_dict(),
                            "train_layout_seeds": getattr(b, "meta", {}).get("train_layout_seeds"),
                            "image": [height, width], "threshold": threshold,
                            "anchor_temperature": getattr(b, "anchor_temperature", None),
                            "input_size": list(getattr(b, "input_size", ())) or None}
     wrap = progress or (lambda s, what: s)
-    out.update(pixel_metrics(b, env, wrap(seeds, "pixel metrics"), views, threshold))
+    if axes:
+        out["axes"] = axes_metrics(b, seeds, views, world.clutter, threshold, width, height, wrap)
+    else:
+        out.update(pixel_metrics(b, env, wrap(seeds, "pixel metrics"), views, threshold))
     out["localization"] = localization(b, env, wrap(seeds, "localisation"), objects, threshold)
     out.update(speed(b))
     try:
