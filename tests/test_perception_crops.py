@@ -2,6 +2,8 @@
 synthetic views, the evidence rules and the shipped weights (no simulator)."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -91,6 +93,16 @@ def test_training_learns_synthetic_objects_and_the_background(tmp_path):
     assert clf.probability(v, at_mug, "mug") > 0.5 > clf.probability(v, at_mug, "apple")
     assert clf.probability(v, at_mug, "phone") is None  # not one of its classes
     assert clf.probability(v, [9.0, 0.0, 1.0], "mug") is None  # off the view
+    # bench crops: the same classifier on scenes it never saw, with its confusion table
+    _scenes(tmp_path / "new.h5", 10, 7)
+    from scripts.cli import main
+
+    assert main(["bench", "crops", "--data", str(tmp_path / "new.h5"), "--weights", str(tmp_path / "c.pt"),
+                 "--json", str(tmp_path / "b.json")]) == 0
+    b = json.loads((tmp_path / "b.json").read_text())
+    assert b["accuracy"] > 0.9 and set(b["per_class"]) == {"apple", "mug", NONE}
+    total = sum(sum(row.values()) for row in b["confusion"].values())
+    assert total == b["windows"] and b["confusion"]["mug"]["mug"] >= 0.9 * b["per_class"]["mug"]["n"]
 
 
 def test_bad_training_input_is_a_clear_error(tmp_path):

@@ -146,6 +146,27 @@ def per_class_accuracy(p: np.ndarray, y: np.ndarray, classes: Sequence[str]) -> 
     return out
 
 
+def confusion(p: np.ndarray, y: np.ndarray, classes: Sequence[str]) -> dict[str, dict[str, int]]:
+    """{true class: {predicted class: windows}} (scikit-learn's confusion matrix, zeros left out)."""
+    from sklearn.metrics import confusion_matrix
+
+    m = confusion_matrix(y, p.argmax(1), labels=range(len(classes)))
+    return {classes[i]: {classes[j]: int(m[i, j]) for j in np.flatnonzero(m[i])} for i in range(len(classes)) if m[i].any()}
+
+
+def evaluate(model: CropNet, data: Sequence[str | Path], cfg: CropTrainConfig | None = None, progress=None) -> dict:
+    """The classifier on every window of views files it did not train on (cut as for training, seed
+    `cfg.seed`): accuracy, per-class accuracy and the confusion table."""
+    cfg = cfg or CropTrainConfig()
+    d = extract(list(data), cfg, progress)
+    if list(d["classes"]) != list(model.classes):
+        raise ValueError(f"the views' classes {d['classes']} differ from the classifier's {list(model.classes)}")
+    p = predict(model, d["x"])
+    return {"windows": int(len(d["y"])), "layouts": sorted({int(v) for v in d["layout"]}),
+            "accuracy": round(float((p.argmax(1) == d["y"]).mean()), 4),
+            "per_class": per_class_accuracy(p, d["y"], d["classes"]), "confusion": confusion(p, d["y"], d["classes"])}
+
+
 def train(data: str | Path | Sequence[str | Path], out: str | Path, cfg: CropTrainConfig | None = None,
           plot: str | Path | None = None, progress=None) -> dict:
     """Extract windows from `data`, train a CropNet, write it to `out`; returns a summary."""
@@ -219,4 +240,5 @@ def config_from_args(a) -> CropTrainConfig:
                            jitter_m=a.jitter, val_every=a.val_every, seed=a.seed, threads=a.threads)
 
 
-__all__ = ["CropTrainConfig", "extract", "sample_windows", "train", "predict", "per_class_accuracy"]
+__all__ = ["CropTrainConfig", "confusion", "evaluate", "extract", "sample_windows", "train", "predict",
+           "per_class_accuracy"]
