@@ -15,6 +15,9 @@ def register(add) -> None:
                                "and how the shipped ones do")
     add_layouts_arg(p, "0-39", help="kitchens (tune on 0-99 or 1000+; the shipped thresholds used the default)")
     add_relevancy_args(p, DEFAULT_BACKEND)
+    from scripts.options import add_world_args
+
+    add_world_args(p)  # thresholds are chosen on training kitchens: train instances and styles
     p.add_argument("--max-false", type=float, default=0.005,
                    help="each object's pair of thresholds (detection, verification) is the one accepting the most "
                         "right candidates with at most this many false accepts per absent (receptacle opened, "
@@ -41,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     from policies.evaluation.verify_bench import bench_verify
     from policies.evaluation.tables import load_summary
     from scripts.common import progress, write_json
-    from scripts.options import InputError, check_relevancy, checking, layouts_from_args
+    from scripts.options import InputError, check_relevancy, checking, layouts_from_args, world_from_args
 
     if not 0 <= args.max_false < 1:
         raise InputError(f"--max-false must lie in [0, 1), got {args.max_false}")
@@ -54,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
     with checking("--loop"):
         loop = [load_summary(f) for f in args.loop]
     seeds = layouts_from_args(args)
+    world = world_from_args(args)
     check_relevancy(args.relevancy)
     with checking():
         backend = backend_from_options(args.relevancy, args.noise, 0, {})
@@ -64,12 +68,13 @@ def run(args: argparse.Namespace) -> int:
 
     from tasks.make import make_env
 
-    env = make_env(seeds[0], obs_mode="rgb+depth+segmentation", camera_width=args.width, camera_height=args.height)
+    env = make_env(seeds[0], obs_mode="rgb+depth+segmentation", camera_width=args.width, camera_height=args.height,
+                   world=world)
     try:
         res = bench_verify(env, seeds, backend, max_false=args.max_false, threshold=threshold,
                            progress=lambda s: progress(list(s), "kitchens", unit="kitchen"),
                            loop=loop, max_wrong=args.max_wrong, top=args.clusters)
     finally:
         env.close()
-    write_json({**res, "camera": [args.width, args.height]}, args.json)
+    write_json({**res, "camera": [args.width, args.height], "world": world.to_dict()}, args.json)
     return 0

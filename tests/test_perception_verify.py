@@ -213,6 +213,12 @@ def test_loop_candidates_refuse_held_out_kitchens_and_other_backends():
         loop_candidates([_loop_run([ep])], "learned")
     with pytest.raises(ValueError, match="relevancy 'groundtruth'"):
         loop_candidates([_loop_run([{**ep, "layout": 4}], "groundtruth")], "learned")
+    new = {"name": "new", "instances": "train", "styles": "train", "clutter": 2}
+    with pytest.raises(ValueError, match="world classic, not new"):  # a classic run for the new world's thresholds
+        loop_candidates([_loop_run([{**ep, "layout": 4}])], "learned", new)
+    run = _loop_run([{**ep, "layout": 4}])
+    run["suite"]["world"] = new
+    assert loop_candidates([run], "learned", new)[1] == {"keys": 1}
 
 
 def test_a_rejection_says_why():

@@ -148,16 +148,24 @@ def accepting(look: np.ndarray, right: np.ndarray, thresholds: np.ndarray, absen
             "wrong_accepted": wrong, "false_per_absent_pair": wrong / absent if absent else None}
 
 
-def loop_candidates(runs: Sequence[dict], backend: str) -> tuple[list[dict], Counter]:
+def loop_candidates(runs: Sequence[dict], backend: str, world: dict | None = None) -> tuple[list[dict], Counter]:
     """The stops the closed loop considered in `runs` (`eval closed-loop` JSON), each with its
-    object, and the number of episodes per object. The runs must be on training kitchens and use
-    the backend of this name: thresholds are chosen where nothing is reported."""
+    object, and the number of episodes per object. The runs must be on training kitchens of `world`
+    (a World's dict; None: classic) and use the backend of this name: thresholds are chosen where
+    nothing is reported, for the world they are used in."""
+    from tasks.world import World
+
+    want = World.of(world).to_dict()
     cases, episodes = [], Counter()
     for run in runs:
         relevancy = run.get("suite", {}).get("relevancy")
         if relevancy != backend:
             raise ValueError(f"a loop run used relevancy {relevancy!r}, not {backend!r}: its candidates say nothing "
                              f"about {backend!r}'s second look")
+        ran = World.of(run.get("suite", {}).get("world")).to_dict()
+        if ran != want:
+            raise ValueError(f"a loop run was made in world {World.of(ran).label()}, not {World.of(want).label()}: "
+                             "choose a world's thresholds on its own runs")
         for ep in run.get("episodes", []):
             if ep.get("skipped") or "candidates" not in ep:
                 continue
@@ -207,7 +215,7 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.005, t
     the new look; the chosen threshold is the new look's (the one the agent applies to a find),
     raised by the `loop` runs' stops (`raise_for_loop`) when any are given."""
     t0 = time.perf_counter()
-    cases_loop, episodes = loop_candidates(loop, backend.name)  # bad runs fail before the staged pass
+    cases_loop, episodes = loop_candidates(loop, backend.name, env.unwrapped.world.to_dict())  # bad runs fail first
     cases: list[dict] = []
     per_label: Counter = Counter()
     for seed in (progress(seeds) if progress else seeds):
