@@ -125,6 +125,7 @@ def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: flo
     object repainted in another plausible colour (tasks.recolour), scored the same way."""
     from tasks.camera import capture_view
     from tasks.objects import OBJECT_NAMES
+    from tasks.recolour import recoloured
     from policies.datasets.views import class_names, sample_of, scene_lut, scene_views
 
     names = class_names()
@@ -155,8 +156,6 @@ def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: flo
             for p, m in zip(P.NEAR_MISS, maps[k0 + len(P.ABSENT):]):
                 near[p].append(float(m.max()))
             if recolour:  # the same pose, the objects repainted
-                from tasks.recolour import recoloured
-
                 lut = scene_lut(env, names) if lut is None else lut
                 with recoloured(env, objs) as given:
                     w = sample_of(capture_view(env), lut, env, layout_seed=s)
