@@ -89,3 +89,27 @@ def test_backends_table_compares_the_same_episodes():
     assert "(min 0.5)" in text and "(min 0.76-0.78 by object)" in text  # one shared threshold, or their range
     with pytest.raises(ValueError):
         backends_table([("gt.json", gt)])
+
+
+def test_efficiency_curve_and_its_area():
+    """Success within a budget of simulated seconds rises in steps to the success rate; the area is the
+    mean of success x (1 - t / horizon), the horizon being the longest search of any policy."""
+    from policies.evaluation.stats import efficiency
+
+    fast = _rows("bayes", [1, 1, 1, 1], [0, 0, 1, 1])
+    slow = _rows("random", [5, 5, 5, 5], [0, 0, 1, 1])
+    for r, t in zip(fast, (10.0, 10.0, 30.0, 30.0)):
+        r["sim_s"] = t
+    for r, t in zip(slow, (40.0, 60.0, 100.0, 100.0)):
+        r["sim_s"] = t
+    slow[3]["correct"] = False  # found in the wrong place: never a success, whatever the time
+    e = efficiency(fast + slow, ["bayes", "random"], budgets=11)
+    assert e["horizon_s"] == 100.0 and e["budgets_s"][1] == pytest.approx(10.0)
+    b, r = e["policies"]["bayes"], e["policies"]["random"]
+    assert b["success_within"][:4] == [0.0, 0.5, 0.5, 1.0] and b["success_within"][-1] == 1.0
+    assert r["success_within"][-1] == 0.75 and r["success_within"][3] == 0.0
+    assert b["auc"]["mean"] == pytest.approx((0.9 + 0.9 + 0.7 + 0.7) / 4)
+    assert r["auc"]["mean"] == pytest.approx((0.6 + 0.4 + 0.0 + 0.0) / 4)
+    assert b["auc"]["ci95"][0] <= b["auc"]["mean"] <= b["auc"]["ci95"][1]
+    assert efficiency([], ["bayes"]) == {}
+    assert "efficiency" in report(fast + slow, ["bayes", "random"])

@@ -102,11 +102,24 @@ def save_figure(fig, path, dpi: int | None = None) -> Path:
 
 
 def suite_plot(path: str | Path, summary: dict) -> Path:
-    """Receptacles opened per policy, with 95% intervals: all objects, then each object."""
+    """Receptacles opened per policy, with 95% intervals: all objects, then each object; beside it each
+    policy's success within a budget of simulated time (the summary's `efficiency`)."""
     plt = _plt()
     policies = list(summary["policies"])
     groups = [("all", summary["policies"])] + [(o, v) for o, v in summary["by_object"].items()]
-    fig, ax = plt.subplots(figsize=(max(6.0, 0.9 * len(groups) * max(1, len(policies)) / 2), 3.6), dpi=100)
+    eff = summary.get("efficiency") or {}
+    width_in = max(6.0, 0.9 * len(groups) * max(1, len(policies)) / 2)
+    if eff.get("policies"):
+        fig, (ax, ax2) = plt.subplots(1, 2, figsize=(width_in + 4.0, 3.6), dpi=100,
+                                      gridspec_kw={"width_ratios": [width_in, 4.0]})
+        for pol, e in eff["policies"].items():
+            ax2.step(eff["budgets_s"], e["success_within"], where="post", label=f"{pol} (AUC {e['auc']['mean']:.2f})")
+        ax2.set_xlabel("budget, simulated s")
+        ax2.set_ylabel("success within the budget")
+        ax2.set_ylim(0, 1.02)
+        ax2.legend(fontsize=7)
+    else:
+        fig, ax = plt.subplots(figsize=(width_in, 3.6), dpi=100)
     width = 0.8 / max(1, len(policies))
     for k, pol in enumerate(policies):
         xs, ms, lo, hi = [], [], [], []

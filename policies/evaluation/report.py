@@ -210,6 +210,12 @@ def closed_loop_sections(run: dict, plot: Path | None = None) -> str:
     parts += ["<h2>Per policy (mean [95% interval])</h2>", table(_stat_rows(run.get("policies", {}), "policy"))]
     if run.get("paired"):
         parts += ["<h2>Paired differences</h2>", table(_stat_rows(run["paired"], "pair"))]
+    eff = run.get("efficiency") or {}
+    if eff.get("policies"):
+        rows = [{"policy": pol, "auc": e["auc"], **{f"≤ {b:.0f} s": v for b, v in
+                                                   list(zip(eff["budgets_s"], e["success_within"]))[4::4]}}
+                for pol, e in eff["policies"].items()]
+        parts += [f"<h2>Success within a budget of simulated time (horizon {eff['horizon_s']:.0f} s)</h2>", table(rows)]
     for what in ("by_object", "by_kind"):
         groups = run.get(what) or {}
         if groups:

@@ -90,6 +90,30 @@ def grouped(rows: Sequence[dict], key: str, policies: Sequence[str],
     return out
 
 
+def efficiency(rows: Sequence[dict], policies: Sequence[str], budgets: int = 21, seed: int = 0) -> dict:
+    """Success as a function of the time spent: per policy, the share of episodes found in the right
+    receptacle within each budget of simulated seconds (`budgets` of them, evenly from 0 to the
+    longest search of any policy, the horizon H, so policies share one axis), and the area under that
+    curve over H, in [0, 1]. The area of a step curve is the mean over episodes of success x (1 - t/H),
+    so its interval is the layout bootstrap of those values (MoMa-LLM reports such curves)."""
+    done = [r for r in rows if not r.get("skipped") and r["policy"] in policies]
+    if not done:
+        return {}
+    horizon = max(float(r["sim_s"]) for r in done)
+    grid = np.linspace(0.0, horizon, budgets)
+    out: dict = {"horizon_s": horizon, "budgets_s": [float(b) for b in grid], "policies": {}}
+    for p in policies:
+        sel = [r for r in done if r["policy"] == p]
+        if not sel:
+            continue
+        t = np.array([float(r["sim_s"]) for r in sel])
+        ok = np.array([METRICS["success_rate"](r) for r in sel]) > 0
+        area = ok * np.clip(1.0 - t / horizon, 0.0, 1.0) if horizon > 0 else ok.astype(float)
+        out["policies"][p] = {"success_within": [float(np.mean(ok & (t <= b))) for b in grid],
+                              "auc": bootstrap_mean(area, [r["layout"] for r in sel], seed=seed)}
+    return out
+
+
 def report(rows: Sequence[dict], policies: Sequence[str], pairs: Sequence[tuple[str, str]] = (),
            seed: int = 0) -> dict:
     """The whole statistics block of a suite's summary: policies, paired, by_object, by_kind."""
@@ -101,5 +125,6 @@ def report(rows: Sequence[dict], policies: Sequence[str], pairs: Sequence[tuple[
         "paired": {f"{a}-{b}": paired(done, a, b, seed=seed) for a, b in pairs if a in policies and b in policies},
         "by_object": grouped(done, "object", policies, seed=seed),
         "by_kind": grouped(done, "truth_kind", policies, seed=seed),
+        "efficiency": efficiency(done, policies, seed=seed),
         "skipped": sum(1 for r in rows if r.get("skipped")),
     }

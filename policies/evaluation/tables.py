@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Sequence
 
 from memory.jsonfiles import load_json
+from policies.evaluation.stats import efficiency
 
 
 def _ci(s: dict | None, digits: int = 2, pct: bool = False) -> str:
@@ -37,6 +38,15 @@ def suite_tables(summary: dict, source: str = "") -> str:
         out += "\nPaired differences (same episodes):\n\n| a − b | episodes | opened | success |\n|---|---|---|---|\n"
         for k, d in summary["paired"].items():
             out += f"| {k} | {d['episodes']} | {_ci(d['mean_opened'])} | {_ci(d['success_rate'], 1, True)} |\n"
+    eff = summary.get("efficiency") or efficiency(summary.get("episodes", []), list(summary["policies"]))
+    if eff.get("policies"):
+        out += (f"\nSuccess within a budget of simulated time (horizon {eff['horizon_s']:.0f} s, the longest search), "
+                "and the area under that curve over the horizon:\n\n| policy | AUC | "
+                + " | ".join(f"≤ {b:.0f} s" for b in eff["budgets_s"][4::4]) + " |\n|---|---|"
+                + "---|" * len(eff["budgets_s"][4::4]) + "\n")
+        for p, e in eff["policies"].items():
+            out += (f"| {p} | {_ci(e['auc'])} | " + " | ".join(f"{100 * v:.0f}%" for v in e["success_within"][4::4])
+                    + " |\n")
     pols = list(summary["policies"])
     out += "\nPer object, success / mean opened:\n\n| object | " + " | ".join(pols) + " |\n|---|" + "---|" * len(pols) + "\n"
     for obj, per in summary.get("by_object", {}).items():
