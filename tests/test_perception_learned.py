@@ -173,6 +173,26 @@ def test_training_loop_learns_synthetic_objects(tmp_path):
         assert acc.ap() > 0.8, (name, acc.ap())
 
 
+def test_recolour_augmentation_turns_objects_hue_and_keeps_the_rest():
+    from perception.relevancy.train import recolour_objects
+
+    rng = np.random.default_rng(0)
+    rgb = np.zeros((2, 8, 8, 3), np.uint8)
+    rgb[..., 0], rgb[..., 1], rgb[..., 2] = 200, 40, 30  # a red world
+    label = np.zeros((2, 8, 8), np.uint8)
+    label[:, 2:5, 2:5] = 1  # an object
+    label[:, 6:, 6:] = 9  # furniture: not an object id
+    out = recolour_objects(rgb, label, [1], 1.0, rng)
+    obj = label == 1
+    assert np.array_equal(out[~obj], rgb[~obj])  # background and furniture untouched
+    assert np.abs(out[obj].astype(int) - rgb[obj]).max() > 20  # the object in another colour
+    luma = np.array([0.299, 0.587, 0.114])
+    assert np.abs(out[obj] @ luma - rgb[obj] @ luma).max() < 25  # its brightness kept, up to clipping
+    assert recolour_objects(rgb, label, [1], 0.0, rng) is rgb
+    again = recolour_objects(rgb, label, [1], 1.0, np.random.default_rng(0))
+    assert np.array_equal(again, out)  # a seed, the same colours
+
+
 def test_stop_at_replays_a_run_cut_short(tmp_path):
     """--stop-at N stops where --max-minutes once did, on the same schedule: the same weights."""
     from perception.relevancy.train import TrainConfig, train

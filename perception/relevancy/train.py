@@ -1,6 +1,7 @@
 """Training the `learned` relevancy model on views datasets (the schema: policies/datasets/schema.py).
 
-Each step takes a batch of views with random scale (0.8-1.25), crop, flip and brightness jitter;
+Each step takes a batch of views with random scale (0.8-1.25), crop, flip and brightness jitter
+(and, with `recolour`, objects in other colours: `recolour_objects`);
 for every labelled class one of its training phrasings (perception.relevancy.phrases.TRAIN) is
 drawn, plus a few distractor phrases naming nothing present. The loss is per-pixel binary cross
 entropy against the class masks (area-averaged to the model's stride-2 output) plus a soft Dice
@@ -44,6 +45,31 @@ def load_views(paths: str | Path | Sequence[str | Path]) -> tuple[np.ndarray, np
         return parts[0][0], parts[0][1], names, parts[0][3]
     return (np.concatenate([q[0] for q in parts]), np.concatenate([q[1] for q in parts]), names,
             np.concatenate([q[3] for q in parts]))
+
+
+# RGB -> YIQ: Y is the luma, I and Q the chroma plane a hue turns in
+_YIQ = np.array([[0.299, 0.587, 0.114], [0.596, -0.274, -0.322], [0.211, -0.523, 0.312]])
+
+
+def recolour_objects(rgb: np.ndarray, label: np.ndarray, object_ids: Sequence[int], chance: float,
+                     rng: np.random.Generator) -> np.ndarray:
+    """Each object of each view (label in `object_ids`), with probability `chance`, in another colour:
+    its pixels' hue turned by a random angle and their saturation scaled by 0.4-1.6, the luma kept (a
+    rotation about the grey axis in YIQ). The shape stays, the colour changes: a model trained so
+    must know an apple by more than its red. rgb (B, H, W, 3) uint8, label (B, H, W); a new array."""
+    if chance <= 0:
+        return rgb
+    out = rgb.copy()
+    inv = np.linalg.inv(_YIQ)
+    for b in range(len(rgb)):
+        for c in np.intersect1d(np.unique(label[b]), object_ids):
+            if rng.random() >= chance:
+                continue
+            a, sat = rng.uniform(-np.pi, np.pi), rng.uniform(0.4, 1.6)
+            turn = np.array([[1, 0, 0], [0, sat * np.cos(a), -sat * np.sin(a)], [0, sat * np.sin(a), sat * np.cos(a)]])
+            m = label[b] == c
+            out[b][m] = np.clip(rgb[b][m].astype(np.float64) @ (inv @ turn @ _YIQ).T, 0, 255).astype(np.uint8)
+    return out
 
 
 def _augment(rgb: torch.Tensor, onehot: torch.Tensor, crop: tuple[int, int], g: torch.Generator,
@@ -119,6 +145,7 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
     pos_w = cfg.pos_weight * ((cfg.balance_ref / freq) ** cfg.class_balance).clamp(1.0, cfg.balance_max)
     pos_w = torch.cat([pos_w, torch.full((cfg.distractors,), cfg.pos_weight)]).view(1, -1, 1, 1)
     objects = torch.tensor([c in P.HELDOUT for c in classes])
+    object_ids = [names.index(c) for c in classes if c in P.HELDOUT]
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
 
     def lr_at(step: int) -> float:
@@ -132,7 +159,8 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
     bar = tqdm(range(cfg.steps), desc="train relevancy", unit="step", disable=not progress)
     for step in bar:
         idx = rng.choice(N, size=cfg.batch, replace=False)
-        x = normalise_images(torch.from_numpy(rgb_all[idx]))
+        raw = recolour_objects(rgb_all[idx], lab_all[idx], object_ids, cfg.recolour, rng) if cfg.recolour else rgb_all[idx]
+        x = normalise_images(torch.from_numpy(raw))
         lab = torch.from_numpy(lab_all[idx]).long()
         onehot = (lab[:, None] == class_idx.view(1, -1, 1, 1)).float()
         x, onehot = _augment(x, onehot, cfg.crop, g, cfg.scale, objects, cfg.object_crop)

@@ -28,6 +28,7 @@ class TrainConfig:
     balance_max: float = 15.0
     scale: tuple[float, float] = (0.8, 1.5)  # random zoom of each batch
     object_crop: float = 0.5  # chance that a view's crop is centred on one of its objects' pixels
+    recolour: float = 0.0  # chance that an object of a view is shown in another hue and saturation (train.recolour_objects)
     init: str | None = None  # weights file to start from (fine-tuning); None: random init from the seed
     seed: int = 0
     threads: int = 1
@@ -56,6 +57,9 @@ def add_arguments(p) -> None:
                    help="weight of the per-pixel softmax cross entropy over phrases (LSeg's loss; 0: off)")
     p.add_argument("--scale", type=float, nargs=2, default=list(d.scale), metavar=("LO", "HI"),
                    help="random zoom range of each batch (above 1: objects larger, as in the loop's close looks)")
+    p.add_argument("--recolour", type=float, default=d.recolour,
+                   help="chance that an object of a view is shown in another hue and saturation, its shape kept "
+                        "(so the model learns more than an object's colour; default %(default)s)")
     p.add_argument("--seed", type=int, default=d.seed)
     p.add_argument("--threads", type=int, default=d.threads, help="torch threads (results depend on it slightly)")
     p.add_argument("--max-minutes", type=float, default=None,
@@ -72,8 +76,10 @@ def config_from_args(a) -> TrainConfig:
         raise ValueError("--steps and --batch must be at least 1")
     if not 0 < a.scale[0] <= a.scale[1]:
         raise ValueError("--scale needs 0 < LO <= HI")
+    if not 0 <= a.recolour <= 1:
+        raise ValueError(f"--recolour is a chance in [0, 1], got {a.recolour}")
     if a.stop_at is not None and not 1 <= a.stop_at <= a.steps:
         raise ValueError("--stop-at must be between 1 and --steps")
     return TrainConfig(steps=a.steps, batch=a.batch, lr=a.lr, warmup=a.warmup, class_balance=a.class_balance,
-                      object_crop=a.object_crop, ce_weight=a.ce_weight, scale=tuple(a.scale), seed=a.seed, threads=a.threads,
+                      object_crop=a.object_crop, recolour=a.recolour, ce_weight=a.ce_weight, scale=tuple(a.scale), seed=a.seed, threads=a.threads,
                       max_minutes=a.max_minutes, stop_at=a.stop_at, init=a.init)
