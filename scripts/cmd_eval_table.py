@@ -22,6 +22,9 @@ def register(add) -> None:
     p.add_argument("--findable", action="store_true",
                    help="tables of `bench findable --json` summaries instead: right rate per backend and "
                         "receptacle kind, and every pair not found right")
+    p.add_argument("--axes", action="store_true",
+                   help="one table of `bench relevancy --world new --axes --json` outputs instead: AP with its "
+                        "interval on each held-out axis, the recolour probe")
     p.add_argument("--ap", default=None, metavar="BENCH_RELEVANCY.json",
                    help="with --backends: per-object pixel AP from `bench relevancy --json` output")
     p.set_defaults(func=run)
@@ -40,8 +43,9 @@ def run(args: argparse.Namespace) -> int:
     if (args.estimate or args.reuse) and not args.scaling:
         raise InputError("--estimate and --reuse go with --scaling")
     with checking():  # every file is readable and of its kind before a table is drawn
-        if args.findable:
-            findable = [load_json(p, "bench findable summary") for p in args.summaries]
+        if args.findable or args.axes:
+            loaded = [load_json(p, "bench relevancy JSON" if args.axes else "bench findable summary")
+                        for p in args.summaries]
         else:
             summaries = [(str(p), load_summary(p)) for p in args.summaries]
         ap = load_json(args.ap, "bench relevancy JSON") if args.ap else None
@@ -49,10 +53,15 @@ def run(args: argparse.Namespace) -> int:
             Suite.load(args.estimate)
         if args.reuse:
             reuse_line(args.reuse)
-    if args.findable:
+    if args.axes:
+        from policies.evaluation.tables import axes_table
+
+        with checking():
+            body = axes_table(list(zip(args.summaries, loaded)))
+    elif args.findable:
         from policies.evaluation.findable_bench import markdown
 
-        body = "\n".join(markdown(s) for s in findable)
+        body = "\n".join(markdown(s) for s in loaded)
     elif args.backends:
         body = backends_table(summaries, ap)
     else:

@@ -113,3 +113,22 @@ def test_efficiency_curve_and_its_area():
     assert b["auc"]["ci95"][0] <= b["auc"]["mean"] <= b["auc"]["ci95"][1]
     assert efficiency([], ["bayes"]) == {}
     assert "efficiency" in report(fast + slow, ["bayes", "random"])
+
+
+def test_axes_table_has_a_row_per_run_and_refuses_other_json():
+    from policies.evaluation.relevancy_bench import AXES
+    from policies.evaluation.tables import axes_table
+
+    def axis(ap):
+        return {"mean_ap": ap, "mean_ap_ci95": [ap - 0.1, ap + 0.1], "mean_ap_heldout_phrases": ap / 2,
+                "per_class": {"apple": {"ap": ap}, "keys": {"ap": ap / 3}}}
+
+    run = {"weights": "runs/recipe/s9.pt", "layout_seeds": [0, 15], "localization": {"receptacle_accuracy": 0.5},
+           "axes": {a: axis(0.3 + 0.1 * i) for i, a in enumerate(AXES)}}
+    run["axes"]["layouts"]["recolour"] = {"mean_ap_recoloured": 0.1, "difference": -0.2, "difference_ci95": [-0.3, -0.1]}
+    text = axes_table([("a.json", run), ("b.json", {**run, "weights": None})])
+    rows = text.strip().splitlines()
+    assert len(rows) == 4 and "s9.pt" in rows[2] and "shipped" in rows[3]
+    assert "0.300 [0.20, 0.40]" in rows[2] and "-0.200" in rows[2] and "keys 0.20" in rows[2]
+    with pytest.raises(ValueError, match="no 'axes'"):
+        axes_table([("c.json", {"layout_seeds": [0, 1]})])

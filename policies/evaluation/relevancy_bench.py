@@ -473,7 +473,8 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
         raise ValueError("the generalisation axes are the new world's: pass a new world")
     env = make_env(seeds[0], camera_width=width, camera_height=height, obs_mode="rgb+depth+segmentation", world=world)
     env.reset(seed=seeds[0])
-    out: dict[str, Any] = {"backend": backend, "layout_seeds": [seeds[0], seeds[-1]], "world": world.to_dict(),
+    out: dict[str, Any] = {"backend": backend, "weights": weights, "layout_seeds": [seeds[0], seeds[-1]],
+                           "world": world.to_dict(),
                            "train_layout_seeds": getattr(b, "meta", {}).get("train_layout_seeds"),
                            "image": [height, width], "threshold": threshold,
                            "anchor_temperature": getattr(b, "anchor_temperature", None),

@@ -227,3 +227,30 @@ def backends_table(summaries: Sequence[tuple[str, dict]], ap: dict | None = None
             cells.append("–" if not (a and b) else f"{a['mean_opened']['mean']:.2f} / {b['mean_opened']['mean']:.2f}")
         out.append("| " + " | ".join(cells) + " |")
     return "\n".join(out) + "\n"
+
+
+def axes_table(runs: Sequence[tuple[str, dict]]) -> str:
+    """One row per `bench relevancy --axes` JSON: mean pixel AP with its 95% interval on each
+    generalisation axis of the new world, the recolour probe, held-out phrasings, the weakest class
+    and receptacle accuracy."""
+    from policies.evaluation.relevancy_bench import AXES
+
+    out = ["| run | weights | layouts | " + " | ".join(f"AP: {a} held out" if a != "layouts" else "AP: layouts held out"
+                                                 for a in AXES)
+           + " | AP recoloured (− usual) | held-out phrasings (all) | weakest class (all) | receptacle accuracy |",
+           "|---|---|---|" + "---|" * (len(AXES) + 4)]
+    for path, run in runs:
+        axes = run.get("axes")
+        if not axes:
+            raise ValueError(f"{path}: no 'axes' (written by `hideseek bench relevancy --world new --axes --json`)")
+        cells = [f"{axes[a]['mean_ap']:.3f} [{axes[a]['mean_ap_ci95'][0]:.2f}, {axes[a]['mean_ap_ci95'][1]:.2f}]"
+                 for a in AXES]
+        r = axes["layouts"]["recolour"]
+        worst = min((c["ap"], o) for o, c in axes["all"]["per_class"].items() if c["ap"] is not None)
+        lay = run["layout_seeds"]
+        weights = ("not recorded" if "weights" not in run else Path(run["weights"]).name if run["weights"] else "shipped")
+        out.append(f"| `{path}` | {weights} | {lay[0]}-{lay[1]} | " + " | ".join(cells)
+                   + f" | {r['mean_ap_recoloured']:.3f} ({r['difference']:+.3f} [{r['difference_ci95'][0]:+.2f}, "
+                   f"{r['difference_ci95'][1]:+.2f}]) | {axes['all']['mean_ap_heldout_phrases']:.3f} "
+                   f"| {worst[1]} {worst[0]:.2f} | {run['localization']['receptacle_accuracy']:.2f} |")
+    return "\n".join(out) + "\n"
