@@ -159,8 +159,7 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
     bar = tqdm(range(cfg.steps), desc="train relevancy", unit="step", disable=not progress)
     for step in bar:
         idx = rng.choice(N, size=cfg.batch, replace=False)
-        raw = recolour_objects(rgb_all[idx], lab_all[idx], object_ids, cfg.recolour, rng) if cfg.recolour else rgb_all[idx]
-        x = normalise_images(torch.from_numpy(raw))
+        x = normalise_images(torch.from_numpy(recolour_objects(rgb_all[idx], lab_all[idx], object_ids, cfg.recolour, rng)))
         lab = torch.from_numpy(lab_all[idx]).long()
         onehot = (lab[:, None] == class_idx.view(1, -1, 1, 1)).float()
         x, onehot = _augment(x, onehot, cfg.crop, g, cfg.scale, objects, cfg.object_crop)

@@ -453,10 +453,9 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
     classic); `axes`: the pixel metrics once per generalisation axis of the new world (AXES, with the
     world's clutter) instead of once in `world`. `progress(seeds, what)` may wrap the seeds of each pass
     (the command line draws a bar with it)."""
-    from tasks.world import World
-
     from perception.relevancy import get_backend
     from tasks.make import make_env
+    from tasks.world import World
 
     kw: dict[str, Any] = {}
     if backend == "learned":
