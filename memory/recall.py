@@ -57,6 +57,7 @@ class Evidence:
     floor: float = 0.0  # mass the newest sighting's receptacle was guaranteed
     prior_share: float = 0.0  # weight of the prior in the mixture (0: no prior)
     miss_factor: dict[str, float] = field(default_factory=dict)  # receptacle -> product of (1 - q) applied
+    receptacles: tuple[str | None, ...] = ()  # of each sighting used, oldest first (None: in no receptacle)
 
 
 def mix_prior(p_memory: Any, p_prior: Any, n: float, strength: float = DEFAULT_PRIOR_STRENGTH) -> np.ndarray:
@@ -122,7 +123,7 @@ def belief_for(store: Any, target: str, boxes: Sequence[Box], *, now: float | No
     w = recency_weights(times, at, half_life) if half_life is not None else np.ones(n)
     score_w = np.clip(scores, 1e-3, 1.0)
     w = w * score_w
-    ev = {"sightings": n, "weight": float(w.sum()), "rejected": rejected}
+    ev = {"sightings": n, "weight": float(w.sum()), "rejected": rejected, "receptacles": tuple(rids)}
     if n == 0:
         belief = Belief.uniform(ids)
     else:

@@ -32,7 +32,6 @@ def register(add) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from memory.jsonfiles import load_json
-    from perception.relevancy import available
     from policies.evaluation.closed_loop import DRAWER_HABIT
     from policies.evaluation.findable_bench import bench_findable, habit_pairs, pair_line
     from scripts.common import say, write_json
@@ -50,8 +49,6 @@ def run(args: argparse.Namespace) -> int:
     if not backends:
         raise InputError("--relevancy names no backend")
     for b in backends:
-        if b not in available():
-            raise InputError(f"--relevancy: unknown backend {b!r}; available: {', '.join(available())}")
         check_relevancy(b)
     habits = ([habit_from_args(h, layouts) for h in args.habit] if args.habit
               else [DEFAULT_HABIT, Habit.from_dict(DRAWER_HABIT)])

@@ -15,9 +15,7 @@ def register(add) -> None:
     p.add_argument("--objects-per-layout", type=int, default=4, help="objects localised per kitchen")
     deprecated(p, "--objects", "--objects-per-layout", type=int)
     add_relevancy_args(p, "learned", noise=False)
-    from perception.relevancy import available
-
-    deprecated(p, "--backend", "--relevancy", choices=available())
+    deprecated(p, "--backend", "--relevancy")
     p.add_argument("--weights", default=None, help="learned weights file (default: the shipped one)")
     p.add_argument("--anchor-temperature", type=float, default=None,
                    help="learned: how phrasings it never trained on are embedded (0: the linear projection; "

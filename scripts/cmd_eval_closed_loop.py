@@ -29,10 +29,9 @@ def register(add) -> None:
     p.add_argument("--max-searches", type=int, default=None, help="give up after this many searches, at least 1 "
                                                                   "(default: every receptacle)")
     p.add_argument("--habit", default=None, help="habit JSON (default: the default habit, tasks/habits.py)")
-    from perception.relevancy import available
+    from scripts.options import relevancy_help
 
-    p.add_argument("--relevancy", default=None, choices=available(),
-                   help=f"relevancy backend (default {DEFAULTS['relevancy']})")
+    p.add_argument("--relevancy", default=None, metavar="BACKEND", help=relevancy_help(DEFAULTS["relevancy"]))
     p.add_argument("--noise", default=None, choices=["none", "default"],
                    help="groundtruth noise preset (default: none)")
     p.add_argument("--scenario", default=None, choices=("static", "moved", "drift"),

@@ -125,21 +125,31 @@ def contiguous(layouts: list[int], what: str = "--layouts") -> tuple[int, int]:
 
 
 def add_relevancy_args(p: argparse.ArgumentParser, default: str, noise: bool = True) -> None:
-    """--relevancy (the backend, one of perception.relevancy.available()) and --noise (groundtruth's preset)."""
-    from perception.relevancy import available
-
-    p.add_argument("--relevancy", default=default, choices=available(), help="relevancy backend")
+    """--relevancy (the backend: one of perception.relevancy.available(), or a plug-in) and --noise
+    (groundtruth's preset)."""
+    p.add_argument("--relevancy", default=default, metavar="BACKEND", help=relevancy_help())
     if noise:
         p.add_argument("--noise", default=None, choices=["none", "default"],
                        help="groundtruth noise preset (default: none)")
 
 
+def relevancy_help(default: str | None = None) -> str:
+    """--relevancy's help: the names there are, and the plug-in forms (perception/plugins.py)."""
+    from perception.relevancy import available
+
+    return (f"relevancy backend: {', '.join(available())}, or your own as module:Class or file.py:Class "
+            "(docs/plugins.md)" + (f" (default {default})" if default else ""))
+
+
 def check_relevancy(name: str) -> None:
-    """A backend that needs a package not installed is refused up front, in one line (exit 2)."""
+    """A backend spec that names nothing, or one that needs a package not installed, is refused up
+    front, in one line (exit 2)."""
     import importlib.util
     import sys
 
-    if name == "clip":
+    from perception.relevancy import factory
+
+    if name == "clip":  # its module imports open_clip: asked about before it is imported
         try:
             missing = sys.modules.get("open_clip", ...) is None or importlib.util.find_spec("open_clip") is None
         except (ImportError, ValueError):
@@ -147,6 +157,9 @@ def check_relevancy(name: str) -> None:
         if missing:
             raise InputError("--relevancy clip needs the open_clip package, which is not installed "
                              "(pip install open_clip_torch), or use --relevancy learned or groundtruth")
+        return
+    with checking("--relevancy"):
+        factory(name)
 
 
 def check_at_least(value: int | None, flag: str, low: int = 1) -> None:

@@ -46,9 +46,15 @@ from tasks.world import Distractor, World, kitchen_things, place_clutter
 
 ENV_ID = "KitchenSearch-v1"
 GYM_ID = f"{__name__}:{ENV_ID}"  # gymnasium imports the module of a "module:id" before making it
-# A whole-kitchen sweep by the scripted robot is ~650 s of simulated time, 13000 steps at 20 Hz. Truncation
-# only flags `truncated` (stepping goes on; the skills' Robot steps past it and ignores the flag).
-MAX_EPISODE_STEPS = 20000
+# The horizon of one search, 180 s of simulated time at 20 Hz: an agent that knows where the object is
+# (the oracle policy) needed at most 168 s in every episode of the perception suite (156 episodes,
+# layouts 102-105, docs/results.md), so a search still going at the horizon has lost to it; the bayes
+# policy ended 90% of its searches within 115 s. A whole-kitchen sweep by the scripted robot is
+# ~650 s, 13000 steps: the skills' kitchens (policies.evaluation.closed_loop.make_kitchen) are made
+# with SWEEP_EPISODE_STEPS. Truncation only flags `truncated`; stepping goes on, and the skills'
+# Robot steps past it.
+MAX_EPISODE_STEPS = 3600
+SWEEP_EPISODE_STEPS = 20000
 # (the skills open further, policies.robot.skills.articulate.SKILL_OPEN_FRACTION, to see inside)
 # m, fail: a target out of every receptacle with its centre lower than this is on the floor (the tallest
 # object, the bottle, stands with its centre at 0.125 m; receptacle floors are 0.118 m and higher)

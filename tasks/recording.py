@@ -1,7 +1,10 @@
 """ManiSkill's own trajectory recording of the kitchen (`RecordEpisode`, `merge_trajectories`).
 
-The recorded env sees the robot's qpos as its observation: the skills step without rendering (the
-camera images are blank between captures), and a trajectory needs no images at every step. The
+The recorded env sees the robot's qpos as its observation, as ManiSkill lays it out (`obs/agent/qpos`,
+which readers such as ManiSkill's LeRobot converter take as the robot state): the skills step
+without rendering (the camera images are blank between captures), and a trajectory needs no images
+at every step; replaying it with `replay_trajectory -o rgb --save-traj --use-env-states` renders
+them (docs/datasets.md). The
 kitchen it wraps stays open when a recording closes, so one kitchen serves many episodes; the
 files are replayable with `mani_skill.trajectory.replay_trajectory`.
 """
@@ -17,7 +20,7 @@ from tasks.robot_model import sapien_articulation
 
 class _QposObservation(gym.Wrapper):
     def _obs(self):
-        return sapien_articulation(self.env).get_qpos()[None]  # (1, n): one env
+        return {"agent": {"qpos": sapien_articulation(self.env).get_qpos()[None]}}  # (1, n): one env
 
     def reset(self, **kw):
         _, info = self.env.reset(**kw)

@@ -17,7 +17,7 @@ def _err(capsys, argv) -> str:
 
 def test_unknown_object_and_policy(capsys):
     assert "unknown object 'unicorn'" in _err(capsys, ["find", "unicorn"])
-    assert "unknown search policy magic" in _err(capsys, ["find", "keys", "--policy", "magic"])
+    assert "unknown search policy 'magic'" in _err(capsys, ["find", "keys", "--policy", "magic"])
     assert "unknown search policy" in _err(capsys, ["eval", "closed-loop", "--policies", "bayes,magic",
                                                     "--json", "x.json"])
 
@@ -61,4 +61,4 @@ def test_empty_memory_gives_the_prior():
 
     boxes = [Box(f"drawer_{i}", [i, 0, 0.5], [0.2, 0.2, 0.1]) for i in range(4)]
     b, n = belief_from_memory(None, "keys", boxes)
-    assert n == 0 and max(b.p) - min(b.p) < 1e-12
+    assert n.sightings == 0 and n.receptacles == () and max(b.p) - min(b.p) < 1e-12

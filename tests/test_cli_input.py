@@ -199,7 +199,8 @@ def test_huge_test_size(capsys, tmp_path):
 
 
 def test_bad_choice_is_one_line(capsys, tmp_path):
-    _refused(capsys, tmp_path, ["find", "keys", "--relevancy", "nope"], "--relevancy", "invalid choice")
+    _refused(capsys, tmp_path, ["find", "keys", "--noise", "loud"], "--noise", "invalid choice")
+    _refused(capsys, tmp_path, ["find", "keys", "--relevancy", "nope"], "--relevancy", "unknown relevancy backend 'nope'")
 
 
 # ------------------------------------------------------------------ old spellings
@@ -258,7 +259,7 @@ def test_seed_is_the_episode_where_it_was_the_kitchen(capsys):
 def test_help_shows_defaults_and_exit_codes(capsys):
     assert main(["bench", "localize", "--help"]) == 0
     out = capsys.readouterr().out
-    assert "(default: 0-19)" in out and "(default: 0.5)" in out and "{clip,groundtruth,learned}" in out
+    assert "(default: 0-19)" in out and "(default: 0.5)" in out and "clip, groundtruth, learned" in out
     assert main(["--help"]) == 0
     assert "130 interrupted" in capsys.readouterr().out
 

@@ -17,7 +17,7 @@ def _view(decoy=None):
 
 def test_registry_lists_builtins_and_rejects_unknown():
     assert {"groundtruth", "clip"} <= set(available())
-    with pytest.raises(KeyError, match="unknown relevancy backend"):
+    with pytest.raises(ValueError, match="unknown relevancy backend"):
         get_backend("nope")
 
 

@@ -72,7 +72,7 @@ def test_the_prior_option_reaches_the_agent_and_the_suite(kinds):
 
     uniform, n = belief_from_memory(None, "milk", BOXES)
     semantic, _ = belief_from_memory(None, "milk", BOXES, AgentConfig(prior="semantic"))
-    assert n == 0 and np.allclose(uniform.p, 1 / len(BOXES))
+    assert n.sightings == 0 and np.allclose(uniform.p, 1 / len(BOXES))
     assert semantic.most_likely().startswith("fridge")
     with pytest.raises(ValueError, match="unknown prior"):
         AgentConfig(prior="psychic")

@@ -147,3 +147,49 @@ def test_recorded_trajectory_replays_in_a_fresh_process(tmp_path):
         np.testing.assert_array_equal(a["traj_0/obs"][:], b["traj_0/obs"][:])
         sa, sb = _states(a["traj_0/env_states"]), _states(b["traj_0/env_states"])
         assert sa.keys() == sb.keys() and all(np.array_equal(sa[k], sb[k]) for k in sa), "action replay not exact"
+
+
+def test_a_recorded_sweep_converts_to_lerobot_through_an_rgb_replay(tmp_path, camera_env):
+    """The datasets' recording (tasks.recording: obs/agent/qpos, no images) replayed by ManiSkill with
+    `-o rgb --save-traj --use-env-states` renders the head camera at every step; ManiSkill's
+    convert_to_lerobot turns that into a LeRobot dataset: an MP4 per episode and parquet frames."""
+    pytest.importorskip("pandas")
+    pytest.importorskip("pyarrow")
+    from tasks.recording import recording
+
+    env = recording(camera_env, tmp_path, "a short recording (tests)")
+    env.reset(seed=3, options={**ON_TABLE, "layout_seed": 0,
+                               "robot_pose": camera_env.unwrapped.receptacle("table_0").standoff(1.0)})
+    for _ in range(4):
+        env.step(hold_action(env))
+    env.close()
+    with h5py.File(tmp_path / "trajectory.h5") as f:
+        assert f["traj_0/obs/agent/qpos"].shape[0] == 5 and "sensor_data" not in f["traj_0/obs"]
+
+    def run(module: str, *flags: str) -> subprocess.CompletedProcess:
+        done = subprocess.run([sys.executable, "-m", module, *flags], cwd=tmp_path, capture_output=True, text=True,
+                              timeout=300)
+        assert done.returncode == 0, done.stderr[-3000:]
+        return done
+
+    run("mani_skill.trajectory.replay_trajectory", "--traj-path", str(tmp_path / "trajectory.h5"), "-o", "rgb",
+        "--save-traj", "--use-env-states", "--allow-failure")
+    replayed = tmp_path / "trajectory.rgb.pd_joint_pos.physx_cpu.h5"
+    with h5py.File(replayed) as f:
+        rgb = f["traj_0/obs/sensor_data/fetch_head/rgb"]
+        assert rgb.shape[0] == 5 and rgb[:].any(), "the replay rendered the head camera"
+    out = tmp_path / "lerobot"
+    run("mani_skill.trajectory.convert_to_lerobot", "--traj-path", str(replayed), "--output-dir", str(out),
+        "--image-size", "160x120", "--fps", "20")
+    import pandas as pd
+
+    frames = pd.read_parquet(out / "data" / "chunk-000" / "file-000.parquet")
+    assert len(frames) == 4 and len(frames["observation.state"][0]) == _qpos_dim(replayed)
+    assert (out / "videos" / "observation.images.fetch_head" / "chunk-000" / "file-000.mp4").stat().st_size > 0
+    info = json.loads((out / "meta" / "info.json").read_text())
+    assert info["total_episodes"] == 1 and info["fps"] == 20 and "observation.images.fetch_head" in info["features"]
+
+
+def _qpos_dim(path) -> int:
+    with h5py.File(path) as f:
+        return int(f["traj_0/obs/agent/qpos"].shape[1])

@@ -6,14 +6,23 @@ per phrase, larger meaning more relevant. `view` carries what some backends need
 
 Backends register by name with `@register("name")` and are built with `get_backend(name, **kw)`.
 Modules listed in `_BUILTIN` are imported on first use, so registering `clip` costs nothing until
-someone asks for it (and a missing `open_clip` only fails then, with a message).
+someone asks for it (and a missing `open_clip` only fails then, with a message). A user's own
+backend needs no registration: `get_backend` also takes an entry point's name (group
+`hideseek.relevancy`), `module:Class` and `file.py:Class` (perception/plugins.py), and whatever
+`--relevancy` or a suite's `relevancy` names goes through it.
+
+Detection and verification thresholds (perception/verify.py) are looked up by `calibration(backend)`:
+the backend's `calibrated_as` if it has one (a wrapper around `learned` may say "learned"), else its
+`name`; a name the tables do not hold gets the defaults.
 """
 from __future__ import annotations
 
 import importlib
-from typing import TYPE_CHECKING, Callable, Protocol, Sequence, runtime_checkable
+from typing import TYPE_CHECKING, Any, Callable, Protocol, Sequence, runtime_checkable
 
 import numpy as np
+
+from perception.plugins import PluginError, entry_point_names, load
 
 if TYPE_CHECKING:
     from perception.camera import View
@@ -27,6 +36,7 @@ _BUILTIN: dict[str, str] = {
 # What `--relevancy` flags default to: the learned model trained on the kitchen's own views
 # (perception/relevancy/learned.py, shipped weights). `groundtruth` remains the oracle.
 DEFAULT_BACKEND = "learned"
+GROUP = "hideseek.relevancy"  # the entry-point group installed packages register backends in
 _REGISTRY: dict[str, Callable[..., "RelevancyBackend"]] = {}
 
 
@@ -56,25 +66,50 @@ def register(name: str) -> Callable[[Callable[..., RelevancyBackend]], Callable[
 
 
 def available() -> list[str]:
-    """Names that `get_backend` accepts (built-in and registered), sorted."""
-    return sorted(set(_BUILTIN) | set(_REGISTRY))
+    """Names that `get_backend` accepts (built-in, registered and entry points), sorted; `module:Class`
+    specs come on top."""
+    return sorted(set(_BUILTIN) | set(_REGISTRY) | set(entry_point_names(GROUP)))
+
+
+def factory(name: str) -> Callable[..., RelevancyBackend]:
+    """What builds backend `name` (a registered or built-in name, an entry point's, `module:Class` or
+    `file.py:Class`), without building it; a PluginError (a ValueError) if it names nothing."""
+    if name not in _REGISTRY and name in _BUILTIN:
+        importlib.import_module(_BUILTIN[name])
+    if name in _REGISTRY:
+        return _REGISTRY[name]
+    obj = load(name, GROUP, "relevancy backend")
+    if obj is None:
+        raise PluginError(f"unknown relevancy backend {name!r}; available: {', '.join(available())}, "
+                          "or a plug-in as module:Class")
+    if not callable(obj):
+        raise PluginError(f"relevancy backend {name!r} is {type(obj).__name__}, not a class or factory")
+    return obj
 
 
 def get_backend(name: str, **kwargs) -> RelevancyBackend:
-    """Build the backend registered as `name`; kwargs go to its constructor."""
-    if name not in _REGISTRY and name in _BUILTIN:
-        importlib.import_module(_BUILTIN[name])
-    if name not in _REGISTRY:
-        raise KeyError(f"unknown relevancy backend {name!r}; available: {', '.join(available())}")
-    return _REGISTRY[name](**kwargs)
+    """Build the backend `name` names (`factory`); kwargs go to its constructor."""
+    backend = factory(name)(**kwargs)
+    if not isinstance(backend, RelevancyBackend):
+        raise PluginError(f"relevancy backend {name!r} built a {type(backend).__name__}, which lacks a `name` "
+                          "or a `relevancy(rgb, phrases, view=None)` method")
+    return backend
+
+
+def calibration(backend: Any) -> str:
+    """The name whose thresholds a backend (or a spec of one) uses: `calibrated_as`, else `name`."""
+    if isinstance(backend, str):
+        if backend in _BUILTIN or backend in _REGISTRY:
+            return backend
+        backend = factory(backend)
+    return str(getattr(backend, "calibrated_as", None) or getattr(backend, "name", "") or "")
 
 
 def backend_from_options(name: str, noise: str | None = None, seed: int = 0,
                          options: dict | None = None) -> RelevancyBackend:
     """The backend a command line asks for: `noise` (a NoiseModel preset) and `seed` go to
     `groundtruth` only; `options` go to any backend's constructor. Unknown names are a ValueError."""
-    if name not in available():
-        raise ValueError(f"unknown relevancy backend {name!r}; available: {', '.join(available())}")
+    factory(name)
     kwargs = dict(options or {})
     if name == "groundtruth":
         kwargs.setdefault("noise", noise or "none")
@@ -93,4 +128,5 @@ def check_output(maps: np.ndarray, rgb: np.ndarray, phrases: Sequence[str]) -> n
     return maps
 
 
-__all__ = ["DEFAULT_BACKEND", "RelevancyBackend", "register", "get_backend", "available", "check_output"]
+__all__ = ["DEFAULT_BACKEND", "GROUP", "RelevancyBackend", "register", "factory", "get_backend", "available",
+           "calibration", "check_output"]

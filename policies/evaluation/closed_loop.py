@@ -95,11 +95,13 @@ def default_find_habit():
 
 def make_kitchen(layout_seed: int, width: int = 320, height: int = 240, world=None):
     """KitchenSearch-v1 for the skills (pd_joint_pos) with the head camera at width x height, in
-    `world` (a tasks.world.World or its dict; default classic)."""
+    `world` (a tasks.world.World or its dict; default classic), truncated at the sweep's horizon
+    (tasks.kitchen_env.SWEEP_EPISODE_STEPS) rather than a search's."""
+    from tasks.kitchen_env import SWEEP_EPISODE_STEPS
     from tasks.make import make_env
 
     return make_env(layout_seed, control_mode="pd_joint_pos", camera_width=width, camera_height=height,
-                    render_mode="rgb_array", world=world)
+                    render_mode="rgb_array", world=world, max_episode_steps=SWEEP_EPISODE_STEPS)
 
 
 def reset_kitchen(env, seed: int, layout_seed: int, habit: Habit, placement: dict | None = None,
@@ -173,6 +175,7 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
     whose placement cannot be made is skipped (a DayResult with `skipped` and the reason in `note`),
     its day passes, and the days go on. `threshold`: the detections' fused relevancy (None: the
     backend's per object, `perception.verify.detection_threshold`)."""
+    from perception.relevancy import calibration
     from perception.verify import detection_thresholds
     from policies.robot.sightings import detect, record_sightings, revisit_doubtful
     from policies.robot.skills.robot import Robot
@@ -200,7 +203,7 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
         res = sweep(robot, receptacle_ids=receptacles, closed_views=False,
                     on_stop=lambda name, k, n: log(f"  stop {k + 1}/{n}: {name}"), log=log)
         labels = list(u.object_names)
-        t = detection_thresholds(getattr(backend, "name", ""), labels) if threshold is None else threshold
+        t = detection_thresholds(calibration(backend), labels) if threshold is None else threshold
         found = detect(env, res.views, labels, backend, t, top=DAY_CLUSTERS)
         revisited, again = revisit_doubtful(robot, found, labels, backend, receptacles=receptacles, log=log)
         record_sightings(store, found, f"day-{seed}", first_day + d, view_id=f"day-{seed}")

@@ -475,11 +475,12 @@ def summary(suite: Suite, records: list[dict], run_dir: Path, wall_s: float, wor
 def training_sightings(suite: Suite, trained: dict) -> dict:
     """False sightings over the training days (closed_loop.sighting_errors), with the memory's
     min_score: the verification threshold of the suite's backend."""
+    from perception.relevancy import calibration
     from perception.verify import verify_threshold
     from policies.evaluation.closed_loop import sighting_errors
 
     days = [d for t in trained.values() for d in t if not d.get("skipped")]  # trained.json: a layout's days
-    return sighting_errors(days, lambda label: verify_threshold(suite.relevancy, label))
+    return sighting_errors(days, lambda label: verify_threshold(calibration(suite.relevancy), label))
 
 
 def by_day(records: list[dict], suite: Suite) -> dict:

@@ -42,14 +42,16 @@ from memory.boxes import Box
 from memory.gmm import LocationGMM
 from memory.jsonfiles import load_json
 from policies.evaluation.plots import save_figure
-from policies.robot.search import POLICY_NAMES, CostModel, make_policy
+from policies.robot.search import CostModel, make_policy
 
 # The seed code's cluster centres (AI2-THOR coordinates, y up) and its two distributions.
 DEFAULT_CENTERS = ((1.2, 1.87, -1.4), (0.8, 1.87, -1.4), (0.3, 1.67, -1.7))
 DISTRIBUTIONS = {"one": (0.7, 0.2, 0.1), "two": (1 / 3, 1 / 3, 1 / 3)}
 DEFAULT_SIZES = (1, 2, 5, 10, 20, 50, 100, 200, 500)
-# The experiment's rows: the robot's search policies plus the ideal learner (this experiment only).
-EXPERIMENT_POLICIES = POLICY_NAMES[:-1] + ("ideal",) + POLICY_NAMES[-1:]
+# The experiment's rows: the robot's search policies that need no memory records (the baselines
+# last-seen, counts and semantic read the closed loop's store), plus the ideal learner (this
+# experiment only: `counts` is its closed-loop counterpart).
+EXPERIMENT_POLICIES = ("random", "gmm-sample", "gmm-map", "bayes", "ideal", "oracle")
 
 
 @dataclass(frozen=True)

@@ -18,13 +18,14 @@ import numpy as np
 
 from memory.belief import Belief
 from memory.boxes import Box
-from memory.recall import belief_for
+from memory.recall import Evidence, belief_for
 from memory.store import ObservationStore, clock
 from perception import Query, parse_query
 from perception.query import receptacles_for
+from perception.relevancy import calibration
 from perception.text import PRIORS, language_prior
 from perception.verify import detection_thresholds, rejection, verify_threshold
-from policies.robot.search import CostModel, make_policy
+from policies.robot.search import CostModel, SearchContext, make_policy
 from policies.robot.sightings import check_sightings, detect, record_sightings, verify_inside
 from policies.robot.skills.robot import Robot
 from policies.robot.sweep import ViewRecord, stops, visit
@@ -36,15 +37,15 @@ Log = Callable[[str], None]
 # ------------------------------------------------------------------------------------ memory -> belief
 def belief_from_memory(store: ObservationStore | None, target: str, boxes: Sequence[Box],
                        config: AgentConfig | None = None, now: float | None = None,
-                       seed: int = 0) -> tuple[Belief, int]:
+                       seed: int = 0) -> tuple[Belief, Evidence]:
     """The belief over receptacles for `target` at `now` (days): `memory.recall.belief_for` with the
     config's forgetting (half_life None: a static memory, misses not read back) and prior (uniform:
-    none; semantic: the language prior of `perception.text`). Returns (belief, sightings used)."""
+    none; semantic: the language prior of `perception.text`). Returns (belief, the evidence behind it)."""
     cfg = config or AgentConfig()
     prior = language_prior(target, boxes) if cfg.prior == "semantic" else None
     belief, evidence = belief_for(store, target, boxes, now=now, half_life=cfg.half_life, miss_weight=cfg.q,
                                   prior=prior, prior_weight=cfg.prior_weight, min_score=cfg.min_score, seed=seed)
-    return belief, evidence.sightings
+    return belief, evidence
 
 
 # ------------------------------------------------------------------------------------ the agent
@@ -158,14 +159,14 @@ class Agent:
     def config_for(self, target: str) -> AgentConfig:
         """The config with the verification threshold and recall's min_score of `target` filled in
         (None in the config: the backend's, per object, from perception.verify)."""
-        cfg, name = self.config, getattr(self.backend, "name", "")
+        cfg, name = self.config, calibration(self.backend)
         t = verify_threshold(name, target) if cfg.verify_threshold is None else float(cfg.verify_threshold)
         return replace(cfg, verify_threshold=t, min_score=t if cfg.min_score is None else cfg.min_score)
 
     def detection_thresholds(self, labels: Sequence[str]) -> float | dict[str, float]:
         """The config's detection threshold, or (None) the backend's of each of `labels`."""
         t = self.config.threshold
-        return detection_thresholds(getattr(self.backend, "name", ""), labels) if t is None else float(t)
+        return detection_thresholds(calibration(self.backend), labels) if t is None else float(t)
 
     def _now(self) -> float:
         """The memory's clock now: the agent's day plus the robot's simulated seconds."""
@@ -184,7 +185,8 @@ class Agent:
         boxes = [r.box for r in u.receptacles]  # closed interiors, where memory keeps sightings
         ids = [b.id for b in boxes]
         referenced = receptacles_for(q.reference, ids) if q.reference else ids
-        belief, n_mem = belief_from_memory(self.store, target, boxes, cfg, self._now(), seed)
+        memory, evidence = belief_from_memory(self.store, target, boxes, cfg, self._now(), seed)
+        n_mem = evidence.sightings
         truth = self.truth.get(target) or {i: 1.0 for i in ids}
         truth = {i: float(truth.get(i, 0.0)) for i in ids}
         if sum(truth.values()) <= 0:
@@ -193,6 +195,7 @@ class Agent:
         cost = CostModel(open_time=cfg.open_time_s,
                          open_times={r.id: cfg.look_time_s for r in u.receptacles if not r.articulated})
         policy = make_policy(self.policy_name, boxes, cost=cost, q=cfg.q, truth=truth)
+        belief = policy.initial_belief(SearchContext(target, tuple(boxes), memory, evidence.receptacles))
         rng = np.random.default_rng(seed)
         labels = list(u.object_names) if cfg.record_others else [target]
         if target not in labels:
@@ -212,7 +215,7 @@ class Agent:
             # the query's reference first; the rest only if the object is not where the user said
             phase = [i for i in left if i in referenced] or left
             b = belief.restricted(phase)
-            if self.policy_name == "oracle":
+            if policy.needs_truth:
                 policy.truth = Belief.from_mapping(truth).restricted(phase) if sum(truth[i] for i in phase) > 0 else b
             chosen = policy.next(b, self._position(), set(ids) - set(phase), rng)
             step = self._search(chosen, b, target, labels, res, cfg)

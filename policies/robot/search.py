@@ -11,10 +11,21 @@ Policies: `random` (uniform over the places not yet searched: the seed paper's b
 drawing a point from the GMM and opening the receptacle it falls in: the paper's method),
 `gmm-map` (the most probable place), `bayes` (search theory: the largest p*q/c, c the travel plus
 opening time from where the robot stands) and `oracle` (the most probable place under the true
-distribution; the upper limit of any policy over the same places).
+distribution; the upper limit of any policy over the same places). The literature's baselines
+search by a belief of their own, made from what the memory recorded rather than from its GMM
+(`initial_belief`, closed loop only): `last-seen` (the receptacle of the newest sighting first,
+then by the language prior: what a person asked "where are my keys" does), `counts` (receptacles
+by how often the object was seen in each: the abstract experiment's ideal learner, in the loop)
+and `semantic` (the language prior alone: the cold-start baseline). All three take the most
+probable place first, ties to the cheapest.
+
+Users' own policies subclass `SearchPolicy` and are named by a spec wherever a policy name goes:
+`module:Class`, `file.py:Class` or an entry point of the group `hideseek.policies`
+(perception/plugins.py, docs/plugins.md).
 """
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass, field
@@ -24,8 +35,30 @@ import numpy as np
 
 from memory.belief import Belief, as_belief
 
-POLICY_NAMES = ("random", "gmm-sample", "gmm-map", "bayes", "oracle")
+POLICY_NAMES = ("random", "gmm-sample", "gmm-map", "bayes", "last-seen", "counts", "semantic", "oracle")
+GROUP = "hideseek.policies"  # the entry-point group installed packages register policies in
 RngLike = np.random.Generator | int | None
+
+
+@dataclass(frozen=True)
+class SearchContext:
+    """What the agent knows as a search starts, for a policy that makes its own belief from it."""
+
+    target: str  # the object searched for
+    boxes: tuple  # the receptacles (memory.boxes.Box: id, centre, interior), the belief's places
+    memory: Belief  # the memory's belief (memory.recall, with the agent's forgetting and prior)
+    history: tuple[str | None, ...] = ()  # receptacle of each sighting recall used, oldest first; None: in none
+
+    @property
+    def ids(self) -> list[str]:
+        return [b.id for b in self.boxes]
+
+    @functools.cached_property
+    def prior(self) -> np.ndarray:
+        """The language prior over the receptacles (perception.text), computed when first asked for."""
+        from perception.text import language_prior
+
+        return language_prior(self.target, self.boxes)
 
 
 @dataclass
@@ -78,6 +111,7 @@ class SearchPolicy:
 
     name: ClassVar[str] = ""
     stochastic: ClassVar[bool] = False
+    needs_truth: ClassVar[bool] = False  # built with the true law of places (truth=...), as the oracle is
 
     def __init__(self, places: Any, *, cost: CostModel | None = None,
                  q: float | Mapping[str, float] = 1.0) -> None:
@@ -86,6 +120,11 @@ class SearchPolicy:
         self.q = q
 
     # -- the interface -------------------------------------------------------------------------
+    def initial_belief(self, context: SearchContext) -> Belief:
+        """The belief a closed-loop search starts from: the memory's, unless a policy knows better.
+        The agent takes each miss into it (Belief.update_miss) and asks `next` for each place."""
+        return context.memory
+
     def next(self, belief: Belief | Mapping[str, float], position: Any,
              searched: Iterable[str] = (), rng: RngLike = None) -> str:
         """The id of the next place to search; never one in `searched` (unless all are)."""
@@ -236,10 +275,44 @@ class BayesPolicy(SearchPolicy):
         return p * q / np.maximum(self.cost.costs(pos, ids, centers), 1e-9)
 
 
+class LastSeenPolicy(GMMMapPolicy):
+    """The receptacle of the newest sighting first, then the others by the language prior."""
+
+    name = "last-seen"
+
+    def initial_belief(self, context: SearchContext) -> Belief:
+        p = context.prior / context.prior.sum()
+        newest = next((r for r in reversed(context.history) if r in context.ids), None)
+        if newest is not None:  # half the mass: ahead of every other place whatever the prior says
+            p = 0.5 * p
+            p[context.ids.index(newest)] += 0.5
+        return Belief(context.ids, p)
+
+
+class CountsPolicy(GMMMapPolicy):
+    """Receptacles by how often the object was seen in each, most first; never seen: nearest first."""
+
+    name = "counts"
+
+    def initial_belief(self, context: SearchContext) -> Belief:
+        c = np.array([sum(r == i for r in context.history) for i in context.ids], float)
+        return Belief(context.ids, c) if c.sum() > 0 else Belief.uniform(context.ids)
+
+
+class SemanticPolicy(GMMMapPolicy):
+    """The language prior alone (perception.text): where such an object usually is; memory unused."""
+
+    name = "semantic"
+
+    def initial_belief(self, context: SearchContext) -> Belief:
+        return Belief(context.ids, context.prior)
+
+
 class OraclePolicy(GMMMapPolicy):
     """Knows the true distribution over places and searches its most probable place first."""
 
     name = "oracle"
+    needs_truth = True
 
     def __init__(self, places: Any, truth: Belief | Mapping[str, float], **kw: Any) -> None:
         super().__init__(places, **kw)
@@ -252,29 +325,50 @@ class OraclePolicy(GMMMapPolicy):
 
 
 POLICIES: dict[str, type[SearchPolicy]] = {
-    c.name: c for c in (RandomPolicy, GMMSamplePolicy, GMMMapPolicy, BayesPolicy, OraclePolicy)}
+    c.name: c for c in (RandomPolicy, GMMSamplePolicy, GMMMapPolicy, BayesPolicy, LastSeenPolicy, CountsPolicy,
+                        SemanticPolicy, OraclePolicy)}
+
+
+def policy_class(spec: str) -> type[SearchPolicy]:
+    """The policy class `spec` names: a built-in name, an entry point of `GROUP`, `module:Class` or
+    `file.py:Class` (perception/plugins.py); a PluginError (a ValueError) if it names none."""
+    spec = str(spec).strip()
+    if spec in POLICIES:
+        return POLICIES[spec]
+    # imported here: the search experiment uses this module without perception (tests/test_memory_border.py)
+    from perception.plugins import PluginError, entry_point_names, load
+
+    obj = load(spec, GROUP, "search policy")
+    if obj is None:
+        plugins = entry_point_names(GROUP)
+        raise PluginError(f"unknown search policy {spec!r}; choose from {', '.join(POLICY_NAMES + tuple(plugins))}, "
+                          "or a plug-in as module:Class")
+    if not (isinstance(obj, type) and issubclass(obj, SearchPolicy)):
+        raise PluginError(f"search policy {spec!r} is {obj!r}, not a subclass of policies.robot.search.SearchPolicy")
+    return obj
 
 
 def check_policy_names(names: Sequence[str]) -> list[str]:
-    """`names` if every one is a policy (and there is one), else a ValueError listing the choices."""
+    """`names` if each names a policy (`policy_class`) and there is one, else a one-line ValueError."""
     names = list(names)
-    bad = [n for n in names if n not in POLICY_NAMES]
-    if bad or not names:
-        raise ValueError(f"unknown search policy {', '.join(bad) or '(none)'}; choose from {', '.join(POLICY_NAMES)}")
+    if not names:
+        raise ValueError(f"no search policy given; choose from {', '.join(POLICY_NAMES)}")
+    for n in names:
+        policy_class(n)
     return names
 
 
 def make_policy(name: str, places: Any, *, cost: CostModel | None = None,
                 q: float | Mapping[str, float] = 1.0,
                 truth: Belief | Mapping[str, float] | None = None) -> SearchPolicy:
-    """A policy by name; `oracle` needs `truth`, the true probability of each place."""
-    if name not in POLICIES:
-        raise ValueError(f"unknown search policy {name!r}; choose from {', '.join(POLICY_NAMES)}")
-    if name == "oracle":
+    """A policy by name or spec (`policy_class`); one that `needs_truth` (the oracle) gets `truth`,
+    the true probability of each place."""
+    cls = policy_class(name)
+    if cls.needs_truth:
         if truth is None:
-            raise ValueError("the oracle policy needs the true distribution (truth=...)")
-        return OraclePolicy(places, truth, cost=cost, q=q)
-    return POLICIES[name](places, cost=cost, q=q)
+            raise ValueError(f"the {name} policy needs the true distribution (truth=...)")
+        return cls(places, truth=truth, cost=cost, q=q)
+    return cls(places, cost=cost, q=q)
 
 
 def search(policy: SearchPolicy, belief: Belief | Mapping[str, float], position: Any,

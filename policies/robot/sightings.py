@@ -17,6 +17,7 @@ import numpy as np
 from memory.store import ObservationStore
 from perception.camera import View
 from perception.pipeline import locate
+from perception.relevancy import calibration
 from perception.verify import (LOOK_MAGNIFICATION, SecondLook, best_view, detection_thresholds, evidence,
                                second_look, verify_threshold)
 from policies.robot.skills.look import look_at
@@ -119,7 +120,7 @@ def check_sightings(found: dict[str, Sighting | None], views: Sequence[ViewRecor
     (`verify_threshold`) is replaced by the first of its `alternatives` that does, else by the one
     of them all with the most evidence."""
     seen = [r.view for r in views if r.opened]
-    name = getattr(backend, "name", "")
+    name = calibration(backend)
 
     def look(c: Sighting) -> SecondLook | None:
         v = best_view(seen, c.seen_at)
@@ -200,7 +201,7 @@ def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Se
     with the most evidence. Only clusters in `receptacles` are revisited (None: anywhere; a day
     that sweeps some receptacles goes back to those only). Returns the stops revisited, in order,
     and the skills it took (the opens and closes)."""
-    u, name = robot.u, getattr(backend, "name", "")
+    u, name = robot.u, calibration(backend)
     doubtful = {lab: [s, *s.alternatives] for lab, s in found.items()
                 if s is not None and s.evidence < verify_threshold(name, lab)}
     groups = {r.id: g for g in stops(list(u.receptacles)) for r in g}
