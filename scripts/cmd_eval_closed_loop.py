@@ -22,7 +22,11 @@ def register(add) -> None:
     p.add_argument("--objects", default=None, help='comma-separated objects (or queries such as "keys in drawer"), '
                                                    f'or "all" (default {DEFAULTS["objects"]})')
     p.add_argument("--episodes", type=int, default=None, help=f"seeds per (layout, object) (default {DEFAULTS['episodes']})")
-    p.add_argument("--policies", default=None, help=f"comma-separated (default {DEFAULTS['policies']})")
+    from policies.robot.search import POLICY_NAMES
+
+    p.add_argument("--policies", default=None,
+                   help=f"comma-separated: {', '.join(POLICY_NAMES)}, or your own as module:Class (docs/plugins.md) "
+                        f"(default {DEFAULTS['policies']})")
     p.add_argument("--train-days", type=int, default=None,
                    help=f"days of habits (full sweeps) that build each layout's memory (default {DEFAULTS['train_days']})")
     p.add_argument("--seed", type=int, default=None, help="episode seeds are seed .. seed + episodes - 1 (default 0)")

@@ -15,7 +15,8 @@ def register(add) -> None:
                    help="what to find, as the other commands take it (the same as the positional QUERY)")
     p.add_argument("--memory", default=None, help="memory file (SQLite) from `hideseek explore`; omit to search by the prior")
     p.add_argument("--policy", default="bayes", metavar="POLICY[@MEMORY]",
-                   help=f"search policy: {', '.join(POLICY_NAMES)}; @forget searches with the forgetting memory "
+                   help=f"search policy: {', '.join(POLICY_NAMES)}, or your own as module:Class (docs/plugins.md); "
+                        "@forget searches with the forgetting memory "
                         "(memory.recall.DEFAULT_HALF_LIFE), @DAYS with that half-life, @static (the default) "
                         "with every sighting forever, as in suites (default %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="episode seed: the placement drawn from the habit")
