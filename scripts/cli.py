@@ -18,6 +18,7 @@ COMMAND_MODULES = [
     "scripts.cmd_eval_search",
     "scripts.cmd_scene",
     "scripts.cmd_bench_sim",
+    "scripts.cmd_bench_loop",
     "scripts.cmd_bench_open",
     "scripts.cmd_sweep",
     "scripts.cmd_perceive",

@@ -1,0 +1,51 @@
+"""`hideseek bench loop`: where the wall time of training days and search episodes goes, by part, beside the floor."""
+from __future__ import annotations
+
+import argparse
+
+
+def register(add) -> None:
+    p = add("bench", "loop", "profile a training day and a search of each policy on one kitchen: wall time by part "
+                             "(physics, env, render, relevancy, fusion, second look, memory, planning, control, rest) "
+                             "against the simulator's floor")
+    from scripts.options import add_relevancy_args, add_world_args
+
+    p.add_argument("--layout-seed", type=int, default=777, help="the kitchen (default 777, a training-side layout)")
+    p.add_argument("--days", type=int, default=1, help="training days (full sweeps) before the searches (default 1)")
+    p.add_argument("--policies", default="bayes,random", help="one search each, on copies of the trained memory")
+    p.add_argument("--query", default="keys", help="what the searches look for (default keys)")
+    p.add_argument("--seed", type=int, default=0, help="the searches' placement seed (the days use 1000 + seed + d)")
+    p.add_argument("--habit", default=None, help="habit JSON (default: the suites' DEFAULT_HABIT)")
+    p.add_argument("--width", type=int, default=320, help="head camera width (default 320)")
+    p.add_argument("--height", type=int, default=240, help="head camera height (default 240)")
+    add_relevancy_args(p, "groundtruth", noise=False)
+    add_world_args(p)
+    p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from policies.robot.search import check_policy_names
+    from scripts.common import say, stage, write_json
+    from scripts.options import (backend_from_args, check_at_least, check_query, checking, habit_from_args,
+                                 world_from_args)
+    from tasks.habits import DEFAULT_HABIT
+
+    check_at_least(args.days, "--days", 0)
+    check_at_least(args.width, "--width", 16)
+    check_at_least(args.height, "--height", 16)
+    with checking("--policies"):
+        policies = check_policy_names([s.strip() for s in args.policies.split(",") if s.strip()])
+    check_query(args.query, args.layout_seed)
+    habit = habit_from_args(args.habit, args.layout_seed) if args.habit else DEFAULT_HABIT
+    world = world_from_args(args)
+    args.noise = None
+    backend = backend_from_args(args)
+
+    from policies.evaluation.loop_profile import profile_loop
+
+    with stage(f"bench loop: {args.days} training days and {', '.join(policies)} on layout {args.layout_seed}"):
+        res = profile_loop(args.layout_seed, policies, args.query, days=args.days, seed=args.seed, habit=habit,
+                           backend=backend, width=args.width, height=args.height, world=world, log=say)
+    write_json(res, args.json)
+    return 0

@@ -1,0 +1,65 @@
+"""`bench loop`'s accounting: exclusive time per part adds up to the wall time, wrappers come off
+afterwards, and on the real kitchen every part of a search is charged and the floor is made of the
+run's counts and the bare costs."""
+import time
+
+import pytest
+
+from policies.evaluation import loop_profile
+from policies.evaluation.loop_profile import PARTS, Ledger, timed
+
+
+class Box:
+    def outer(self):
+        time.sleep(0.02)
+        self.inner()
+        return "out"
+
+    def inner(self):
+        time.sleep(0.03)
+
+
+def helper():
+    time.sleep(0.01)
+    return 7
+
+
+def test_inner_time_is_the_inner_parts_and_the_parts_add_up():
+    ledger = Ledger()
+    t = time.perf_counter()
+    with timed(ledger, [(Box, "outer", "physics"), (Box, "inner", "render")], [(helper, "memory")]):
+        assert Box().outer() == "out" and loop_profile.__dict__.get("helper") is None
+        assert globals()["helper"]() == 7  # patched where it is held by name (this module)
+    wall = time.perf_counter() - t
+    seconds, calls = ledger.snapshot()
+    assert seconds["render"] == pytest.approx(0.03, abs=0.01) and seconds["physics"] == pytest.approx(0.02, abs=0.01)
+    assert seconds["memory"] == pytest.approx(0.01, abs=0.01)
+    assert sum(seconds.values()) == pytest.approx(wall, abs=0.005)
+    assert calls == {"physics": 1, "render": 1, "memory": 1}
+    assert "outer" in vars(Box) and not hasattr(Box.outer, "__wrapped__") and not hasattr(helper, "__wrapped__")
+
+
+def test_an_inherited_method_is_wrapped_on_the_class_and_removed_after():
+    class Child(Box):
+        pass
+
+    with timed(Ledger(), [(Child, "inner", "env")], []):
+        assert "inner" in vars(Child)
+    assert "inner" not in vars(Child) and Child.inner is Box.inner
+
+
+@pytest.mark.sim
+def test_a_search_is_charged_to_its_parts_beside_its_floor():
+    res = loop_profile.profile_loop(100, ["oracle"], "keys", days=0, seed=0)
+    (run,) = res["runs"]
+    assert run["run"] == "search oracle" and run["control_steps"] > 0 and run["views"] > 0
+    for part in ("physics", "env", "render", "relevancy", "fusion", "control"):
+        assert run["parts_s"][part] > 0, part
+    assert set(run["parts_s"]) == set(PARTS)
+    assert sum(run["parts_share"].values()) == pytest.approx(1.0, abs=0.01)
+    # the floor is made of this run's counts and the bare costs (timings themselves are not asserted)
+    floor = run["floor_s"]
+    assert floor["steps_s"] == pytest.approx(run["control_steps"] * res["bare"]["step_ms"] / 1000, rel=0.02, abs=0.02)
+    assert floor["renders_s"] == pytest.approx(run["views"] * res["bare"]["render_ms"] / 1000, rel=0.02, abs=0.02)
+    assert floor["perception_s"] == pytest.approx(run["parts_s"]["relevancy"] + run["parts_s"]["fusion"], abs=0.02)
+    assert run["wall_over_floor"] == pytest.approx(run["wall_s"] / floor["total_s"], rel=0.02)
