@@ -48,9 +48,10 @@ test-sim: setup
 
 # docs/results.md and docs/throughput.md from the run JSON they report, each from its own runs
 # (the commands that make those runs: docs/closed_loop.md). The summaries are kept in
-# docs/runs/perception/ and docs/runs/throughput/, so the pages can be rebuilt from a fresh clone.
+# docs/runs/perception/, docs/runs/throughput/ and docs/runs/baselines/, so the pages can be rebuilt from a fresh clone.
 PERCEPTION ?= docs/runs/perception
 RESULTS ?= docs/runs/throughput
+BASELINES ?= docs/runs/baselines
 docs-results: venv
 	@{ echo "# Results"; echo; \
 	  echo "Produced by \`make docs-results\` from the run JSON under \`$(PERCEPTION)/\`; the commands that make those runs"; \
@@ -67,6 +68,8 @@ docs-throughput: venv
 	  echo "that make those runs are in [closed_loop.md](closed_loop.md#results)."; echo; \
 	  echo "## The smoke suite"; echo; \
 	  $(VENV)/bin/hideseek eval table $(RESULTS)/final_gt_w2.json; echo; \
+	  echo "## The smoke suite with the literature's baselines"; echo; \
+	  $(VENV)/bin/hideseek eval table $(BASELINES)/smoke.json; echo; \
 	  echo "## Throughput"; echo; \
 	  $(VENV)/bin/hideseek eval table --scaling $(RESULTS)/scale_w1.json $(RESULTS)/scale_w2.json \
 	    --estimate hideseek-v1 --reuse $(RESULTS)/bench_sim.json; } > docs/throughput.md

@@ -106,8 +106,9 @@ def scaling_table(summaries: Sequence[tuple[str, dict]]) -> str:
 
 def estimate_table(summary: dict, suite, cores: Sequence[int] = (1, 2, 64)) -> str:
     """What `suite` would take on `cores` workers, from the measured per-day and per-episode wall
-    times of `summary` (by policy): the runner trains every layout first (at most one worker per
-    layout), then runs the episodes on all workers; no scaling loss is assumed beyond that."""
+    times of `summary` (by policy; a policy the summary lacks at its slowest policy's time): the runner
+    trains every layout first (at most one worker per layout), then runs the episodes on all workers;
+    no scaling loss is assumed beyond that."""
     import math
 
     days = [d["wall_seconds"] for lay in summary["training"].values() for d in lay if not d.get("skipped")]
@@ -119,10 +120,12 @@ def estimate_table(summary: dict, suite, cores: Sequence[int] = (1, 2, 64)) -> s
     mean_ep = {p: sum(v) / len(v) for p, v in per_ep.items()}
     n_lay, n_obj = len(suite.layouts), len(suite.objects)
     ep_s = sum(n_lay * n_obj * suite.episodes * mean_ep.get(p, max(mean_ep.values())) for p in suite.policies)
+    unmeasured = [p for p in suite.policies if p not in mean_ep]
     train_s = n_lay * suite.train_days * per_day
     out = (f"Estimate for `{suite.name}` ({n_lay} layouts x {n_obj} objects x {suite.episodes} episodes x "
            f"{len(suite.policies)} policies, {suite.train_days} training days) from the measured {per_day:.0f} s per "
-           f"training day and {', '.join(f'{p} {v:.1f} s' for p, v in mean_ep.items())} per episode:\n\n"
+           f"training day and {', '.join(f'{p} {v:.1f} s' for p, v in mean_ep.items())} per episode"
+           + (f"; {', '.join(unmeasured)}, not in that run, at the slowest of those" if unmeasured else "") + ":\n\n"
            "| cores | training | episodes | total |\n|---|---|---|---|\n")
     for c in cores:
         t_train = math.ceil(n_lay / min(c, n_lay)) * suite.train_days * per_day
