@@ -72,7 +72,10 @@ docs-throughput: venv
 	  $(VENV)/bin/hideseek eval table $(BASELINES)/smoke.json; echo; \
 	  echo "## Throughput"; echo; \
 	  $(VENV)/bin/hideseek eval table --scaling $(RESULTS)/scale_w1.json $(RESULTS)/scale_w2.json \
-	    --estimate hideseek-v1 --reuse $(RESULTS)/bench_sim.json; } > docs/throughput.md
+	    --estimate hideseek-v1 --reuse $(RESULTS)/bench_sim.json; echo; \
+	  echo "## Where a loop's time goes"; echo; \
+	  $(VENV)/bin/hideseek eval table --loop $(RESULTS)/bench_loop_777.json $(RESULTS)/bench_loop_777_new.json; \
+	  } > docs/throughput.md
 	@echo "wrote docs/throughput.md"
 
 clean:

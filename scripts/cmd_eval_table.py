@@ -25,6 +25,8 @@ def register(add) -> None:
     p.add_argument("--axes", action="store_true",
                    help="one table of `bench relevancy --world new --axes --json` outputs instead: AP with its "
                         "interval on each held-out axis, the recolour probe")
+    p.add_argument("--loop", action="store_true",
+                   help="tables of `bench loop --json` outputs instead: wall time by part, the floor, wall / floor")
     p.add_argument("--ap", default=None, metavar="BENCH_RELEVANCY.json",
                    help="with --backends: per-object pixel AP from `bench relevancy --json` output")
     p.set_defaults(func=run)
@@ -43,9 +45,9 @@ def run(args: argparse.Namespace) -> int:
     if (args.estimate or args.reuse) and not args.scaling:
         raise InputError("--estimate and --reuse go with --scaling")
     with checking():  # every file is readable and of its kind before a table is drawn
-        if args.findable or args.axes:
-            loaded = [load_json(p, "bench relevancy JSON" if args.axes else "bench findable summary")
-                        for p in args.summaries]
+        if args.findable or args.axes or args.loop:
+            kind = "bench relevancy JSON" if args.axes else "bench loop JSON" if args.loop else "bench findable summary"
+            loaded = [load_json(p, kind) for p in args.summaries]
         else:
             summaries = [(str(p), load_summary(p)) for p in args.summaries]
         ap = load_json(args.ap, "bench relevancy JSON") if args.ap else None
@@ -53,7 +55,12 @@ def run(args: argparse.Namespace) -> int:
             Suite.load(args.estimate)
         if args.reuse:
             reuse_line(args.reuse)
-    if args.axes:
+    if args.loop:
+        from policies.evaluation.tables import loop_table
+
+        with checking():
+            body = loop_table(list(zip(args.summaries, loaded)))
+    elif args.axes:
         from policies.evaluation.tables import axes_table
 
         with checking():

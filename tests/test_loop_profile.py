@@ -63,3 +63,21 @@ def test_a_search_is_charged_to_its_parts_beside_its_floor():
     assert floor["renders_s"] == pytest.approx(run["views"] * res["bare"]["render_ms"] / 1000, rel=0.02, abs=0.02)
     assert floor["perception_s"] == pytest.approx(run["parts_s"]["relevancy"] + run["parts_s"]["fusion"], abs=0.02)
     assert run["wall_over_floor"] == pytest.approx(run["wall_s"] / floor["total_s"], rel=0.02)
+
+
+def test_eval_table_draws_the_profile_and_refuses_other_json(tmp_path, capsys):
+    from scripts.cli import main
+
+    part = {p: 0.1 for p in PARTS}
+    run = {"run": "training day 0", "wall_s": 1.0, "sim_s": 20.0, "control_steps": 400, "views": 2,
+           "parts_share": part, "floor_s": {"total_s": 0.5}, "wall_over_floor": 2.0}
+    good = tmp_path / "loop.json"
+    good.write_text(__import__("json").dumps({"layout_seed": 7, "relevancy": "groundtruth", "query": "keys",
+                                               "bare": {"step_ms": 2.0, "render_ms": 30.0}, "runs": [run]}))
+    assert main(["eval", "table", "--loop", str(good)]) == 0
+    out = capsys.readouterr().out
+    assert "| training day 0 | 1.0 | 20 | 400 | 2 | 0.5 | 2.00 | 10% |" in out and "| planning |" in out
+    bad = tmp_path / "other.json"
+    bad.write_text("{}")
+    assert main(["eval", "table", "--loop", str(bad)]) == 2
+    assert "is not `bench loop --json` output" in capsys.readouterr().err

@@ -257,3 +257,27 @@ def axes_table(runs: Sequence[tuple[str, dict]]) -> str:
                    f"{r['difference_ci95'][1]:+.2f}]) | {axes['all']['mean_ap_heldout_phrases']:.3f} "
                    f"| {worst[1]} {worst[0]:.2f} | {run['localization']['receptacle_accuracy']:.2f} |")
     return "\n".join(out) + "\n"
+
+
+def loop_table(runs: Sequence[tuple[str, dict]]) -> str:
+    """`bench loop --json` outputs as tables: per run, wall and simulated seconds, the floor and
+    wall / floor, then each part's share of the wall time."""
+    from policies.evaluation.loop_profile import PARTS
+
+    out = []
+    for src, r in runs:
+        if "runs" not in r or "bare" not in r:
+            raise ValueError(f"{src} is not `bench loop --json` output (no 'runs' and 'bare' keys)")
+        world = r.get("world", {}).get("name", "classic")
+        out.append(f"Layout {r['layout_seed']} ({world} world), relevancy `{r['relevancy']}`, query `{r['query']}`: "
+                   f"a bare control step {r['bare']['step_ms']:.2f} ms, a head render {r['bare']['render_ms']:.0f} ms "
+                   f"(from `{src}`).\n")
+        out.append("| run | wall s | sim s | control steps | views | floor s | wall / floor | "
+                   + " | ".join(PARTS) + " |")
+        out.append("|---|---|---|---|---|---|---|" + "---|" * len(PARTS))
+        for x in r["runs"]:
+            shares = " | ".join(f"{100 * x['parts_share'][p]:.0f}%" for p in PARTS)
+            out.append(f"| {x['run']} | {x['wall_s']:.1f} | {x['sim_s']:.0f} | {x['control_steps']} | {x['views']} | "
+                       f"{x['floor_s']['total_s']:.1f} | {x['wall_over_floor']:.2f} | {shares} |")
+        out.append("")
+    return "\n".join(out)
