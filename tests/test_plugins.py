@@ -151,3 +151,10 @@ def test_the_examples_run_through_eval_closed_loop_on_two_workers(at_root, tmp_p
     assert sorted(r["policy"] for r in records) == sorted(summary["suite"]["policies"])
     assert all(r["searched"] == 1 and not r.get("skipped") for r in records)
     assert len({r["order"][0] for r in records if "nearest_likely" in r["policy"]}) == 1  # one class, two specs
+
+
+def test_a_spec_becomes_a_file_name_where_the_demo_writes_one_per_policy():
+    from policies.evaluation.demo import file_name
+
+    assert file_name("examples/nearest_likely.py:NearestLikely") == "examples_nearest_likely.py_NearestLikely"
+    assert file_name("bayes@forget") == "bayes@forget" and file_name("last-seen") == "last-seen"

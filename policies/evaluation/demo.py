@@ -4,6 +4,7 @@ report under one folder."""
 from __future__ import annotations
 
 import json
+import re
 import time
 from pathlib import Path
 from typing import Callable, Sequence
@@ -60,13 +61,14 @@ def run_demo(out: Path, query: str, policies: Sequence[str], days: int, layout_s
         (out / "explore.json").write_text(dumps(summary["days"]) + "\n")
         for pol in policies:
             say(f"find {query!r} with {pol} (episode seed {seed}; a private copy of the memory)")
-            mem = copy_memory(memory, out / f"memory_{pol}.sqlite")
+            name = file_name(pol)
+            mem = copy_memory(memory, out / f"memory_{name}.sqlite")
             res = run_episode(env, mem, pol, query, seed, layout_seed, habit, backend,
-                              video=None if video_every is None else out / f"find_{pol}.mp4",
+                              video=None if video_every is None else out / f"find_{name}.mp4",
                               video_every=video_every or 1, log=say, config=AgentConfig(prior=prior))
-            res["belief_plot"] = str(belief_plot(out / f"belief_{pol}.png", res,
+            res["belief_plot"] = str(belief_plot(out / f"belief_{name}.png", res,
                                                  title=f"{pol}: belief before each search for the {target}"))
-            (out / f"find_{pol}.json").write_text(dumps(res) + "\n")
+            (out / f"find_{name}.json").write_text(dumps(res) + "\n")
             summary["episodes"][pol] = {k: res.get(k) for k in EPISODE_FIELDS}
             summary["episodes"][pol]["order"] = [s["chosen"] for s in res["steps"]]
     except KeyboardInterrupt:  # what is done so far: the days, the finished episodes
@@ -79,7 +81,7 @@ def run_demo(out: Path, query: str, policies: Sequence[str], days: int, layout_s
     summary["wall_s"] = round(time.perf_counter() - t0, 1)
     (out / "summary.json").write_text(dumps(summary) + "\n")
     report_beside(out / "summary.json", summary,
-                  episodes={pol: json.loads((out / f"find_{pol}.json").read_text()) for pol in summary["episodes"]})
+                  episodes={pol: json.loads((out / f"find_{file_name(pol)}.json").read_text()) for pol in summary["episodes"]})
     return summary
 
 
@@ -92,3 +94,9 @@ def demo_lines(summary: dict, out: Path) -> str:
     lines.append(f"\nwritten to {out}/:")
     lines += [f"  {p}" for p in sorted(out.iterdir()) if p.suffix in (".json", ".png", ".mp4", ".sqlite", ".html")]
     return "\n".join(lines)
+
+
+def file_name(policy: str) -> str:
+    """A policy spec as a file name part: a plug-in's `path/to/file.py:Class` has characters a file
+    name cannot hold ("examples/x.py:C" -> "examples_x.py_C"); built-in names are kept."""
+    return re.sub(r"[^A-Za-z0-9._@-]+", "_", policy)
