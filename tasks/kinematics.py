@@ -11,6 +11,7 @@ import sapien
 
 from tasks.robot_model import sapien_articulation
 
+MAX_ITERATIONS = 500  # damped Newton steps per solve (SAPIEN's Pinocchio IK)
 ARM_JOINTS = ("torso_lift_joint", "shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint",
               "elbow_flex_joint", "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
 
@@ -55,12 +56,14 @@ class ArmIK:
         return (root * local).to_transformation_matrix()
 
     def solve(self, target: np.ndarray, seed: np.ndarray, tol: float = 2e-3, restarts: int = 0,
-              rng: np.random.Generator | None = None, nearest: bool = False) -> tuple[np.ndarray, bool, float]:
+              rng: np.random.Generator | None = None, nearest: bool = False,
+              max_iterations: int = MAX_ITERATIONS) -> tuple[np.ndarray, bool, float]:
         """Joint positions (full qpos) putting the gripper at world pose `target` (4x4), starting from `seed`;
         with `restarts`, also from random arm configurations, keeping the solution nearest the seed
         (by the largest joint change). `nearest`: run the restarts even when the seed's own solution
-        works, so that a joint-space move from the seed sweeps as little as it can."""
-        best = self._solve_once(target, seed, tol)
+        works, so that a joint-space move from the seed sweeps as little as it can. `max_iterations`
+        bounds each solve's damped Newton steps: what an unreachable pose costs."""
+        best = self._solve_once(target, seed, tol, max_iterations)
         if (best[1] and not nearest) or restarts == 0:
             return best
         rng = rng or np.random.default_rng(0)
@@ -71,7 +74,7 @@ class ArmIK:
                 lo = self.lower[k] if np.isfinite(self.lower[k]) else -np.pi
                 hi = self.upper[k] if np.isfinite(self.upper[k]) else np.pi
                 s[k] = rng.uniform(lo, hi)
-            q, ok, err = self._solve_once(target, s, tol)
+            q, ok, err = self._solve_once(target, s, tol, max_iterations)
             if ok:
                 found.append(q)
                 if len(found) >= 3 + int(nearest):
@@ -81,12 +84,13 @@ class ArmIK:
         q = min(found, key=lambda q: np.abs((q - seed) * self.mask).max())
         return q, True, float(np.linalg.norm(self.forward(q)[:3, 3] - target[:3, 3]))
 
-    def _solve_once(self, target: np.ndarray, seed: np.ndarray, tol: float) -> tuple[np.ndarray, bool, float]:
+    def _solve_once(self, target: np.ndarray, seed: np.ndarray, tol: float,
+                    max_iterations: int = MAX_ITERATIONS) -> tuple[np.ndarray, bool, float]:
         root = self.articulation.get_root_pose()
         local = root.inv() * sapien.Pose(target)
         q, ok, err = self.model.compute_inverse_kinematics(
             self.ee_index, local, initial_qpos=np.asarray(seed, float), active_qmask=self.mask, eps=1e-4,
-            max_iterations=500, dt=0.2, damp=1e-4)
+            max_iterations=max_iterations, dt=0.2, damp=1e-4)
         q = np.asarray(q, float)
         inside = np.all((q >= self.lower - 1e-6) | ~np.isfinite(self.lower)) and np.all((q <= self.upper + 1e-6) | ~np.isfinite(self.upper))
         q = np.clip(q, np.where(np.isfinite(self.lower), self.lower, -np.inf), np.where(np.isfinite(self.upper), self.upper, np.inf))

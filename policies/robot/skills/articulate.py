@@ -37,6 +37,12 @@ TUCK = np.array([1.32, 1.35, -0.2, 1.72, 0.0, 1.50, 0.0])
 TUCK_VIA = np.array([1.32, 0.0, -0.2, 1.72, 0.0, 1.50, 0.0])
 TUCK_TORSO = 0.3
 DOOR_OPEN_MARGIN = 0.15  # rad past "open enough" that a door is swung to, not to its stop: from
+# IK steps per solve while a reach is planned (tasks.kinematics: 500 elsewhere). Most of planning's
+# solves are of poses the arm cannot reach from a candidate base, and each ran to the limit: 1,472
+# failed pre-grasp problems of 13 solves each were 20.7 s of a 68 s training day on layout 777. Run
+# beside the 500-step planner on the training days of layouts 777, 3 and 42 (108 plans), 100 gave
+# the same plan every time, in 31% less planning time; 40 did not (17 of 39 plans differed on 777).
+PLAN_IK_ITERATIONS = 100
 # a door wide open against its stop, neither a grasp nor a push of the outer face reaches to close it
 PUSH_OPEN_FROM = 0.35  # rad: a door this far ajar can be pushed wider from inside
 PUSH_LEAD = 0.08  # rad: how far ahead of the door's measured angle a push aims
@@ -207,14 +213,14 @@ def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: 
         tried += 1
         # IK as if the base stood there: the planar base joints are set in the model only
         seed = _with_base(here, base, root)
-        pre, ok, _ = ik.solve(hold.pose(q0, PREGRASP), seed, restarts=12, rng=rng)
+        pre, ok, _ = ik.solve(hold.pose(q0, PREGRASP), seed, restarts=12, rng=rng, max_iterations=PLAN_IK_ITERATIONS)
         if not ok or not _robust(ik, hold, q0, base, root, pre, strict):
             continue
         chain, prev = [], pre
         for q in qs:
             if not _in_front(hold, base, q) or not _base_clear(rec, np.array(base[:2]), q):
                 break
-            sol, ok, _ = ik.solve(hold.pose(q), prev)
+            sol, ok, _ = ik.solve(hold.pose(q), prev, max_iterations=PLAN_IK_ITERATIONS)
             if not ok or np.abs((sol - prev) * ik.mask).max() > (1.5 if not chain else MAX_JOINT_JUMP):
                 break
             chain.append(sol)
@@ -255,10 +261,11 @@ def _robust(ik, hold: Hold, q0: float, base, root, pre: np.ndarray, strict: bool
     for dx, dy, dyaw in offsets if strict else offsets[:2]:
         shifted = (base[0] + c * dx - s * dy, base[1] + s * dx + c * dy, base[2] + dyaw)
         if strict:
-            start, ok, _ = ik.solve(hold.pose(q0, PREGRASP), _with_base(pre, shifted, root))
+            start, ok, _ = ik.solve(hold.pose(q0, PREGRASP), _with_base(pre, shifted, root),
+                                    max_iterations=PLAN_IK_ITERATIONS)
             ok = ok and _approachable(ik, hold, q0, start)
         else:
-            _, ok, _ = ik.solve(hold.pose(q0), _with_base(pre, shifted, root))
+            _, ok, _ = ik.solve(hold.pose(q0), _with_base(pre, shifted, root), max_iterations=PLAN_IK_ITERATIONS)
         if not ok:
             return False
     return True
@@ -269,7 +276,7 @@ def _approachable(ik, hold: Hold, q0: float, pre: np.ndarray, waypoints: int = 4
     as `_cartesian` will drive it, without a joint jump."""
     prev = pre
     for k in range(1, waypoints + 1):
-        sol, ok, _ = ik.solve(hold.pose(q0, PREGRASP * (1 - k / waypoints)), prev)
+        sol, ok, _ = ik.solve(hold.pose(q0, PREGRASP * (1 - k / waypoints)), prev, max_iterations=PLAN_IK_ITERATIONS)
         if not ok or np.abs((sol - prev) * ik.mask).max() > 0.35:
             return False
         prev = sol
