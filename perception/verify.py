@@ -27,6 +27,7 @@ import numpy as np
 from scipy.special import expit, logit
 
 from perception.camera import View, project
+from perception.relevancy import calibration
 
 # The evidence a find (and a sighting in memory) must reach, per backend: one number, or one per
 # object, chosen on training kitchens by `hideseek bench verify` (docs/perception.md: per object, with
@@ -176,7 +177,11 @@ def evidence(score: float, look: SecondLook | dict | None, rule: str = EVIDENCE_
     return float(p if rule == "classifier" else np.sqrt(max(margin, 0.0) * p))
 
 
-def _per_object(table: dict, default: float, backend: str, label: str, what: str) -> float:
+def _per_object(table: dict, default: float, backend, label: str, what: str) -> float:
+    """`label`'s threshold in `table` under `backend`: a backend object (its calibration: `calibrated_as`,
+    else `name`, perception.relevancy.calibration) or the name itself; a name not in the table: `default`."""
+    if not isinstance(backend, str):
+        backend = calibration(backend)
     t = table.get(backend, default)
     if isinstance(t, dict):
         if label not in t:
@@ -186,17 +191,17 @@ def _per_object(table: dict, default: float, backend: str, label: str, what: str
     return float(t)
 
 
-def verify_threshold(backend: str, label: str) -> float:
-    """The second-look threshold chosen for `label` under the backend of this name."""
+def verify_threshold(backend, label: str) -> float:
+    """The second-look threshold chosen for `label` under this backend (or the backend of this name)."""
     return _per_object(VERIFY_THRESHOLDS, DEFAULT_VERIFY_THRESHOLD, backend, label, "verification")
 
 
-def detection_threshold(backend: str, label: str) -> float:
-    """The fused relevancy a detection of `label` must reach under the backend of this name."""
+def detection_threshold(backend, label: str) -> float:
+    """The fused relevancy a detection of `label` must reach under this backend (or the backend of this name)."""
     return _per_object(DETECTION_THRESHOLDS, DEFAULT_DETECTION_THRESHOLD, backend, label, "detection")
 
 
-def detection_thresholds(backend: str, labels: Sequence[str]) -> dict[str, float]:
+def detection_thresholds(backend, labels: Sequence[str]) -> dict[str, float]:
     """`detection_threshold` of each of `labels`: what `perception.pipeline.locate` takes."""
     return {lab: detection_threshold(backend, lab) for lab in labels}
 

@@ -18,7 +18,7 @@ def register(add) -> None:
     p.add_argument("--habit", default=None, help="habit JSON (default: the suites' DEFAULT_HABIT)")
     p.add_argument("--width", type=int, default=320, help="head camera width (default 320)")
     p.add_argument("--height", type=int, default=240, help="head camera height (default 240)")
-    add_relevancy_args(p, "groundtruth", noise=False)
+    add_relevancy_args(p, "groundtruth")
     add_world_args(p)
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
     p.set_defaults(func=run)
@@ -39,7 +39,6 @@ def run(args: argparse.Namespace) -> int:
     check_query(args.query, args.layout_seed)
     habit = habit_from_args(args.habit, args.layout_seed) if args.habit else DEFAULT_HABIT
     world = world_from_args(args)
-    args.noise = None
     backend = backend_from_args(args)
 
     from policies.evaluation.loop_profile import profile_loop

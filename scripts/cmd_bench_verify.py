@@ -61,11 +61,10 @@ def run(args: argparse.Namespace) -> int:
     check_relevancy(args.relevancy)
     with checking():
         backend = backend_from_options(args.relevancy, args.noise, 0, {})
-    from perception.relevancy import calibration
     from perception.verify import detection_thresholds
     from tasks.objects import OBJECT_NAMES
 
-    threshold = min(detection_thresholds(calibration(backend), OBJECT_NAMES).values()) if args.threshold is None else args.threshold
+    threshold = min(detection_thresholds(backend, OBJECT_NAMES).values()) if args.threshold is None else args.threshold
 
     from tasks.make import make_env
 

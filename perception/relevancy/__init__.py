@@ -11,7 +11,7 @@ backend needs no registration: `get_backend` also takes an entry point's name (g
 `hideseek.relevancy`), `module:Class` and `file.py:Class` (perception/plugins.py), and whatever
 `--relevancy` or a suite's `relevancy` names goes through it.
 
-Detection and verification thresholds (perception/verify.py) are looked up by `calibration(backend)`:
+Detection and verification thresholds (perception/verify.py, given a backend) are looked up by `calibration(backend)`:
 the backend's `calibrated_as` if it has one (a wrapper around `learned` may say "learned"), else its
 `name`; a name the tables do not hold gets the defaults.
 """

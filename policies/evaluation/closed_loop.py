@@ -175,7 +175,6 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
     whose placement cannot be made is skipped (a DayResult with `skipped` and the reason in `note`),
     its day passes, and the days go on. `threshold`: the detections' fused relevancy (None: the
     backend's per object, `perception.verify.detection_threshold`)."""
-    from perception.relevancy import calibration
     from perception.verify import detection_thresholds
     from policies.robot.sightings import detect, record_sightings, revisit_doubtful
     from policies.robot.skills.robot import Robot
@@ -203,7 +202,7 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
         res = sweep(robot, receptacle_ids=receptacles, closed_views=False,
                     on_stop=lambda name, k, n: log(f"  stop {k + 1}/{n}: {name}"), log=log)
         labels = list(u.object_names)
-        t = detection_thresholds(calibration(backend), labels) if threshold is None else threshold
+        t = detection_thresholds(backend, labels) if threshold is None else threshold
         found = detect(env, res.views, labels, backend, t, top=DAY_CLUSTERS)
         revisited, again = revisit_doubtful(robot, found, labels, backend, receptacles=receptacles, log=log)
         record_sightings(store, found, f"day-{seed}", first_day + d, view_id=f"day-{seed}")

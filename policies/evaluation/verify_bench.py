@@ -30,7 +30,6 @@ from typing import Callable, Sequence
 import numpy as np
 
 from perception.pipeline import locate
-from perception.relevancy import calibration
 from perception.verify import (EVIDENCE_RULE, EVIDENCE_RULES, MIN_VERIFY_THRESHOLD, best_view, detection_threshold,
                                evidence, second_look, verify_threshold)
 from policies.evaluation.localize_bench import boxes_as_observed
@@ -251,8 +250,8 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.005, t
         t = np.array([chosen_thresholds[lab] for lab in labels], float)
         at = look_scores(cases, [chosen_detection[lab] for lab in labels])
         loop_choice["staged"] = accepting(at, right, t, absent)  # the raised thresholds on the staged candidates
-    shipped = np.array([verify_threshold(calibration(backend), lab) for lab in labels], float)
-    shipped_look = look_scores(cases, [detection_threshold(calibration(backend), lab) for lab in labels])
+    shipped = np.array([verify_threshold(backend, lab) for lab in labels], float)
+    shipped_look = look_scores(cases, [detection_threshold(backend, lab) for lab in labels])
     return {"relevancy": backend.name, "seeds": [int(s) for s in seeds], "candidates": len(cases),
             "right": int(right.sum()), "wrong": int((~right).sum()), "absent_pairs": absent,
             "max_false_per_absent_pair": max_false,

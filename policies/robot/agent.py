@@ -22,7 +22,6 @@ from memory.recall import Evidence, belief_for
 from memory.store import ObservationStore, clock
 from perception import Query, parse_query
 from perception.query import receptacles_for
-from perception.relevancy import calibration
 from perception.text import PRIORS, language_prior
 from perception.verify import detection_thresholds, rejection, verify_threshold
 from policies.robot.search import CostModel, SearchContext, make_policy
@@ -159,14 +158,14 @@ class Agent:
     def config_for(self, target: str) -> AgentConfig:
         """The config with the verification threshold and recall's min_score of `target` filled in
         (None in the config: the backend's, per object, from perception.verify)."""
-        cfg, name = self.config, calibration(self.backend)
-        t = verify_threshold(name, target) if cfg.verify_threshold is None else float(cfg.verify_threshold)
+        cfg = self.config
+        t = verify_threshold(self.backend, target) if cfg.verify_threshold is None else float(cfg.verify_threshold)
         return replace(cfg, verify_threshold=t, min_score=t if cfg.min_score is None else cfg.min_score)
 
     def detection_thresholds(self, labels: Sequence[str]) -> float | dict[str, float]:
         """The config's detection threshold, or (None) the backend's of each of `labels`."""
         t = self.config.threshold
-        return detection_thresholds(calibration(self.backend), labels) if t is None else float(t)
+        return detection_thresholds(self.backend, labels) if t is None else float(t)
 
     def _now(self) -> float:
         """The memory's clock now: the agent's day plus the robot's simulated seconds."""

@@ -49,7 +49,7 @@ class SearchContext:
     memory: Belief  # the memory's belief (memory.recall, with the agent's forgetting and prior)
     history: tuple[str | None, ...] = ()  # receptacle of each sighting recall used, oldest first; None: in none
 
-    @property
+    @functools.cached_property
     def ids(self) -> list[str]:
         return [b.id for b in self.boxes]
 

@@ -17,7 +17,6 @@ import numpy as np
 from memory.store import ObservationStore
 from perception.camera import View
 from perception.pipeline import locate
-from perception.relevancy import calibration
 from perception.verify import (LOOK_MAGNIFICATION, SecondLook, best_view, detection_thresholds, evidence,
                                second_look, verify_threshold)
 from policies.robot.skills.look import look_at
@@ -120,7 +119,6 @@ def check_sightings(found: dict[str, Sighting | None], views: Sequence[ViewRecor
     (`verify_threshold`) is replaced by the first of its `alternatives` that does, else by the one
     of them all with the most evidence."""
     seen = [r.view for r in views if r.opened]
-    name = calibration(backend)
 
     def look(c: Sighting) -> SecondLook | None:
         v = best_view(seen, c.seen_at)
@@ -128,7 +126,7 @@ def check_sightings(found: dict[str, Sighting | None], views: Sequence[ViewRecor
 
     for lab, s in list(found.items()):
         if s is not None and lab not in skip:
-            found[lab] = first_verified([s, *s.alternatives], look, verify_threshold(name, lab)) or s
+            found[lab] = first_verified([s, *s.alternatives], look, verify_threshold(backend, lab)) or s
 
 
 def first_verified(candidates: Sequence[Sighting], look: Callable[[Sighting], SecondLook | None],
@@ -201,9 +199,9 @@ def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Se
     with the most evidence. Only clusters in `receptacles` are revisited (None: anywhere; a day
     that sweeps some receptacles goes back to those only). Returns the stops revisited, in order,
     and the skills it took (the opens and closes)."""
-    u, name = robot.u, calibration(backend)
+    u = robot.u
     doubtful = {lab: [s, *s.alternatives] for lab, s in found.items()
-                if s is not None and s.evidence < verify_threshold(name, lab)}
+                if s is not None and s.evidence < verify_threshold(backend, lab)}
     groups = {r.id: g for g in stops(list(u.receptacles)) for r in g}
     wanted: dict[str, set[str]] = {}  # stop (its first receptacle) -> the doubtful labels to look for there
     for lab, cands in doubtful.items():
@@ -211,7 +209,7 @@ def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Se
             if c.receptacle is not None and (receptacles is None or c.receptacle in receptacles):
                 wanted.setdefault(groups[c.receptacle][0].id, set()).add(lab)
     tour = [g[0].id for g in greedy_order([groups[k] for k in wanted], robot.base_pose()[:2])]
-    thresholds = detection_thresholds(name, labels)
+    thresholds = detection_thresholds(backend, labels)
     finds: dict[str, dict[str, Sighting]] = {lab: {} for lab in doubtful}  # label -> stop -> its find there
     skills: list[SkillResult] = []
     for stop in tour:
@@ -226,7 +224,7 @@ def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Se
             for lab in labs:
                 if (s := here.get(lab)) is None or s.receptacle not in ids:
                     continue
-                best = verify_inside(robot, s, labels, backend, stop, ids, verify_threshold(name, lab), on_view,
+                best = verify_inside(robot, s, labels, backend, stop, ids, verify_threshold(backend, lab), on_view,
                                      views)
                 if best is not None:
                     finds[lab][stop] = best
@@ -236,7 +234,7 @@ def revisit_doubtful(robot: Robot, found: dict[str, Sighting | None], labels: Se
         v, _ = visit(robot, group, inspect, log=log, on_view=on_view)
         skills += v.skills
     for lab, cands in doubtful.items():
-        t = verify_threshold(name, lab)
+        t = verify_threshold(backend, lab)
         order = list(dict.fromkeys(groups[c.receptacle][0].id for c in cands if c.receptacle is not None))
         again = [finds[lab][k] for k in order if k in finds[lab]]
         pool = [c for c in cands if c.check is not None] + again

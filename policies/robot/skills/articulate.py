@@ -37,15 +37,15 @@ TUCK = np.array([1.32, 1.35, -0.2, 1.72, 0.0, 1.50, 0.0])
 TUCK_VIA = np.array([1.32, 0.0, -0.2, 1.72, 0.0, 1.50, 0.0])
 TUCK_TORSO = 0.3
 DOOR_OPEN_MARGIN = 0.15  # rad past "open enough" that a door is swung to, not to its stop: from
+# a door wide open against its stop, neither a grasp nor a push of the outer face reaches to close it
+PUSH_OPEN_FROM = 0.35  # rad: a door this far ajar can be pushed wider from inside
+PUSH_LEAD = 0.08  # rad: how far ahead of the door's measured angle a push aims
 # IK steps per solve while a reach is planned (tasks.kinematics: 500 elsewhere). Most of planning's
 # solves are of poses the arm cannot reach from a candidate base, and each ran to the limit: 1,472
 # failed pre-grasp problems of 13 solves each were 20.7 s of a 68 s training day on layout 777. Run
 # beside the 500-step planner on the training days of layouts 777, 3 and 42 (108 plans), 100 gave
 # the same plan every time, in 31% less planning time; 40 did not (17 of 39 plans differed on 777).
 PLAN_IK_ITERATIONS = 100
-# a door wide open against its stop, neither a grasp nor a push of the outer face reaches to close it
-PUSH_OPEN_FROM = 0.35  # rad: a door this far ajar can be pushed wider from inside
-PUSH_LEAD = 0.08  # rad: how far ahead of the door's measured angle a push aims
 
 
 @dataclass(frozen=True)
