@@ -214,7 +214,7 @@ def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: 
         # IK as if the base stood there: the planar base joints are set in the model only
         seed = _with_base(here, base, root)
         pre, ok, _ = ik.solve(hold.pose(q0, PREGRASP), seed, restarts=12, rng=rng, max_iterations=PLAN_IK_ITERATIONS)
-        if not ok or not _robust(ik, hold, q0, base, root, pre, strict):
+        if not ok:
             continue
         chain, prev = [], pre
         for q in qs:
@@ -227,14 +227,17 @@ def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: 
             prev = sol
         if rec.joint_type == "revolute" and len(chain) < len(qs):
             chain = chain[:-1]  # stop a step short of where the door would reach the base
-        if len(chain) >= 2 and _fenced(u, rec, base, float(qs[len(chain) - 1]), int(reachable.sum())):
+        # the costly checks (robustness: 24 solves; the fence: a floor plan) last, and only where
+        # the pose would be kept: a full path, or a partial one longer than the best so far
+        if len(chain) < len(qs) and (len(chain) < 2 or (best is not None and len(chain) <= len(best.path_q))):
+            continue
+        if not _robust(ik, hold, q0, base, root, pre, strict) or _fenced(u, rec, base, float(qs[len(chain) - 1]), int(reachable.sum())):
             continue
         if len(chain) == len(qs):
             full.append(ReachPlan(base, pre, qs, chain, hold))
             if len(full) >= 3:
                 break
-            continue
-        if len(chain) >= 2 and (best is None or len(chain) > len(best.path_q)):
+        else:
             best = ReachPlan(base, pre, qs[: len(chain)], chain, hold)
     if full:
         return max(full, key=lambda p: _limit_margin(ik, p.path_qpos))
