@@ -181,16 +181,18 @@ def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = N
     # rest of its swing is checked by _base_clear
     plan = robot.u.current_floorplan()
     reachable = plan.reachable_from(robot.base_pose()[:2])  # an open door can fence the robot in
+    pregrasps: dict = {}  # the loose pass tries the strict pass's candidates again: their pre-grasp IK is kept
     for strict in (True, False):
         found = _search_bases(robot, rec, q0, q1, exclude or [], step, max_candidates, hold or handle_hold(rec),
-                              strict, plan, reachable)
+                              strict, plan, reachable, pregrasps)
         if found is not None:
             return found
     return None
 
 
 def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: float | None,
-                  max_candidates: int, hold: Hold, strict: bool, plan, reachable: np.ndarray) -> ReachPlan | None:
+                  max_candidates: int, hold: Hold, strict: bool, plan, reachable: np.ndarray,
+                  pregrasps: dict) -> ReachPlan | None:
     u = robot.u
     ik = robot.ik
     step = step or (0.03 if rec.joint_type == "prismatic" else 0.08)
@@ -212,8 +214,10 @@ def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: 
             continue
         tried += 1
         # IK as if the base stood there: the planar base joints are set in the model only
-        seed = _with_base(here, base, root)
-        pre, ok, _ = ik.solve(hold.pose(q0, PREGRASP), seed, restarts=12, rng=rng, max_iterations=PLAN_IK_ITERATIONS)
+        if base not in pregrasps:  # the same candidates in the same order: the rng draws the same restarts
+            pregrasps[base] = ik.solve(hold.pose(q0, PREGRASP), _with_base(here, base, root), restarts=12, rng=rng,
+                                       max_iterations=PLAN_IK_ITERATIONS)[:2]
+        pre, ok = pregrasps[base]
         if not ok:
             continue
         chain, prev = [], pre
