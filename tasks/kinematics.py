@@ -16,12 +16,18 @@ ARM_JOINTS = ("torso_lift_joint", "shoulder_pan_joint", "shoulder_lift_joint", "
               "elbow_flex_joint", "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors: np.cross's own products, without its axis handling, which costs
+    ten times the arithmetic in the planner's inner loop."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def grasp_rotation(approach: np.ndarray, closing: np.ndarray) -> np.ndarray:
     """World-from-gripper rotation: gripper x along `approach`, fingers closing along y."""
     x = np.asarray(approach, float) / np.linalg.norm(approach)
     y = np.asarray(closing, float) - x * (x @ closing)
     y /= np.linalg.norm(y)
-    return np.stack([x, y, np.cross(x, y)], axis=1)
+    return np.stack([x, y, cross(x, y)], axis=1)
 
 
 def pose_matrix(position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
@@ -43,7 +49,11 @@ class ArmIK:
         links = [l.name for l in self.articulation.get_links()]
         self.ee_index = next(i for i, n in enumerate(links) if n.endswith("gripper_link"))
         lim = np.array([j.get_limit()[0] for j in self.articulation.get_active_joints()], float)
-        self.lower, self.upper = lim[:, 0], lim[:, 1]
+        self.lower, self.upper = lim[:, 0], lim[:, 1]  # +-inf for a joint without limits
+        self._arm = np.flatnonzero(self.mask)
+        # where the restarts are drawn: a joint's range, a turn either way for one without limits
+        self._restart_box = (np.where(np.isfinite(self.lower), self.lower, -np.pi)[self._arm],
+                             np.where(np.isfinite(self.upper), self.upper, np.pi)[self._arm])
 
     def qpos(self) -> np.ndarray:
         return np.asarray(self.articulation.get_qpos(), dtype=np.float64)
@@ -70,10 +80,7 @@ class ArmIK:
         found = [best[0]] if best[1] else []
         for _ in range(restarts):
             s = np.array(seed, float)
-            for k in np.flatnonzero(self.mask):
-                lo = self.lower[k] if np.isfinite(self.lower[k]) else -np.pi
-                hi = self.upper[k] if np.isfinite(self.upper[k]) else np.pi
-                s[k] = rng.uniform(lo, hi)
+            s[self._arm] = rng.uniform(*self._restart_box)
             q, ok, err = self._solve_once(target, s, tol, max_iterations)
             if ok:
                 found.append(q)
@@ -92,8 +99,8 @@ class ArmIK:
             self.ee_index, local, initial_qpos=np.asarray(seed, float), active_qmask=self.mask, eps=1e-4,
             max_iterations=max_iterations, dt=0.2, damp=1e-4)
         q = np.asarray(q, float)
-        inside = np.all((q >= self.lower - 1e-6) | ~np.isfinite(self.lower)) and np.all((q <= self.upper + 1e-6) | ~np.isfinite(self.upper))
-        q = np.clip(q, np.where(np.isfinite(self.lower), self.lower, -np.inf), np.where(np.isfinite(self.upper), self.upper, np.inf))
+        inside = bool((q >= self.lower - 1e-6).all() and (q <= self.upper + 1e-6).all())
+        q = np.clip(q, self.lower, self.upper)
         perr = float(np.linalg.norm(self.forward(q)[:3, 3] - target[:3, 3]))
         return q, bool(inside and perr < tol), perr
 

@@ -13,7 +13,9 @@ also be pushed by a point of its face (`Hold`, `push_holds`) where no grasp reac
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -182,17 +184,19 @@ def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = N
     plan = robot.u.current_floorplan()
     reachable = plan.reachable_from(robot.base_pose()[:2])  # an open door can fence the robot in
     pregrasps: dict = {}  # the loose pass tries the strict pass's candidates again: their pre-grasp IK is kept
+    hold = hold or handle_hold(rec)
+    pose = functools.cache(hold.pose)  # every candidate base aims at the same hand poses along the path
     for strict in (True, False):
-        found = _search_bases(robot, rec, q0, q1, exclude or [], step, max_candidates, hold or handle_hold(rec),
-                              strict, plan, reachable, pregrasps)
+        found = _search_bases(robot, rec, q0, q1, exclude or [], step, max_candidates, hold, pose, strict, plan,
+                              reachable, pregrasps)
         if found is not None:
             return found
     return None
 
 
 def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: float | None,
-                  max_candidates: int, hold: Hold, strict: bool, plan, reachable: np.ndarray,
-                  pregrasps: dict) -> ReachPlan | None:
+                  max_candidates: int, hold: Hold, pose: Callable[..., np.ndarray], strict: bool, plan,
+                  reachable: np.ndarray, pregrasps: dict) -> ReachPlan | None:
     u = robot.u
     ik = robot.ik
     step = step or (0.03 if rec.joint_type == "prismatic" else 0.08)
@@ -215,7 +219,7 @@ def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: 
         tried += 1
         # IK as if the base stood there: the planar base joints are set in the model only
         if base not in pregrasps:  # the same candidates in the same order: the rng draws the same restarts
-            pregrasps[base] = ik.solve(hold.pose(q0, PREGRASP), _with_base(here, base, root), restarts=12, rng=rng,
+            pregrasps[base] = ik.solve(pose(q0, PREGRASP), _with_base(here, base, root), restarts=12, rng=rng,
                                        max_iterations=PLAN_IK_ITERATIONS)[:2]
         pre, ok = pregrasps[base]
         if not ok:
@@ -224,7 +228,7 @@ def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: 
         for q in qs:
             if not _in_front(hold, base, q) or not _base_clear(rec, np.array(base[:2]), q):
                 break
-            sol, ok, _ = ik.solve(hold.pose(q), prev, max_iterations=PLAN_IK_ITERATIONS)
+            sol, ok, _ = ik.solve(pose(q), prev, max_iterations=PLAN_IK_ITERATIONS)
             if not ok or np.abs((sol - prev) * ik.mask).max() > (1.5 if not chain else MAX_JOINT_JUMP):
                 break
             chain.append(sol)
@@ -235,7 +239,7 @@ def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: 
         # the pose would be kept: a full path, or a partial one longer than the best so far
         if len(chain) < len(qs) and (len(chain) < 2 or (best is not None and len(chain) <= len(best.path_q))):
             continue
-        if not _robust(ik, hold, q0, base, root, pre, strict) or _fenced(u, rec, base, float(qs[len(chain) - 1]), int(reachable.sum())):
+        if not _robust(ik, pose, q0, base, root, pre, strict) or _fenced(u, rec, base, float(qs[len(chain) - 1]), int(reachable.sum())):
             continue
         if len(chain) == len(qs):
             full.append(ReachPlan(base, pre, qs, chain, hold))
@@ -256,34 +260,34 @@ def _fenced(u, rec, base, q_end: float, area_now: int) -> bool:
     return u.current_floorplan({rec.joint: q_end}).reachable_from(base[:2]).sum() < 0.5 * area_now
 
 
-def _robust(ik, hold: Hold, q0: float, base, root, pre: np.ndarray, strict: bool = True) -> bool:
+def _robust(ik, pose: Callable[..., np.ndarray], q0: float, base, root, pre: np.ndarray, strict: bool = True) -> bool:
     """Whether the approach still works if the base stops a little off where it was planned
     (navigate_to stops within POS_TOL, YAW_TOL). strict: the pre-grasp and the whole straight
     approach solve from four such base poses; otherwise the grasp alone from two."""
     c, s = np.cos(base[2]), np.sin(base[2])
     d, a = POS_TOL, YAW_TOL
-    if not _approachable(ik, hold, q0, pre):
+    if not _approachable(ik, pose, q0, pre):
         return False
     offsets = ((d, d, a), (-d, -d, -a), (d, -d, -a), (-d, d, a))
     for dx, dy, dyaw in offsets if strict else offsets[:2]:
         shifted = (base[0] + c * dx - s * dy, base[1] + s * dx + c * dy, base[2] + dyaw)
         if strict:
-            start, ok, _ = ik.solve(hold.pose(q0, PREGRASP), _with_base(pre, shifted, root),
+            start, ok, _ = ik.solve(pose(q0, PREGRASP), _with_base(pre, shifted, root),
                                     max_iterations=PLAN_IK_ITERATIONS)
-            ok = ok and _approachable(ik, hold, q0, start)
+            ok = ok and _approachable(ik, pose, q0, start)
         else:
-            _, ok, _ = ik.solve(hold.pose(q0), _with_base(pre, shifted, root), max_iterations=PLAN_IK_ITERATIONS)
+            _, ok, _ = ik.solve(pose(q0), _with_base(pre, shifted, root), max_iterations=PLAN_IK_ITERATIONS)
         if not ok:
             return False
     return True
 
 
-def _approachable(ik, hold: Hold, q0: float, pre: np.ndarray, waypoints: int = 4) -> bool:
+def _approachable(ik, pose: Callable[..., np.ndarray], q0: float, pre: np.ndarray, waypoints: int = 4) -> bool:
     """Whether the straight approach from the pre-grasp solution `pre` solves waypoint by waypoint,
     as `_cartesian` will drive it, without a joint jump."""
     prev = pre
     for k in range(1, waypoints + 1):
-        sol, ok, _ = ik.solve(hold.pose(q0, PREGRASP * (1 - k / waypoints)), prev, max_iterations=PLAN_IK_ITERATIONS)
+        sol, ok, _ = ik.solve(pose(q0, PREGRASP * (1 - k / waypoints)), prev, max_iterations=PLAN_IK_ITERATIONS)
         if not ok or np.abs((sol - prev) * ik.mask).max() > 0.35:
             return False
         prev = sol
