@@ -239,6 +239,10 @@ class KitchenSearchEnv(BaseEnv):
         for art in self.articulations.values():
             for j in art.active_joints:
                 self.joints[_strip_scene_prefix(j.name)] = j
+        # each articulation's joint names in its qpos order: joint_positions reads one qpos per
+        # articulation, where a read per joint cost a fifth of a control step
+        self._qpos_names = [(art, [_strip_scene_prefix(j.name) for j in art.active_joints])
+                            for art in self.articulations.values()]
         self.objects: dict[str, Any] = {}
         for i, name in enumerate(self.object_names):
             if name in self.instances:
@@ -335,7 +339,8 @@ class KitchenSearchEnv(BaseEnv):
     def _get_obs_with_sensor_data(self, info: dict, apply_texture_transforms: bool = True) -> dict:
         """BaseEnv's, or with `sensors_enabled` False (no render) blank images and the last render's
         camera parameters. Parameters are copies: ManiSkill hands out its cached intrinsics tensor, and
-        gymnasium wants new data in every observation."""
+        gymnasium wants new data in every observation. The blank images are one zero broadcast to
+        the image's shape (`_blank`): allocating and zeroing them took a fifth of a control step."""
         if self.sensors_enabled:
             obs = super()._get_obs_with_sensor_data(info, apply_texture_transforms)
             obs["sensor_param"] = _tree_map(torch.clone, obs["sensor_param"])
@@ -344,7 +349,7 @@ class KitchenSearchEnv(BaseEnv):
             return obs
         return dict(agent=self._get_obs_agent(), extra=self._get_obs_extra(info),
                     sensor_param=_tree_map(torch.clone, self._last_sensor_param),
-                    sensor_data=_tree_map(torch.zeros_like, self._last_sensor_data))
+                    sensor_data=_tree_map(_blank, self._last_sensor_data))
 
     def capture(self) -> dict:
         """A full observation with freshly rendered sensor data, whatever `sensors_enabled` says."""
@@ -390,7 +395,10 @@ class KitchenSearchEnv(BaseEnv):
     # ------------------------------------------------------------------ ground truth
     def joint_positions(self) -> dict[str, float]:
         """Current position of every receptacle joint, by joint name (metres or radians)."""
-        return {n: float(j.qpos.reshape(-1)[0]) for n, j in self.joints.items()}
+        out: dict[str, float] = {}
+        for art, names in self._qpos_names:
+            out.update(zip(names, art.get_qpos()[0].tolist()))
+        return out
 
     def current_floorplan(self, joints: dict[str, float] | None = None) -> FloorPlan:
         """The floor plan with open doors and pulled-out drawers as obstacles (`joints`: positions to
@@ -461,6 +469,12 @@ class KitchenSearchEnv(BaseEnv):
         tan_x, tan_y = self._head_tan
         return bool(HEAD_NEAR <= x <= HEAD_FAR and abs(y) <= x * tan_x and abs(z) <= x * tan_y)
 
+
+
+def _blank(t: torch.Tensor) -> torch.Tensor:
+    """Zeros of `t`'s shape and type: one fresh zero broadcast (stride 0), nothing to allocate and
+    fill; each observation has its own."""
+    return t.new_zeros(()).expand(t.shape)
 
 
 def _tree_map(fn, tree):
