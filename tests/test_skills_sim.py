@@ -46,6 +46,26 @@ def test_navigate_and_look(skills_env):
     assert res.sim_steps > 0 and res.wall_seconds > 0
 
 
+def test_arm_ik_reaches_a_reachable_pose_and_refuses_an_unreachable_one(skills_env):
+    env = skills_env
+    env.reset(seed=0, options={"layout_seed": 0})
+    ik = Robot(env).ik
+    here = ik.qpos()
+    arm = np.flatnonzero(ik.mask)
+    goal = here.copy()
+    lo, hi = ik.lower[arm], ik.upper[arm]
+    goal[arm] = np.where(np.isfinite(lo) & np.isfinite(hi), 0.6 * lo + 0.4 * hi, 0.5)  # clear of every limit
+    target = ik.forward(goal)
+    q, ok, err = ik.solve(target, here, restarts=4, rng=np.random.default_rng(1))
+    assert ok and err < 2e-3
+    assert np.allclose(ik.forward(q)[:3, 3], target[:3, 3], atol=2e-3)
+    assert np.all(q >= ik.lower) and np.all(q <= ik.upper)
+    assert np.array_equal(q[~ik.mask.astype(bool)], here[~ik.mask.astype(bool)])  # base, head, gripper stay
+    far = target.copy()
+    far[:3, 3] += [5.0, 0.0, 0.0]  # 5 m away: out of the arm's reach
+    assert not ik.solve(far, here, restarts=2, max_iterations=50)[1]
+
+
 def test_skill_budget_is_enforced(skills_env):
     env = skills_env
     env.reset(seed=0, options={"layout_seed": 0})

@@ -34,6 +34,17 @@ def test_kitchen_builds_settles_and_opens(state_env, seed):
         assert drive_joint(env, name, 0.0, steps=30) < 0.1 * hi, (seed, name)
 
 
+def test_joint_positions_name_every_joint_with_its_own_value(state_env):
+    u = state_env.unwrapped
+    state_env.reset(seed=0, options={"layout_seed": 3})
+    names = list(u.joints)
+    u.set_joint_positions({n: 0.01 * (k + 1) for k, n in enumerate(names)})  # a distinct value per joint
+    q = u.joint_positions()
+    assert list(q) == names
+    for n, j in u.joints.items():
+        assert q[n] == float(j.qpos.reshape(-1)[0]), n
+
+
 def test_ground_truth_in_info_and_explicit_placement(state_env):
     env = state_env
     _, info = env.reset(seed=1, options={"layout_seed": 0, "placement": {"apple": "drawer_1", "keys": "fridge_shelf_0"}})
