@@ -68,10 +68,12 @@ docs-throughput: venv
 	  echo "that make those runs are in [closed_loop.md](closed_loop.md#results)."; echo; \
 	  echo "## The smoke suite"; echo; \
 	  $(VENV)/bin/hideseek eval table $(RESULTS)/final_gt_w2.json; echo; \
+	  echo "## The literature's baselines on 16 held-out kitchens"; echo; \
+	  $(VENV)/bin/hideseek eval table $(BASELINES)/baselines_120-135.json; echo; \
 	  echo "## The smoke suite with the literature's baselines"; echo; \
 	  $(VENV)/bin/hideseek eval table $(BASELINES)/smoke.json; echo; \
 	  echo "## Throughput"; echo; \
-	  $(VENV)/bin/hideseek eval table --scaling $(RESULTS)/scale_w1.json $(RESULTS)/scale_w2.json \
+	  $(VENV)/bin/hideseek eval table --scaling $(BASELINES)/smoke_w1.json $(BASELINES)/smoke.json \
 	    --estimate hideseek-v1 --reuse $(RESULTS)/bench_sim.json; echo; \
 	  echo "## Where a loop's time goes"; echo; \
 	  $(VENV)/bin/hideseek eval table --loop $(RESULTS)/bench_loop_777.json $(RESULTS)/bench_loop_777_new.json; \

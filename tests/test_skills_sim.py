@@ -54,7 +54,9 @@ def test_arm_ik_reaches_a_reachable_pose_and_refuses_an_unreachable_one(skills_e
     arm = np.flatnonzero(ik.mask)
     goal = here.copy()
     lo, hi = ik.lower[arm], ik.upper[arm]
-    goal[arm] = np.where(np.isfinite(lo) & np.isfinite(hi), 0.6 * lo + 0.4 * hi, 0.5)  # clear of every limit
+    limited = np.isfinite(lo) & np.isfinite(hi)
+    goal[arm] = 0.5  # a continuous joint anywhere; a limited one clear of its limits
+    goal[arm[limited]] = 0.6 * lo[limited] + 0.4 * hi[limited]
     target = ik.forward(goal)
     q, ok, err = ik.solve(target, here, restarts=4, rng=np.random.default_rng(1))
     assert ok and err < 2e-3
