@@ -63,8 +63,8 @@ docs-results: venv
 	@echo "wrote docs/results.md"
 
 docs-throughput: venv
-	@{ echo "# The smoke suite and throughput"; echo; \
-	  echo "Produced by \`make docs-throughput\` from the run JSON under \`$(RESULTS)/\`; the commands"; \
+	@{ echo "# The baselines, the smoke suite and throughput"; echo; \
+	  echo "Produced by \`make docs-throughput\` from the run JSON under \`$(BASELINES)/\` and \`$(RESULTS)/\`; the commands"; \
 	  echo "that make those runs are in [closed_loop.md](closed_loop.md#results)."; echo; \
 	  echo "## The smoke suite"; echo; \
 	  $(VENV)/bin/hideseek eval table $(RESULTS)/final_gt_w2.json; echo; \
