@@ -12,6 +12,7 @@ import sapien
 from tasks.robot_model import sapien_articulation
 
 MAX_ITERATIONS = 500  # damped Newton steps per solve (SAPIEN's Pinocchio IK)
+REACH_SLACK = 0.01  # m added to the arm's reach bound: more than a solve's accepted position error (2 mm)
 ARM_JOINTS = ("torso_lift_joint", "shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint",
               "elbow_flex_joint", "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
 
@@ -51,9 +52,40 @@ class ArmIK:
         lim = np.array([j.get_limit()[0] for j in self.articulation.get_active_joints()], float)
         self.lower, self.upper = lim[:, 0], lim[:, 1]  # +-inf for a joint without limits
         self._arm = np.flatnonzero(self.mask)
+        # the arm's reach, from its links: Fetch's roll joints turn about the line between the joints
+        # either side of them, so shoulder lift -> elbow -> wrist flex are two fixed lengths, the
+        # wrist centre sits a fixed length behind the gripper origin along the gripper's x, and the
+        # shoulder lift a fixed length from the shoulder pan's origin, which the torso lifts straight up
+        self._link = {n: next(i for i, l in enumerate(links) if l.endswith(n))
+                      for n in ("shoulder_pan_link", "shoulder_lift_link", "elbow_flex_link", "wrist_flex_link")}
+        p = self._link_positions(self.qpos())
+        self._upper_arm = float(np.linalg.norm(p["shoulder_lift_link"] - p["elbow_flex_link"])
+                                + np.linalg.norm(p["elbow_flex_link"] - p["wrist_flex_link"]))
+        self._pan_to_lift = float(np.linalg.norm(p["shoulder_pan_link"] - p["shoulder_lift_link"]))
+        self._wrist_to_grip = float(np.linalg.norm(p["wrist_flex_link"] - p["gripper"]))
+        self._torso = self.index["torso_lift_joint"]
         # where the restarts are drawn: a joint's range, a turn either way for one without limits
         self._restart_box = (np.where(np.isfinite(self.lower), self.lower, -np.pi)[self._arm],
                              np.where(np.isfinite(self.upper), self.upper, np.pi)[self._arm])
+
+    def _link_positions(self, qpos: np.ndarray) -> dict[str, np.ndarray]:
+        """Root-frame positions of the reach bound's links and of the gripper at `qpos`."""
+        self.model.compute_forward_kinematics(np.asarray(qpos, float))
+        out = {n: np.asarray(self.model.get_link_pose(i).p, float) for n, i in self._link.items()}
+        out["gripper"] = np.asarray(self.model.get_link_pose(self.ee_index).p, float)
+        return out
+
+    def within_reach(self, target: np.ndarray, seed: np.ndarray) -> bool:
+        """Whether some torso height puts the wrist centre that world pose `target` asks for within
+        the arm's reach, with the base where `seed` puts it: a necessary condition for a solve, at
+        the cost of one forward kinematics instead of solves run to their limit."""
+        local = (self.articulation.get_root_pose().inv() * sapien.Pose(target)).to_transformation_matrix()
+        wrist = local[:3, 3] - self._wrist_to_grip * local[:3, 0]
+        pan = self._link_positions(seed)["shoulder_pan_link"]
+        t = float(seed[self._torso])
+        dz = wrist[2] - pan[2]
+        dz -= np.clip(dz, self.lower[self._torso] - t, self.upper[self._torso] - t)  # the best torso height
+        return float(np.hypot(np.hypot(*(wrist[:2] - pan[:2])), dz)) - self._pan_to_lift <= self._upper_arm + REACH_SLACK
 
     def qpos(self) -> np.ndarray:
         return np.asarray(self.articulation.get_qpos(), dtype=np.float64)
@@ -72,7 +104,13 @@ class ArmIK:
         with `restarts`, also from random arm configurations, keeping the solution nearest the seed
         (by the largest joint change). `nearest`: run the restarts even when the seed's own solution
         works, so that a joint-space move from the seed sweeps as little as it can. `max_iterations`
-        bounds each solve's damped Newton steps: what an unreachable pose costs."""
+        bounds each solve's damped Newton steps: what an unreachable pose costs. A pose out of the
+        arm's reach (`within_reach`) is not solved: it returns the seed, not ok, and draws from `rng`
+        what its failed restarts would have, so that later solves draw the same restarts."""
+        if not self.within_reach(target, seed):
+            if restarts and rng is not None:
+                rng.uniform(*self._restart_box, size=(restarts, len(self._arm)))
+            return np.array(seed, float), False, float("inf")
         best = self._solve_once(target, seed, tol, max_iterations)
         if (best[1] and not nearest) or restarts == 0:
             return best

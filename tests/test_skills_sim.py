@@ -65,7 +65,13 @@ def test_arm_ik_reaches_a_reachable_pose_and_refuses_an_unreachable_one(skills_e
     assert np.array_equal(q[~ik.mask.astype(bool)], here[~ik.mask.astype(bool)])  # base, head, gripper stay
     far = target.copy()
     far[:3, 3] += [5.0, 0.0, 0.0]  # 5 m away: out of the arm's reach
-    assert not ik.solve(far, here, restarts=2, max_iterations=50)[1]
+    assert not ik.within_reach(far, here) and not ik.solve(far, here, restarts=2, max_iterations=50)[1]
+    # the reach bound is a necessary condition: it never refuses a pose the arm takes (any torso height)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        q = here.copy()
+        q[arm] = rng.uniform(*ik._restart_box)
+        assert ik.within_reach(ik.forward(q), here), q[arm]
 
 
 def test_skill_budget_is_enforced(skills_env):
