@@ -76,7 +76,8 @@ docs-throughput: venv
 	  $(VENV)/bin/hideseek eval table --scaling $(BASELINES)/smoke_w1.json $(BASELINES)/smoke.json \
 	    --estimate hideseek-v1 --reuse $(RESULTS)/bench_sim.json; echo; \
 	  echo "## Where a loop's time goes"; echo; \
-	  $(VENV)/bin/hideseek eval table --loop $(RESULTS)/bench_loop_777.json $(RESULTS)/bench_loop_777_new.json; \
+	  $(VENV)/bin/hideseek eval table --loop $(RESULTS)/bench_loop_777_before.json $(RESULTS)/bench_loop_777.json \
+	    $(RESULTS)/bench_loop_777_new.json; \
 	  } > docs/throughput.md
 	@echo "wrote docs/throughput.md"
 
