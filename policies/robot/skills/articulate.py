@@ -183,7 +183,7 @@ def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = N
     # rest of its swing is checked by _base_clear
     plan = robot.u.current_floorplan()
     reachable = plan.reachable_from(robot.base_pose()[:2])  # an open door can fence the robot in
-    pregrasps: dict = {}  # the loose pass tries the strict pass's candidates again: their pre-grasp IK is kept
+    pregrasps: dict[tuple, tuple[np.ndarray, bool]] = {}  # base -> pre-grasp IK: the loose pass tries the strict pass's candidates again
     hold = hold or handle_hold(rec)
     pose = functools.cache(hold.pose)  # every candidate base aims at the same hand poses along the path
     for strict in (True, False):
@@ -196,7 +196,7 @@ def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = N
 
 def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: float | None,
                   max_candidates: int, hold: Hold, pose: Callable[..., np.ndarray], strict: bool, plan,
-                  reachable: np.ndarray, pregrasps: dict) -> ReachPlan | None:
+                  reachable: np.ndarray, pregrasps: dict[tuple, tuple[np.ndarray, bool]]) -> ReachPlan | None:
     u = robot.u
     ik = robot.ik
     step = step or (0.03 if rec.joint_type == "prismatic" else 0.08)
