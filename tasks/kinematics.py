@@ -12,7 +12,7 @@ import sapien
 from tasks.robot_model import sapien_articulation
 
 MAX_ITERATIONS = 500  # damped Newton steps per solve (SAPIEN's Pinocchio IK)
-REACH_SLACK = 0.01  # m added to the arm's reach bound: more than a solve's accepted position error (2 mm)
+REACH_SLACK = 0.008  # m added to the arm's reach bound on top of a solve's accepted position error (`tol`)
 ARM_JOINTS = ("torso_lift_joint", "shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint",
               "elbow_flex_joint", "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
 
@@ -56,36 +56,37 @@ class ArmIK:
         # either side of them, so shoulder lift -> elbow -> wrist flex are two fixed lengths, the
         # wrist centre sits a fixed length behind the gripper origin along the gripper's x, and the
         # shoulder lift a fixed length from the shoulder pan's origin, which the torso lifts straight up
-        self._link = {n: next(i for i, l in enumerate(links) if l.endswith(n))
-                      for n in ("shoulder_pan_link", "shoulder_lift_link", "elbow_flex_link", "wrist_flex_link")}
-        p = self._link_positions(self.qpos())
+        self.model.compute_forward_kinematics(self.qpos())
+        p = {n: np.asarray(self.model.get_link_pose(next(i for i, l in enumerate(links) if l.endswith(n))).p, float)
+             for n in ("shoulder_lift_link", "elbow_flex_link", "wrist_flex_link", "gripper_link")}
         self._upper_arm = float(np.linalg.norm(p["shoulder_lift_link"] - p["elbow_flex_link"])
                                 + np.linalg.norm(p["elbow_flex_link"] - p["wrist_flex_link"]))
-        self._pan_to_lift = float(np.linalg.norm(p["shoulder_pan_link"] - p["shoulder_lift_link"]))
-        self._wrist_to_grip = float(np.linalg.norm(p["wrist_flex_link"] - p["gripper"]))
+        self._wrist_to_grip = float(np.linalg.norm(p["wrist_flex_link"] - p["gripper_link"]))
+        self._pan_index = next(i for i, l in enumerate(links) if l.endswith("shoulder_pan_link"))
+        self._pan_to_lift = float(np.linalg.norm(np.asarray(self.model.get_link_pose(self._pan_index).p, float)
+                                                 - p["shoulder_lift_link"]))
         self._torso = self.index["torso_lift_joint"]
         # where the restarts are drawn: a joint's range, a turn either way for one without limits
         self._restart_box = (np.where(np.isfinite(self.lower), self.lower, -np.pi)[self._arm],
                              np.where(np.isfinite(self.upper), self.upper, np.pi)[self._arm])
 
-    def _link_positions(self, qpos: np.ndarray) -> dict[str, np.ndarray]:
-        """Root-frame positions of the reach bound's links and of the gripper at `qpos`."""
-        self.model.compute_forward_kinematics(np.asarray(qpos, float))
-        out = {n: np.asarray(self.model.get_link_pose(i).p, float) for n, i in self._link.items()}
-        out["gripper"] = np.asarray(self.model.get_link_pose(self.ee_index).p, float)
-        return out
-
-    def within_reach(self, target: np.ndarray, seed: np.ndarray) -> bool:
+    def within_reach(self, target: np.ndarray, seed: np.ndarray, tol: float = 2e-3) -> bool:
         """Whether some torso height puts the wrist centre that world pose `target` asks for within
-        the arm's reach, with the base where `seed` puts it: a necessary condition for a solve, at
-        the cost of one forward kinematics instead of solves run to their limit."""
+        the arm's reach (plus `tol` and REACH_SLACK), with the base where `seed` puts it: at the cost
+        of one forward kinematics, a necessary condition for a solution that reaches the pose,
+        position and orientation. (`solve` accepts a position within `tol` whatever the
+        orientation: a solve at the edge of reach with the hand tilted a few degrees would pass
+        there and is refused here. None was among the 1,316 successful pre-grasp solves of
+        layout 777's plans, whose wrist reach was at most 0.639 m of the bound's 0.6735.)"""
         local = (self.articulation.get_root_pose().inv() * sapien.Pose(target)).to_transformation_matrix()
         wrist = local[:3, 3] - self._wrist_to_grip * local[:3, 0]
-        pan = self._link_positions(seed)["shoulder_pan_link"]
+        self.model.compute_forward_kinematics(np.asarray(seed, float))
+        pan = np.asarray(self.model.get_link_pose(self._pan_index).p, float)
         t = float(seed[self._torso])
         dz = wrist[2] - pan[2]
         dz -= np.clip(dz, self.lower[self._torso] - t, self.upper[self._torso] - t)  # the best torso height
-        return float(np.hypot(np.hypot(*(wrist[:2] - pan[:2])), dz)) - self._pan_to_lift <= self._upper_arm + REACH_SLACK
+        reach = float(np.hypot(np.hypot(*(wrist[:2] - pan[:2])), dz)) - self._pan_to_lift
+        return reach <= self._upper_arm + tol + REACH_SLACK
 
     def qpos(self) -> np.ndarray:
         return np.asarray(self.articulation.get_qpos(), dtype=np.float64)
@@ -107,7 +108,7 @@ class ArmIK:
         bounds each solve's damped Newton steps: what an unreachable pose costs. A pose out of the
         arm's reach (`within_reach`) is not solved: it returns the seed, not ok, and draws from `rng`
         what its failed restarts would have, so that later solves draw the same restarts."""
-        if not self.within_reach(target, seed):
+        if not self.within_reach(target, seed, tol):
             if restarts and rng is not None:
                 rng.uniform(*self._restart_box, size=(restarts, len(self._arm)))
             return np.array(seed, float), False, float("inf")

@@ -70,7 +70,7 @@ def test_arm_ik_reaches_a_reachable_pose_and_refuses_an_unreachable_one(skills_e
     rng = np.random.default_rng(0)
     for _ in range(200):
         q = here.copy()
-        q[arm] = rng.uniform(*ik._restart_box)
+        q[arm] = rng.uniform(np.where(np.isfinite(lo), lo, -np.pi), np.where(np.isfinite(hi), hi, np.pi))
         assert ik.within_reach(ik.forward(q), here), q[arm]
 
 

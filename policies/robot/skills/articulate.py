@@ -183,7 +183,10 @@ def plan_reach(robot: Robot, rec, q0: float, q1: float, exclude: list | None = N
     # rest of its swing is checked by _base_clear
     plan = robot.u.current_floorplan()
     reachable = plan.reachable_from(robot.base_pose()[:2])  # an open door can fence the robot in
-    pregrasps: dict[tuple, tuple[np.ndarray, bool]] = {}  # base -> pre-grasp IK: the loose pass tries the strict pass's candidates again
+    # base -> pre-grasp IK, kept for the loose pass. Exact: the loose pass runs only when the strict
+    # one found no full path, so the strict pass went through every candidate up to max_candidates
+    # (the same list, filtered the same way whatever `strict` is) and drew their restarts in order.
+    pregrasps: dict[tuple, tuple[np.ndarray, bool]] = {}
     hold = hold or handle_hold(rec)
     pose = functools.cache(hold.pose)  # every candidate base aims at the same hand poses along the path
     for strict in (True, False):
@@ -239,7 +242,9 @@ def _search_bases(robot: Robot, rec, q0: float, q1: float, exclude: list, step: 
         # the pose would be kept: a full path, or a partial one longer than the best so far
         if len(chain) < len(qs) and (len(chain) < 2 or (best is not None and len(chain) <= len(best.path_q))):
             continue
-        if not _robust(ik, pose, q0, base, root, pre, strict) or _fenced(u, rec, base, float(qs[len(chain) - 1]), int(reachable.sum())):
+        if not _robust(ik, pose, q0, base, root, pre, strict):
+            continue
+        if _fenced(u, rec, base, float(qs[len(chain) - 1]), int(reachable.sum())):
             continue
         if len(chain) == len(qs):
             full.append(ReachPlan(base, pre, qs, chain, hold))
