@@ -17,18 +17,12 @@ ARM_JOINTS = ("torso_lift_joint", "shoulder_pan_joint", "shoulder_lift_joint", "
               "elbow_flex_joint", "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
 
 
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b of two 3-vectors: np.cross's own products, without its axis handling, which costs
-    ten times the arithmetic in the planner's inner loop."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
 def grasp_rotation(approach: np.ndarray, closing: np.ndarray) -> np.ndarray:
     """World-from-gripper rotation: gripper x along `approach`, fingers closing along y."""
     x = np.asarray(approach, float) / np.linalg.norm(approach)
     y = np.asarray(closing, float) - x * (x @ closing)
     y /= np.linalg.norm(y)
-    return np.stack([x, y, cross(x, y)], axis=1)
+    return np.stack([x, y, np.cross(x, y)], axis=1)
 
 
 def pose_matrix(position: np.ndarray, rotation: np.ndarray) -> np.ndarray:

@@ -240,7 +240,7 @@ class KitchenSearchEnv(BaseEnv):
             for j in art.active_joints:
                 self.joints[_strip_scene_prefix(j.name)] = j
         # each articulation's joint names in its qpos order: joint_positions reads one qpos per
-        # articulation, where a read per joint cost a fifth of a control step
+        # articulation instead of one tensor per joint (it runs in every step's evaluate)
         self._qpos_names = [(art, [_strip_scene_prefix(j.name) for j in art.active_joints])
                             for art in self.articulations.values()]
         self.objects: dict[str, Any] = {}
@@ -340,7 +340,7 @@ class KitchenSearchEnv(BaseEnv):
         """BaseEnv's, or with `sensors_enabled` False (no render) blank images and the last render's
         camera parameters. Parameters are copies: ManiSkill hands out its cached intrinsics tensor, and
         gymnasium wants new data in every observation. The blank images are one zero broadcast to
-        the image's shape (`_blank`): allocating and zeroing them took a fifth of a control step."""
+        the image's shape (`_blank`), not allocated and zeroed at every step."""
         if self.sensors_enabled:
             obs = super()._get_obs_with_sensor_data(info, apply_texture_transforms)
             obs["sensor_param"] = _tree_map(torch.clone, obs["sensor_param"])
