@@ -351,6 +351,14 @@ class KitchenSearchEnv(BaseEnv):
                     sensor_param=_tree_map(torch.clone, self._last_sensor_param),
                     sensor_data=_tree_map(_blank, self._last_sensor_data))
 
+    def advance(self, action) -> None:
+        """One control step (`action` as `step` takes it) that computes no observation, info or
+        reward: for a caller that reads the state it needs itself, as the skills do. The physics is
+        `step`'s (ManiSkill's `_step_action`) and the step is counted (truncation, trajectories);
+        what it skips, `evaluate` and the observation, is a quarter of a bare step on the CPU."""
+        self._step_action(action)
+        self._elapsed_steps += 1
+
     def capture(self) -> dict:
         """A full observation with freshly rendered sensor data, whatever `sensors_enabled` says."""
         enabled, self.sensors_enabled = self.sensors_enabled, True

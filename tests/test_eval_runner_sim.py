@@ -26,3 +26,26 @@ def test_records_identical_for_one_and_two_workers(tmp_path):
         assert len(stopped) == int(r["found"])
         assert all(c["receptacle"] == r["receptacle"] and c["right"] == r["correct"] for c in stopped)
         assert all(0.0 <= c["evidence"] <= 1.0 for c in r["candidates"])
+
+
+def test_a_kitchen_for_the_loop_is_built_after_the_freeze_and_its_resets_free_their_scenes():
+    """make_kitchen freezes what lives before it (so ManiSkill's collection at every reset is short)
+    and nothing of the kitchen: scenes that resets replace are collected, not kept."""
+    import gc
+
+    from policies.evaluation.closed_loop import make_kitchen, reset_kitchen
+    from tasks.habits import DEFAULT_HABIT
+
+    env = make_kitchen(3)
+    try:
+        assert gc.get_freeze_count() > 0
+        tracked = {id(o) for o in gc.get_objects()}  # the permanent generation is not listed
+        assert id(env.unwrapped) in tracked
+        counts = []
+        for seed in range(4):
+            reset_kitchen(env, seed, 3, DEFAULT_HABIT)
+            gc.collect()
+            counts.append(len(gc.get_objects()))
+        assert max(counts[1:]) < 1.1 * counts[0], counts
+    finally:
+        env.close()

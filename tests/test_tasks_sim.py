@@ -1,6 +1,7 @@
 """KitchenSearch-v1 in the simulator: builds, settles, opens, and hides what is inside."""
 import numpy as np
 import pytest
+import torch
 
 from tests.sim_util import aim_head, drive_joint, hold_action, pixels_of
 
@@ -43,6 +44,47 @@ def test_joint_positions_name_every_joint_with_its_own_value(state_env):
     assert list(q) == names
     for n, j in u.joints.items():
         assert q[n] == float(j.qpos.reshape(-1)[0]), n
+
+
+def test_advance_steps_the_physics_as_step_does_and_counts_the_step(state_env):
+    """`advance` (the skills' step without an observation) leaves the scene where `step` does."""
+    u = state_env.unwrapped
+    rng = np.random.default_rng(0)
+    actions = [hold_action(state_env) + rng.normal(0, 0.3, u.action_space.shape[-1]).astype(np.float32)
+               for _ in range(15)]
+    states = []
+    for step in (state_env.step, u.advance):
+        state_env.reset(seed=2, options={"layout_seed": 3})
+        start = int(u.elapsed_steps)
+        for a in actions:
+            step(a)
+        assert int(u.elapsed_steps) == start + len(actions)
+        states.append(u.get_state_dict())
+    moved = states[0]["articulations"]
+    assert all(torch.equal(a, b) for a, b in zip(moved.values(), states[1]["articulations"].values()))
+    assert all(torch.equal(a, b) for a, b in zip(states[0]["actors"].values(), states[1]["actors"].values()))
+
+
+def test_the_robot_steps_a_recording_wrapper_through_its_step(state_env):
+    """Past wrappers that only pass steps on the skills `advance`; any other wrapper sees every step."""
+    import gymnasium as gym
+
+    from policies.robot.skills.robot import Robot
+
+    class Counting(gym.Wrapper):
+        steps = 0
+
+        def step(self, action):
+            self.steps += 1
+            return self.env.step(action)
+
+    state_env.reset(seed=0, options={"layout_seed": 3})
+    counting = Counting(state_env)
+    Robot(counting).step(n=4)
+    assert counting.steps == 4
+    start = int(state_env.unwrapped.elapsed_steps)
+    Robot(state_env).step(n=3)
+    assert int(state_env.unwrapped.elapsed_steps) == start + 3
 
 
 def test_ground_truth_in_info_and_explicit_placement(state_env):

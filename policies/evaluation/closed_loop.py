@@ -7,6 +7,7 @@ silently steering the search wrong. A corrupt or foreign file is refused and nev
 """
 from __future__ import annotations
 
+import gc
 import json
 import shutil
 import sqlite3
@@ -100,6 +101,13 @@ def make_kitchen(layout_seed: int, width: int = 320, height: int = 240, world=No
     from tasks.kitchen_env import SWEEP_EPISODE_STEPS
     from tasks.make import make_env
 
+    # Every seeded reset builds a fresh scene, and ManiSkill's `_clear` runs a full garbage
+    # collection for it (the old scene's SAPIEN objects hold cycles). With the process's long-lived
+    # objects (about 300,000: torch, SAPIEN, the modules) frozen first, that collection walks only
+    # the kitchen's: 0.14 s → 0.01 s a reset. Collected before, so no garbage is frozen; the kitchen,
+    # built after, is collected as usual.
+    gc.collect()
+    gc.freeze()
     return make_env(layout_seed, control_mode="pd_joint_pos", camera_width=width, camera_height=height,
                     render_mode="rgb_array", world=world, max_episode_steps=SWEEP_EPISODE_STEPS)
 

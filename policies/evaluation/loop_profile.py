@@ -7,7 +7,9 @@ look is the render's, and a step inside a skill is the step's, so the parts add 
 The parts (`PARTS`):
 
 - physics: PhysX's step, the scene's `step`, five per control step;
-- env: the rest of KitchenSearch-v1's step: ManiSkill's controllers, the observation, evaluate;
+- env: the rest of KitchenSearch-v1's control step (`advance`, the skills' step that computes no
+  observation, or gymnasium's `step`): ManiSkill's controllers, and with `step` the observation
+  and evaluate;
 - render: the head camera's renders (`capture`), with the observation turned into a View;
 - relevancy: the backend's maps;
 - fusion: lifting, voxel fusion and localisation (`perception.pipeline.locate`, less relevancy);
@@ -125,7 +127,8 @@ def _targets(env, backend) -> tuple[list, list]:
     from tasks.kinematics import ArmIK
 
     u = env.unwrapped
-    methods = [(type(u.scene), "step", "physics"), (type(u), "step", "env"), (type(u), "capture", "render"),
+    methods = [(type(u.scene), "step", "physics"), (type(u), "step", "env"), (type(u), "advance", "env"),
+               (type(u), "capture", "render"),
                (backend, "relevancy", "relevancy"), (Robot, "step", "control"), (ArmIK, "solve", "planning"),
                (LocationGMM, "fit", "memory"), (Belief, "from_gmm", "memory")]
     methods += [(ObservationStore, m, "memory") for m in ("add_observation", "add_observations", "add_miss",

@@ -11,7 +11,9 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
+import gymnasium as gym
 import numpy as np
+from mani_skill.utils.registration import TimeLimitWrapper
 
 from perception.camera import View
 from tasks.camera import capture_view
@@ -22,6 +24,21 @@ CONTROL_MODE = "pd_joint_pos"
 HOLD_GAIN = 4.0  # 1/s: how fast a standing base is brought back to where it stopped (Robot._hold)
 ARM = ("shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint", "elbow_flex_joint",
        "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
+
+
+# Wrappers whose `step` only passes the step on (and reads the step count): past these the skills,
+# which ignore what a step returns, step the env itself without an observation (`advance`). Any
+# other wrapper (a recording) gets every step.
+_PASS_THROUGH = (gym.wrappers.OrderEnforcing, gym.wrappers.PassiveEnvChecker, gym.wrappers.TimeLimit,
+                 TimeLimitWrapper)
+
+
+def _steps_pass_through(env) -> bool:
+    while isinstance(env, gym.Wrapper):
+        if not isinstance(env, _PASS_THROUGH):
+            return False
+        env = env.env
+    return True
 
 
 class BudgetExceeded(RuntimeError):
@@ -61,6 +78,7 @@ class Robot:
         self.on_step = on_step
         self.steps = 0
         self.u.sensors_enabled = False  # steps skip the cameras; `capture()` renders them
+        self._quiet = _steps_pass_through(env)  # step through `advance`, not the wrappers
         self._budget_end: int | None = None
         self._anchor: np.ndarray | None = None  # base joints (x, y, yaw) held while no velocity is given
         q = self.qpos()
@@ -115,7 +133,10 @@ class Robot:
                              self.torso_target - q[self.ik.index["torso_lift_joint"]]])
             # the body controller's action is normalised: +-1 is a +-0.1 rad (m) step
             action = np.concatenate([self.arm_target, [self.gripper_cmd], np.clip(body / 0.1, -1, 1), drive]).astype(np.float32)
-            self.env.step(action)
+            if self._quiet:
+                self.u.advance(action)
+            else:
+                self.env.step(action)
             self.steps += 1
             if self.on_step is not None:
                 self.on_step()
