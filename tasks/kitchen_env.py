@@ -34,6 +34,7 @@ from transforms3d.euler import euler2quat
 from tasks.camera import HEAD_FAR, HEAD_FOVY, HEAD_NEAR, in_head_frame
 from tasks.catalogue import Instance
 from tasks.floorplan import FloorPlan
+from tasks.drive import LeanDrive
 from tasks.furniture import Look, build_cabinet, build_drawer_stack, build_fridge, build_room, build_surface_bodies
 from tasks.habits import DEFAULT_HABIT, Habit, Placement, Shape, place_objects
 from tasks.layout import KitchenLayout, generate_layout
@@ -137,6 +138,8 @@ class KitchenSearchEnv(BaseEnv):
         # When False, steps skip rendering the cameras (the skills step a lot and look rarely);
         # `capture()` renders them on demand.
         self.sensors_enabled = True
+        self._drive: LeanDrive | None = None  # `advance`'s drive, made for `_drive_agent`
+        self._drive_agent = None
         super().__init__(*args, robot_uids=robot_uids, obs_mode=obs_mode, sensor_configs=sensor_configs,
                          num_envs=num_envs, **kwargs)
 
@@ -353,10 +356,24 @@ class KitchenSearchEnv(BaseEnv):
 
     def advance(self, action) -> None:
         """One control step (`action` as `step` takes it) that computes no observation, info or
-        reward: for a caller that reads the state it needs itself, as the skills do. The physics is
-        `step`'s (ManiSkill's `_step_action`) and the step is counted (truncation, trajectories);
-        what it skips, `evaluate` and the observation, is a quarter of a bare step on the CPU."""
-        self._step_action(action)
+        reward: for a caller that reads the state it needs itself, as the skills do. The step is
+        counted (truncation, trajectories) and leaves the scene where `step` would: the drive
+        targets are written by `tasks.drive.LeanDrive` where it covers the robot's controllers
+        (else by ManiSkill's, `_step_action`), then the same substeps and hooks. What it skips
+        (`evaluate`, the observation, the controllers' per-joint tensors) was two thirds of a bare
+        step on the CPU."""
+        if self._drive_agent is not self.agent:  # a fresh scene has a fresh agent
+            self._drive, self._drive_agent = LeanDrive.of(self.agent, self.scene), self.agent
+        if self._drive is None or action is None:
+            self._step_action(action)
+        else:
+            self._drive(action)
+            self._before_control_step()
+            for _ in range(self._sim_steps_per_control):  # BaseEnv._step_action's loop, less the
+                self._before_simulation_step()            # agent's per-substep call (interpolation,
+                self.scene.step()                         # which LeanDrive does not cover)
+                self._after_simulation_step()
+            self._after_control_step()
         self._elapsed_steps += 1
 
     def capture(self) -> dict:

@@ -47,11 +47,17 @@ def test_joint_positions_name_every_joint_with_its_own_value(state_env):
 
 
 def test_advance_steps_the_physics_as_step_does_and_counts_the_step(state_env):
-    """`advance` (the skills' step without an observation) leaves the scene where `step` does."""
+    """`advance` (the skills' step: no observation, the lean drive of tasks.drive) leaves the scene
+    where `step` (ManiSkill's controllers) does, bit for bit: arm targets, the gripper beyond its
+    normalised range (clipped) and its mimic finger, head and torso deltas, the base driven and
+    turned."""
+    from tasks.drive import LeanDrive
+
     u = state_env.unwrapped
     rng = np.random.default_rng(0)
-    actions = [hold_action(state_env) + rng.normal(0, 0.3, u.action_space.shape[-1]).astype(np.float32)
-               for _ in range(15)]
+    state_env.reset(seed=2, options={"layout_seed": 3})
+    hold = hold_action(state_env)
+    actions = [hold + rng.normal(0, 0.8, hold.shape).astype(np.float32) for _ in range(30)]
     states = []
     for step in (state_env.step, u.advance):
         state_env.reset(seed=2, options={"layout_seed": 3})
@@ -60,9 +66,20 @@ def test_advance_steps_the_physics_as_step_does_and_counts_the_step(state_env):
             step(a)
         assert int(u.elapsed_steps) == start + len(actions)
         states.append(u.get_state_dict())
-    moved = states[0]["articulations"]
-    assert all(torch.equal(a, b) for a, b in zip(moved.values(), states[1]["articulations"].values()))
-    assert all(torch.equal(a, b) for a, b in zip(states[0]["actors"].values(), states[1]["actors"].values()))
+    assert isinstance(u._drive, LeanDrive)  # the kitchen's Fetch is covered: the lean path ran
+    robot = u.agent.robot.name
+    assert not torch.equal(states[0]["articulations"][robot], _robot_state_after_reset(state_env))  # it moved
+    for kind in ("articulations", "actors"):
+        assert states[0][kind].keys() == states[1][kind].keys()
+        for name, value in states[0][kind].items():
+            assert torch.equal(value, states[1][kind][name]), (kind, name)
+    with pytest.raises(ValueError, match="13 values"):
+        u.advance(np.zeros(3, np.float32))
+
+
+def _robot_state_after_reset(env) -> torch.Tensor:
+    env.reset(seed=2, options={"layout_seed": 3})
+    return env.unwrapped.get_state_dict()["articulations"][env.unwrapped.agent.robot.name]
 
 
 def test_the_robot_steps_a_recording_wrapper_through_its_step(state_env):

@@ -7,9 +7,9 @@ look is the render's, and a step inside a skill is the step's, so the parts add 
 The parts (`PARTS`):
 
 - physics: PhysX's step, the scene's `step`, five per control step;
-- env: the rest of KitchenSearch-v1's control step (`advance`, the skills' step that computes no
-  observation, or gymnasium's `step`): ManiSkill's controllers, and with `step` the observation
-  and evaluate;
+- env: the rest of KitchenSearch-v1's control step (`advance`, the skills' step, or gymnasium's
+  `step`): writing the drive targets (`tasks.drive.LeanDrive`, or ManiSkill's controllers), and
+  with `step` the observation and evaluate;
 - render: the head camera's renders (`capture`), with the observation turned into a View;
 - relevancy: the backend's maps;
 - fusion: lifting, voxel fusion and localisation (`perception.pipeline.locate`, less relevancy);
