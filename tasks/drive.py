@@ -73,11 +73,10 @@ class LeanDrive:
             parts.append(part)
         return cls(parts, agent.robot._objs[0], int(controller.single_action_space.shape[0]))
 
-    def __call__(self, action) -> None:
-        a = (action.detach().cpu().numpy() if isinstance(action, torch.Tensor) else np.asarray(action))
-        a = a.astype(np.float32, copy=False).reshape(-1)
-        if a.shape != (self.dim,):
-            raise ValueError(f"an action of {self.dim} values, got shape {np.shape(action)}")
+    def __call__(self, a: np.ndarray) -> None:
+        """Set the targets of a flat float32 action of `dim` values."""
+        if a.dtype != np.float32 or a.shape != (self.dim,):
+            raise ValueError(f"a float32 action of {self.dim} values, got {a.dtype} of shape {a.shape}")
         if np.isnan(a).any():
             raise ValueError(f"Action cannot be NaN: {a}")
         qpos = self.articulation.qpos
@@ -85,10 +84,12 @@ class LeanDrive:
             x = p.scaled(a[p.start:p.end])
             if p.kind == "base":
                 # PDBaseForwardVelController: (forward speed, yaw rate) -> world (vx, vy), yaw rate
-                # rotation [[cos, -sin], [sin, cos]] times (speed, 0), as its matrix product sums it
+                # rotation [[cos, -sin], [sin, cos]] times (speed, 0), summed as torch's small
+                # matrix product sums it: from +0, so a zero speed gives +0 whatever the heading
                 yaw = torch.from_numpy(qpos[p.qpos_index[2:3]])
                 c, s = torch.cos(yaw).numpy()[0], torch.sin(yaw).numpy()[0]
-                for joint, v in zip(p.joints, (c * x[0] + (-s) * _ZERO, s * x[0] + c * _ZERO, x[1])):
+                vx, vy = (_ZERO + c * x[0]) + (-s) * _ZERO, (_ZERO + s * x[0]) + c * _ZERO
+                for joint, v in zip(p.joints, (vx, vy, x[1])):
                     joint.set_drive_velocity_target(v)
                 continue
             if p.kind == "position":
@@ -115,12 +116,14 @@ def _part(c, start: int, end: int) -> _Part | None:
     low, high = _range(c)
     if type(c) is PDBaseForwardVelController:
         return _Part("base", start, end, joints, index, low, high) if len(joints) == 3 else None
+    if type(c) not in (PDJointPosController, PDJointPosMimicController):
+        return None
     cfg = c.config
     if cfg.interpolate or cfg.use_target:
         return None
     if type(c) is PDJointPosController:
         return _Part("delta" if cfg.use_delta else "position", start, end, joints, index, low, high)
-    if type(c) is PDJointPosMimicController and not cfg.use_delta:
+    if not cfg.use_delta:
         control = c.control_joint_indices.cpu().numpy().astype(int)
         mimic = c.mimic_joint_indices.cpu().numpy().astype(int).reshape(-1)
         if set(control) | set(mimic) != set(range(len(joints))):

@@ -138,8 +138,8 @@ class KitchenSearchEnv(BaseEnv):
         # When False, steps skip rendering the cameras (the skills step a lot and look rarely);
         # `capture()` renders them on demand.
         self.sensors_enabled = True
-        self._drive: LeanDrive | None = None  # `advance`'s drive, made for `_drive_agent`
-        self._drive_agent = None
+        self._drive: LeanDrive | None = None  # `advance`'s drive, made for `_drive_controller`
+        self._drive_controller = None
         super().__init__(*args, robot_uids=robot_uids, obs_mode=obs_mode, sensor_configs=sensor_configs,
                          num_envs=num_envs, **kwargs)
 
@@ -355,19 +355,22 @@ class KitchenSearchEnv(BaseEnv):
                     sensor_data=_tree_map(_blank, self._last_sensor_data))
 
     def advance(self, action) -> None:
-        """One control step (`action` as `step` takes it) that computes no observation, info or
-        reward: for a caller that reads the state it needs itself, as the skills do. The step is
-        counted (truncation, trajectories) and leaves the scene where `step` would: the drive
-        targets are written by `tasks.drive.LeanDrive` where it covers the robot's controllers
-        (else by ManiSkill's, `_step_action`), then the same substeps and hooks. What it skips
-        (`evaluate`, the observation, the controllers' per-joint tensors) was two thirds of a bare
-        step on the CPU."""
-        if self._drive_agent is not self.agent:  # a fresh scene has a fresh agent
-            self._drive, self._drive_agent = LeanDrive.of(self.agent, self.scene), self.agent
-        if self._drive is None or action is None:
+        """One control step that computes no observation, info or reward: for a caller that reads
+        the state it needs itself, as the skills do. The step is counted (truncation, trajectories)
+        and leaves the scene where `step` would. A float32 action of the action space's shape
+        ((dim,) or (1, dim), array or tensor) has its drive targets written by
+        `tasks.drive.LeanDrive`, where that covers the robot's controllers, then the same substeps
+        and hooks as ManiSkill's `_step_action`; any other action (None, a dict, another dtype)
+        or controller goes through `_step_action` itself. What it skips (`evaluate`, the
+        observation, the controllers' per-joint tensors) was two thirds of a bare step on the CPU."""
+        controller = self.agent.controller
+        if self._drive_controller is not controller:  # a fresh scene, or another control mode
+            self._drive, self._drive_controller = LeanDrive.of(self.agent, self.scene), controller
+        a = _float32_action(action)
+        if self._drive is None or a is None or a.shape[-1] != self._drive.dim:
             self._step_action(action)
         else:
-            self._drive(action)
+            self._drive(a)
             self._before_control_step()
             for _ in range(self._sim_steps_per_control):  # BaseEnv._step_action's loop, less the
                 self._before_simulation_step()            # agent's per-substep call (interpolation,
@@ -375,6 +378,12 @@ class KitchenSearchEnv(BaseEnv):
                 self._after_simulation_step()
             self._after_control_step()
         self._elapsed_steps += 1
+
+    def _clear(self) -> None:
+        """BaseEnv's, and the lean drive let go of: it holds the old scene's joints, which the
+        collection ManiSkill runs here is meant to free."""
+        self._drive = self._drive_controller = None
+        super()._clear()
 
     def capture(self) -> dict:
         """A full observation with freshly rendered sensor data, whatever `sensors_enabled` says."""
@@ -494,6 +503,17 @@ class KitchenSearchEnv(BaseEnv):
         tan_x, tan_y = self._head_tan
         return bool(HEAD_NEAR <= x <= HEAD_FAR and abs(y) <= x * tan_x and abs(z) <= x * tan_y)
 
+
+
+def _float32_action(action) -> np.ndarray | None:
+    """A float32 action of one env as a flat array, or None for anything else."""
+    if isinstance(action, torch.Tensor) and action.dtype == torch.float32:
+        action = action.detach().cpu().numpy()
+    if not isinstance(action, np.ndarray) or action.dtype != np.float32 or action.ndim not in (1, 2):
+        return None
+    if action.ndim == 2 and action.shape[0] != 1:
+        return None
+    return action.reshape(-1)
 
 
 def _blank(t: torch.Tensor) -> torch.Tensor:

@@ -30,22 +30,36 @@ def test_records_identical_for_one_and_two_workers(tmp_path):
 
 def test_a_kitchen_for_the_loop_is_built_after_the_freeze_and_its_resets_free_their_scenes():
     """make_kitchen freezes what lives before it (so ManiSkill's collection at every reset is short)
-    and nothing of the kitchen: scenes that resets replace are collected, not kept."""
+    and nothing of the kitchen: scenes that resets replace are collected, not kept; what died
+    after a freeze is collected by the next make_kitchen."""
     import gc
+    import weakref
 
     from policies.evaluation.closed_loop import make_kitchen, reset_kitchen
     from tasks.habits import DEFAULT_HABIT
 
+    class Node:
+        pass
+
+    node = Node()
+    node.cycle = node  # only the cyclic collector frees it
+    node_ref = weakref.ref(node)
     env = make_kitchen(3)
     try:
-        assert gc.get_freeze_count() > 0
         tracked = {id(o) for o in gc.get_objects()}  # the permanent generation is not listed
-        assert id(env.unwrapped) in tracked
+        assert id(env.unwrapped) in tracked and id(node) not in tracked
         counts = []
         for seed in range(4):
             reset_kitchen(env, seed, 3, DEFAULT_HABIT)
+            env.unwrapped.advance(None)
             gc.collect()
             counts.append(len(gc.get_objects()))
         assert max(counts[1:]) < 1.1 * counts[0], counts
+        scene_ref = weakref.ref(env.unwrapped.scene)
     finally:
         env.close()
+    del node, env  # a closed kitchen still holds its last scene's actors
+    gc.collect()
+    assert node_ref() is not None and scene_ref() is None  # frozen garbage stays; the kitchen's went
+    make_kitchen(3).close()
+    assert node_ref() is None

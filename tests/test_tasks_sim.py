@@ -46,43 +46,66 @@ def test_joint_positions_name_every_joint_with_its_own_value(state_env):
         assert q[n] == float(j.qpos.reshape(-1)[0]), n
 
 
-def test_advance_steps_the_physics_as_step_does_and_counts_the_step(state_env):
-    """`advance` (the skills' step: no observation, the lean drive of tasks.drive) leaves the scene
-    where `step` (ManiSkill's controllers) does, bit for bit: arm targets, the gripper beyond its
-    normalised range (clipped) and its mimic finger, head and torso deltas, the base driven and
-    turned."""
-    from tasks.drive import LeanDrive
+# Fetch's control modes: whether the lean drive covers them (the rest step through ManiSkill's)
+LEAN = {"pd_joint_pos": True, "pd_joint_delta_pos": True, "pd_joint_target_delta_pos": False, "pd_joint_vel": False}
 
+
+@pytest.mark.parametrize("mode", list(LEAN))
+def test_advance_steps_the_physics_as_step_does_and_counts_the_step(state_env, mode):
+    """`advance` (the skills' step: no observation, the lean drive of tasks.drive) leaves the scene
+    where `step` (ManiSkill's controllers) does, bit for bit, across a reset that builds a fresh
+    scene: arm targets, the gripper beyond its normalised range (clipped) and its mimic finger,
+    head and torso deltas, the base driven and turned. Where the lean drive does not cover the
+    controllers, `advance` goes through ManiSkill's."""
     u = state_env.unwrapped
     rng = np.random.default_rng(0)
-    state_env.reset(seed=2, options={"layout_seed": 3})
-    hold = hold_action(state_env)
-    actions = [hold + rng.normal(0, 0.8, hold.shape).astype(np.float32) for _ in range(30)]
-    states = []
-    for step in (state_env.step, u.advance):
-        state_env.reset(seed=2, options={"layout_seed": 3})
-        start = int(u.elapsed_steps)
-        for a in actions:
-            step(a)
-        assert int(u.elapsed_steps) == start + len(actions)
-        states.append(u.get_state_dict())
-    assert isinstance(u._drive, LeanDrive)  # the kitchen's Fetch is covered: the lean path ran
-    robot = u.agent.robot.name
-    assert not torch.equal(states[0]["articulations"][robot], _robot_state_after_reset(state_env))  # it moved
-    for kind in ("articulations", "actors"):
-        assert states[0][kind].keys() == states[1][kind].keys()
-        for name, value in states[0][kind].items():
-            assert torch.equal(value, states[1][kind][name]), (kind, name)
-    with pytest.raises(ValueError, match="13 values"):
-        u.advance(np.zeros(3, np.float32))
+    episodes = []
+    for layout, n in ((3, 10), (5, 30)):
+        state_env.reset(seed=2, options={"layout_seed": layout})
+        _control_mode(u, mode)
+        dim = u.agent.controller.single_action_space.shape[0]
+        base = hold_action(state_env) if mode == "pd_joint_pos" else np.zeros(dim, np.float32)
+        episodes.append([base + rng.normal(0, 0.8, dim).astype(np.float32) for _ in range(n)])
+    try:
+        states = []
+        for step in (state_env.step, u.advance):
+            for (layout, _), actions in zip(((3, 10), (5, 30)), episodes):
+                state_env.reset(seed=2, options={"layout_seed": layout})
+                _control_mode(u, mode)
+                start = int(u.elapsed_steps)
+                for a in actions:
+                    step(a)
+                assert int(u.elapsed_steps) == start + len(actions)
+            states.append(u.get_state_dict())
+        assert (u._drive is not None) == LEAN[mode]
+        robot = u.agent.robot.name
+        before = _robot_state_after_reset(state_env, 5)
+        assert not torch.equal(states[0]["articulations"][robot], before)  # it moved
+        for kind in ("articulations", "actors"):
+            assert states[0][kind].keys() == states[1][kind].keys()
+            for name, value in states[0][kind].items():
+                assert torch.equal(value, states[1][kind][name]), (kind, name)
+    finally:
+        state_env.reset(seed=0, options={"layout_seed": 0})  # a fresh agent in the env's own mode
 
 
-def _robot_state_after_reset(env) -> torch.Tensor:
-    env.reset(seed=2, options={"layout_seed": 3})
+def _control_mode(u, mode: str) -> None:
+    u.agent.set_control_mode(mode)
+    u.agent.controller.reset()  # as ManiSkill's step does when an action names another mode
+
+
+def test_advance_refuses_a_misshapen_action_as_step_does(state_env):
+    state_env.reset(seed=0, options={"layout_seed": 3})
+    with pytest.raises(AssertionError):
+        state_env.unwrapped.advance(np.zeros(3, np.float32))
+
+
+def _robot_state_after_reset(env, layout: int) -> torch.Tensor:
+    env.reset(seed=2, options={"layout_seed": layout})
     return env.unwrapped.get_state_dict()["articulations"][env.unwrapped.agent.robot.name]
 
 
-def test_the_robot_steps_a_recording_wrapper_through_its_step(state_env):
+def test_the_robot_steps_a_recording_wrapper_through_its_step(state_env, monkeypatch):
     """Past wrappers that only pass steps on the skills `advance`; any other wrapper sees every step."""
     import gymnasium as gym
 
@@ -95,13 +118,20 @@ def test_the_robot_steps_a_recording_wrapper_through_its_step(state_env):
             self.steps += 1
             return self.env.step(action)
 
+    u = state_env.unwrapped
+    advanced = []
+    monkeypatch.setattr(u, "advance", lambda a: (advanced.append(1), type(u).advance(u, a)))
     state_env.reset(seed=0, options={"layout_seed": 3})
     counting = Counting(state_env)
     Robot(counting).step(n=4)
-    assert counting.steps == 4
-    start = int(state_env.unwrapped.elapsed_steps)
+    assert counting.steps == 4 and not advanced
+    start = int(u.elapsed_steps)
     Robot(state_env).step(n=3)
-    assert int(state_env.unwrapped.elapsed_steps) == start + 3
+    assert len(advanced) == 3 and int(u.elapsed_steps) == start + 3
+    limited = gym.wrappers.TimeLimit(state_env, 100)  # counts steps itself: not passed by
+    limited.reset(seed=0, options={"layout_seed": 3})
+    Robot(limited).step(n=2)
+    assert len(advanced) == 3
 
 
 def test_ground_truth_in_info_and_explicit_placement(state_env):

@@ -104,8 +104,10 @@ def make_kitchen(layout_seed: int, width: int = 320, height: int = 240, world=No
     # Every seeded reset builds a fresh scene, and ManiSkill's `_clear` runs a full garbage
     # collection for it (the old scene's SAPIEN objects hold cycles). With the process's long-lived
     # objects (about 300,000: torch, SAPIEN, the modules) frozen first, that collection walks only
-    # the kitchen's: 0.14 s → 0.01 s a reset. Collected before, so no garbage is frozen; the kitchen,
-    # built after, is collected as usual.
+    # the kitchen's: 0.14 s → 0.01 s a reset. What an earlier call froze is thawed and collected
+    # first (a kitchen closed since), so no garbage stays frozen; the kitchen, built after, is
+    # collected as usual.
+    gc.unfreeze()
     gc.collect()
     gc.freeze()
     return make_env(layout_seed, control_mode="pd_joint_pos", camera_width=width, camera_height=height,

@@ -117,6 +117,7 @@ class FindableWorker:
         if self.layout != p.layout_seed:
             if self.env is not None:
                 self.env.close()
+                self.env = None  # not alive while make_kitchen collects and freezes
             self.env, self.layout = make_kitchen(p.layout_seed), p.layout_seed
         habit = p.habit(self.habit or DEFAULT_HABIT)
         out = []

@@ -26,16 +26,16 @@ ARM = ("shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint", "elbo
        "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
 
 
-# Wrappers whose `step` only passes the step on (and reads the step count): past these the skills,
-# which ignore what a step returns, step the env itself without an observation (`advance`). Any
-# other wrapper (a recording) gets every step.
-_PASS_THROUGH = (gym.wrappers.OrderEnforcing, gym.wrappers.PassiveEnvChecker, gym.wrappers.TimeLimit,
-                 TimeLimitWrapper)
+# Wrappers whose `step` only passes the step on (ManiSkill's time limit reads the env's own step
+# count): past these the skills, which ignore what a step returns, step the env itself without an
+# observation (`advance`). Any other wrapper (a recording; gymnasium's TimeLimit, which counts
+# steps itself) gets every step through its `step`.
+_PASS_THROUGH = (gym.wrappers.OrderEnforcing, gym.wrappers.PassiveEnvChecker, TimeLimitWrapper)
 
 
 def _steps_pass_through(env) -> bool:
     while isinstance(env, gym.Wrapper):
-        if not isinstance(env, _PASS_THROUGH):
+        if type(env) not in _PASS_THROUGH:  # a subclass may do more in its step
             return False
         env = env.env
     return True
