@@ -3,7 +3,8 @@ points of a door's faces that the robot pushes. Pure geometry, no simulator."""
 import numpy as np
 import pytest
 
-from policies.robot.skills.articulate import PUSH_STANDOFF, door_thickness, handle_hold, push_holds
+from policies.robot.skills.articulate import (PUSH_DEPTH, PUSH_LEAD, PUSH_STANDOFF, _push_lead, door_thickness,
+                                              handle_hold, push_holds)
 from tasks.layout import generate_layout
 from tasks.receptacles import layout_receptacles
 
@@ -42,6 +43,24 @@ def test_push_points_sit_off_the_right_face(seed):
                     along = np.linalg.norm((h.point(q) - hinge)[:2] - off * n[:2])
                     assert 0.12 < along < width  # on the door, between hinge and free edge
                     assert np.allclose(h.pose(q, back=0.1)[:3, 3], h.point(q) + 0.1 * h.normal(q))
+
+
+@pytest.mark.parametrize("seed", [0, 3, 22])
+def test_a_push_aims_at_least_its_depth_past_the_face(seed):
+    """Wherever on the door it pushes, the aim (the lead ahead of the measured angle) lies at least
+    PUSH_DEPTH past the face the fingertips touch, along the face's normal: close to the hinge an
+    angle alone aims too shallow."""
+    shallow = 0
+    for rec in _doors(seed):
+        for side in (1.0, -1.0):
+            for h in push_holds(rec, side):
+                lead = _push_lead(h)
+                for q in (0.4, 0.9, 1.4):
+                    step = -side * lead  # outer face: towards closed; inner face: wider
+                    past = float((h.point(q) - h.point(q + step)) @ h.normal(q))
+                    assert past >= PUSH_DEPTH * np.cos(lead / 2) - 1e-9, (rec.id, h.name, q, past)
+                shallow += int(lead > PUSH_LEAD)
+    assert shallow > 0  # some push point sits close enough to the hinge for the depth to decide
 
 
 class _Base:

@@ -41,7 +41,11 @@ TUCK_TORSO = 0.3
 DOOR_OPEN_MARGIN = 0.15  # rad past "open enough" that a door is swung to, not to its stop: from
 # a door wide open against its stop, neither a grasp nor a push of the outer face reaches to close it
 PUSH_OPEN_FROM = 0.35  # rad: a door this far ajar can be pushed wider from inside
-PUSH_LEAD = 0.08  # rad: how far ahead of the door's measured angle a push aims
+PUSH_LEAD = 0.08  # rad: how far ahead of the door's measured angle a push aims, at least ...
+PUSH_DEPTH = 0.04  # m: ... this far past the face at the pushed point. 0.08 rad is 2.4-2.6 cm at
+# 0.30-0.33 m from the hinge: the closed fingertips then stopped short of the face and the door
+# stayed where it was (every push that stalled on training kitchens 10-44 was at 0.30-0.33 m;
+# those at 0.37-0.40 m, 3.0-3.2 cm, moved their doors)
 # IK steps per solve while a reach is planned (tasks.kinematics: 500 elsewhere). Most of planning's
 # solves are of poses the arm cannot reach from a candidate base, and each ran to the limit: 1,472
 # failed pre-grasp problems of 13 solves each were 20.7 s of a 68 s training day on layout 777. Run
@@ -419,6 +423,13 @@ def _follow(robot: Robot, hold: Hold, q_goal: float, step: float, tol: float) ->
                 return False, f"joint stuck at q={q_new:.2f}"
 
 
+def _push_lead(hold: Hold) -> float:
+    """The angle a push aims ahead of the door: PUSH_LEAD, or PUSH_DEPTH at the pushed point's
+    distance from the hinge where that is more."""
+    radius = abs(float(hold.local[1]) - float(np.asarray(hold.rec.hinge_local, float)[1]))
+    return max(PUSH_LEAD, PUSH_DEPTH / radius)
+
+
 def _release_and_tuck(robot: Robot, hold: Hold) -> None:
     if hold.grip:
         robot.gripper_cmd = 1.0
@@ -498,7 +509,7 @@ def _act(robot: Robot, hold: Hold, plan: ReachPlan, q_goal: float, tol: float) -
         if robot.gripper_gap() < 0.004:
             _release_and_tuck(robot, hold)
             return "grasp missed the handle"
-    step = 0.03 if rec.joint_type == "prismatic" else (0.05 if hold.grip else PUSH_LEAD)
+    step = 0.03 if rec.joint_type == "prismatic" else (0.05 if hold.grip else _push_lead(hold))
     ok, why = _follow(robot, hold, float(plan.path_q[-1]), step=step, tol=tol / 3)
     _release_and_tuck(robot, hold)
     return "" if ok else why
