@@ -17,6 +17,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import sapien
 import torch
@@ -26,7 +27,7 @@ from mani_skill.agents.robots.fetch import FETCH_WHEELS_COLLISION_BIT, FETCH_BAS
 from mani_skill.envs.sapien_env import BaseEnv
 from mani_skill.sensors.camera import CameraConfig
 from mani_skill.utils import sapien_utils
-from mani_skill.utils.registration import register_env
+from mani_skill.utils.registration import TimeLimitWrapper, register_env
 from mani_skill.utils.structs.pose import Pose
 from mani_skill.utils.structs.types import SimConfig
 from transforms3d.euler import euler2quat
@@ -503,6 +504,22 @@ class KitchenSearchEnv(BaseEnv):
         tan_x, tan_y = self._head_tan
         return bool(HEAD_NEAR <= x <= HEAD_FAR and abs(y) <= x * tan_x and abs(z) <= x * tan_y)
 
+
+
+# Wrappers whose `step` only passes the step on (ManiSkill's time limit reads the env's own step
+# count). Any other wrapper (a recording; gymnasium's TimeLimit, which counts steps itself) must
+# see every step through its `step`.
+_PASS_THROUGH = (gym.wrappers.OrderEnforcing, gym.wrappers.PassiveEnvChecker, TimeLimitWrapper)
+
+
+def steps_pass_through(env) -> bool:
+    """Whether every wrapper around the kitchen `env` only passes steps on, so that a caller that
+    ignores what a step returns may step the kitchen itself with `advance`."""
+    while isinstance(env, gym.Wrapper):
+        if type(env) not in _PASS_THROUGH:  # a subclass may do more in its step
+            return False
+        env = env.env
+    return True
 
 
 def _float32_action(action) -> np.ndarray | None:

@@ -11,34 +11,18 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
-import gymnasium as gym
 import numpy as np
-from mani_skill.utils.registration import TimeLimitWrapper
 
 from perception.camera import View
 from tasks.camera import capture_view
 from tasks.kinematics import ArmIK
+from tasks.kitchen_env import steps_pass_through
 from tasks.robot_model import robot_contacts
 
 CONTROL_MODE = "pd_joint_pos"
 HOLD_GAIN = 4.0  # 1/s: how fast a standing base is brought back to where it stopped (Robot._hold)
 ARM = ("shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint", "elbow_flex_joint",
        "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
-
-
-# Wrappers whose `step` only passes the step on (ManiSkill's time limit reads the env's own step
-# count): past these the skills, which ignore what a step returns, step the env itself without an
-# observation (`advance`). Any other wrapper (a recording; gymnasium's TimeLimit, which counts
-# steps itself) gets every step through its `step`.
-_PASS_THROUGH = (gym.wrappers.OrderEnforcing, gym.wrappers.PassiveEnvChecker, TimeLimitWrapper)
-
-
-def _steps_pass_through(env) -> bool:
-    while isinstance(env, gym.Wrapper):
-        if type(env) not in _PASS_THROUGH:  # a subclass may do more in its step
-            return False
-        env = env.env
-    return True
 
 
 class BudgetExceeded(RuntimeError):
@@ -78,7 +62,7 @@ class Robot:
         self.on_step = on_step
         self.steps = 0
         self.u.sensors_enabled = False  # steps skip the cameras; `capture()` renders them
-        self._quiet = _steps_pass_through(env)  # step through `advance`, not the wrappers
+        self._quiet = steps_pass_through(env)  # step through `advance`, not the wrappers
         self._budget_end: int | None = None
         self._anchor: np.ndarray | None = None  # base joints (x, y, yaw) held while no velocity is given
         q = self.qpos()
