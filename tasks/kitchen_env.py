@@ -505,7 +505,6 @@ class KitchenSearchEnv(BaseEnv):
         return bool(HEAD_NEAR <= x <= HEAD_FAR and abs(y) <= x * tan_x and abs(z) <= x * tan_y)
 
 
-
 # Wrappers whose `step` only passes the step on (ManiSkill's time limit reads the env's own step
 # count). Any other wrapper (a recording; gymnasium's TimeLimit, which counts steps itself) must
 # see every step through its `step`.

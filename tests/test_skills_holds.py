@@ -47,9 +47,9 @@ def test_push_points_sit_off_the_right_face(seed):
 
 @pytest.mark.parametrize("seed", [0, 3, 22])
 def test_a_push_aims_at_least_its_depth_past_the_face(seed):
-    """Wherever on the door it pushes, the aim (the lead ahead of the measured angle) lies at least
-    PUSH_DEPTH past the face the fingertips touch, along the face's normal: close to the hinge an
-    angle alone aims too shallow."""
+    """Wherever on the door it pushes, the hand's aim (the lead ahead of the measured angle) moves
+    the pushed point about PUSH_DEPTH along the face's normal (the arc's chord, a little less):
+    close to the hinge an angle alone aims too shallow."""
     shallow = 0
     for rec in _doors(seed):
         for side in (1.0, -1.0):

@@ -427,7 +427,7 @@ def _push_lead(hold: Hold) -> float:
     """The angle a push aims ahead of the door: PUSH_LEAD, or PUSH_DEPTH at the pushed point's
     distance from the hinge where that is more."""
     radius = abs(float(hold.local[1]) - float(np.asarray(hold.rec.hinge_local, float)[1]))
-    return max(PUSH_LEAD, PUSH_DEPTH / radius)
+    return max(PUSH_LEAD, PUSH_DEPTH / max(radius, 0.12))  # push_holds keeps its points > 0.12 m out
 
 
 def _release_and_tuck(robot: Robot, hold: Hold) -> None:
