@@ -74,9 +74,8 @@ class LeanDrive:
         return cls(parts, agent.robot._objs[0], int(controller.single_action_space.shape[0]))
 
     def __call__(self, a: np.ndarray) -> None:
-        """Set the targets of a flat float32 action of `dim` values."""
-        if a.dtype != np.float32 or a.shape != (self.dim,):
-            raise ValueError(f"a float32 action of {self.dim} values, got {a.dtype} of shape {a.shape}")
+        """Set the targets of a flat float32 action of `dim` values (`KitchenSearchEnv.advance`
+        hands over only those)."""
         if np.isnan(a).any():
             raise ValueError(f"Action cannot be NaN: {a}")
         qpos = self.articulation.qpos

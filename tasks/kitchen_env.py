@@ -34,8 +34,8 @@ from transforms3d.euler import euler2quat
 
 from tasks.camera import HEAD_FAR, HEAD_FOVY, HEAD_NEAR, in_head_frame
 from tasks.catalogue import Instance
-from tasks.floorplan import FloorPlan
 from tasks.drive import LeanDrive
+from tasks.floorplan import FloorPlan
 from tasks.furniture import Look, build_cabinet, build_drawer_stack, build_fridge, build_room, build_surface_bodies
 from tasks.habits import DEFAULT_HABIT, Habit, Placement, Shape, place_objects
 from tasks.layout import KitchenLayout, generate_layout
