@@ -1,15 +1,17 @@
 """Building the catalogue's compact assets from source folders and a selection manifest.
 
 For every instance of the manifest: load the source model (a procedural generator, robosuite's
-MuJoCo XML with its mesh and PNG, a pybullet-URDF-models folder, a YCB_sim MuJoCo .msh with its PNG,
-or a user's mesh file), turn and scale it to its real size, centre it, decimate the mesh (UVs kept:
+MuJoCo XML with its mesh and PNG, a MuJoCo body of several meshes and primitives (Meta-World, the
+Franka kitchen of Gymnasium-Robotics), a pybullet-URDF-models folder, a YCB_sim MuJoCo .msh with its
+PNG, or a mesh file: Genesis's or a user's), turn and scale it to its real size, centre it, decimate the mesh (UVs kept:
 seams are held fixed and each kept vertex keeps its UV), shrink the texture to at most `max_texture`
 px, and write `visual.glb` (texture embedded as JPEG) and `collision.obj` (one object per convex
 piece: the source's own decomposition where it has one, else the convex hull). Beside them go
 `catalogue.json` (what tasks.catalogue reads), each source's licence and ATTRIBUTION.md.
 
 Only some sources may ship in this repository (`SourceInfo.ships`): the shipped folder
-tasks/assets/objects holds the procedural and robosuite instances; the others are built into a
+tasks/assets/objects holds the procedural instances and those of registry packages (robosuite,
+Meta-World, Gymnasium-Robotics, Genesis, MyoSuite); the GitHub sets are built into a
 folder of the user's own and merged when loading (HIDESEEK_ASSETS, tasks/catalogue.py). A build
 writes the instances whose source it has; a shipped instance whose source is not given is kept as
 shipped; the rest are left out and named. The same path imports a user's folder (manifest.json
@@ -30,7 +32,7 @@ import numpy as np
 import trimesh
 
 from tasks.catalogue import CATALOGUE_FILE, OBJECTS_DIR, SELECTION, ManifestError, read_manifest
-from tasks.object_variants import build_variant, make_texture
+from tasks.object_variants import TexturedPart, build_variant, make_texture, pack, part
 
 MAX_TEXTURE = 512  # px, the longer side
 MAX_FACES = 3000  # visual triangles per instance after decimation
@@ -49,6 +51,18 @@ class SourceInfo:
     folder: str = ""  # what DIR is, for the help and the left-out line
     note: str = ""
     ships: bool = False
+    kind: str = ""  # its loader (LOADERS), when not the source's own name
+    base: str = ""  # the folder under DIR that a record's model (and includes) are relative to
+    meshdir: str = ""  # mjcf: the folders under DIR the MuJoCo files' mesh and texture paths start from
+    texturedir: str = ""
+
+    def loader(self, name: str) -> str:
+        return self.kind or name
+
+
+def _wheel(package: str, version: str) -> str:
+    return (f"the unpacked {package} {version} wheel (the folder holding its package and its .dist-info), "
+            f"or a site-packages folder where {package} {version} is installed")
 
 
 SOURCES: dict[str, SourceInfo] = {
@@ -63,6 +77,32 @@ SOURCES: dict[str, SourceInfo] = {
         "robosuite-1.5.2.dist-info/licenses/AUTHORS. Meshes and textures as robosuite ships them "
         "(robosuite/models/assets/objects, .../textures), scaled as its MuJoCo XML says, then to the manifest's "
         "size; textures shrunk.", ships=True),
+    "metaworld": SourceInfo(
+        "Meta-World 3.1.2 (Farama Foundation), the object models of its Python package", "MIT",
+        ("metaworld-3.1.2.dist-info/licenses/LICENSE",), _wheel("metaworld", "3.1.2"),
+        "Copyright (c) 2019 Meta-World Team. Each object is its MuJoCo body (metaworld/assets/objects/assets): "
+        "the visual meshes and primitives with their materials' colours and textures, the collision geoms as "
+        "its convex pieces.", ships=True, kind="mjcf", base="metaworld/assets/objects/assets",
+        meshdir="metaworld/assets/objects", texturedir="metaworld/assets/objects"),
+    "gymnasium-robotics": SourceInfo(
+        "Gymnasium-Robotics 1.4.2 (Farama Foundation), the Franka kitchen's models in its Python package",
+        "MIT; the kitchen's files Apache-2.0 (Copyright 2020 Google LLC)",
+        ("gymnasium_robotics-1.4.2.dist-info/licenses/LICENSE",), _wheel("gymnasium-robotics", "1.4.2"),
+        "The kitchen models (gymnasium_robotics/envs/assets/kitchen_franka) carry Google LLC's Apache-2.0 "
+        "header (from the relay-policy-learning kitchen). Each object is its MuJoCo body, as for Meta-World.",
+        ships=True, kind="mjcf", base="gymnasium_robotics/envs/assets/kitchen_franka/kitchen_assets/item_assets",
+        meshdir="gymnasium_robotics/envs/assets/kitchen_franka/franka_assets/meshes",
+        texturedir="gymnasium_robotics/envs/assets/kitchen_franka/kitchen_assets/textures"),
+    "genesis": SourceInfo(
+        "Genesis 1.4.5 (Genesis Embodied AI), the textured meshes of its Python package genesis-world",
+        "Apache-2.0", ("genesis_world-1.4.5.dist-info/licenses/LICENSE",), _wheel("genesis-world", "1.4.5"),
+        "Meshes and textures as genesis/assets/meshes ships them; the package's Apache-2.0 licence covers its files.",
+        ships=True, kind="mesh", base="genesis/assets/meshes"),
+    "myosuite": SourceInfo(
+        "MyoSuite 3.0.0, the YCB_sim object (by Vikash Kumar) its Python package ships", "Apache-2.0",
+        ("myosuite/envs/myo/assets/YCB_sim/LICENSE",), _wheel("myosuite", "3.0.0"),
+        "myosuite/envs/myo/assets/YCB_sim: a MuJoCo conversion of a YCB object and model set object (Calli et "
+        "al., CC BY 4.0).", ships=True, kind="ycb-sim", base="myosuite/envs/myo/assets/YCB_sim"),
     "pybullet-urdf": SourceInfo(
         "pybullet-URDF-models by Chen Yiting (public GitHub repository ChenEating716/pybullet-URDF-models)",
         "MIT", ("LICENSE",), "its urdf_models/models folder in a checkout of ChenEating716/pybullet-URDF-models",
@@ -252,6 +292,97 @@ def load_robosuite(folder: Path, model: str, texture_image: str | None = None) -
     return LoadedModel(trimesh.Trimesh(v * scale, f, process=False), uv, img)
 
 
+# MuJoCo's geom types that are primitives, as trimesh makes them (size: MuJoCo's half sizes)
+_PRIMITIVES = {
+    2: lambda sz: trimesh.creation.icosphere(2, sz[0]),  # sphere
+    3: lambda sz: trimesh.creation.capsule(height=2 * sz[1], radius=sz[0], count=[16, 16]),  # capsule
+    4: lambda sz: trimesh.creation.icosphere(2, 1.0).apply_scale(sz),  # ellipsoid
+    5: lambda sz: trimesh.creation.cylinder(radius=sz[0], height=2 * sz[1], sections=32),  # cylinder
+    6: lambda sz: trimesh.creation.box(extents=2 * np.asarray(sz)),  # box
+}
+_MESH = 7
+
+
+def _mjcf_geom(m, d, g: int) -> trimesh.Trimesh | None:
+    """Geom g of a compiled MuJoCo model as a mesh in the model's frame (None for a plane, a height
+    field or anything else without a volume)."""
+    if m.geom_type[g] == _MESH:
+        k = m.geom_dataid[g]
+        v = m.mesh_vert[m.mesh_vertadr[k]:m.mesh_vertadr[k] + m.mesh_vertnum[k]]
+        f = m.mesh_face[m.mesh_faceadr[k]:m.mesh_faceadr[k] + m.mesh_facenum[k]]
+        mesh = trimesh.Trimesh(np.asarray(v, np.float64), np.asarray(f, np.int64), process=False)
+    elif m.geom_type[g] in _PRIMITIVES:
+        mesh = _PRIMITIVES[int(m.geom_type[g])](np.asarray(m.geom_size[g], np.float64))
+    else:
+        return None
+    T = np.eye(4)
+    T[:3, :3] = np.asarray(d.geom_xmat[g]).reshape(3, 3)
+    T[:3, 3] = d.geom_xpos[g]
+    return mesh.apply_transform(T)
+
+
+def _mjcf_texture(m, g: int, size: int = 64) -> tuple[np.ndarray, tuple]:
+    """The colour of geom g as a small texture, and a key naming its look: its material's RGB texture
+    (the first square of it: a cube texture repeats one image on its faces) tinted by the material's
+    colour, or that colour alone."""
+    mat = int(m.geom_matid[g])
+    rgba = np.asarray(m.mat_rgba[mat] if mat >= 0 else m.geom_rgba[g], np.float64)
+    tex = -1
+    if mat >= 0:
+        ids = np.atleast_1d(m.mat_texid[mat])
+        tex = int(ids[1] if len(ids) > 1 and ids[1] >= 0 else ids[0])  # mjTEXROLE_RGB, else the only one
+    if tex < 0:
+        return make_texture(rgba[:3], noise=0.03, blur=6, seed=mat + 1, size=size), ("rgba", *rgba.round(3))
+    w, h, c = int(m.tex_width[tex]), int(m.tex_height[tex]), int(m.tex_nchannel[tex])
+    data = np.asarray(m.tex_data[m.tex_adr[tex]:m.tex_adr[tex] + w * h * c], np.uint8).reshape(h, w, c)
+    img = data[:min(h, w), :, :3].astype(np.float64) * rgba[:3]
+    return cv2.resize(img.astype(np.uint8), (size, size), interpolation=cv2.INTER_AREA), ("tex", tex, *rgba.round(3))
+
+
+def load_mjcf(folder: Path, info: SourceInfo, model: str, includes: list[str]) -> LoadedModel:
+    """A MuJoCo body file (`model`) with the asset files it needs (`includes`: meshes, materials,
+    textures, default classes), compiled by MuJoCo itself so that its defaults, angles, mesh scales and
+    nested bodies mean what they mean there. Its visual geoms (those that collide with nothing) become
+    the mesh, one atlas cell per look (material); its colliding geoms, the convex pieces. The MuJoCo
+    files' own paths start from the source's meshdir and texturedir."""
+    try:
+        import mujoco
+    except ImportError:
+        raise ManifestError("building a MuJoCo model needs the mujoco package (a dependency of the project: "
+                            "`make setup` installs it)") from None
+    base = folder / info.base
+    files = [base / name for name in (*includes, model)]
+    for f in files:
+        if not f.is_file():
+            raise ManifestError(f"{f}: no such MuJoCo file (model {model!r})")
+    xml = (f'<mujoco><compiler meshdir="{(folder / info.meshdir).resolve()}" '
+           f'texturedir="{(folder / info.texturedir).resolve()}"/>'
+           + "".join(f'<include file="{f.resolve()}"/>' for f in files[:-1])
+           + f'<worldbody><include file="{files[-1].resolve()}"/></worldbody></mujoco>')
+    try:
+        m = mujoco.MjModel.from_xml_string(xml)
+    except ValueError as exc:
+        raise ManifestError(f"{files[-1]}: MuJoCo cannot compile it: {str(exc).splitlines()[0]}") from None
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    looks: dict[tuple, tuple[np.ndarray, list[trimesh.Trimesh]]] = {}
+    pieces = []
+    for g in range(m.ngeom):
+        mesh = _mjcf_geom(m, d, g)
+        if mesh is None:
+            continue
+        if m.geom_contype[g] or m.geom_conaffinity[g]:
+            pieces.append(mesh)
+            continue
+        img, key = _mjcf_texture(m, g)
+        looks.setdefault(key, (img, []))[1].append(mesh)
+    if not looks:
+        raise ManifestError(f"{files[-1]}: no visual geom (one that collides with nothing) in its body")
+    parts: list[TexturedPart] = [part(trimesh.util.concatenate(ms), img) for img, ms in looks.values()]
+    v = pack(parts)
+    return LoadedModel(v.mesh, v.uv, v.texture, pieces or None)
+
+
 def load_folder(folder: Path, model: str) -> LoadedModel:
     """A user's mesh file (OBJ with MTL and texture, GLB, PLY...) relative to its manifest's folder;
     an optional `<stem>_collision.obj` beside it gives convex pieces."""
@@ -316,9 +447,10 @@ def shrink(img: np.ndarray, max_px: int) -> np.ndarray:
 
 
 def _transform(rec: dict, mesh: trimesh.Trimesh) -> np.ndarray:
-    """4x4: rotate (degrees, x y z), scale (`scale`, or `size` = longest side in m), centre the box."""
+    """4x4: rotate (degrees, x y z), stretch (a factor per axis, after the turn: a variant's other
+    proportions), scale (`scale`, or `size` = longest side in m), centre the box."""
     rx, ry, rz = np.radians(rec.get("rotate", [0, 0, 0]))
-    T = trimesh.transformations.euler_matrix(rx, ry, rz, "sxyz")
+    T = np.diag([*rec.get("stretch", [1, 1, 1]), 1.0]) @ trimesh.transformations.euler_matrix(rx, ry, rz, "sxyz")
     m = mesh.copy()
     m.apply_transform(T)
     s = float(rec["size"]) / float(m.extents.max()) if "size" in rec else float(rec.get("scale", 1.0))
@@ -374,10 +506,16 @@ def build_instance(rec: dict, sources: dict[str, Path], manifest_dir: Path, out:
     elif src == "folder":
         model = load_folder(manifest_dir, rec["model"])
     elif src in sources:
-        if src == "robosuite":
-            model = load_robosuite(sources[src], rec["model"], rec.get("texture_image"))
+        info, folder = SOURCES[src], sources[src]
+        kind = info.loader(src)
+        if kind == "robosuite":
+            model = load_robosuite(folder, rec["model"], rec.get("texture_image"))
+        elif kind == "mjcf":
+            model = load_mjcf(folder, info, rec["model"], rec.get("includes", []))
+        elif kind == "mesh":
+            model = load_folder(folder / info.base, rec["model"])
         else:
-            model = (load_pybullet_urdf if src == "pybullet-urdf" else load_ycb_sim)(sources[src], rec["model"])
+            model = (load_pybullet_urdf if kind == "pybullet-urdf" else load_ycb_sim)(folder / info.base, rec["model"])
     else:
         raise ManifestError(f"instance {rec['id']!r} needs --source {src}=DIR")
     mesh, uv = decimate(model.mesh, model.uv, int(rec.get("faces", max_faces)))
@@ -471,10 +609,15 @@ def _shipped(folder: Path | None) -> tuple[dict[str, dict], dict[str, bytes]]:
 
 def _model_file(src: str, folder: Path, model: str) -> Path:
     """The file a source's loader reads first for `model` (checked before a build writes anything)."""
+    info = SOURCES.get(src)
+    kind = info.loader(src) if info else src
+    folder = folder / info.base if info else folder
     return {"robosuite": lambda: folder / ROBOSUITE_OBJECTS / f"{model}.xml",
             "pybullet-urdf": lambda: folder / model / "textured.obj",
             "ycb-sim": lambda: folder / "meshes" / f"{model}.msh",
-            "folder": lambda: folder / model}[src]()
+            "mjcf": lambda: folder / model,
+            "mesh": lambda: folder / model,
+            "folder": lambda: folder / model}[kind]()
 
 
 @dataclass

@@ -157,6 +157,12 @@ def validate_manifest(data: Any, where: str = "manifest") -> dict:
             _fail(w, "give 'scale' (a factor) or 'size' (the longest side in m), not both")
         if "rotate" in rec and (not isinstance(rec["rotate"], list) or len(rec["rotate"]) != 3):
             _fail(w, "'rotate' must be three angles in degrees (x, y, z)")
+        if "stretch" in rec and (not isinstance(rec["stretch"], list) or len(rec["stretch"]) != 3 or not all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and 0.2 <= x <= 5 for x in rec["stretch"])):
+            _fail(w, "'stretch' must be three factors in 0.2..5 (x, y, z)")
+        if "includes" in rec and (not isinstance(rec["includes"], list)
+                                  or not all(isinstance(x, str) and x for x in rec["includes"])):
+            _fail(w, "'includes' must be a list of file names (the MuJoCo files the model needs)")
         if "texture_image" in rec and (not isinstance(rec["texture_image"], str) or not rec["texture_image"]
                                        or "/" in rec["texture_image"] or "\\" in rec["texture_image"]):
             _fail(w, "'texture_image' must be a file name in the source's textures folder")

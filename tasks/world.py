@@ -44,6 +44,14 @@ CLUTTER_HABIT: dict[str, dict[str, float]] = {
     "banana": {"countertop_0": 0.5, "table_0": 0.5},
     "orange": {"fridge_shelf_0": 0.3, "countertop_0": 0.4, "table_0": 0.3},
     "box": {"cabinet_0": 0.4, "cabinet_1": 0.4, "shelf_0": 0.2},
+    "kettle": {"countertop_0": 0.6, "shelf_0": 0.2, "cabinet_1": 0.2},
+    "thermos": {"cabinet_0": 0.4, "shelf_0": 0.3, "countertop_0": 0.2, "table_0": 0.1},
+    "laptop": {"table_0": 0.7, "countertop_0": 0.3},
+    "ball": {"table_0": 0.5, "countertop_0": 0.2, "shelf_0": 0.2, "cabinet_0": 0.1},
+    "cutting_board": {"countertop_0": 0.5, "cabinet_0": 0.2, "drawer_2": 0.2, "shelf_0": 0.1},
+    "duck": {"table_0": 0.4, "shelf_0": 0.3, "drawer_1": 0.3},
+    "camera": {"table_0": 0.4, "drawer_1": 0.3, "shelf_0": 0.3},
+    "hammer": {"drawer_3": 0.5, "drawer_2": 0.3, "cabinet_0": 0.2},
 }
 
 

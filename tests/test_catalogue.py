@@ -35,18 +35,26 @@ def _no_user_assets(monkeypatch):
     monkeypatch.delenv(ASSETS_ENV, raising=False)
 
 
+REGISTRY = {"robosuite", "metaworld", "gymnasium-robotics", "genesis", "myosuite"}  # models from PyPI packages
+
+
 def test_what_ships(cat):
-    assert SHIPPING == {"procedural", "robosuite"}
-    assert len(cat.categories) == 17 and len(cat.instances()) == 46
+    assert SHIPPING == {"procedural"} | REGISTRY
+    # the issue's floor: at least 25 categories and 80 instances in what the repository holds
+    assert len(cat.categories) == 26 and len(cat.instances()) == 81
     assert set(QUERY_CATEGORIES) == set(OBJECT_NAMES)  # the 13 query objects keep their names
     for name in QUERY_CATEGORIES:
         assert len(cat.category(name).instances) >= 3, name
     assert {i.source for i in cat.instances()} == SHIPPING
-    real = [i for i in cat.instances() if i.source == "robosuite"]
-    assert len(real) == 7 and all(i.texture == "source" for i in real)
+    real = [i for i in cat.instances() if i.source in REGISTRY and i.texture == "source"]
+    assert len(real) == 19
+    # every category that is not a query object's has a real model (painted variants of one aside)
+    for c in cat.categories.values():
+        if c.name not in QUERY_CATEGORIES:
+            assert any(i.source in REGISTRY and i.texture == "source" for i in c.instances), c.name
     # the selection keeps naming the models that may not ship, for a build from one's own checkouts
     sel = read_manifest(SELECTION)["instances"]
-    assert sum(r["source"] in ("pybullet-urdf", "ycb-sim") for r in sel) == 59
+    assert sum(r["source"] in ("pybullet-urdf", "ycb-sim") for r in sel) == 58
     assert {r["id"] for r in sel if r["source"] in SHIPPING} == {i.id for i in cat.instances()}
 
 
@@ -64,7 +72,8 @@ def test_licences_for_every_shipped_source(cat):
     for src in {i.source for i in cat.instances()}:
         if SOURCES[src].licence_files:
             text = (OBJECTS_DIR / "LICENSES" / f"{src}.txt").read_text()
-            assert SOURCES[src].licence.split()[0] in text.replace("MIT License", "MIT"), src
+            name = SOURCES[src].licence.split()[0].rstrip(";").replace("Apache-2.0", "Apache License")
+            assert name in text.replace("MIT License", "MIT"), src
     assert "Stanford Vision and Learning Lab" in (OBJECTS_DIR / "LICENSES" / "robosuite.txt").read_text()
     attribution = (OBJECTS_DIR / "ATTRIBUTION.md").read_text()
     assert all(f"| {i.id} |" in attribution for i in cat.instances())
@@ -86,7 +95,9 @@ def test_split_is_fixed_and_held_out_per_category(cat):
     assert all(selection[i.id] == i.split for i in every)
     assert {i.id for i in held} == {"apple_green", "tomato_plum", "lettuce_romaine", "potato_red", "bowl_terracotta",
                                     "mug_striped", "fork_steel", "bottle_water", "bread_baguette", "keys_steel",
-                                    "wallet_black", "phone_white", "sponge_pink", "can_tin"}
+                                    "wallet_black", "phone_white", "sponge_pink", "can_tin", "kettle_red",
+                                    "thermos_steel", "laptop_silver", "ball_basketball", "cutting_board_walnut",
+                                    "duck_blue", "camera_silver", "hammer_blue"}
 
 
 def test_bad_split_is_one_clear_line(cat):
@@ -129,14 +140,14 @@ def test_phrases_name_each_category(cat):
 
 
 def test_build_without_sources_is_the_shipped_folder(tmp_path, capsys):
-    """No --source: the procedural instances are rebuilt, the robosuite ones kept as shipped, the
+    """No --source: the procedural instances are rebuilt, the registry packages' ones kept as shipped, the
     pybullet-urdf and ycb-sim ones left out with one line; the folder equals the shipped one byte
     for byte."""
     out = tmp_path / "again"
     assert main(["assets", "build", "--out", str(out)]) == 0
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 2 and err[1].startswith("built 46 instances in 17 categories"), err
-    assert "left out 59 instances" in err[0] and "49 pybullet-urdf, 10 ycb-sim" in err[0], err[0]
+    assert len(err) == 2 and err[1].startswith("built 81 instances in 26 categories"), err
+    assert "left out 58 instances" in err[0] and "49 pybullet-urdf, 9 ycb-sim" in err[0], err[0]
     assert "--source pybullet-urdf=DIR --source ycb-sim=DIR --out runs/assets" in err[0]
     cmp = filecmp.dircmp(out, OBJECTS_DIR)
     files = {str(p.relative_to(OBJECTS_DIR)) for p in OBJECTS_DIR.rglob("*") if p.is_file()}
@@ -346,6 +357,67 @@ def test_robosuite_source_reads_xml_mesh_and_texture(tmp_path):
     assert (img[..., 0] > 200).any() and (img[..., 0] < 40).any()  # robosuite's texture, both halves
     assert "Copyright (c) the test" in (tmp_path / "out" / "LICENSES" / "robosuite.txt").read_text()
     assert "juice from robosuite 1.5.2" in juice.attribution
+
+
+def _metaworld_folder(tmp: Path) -> Path:
+    """A folder of the unpacked Meta-World wheel's shape: a body file (a red mesh cup and a grey box
+    lid in a child body, turned 90 degrees about x as the compiler's radians say, and one colliding
+    cylinder) and its dependencies file (materials, the mesh with a scale, a default class)."""
+    root = tmp / "mw"
+    objects = root / "metaworld" / "assets" / "objects"
+    (objects / "meshes" / "cup").mkdir(parents=True)
+    (objects / "assets").mkdir()
+    cup = trimesh.creation.cylinder(radius=0.02, height=0.05, sections=24)
+    cup.export(str(objects / "meshes" / "cup" / "cup.stl"))
+    (objects / "assets" / "cup_dependencies.xml").write_text(
+        '<mujocoinclude><compiler angle="radian"/><asset>'
+        '<mesh name="cup" file="../objects/meshes/cup/cup.stl" scale="2 2 2"/>'
+        '<material name="red" rgba="0.9 0.1 0.1 1"/><material name="grey" rgba="0.5 0.5 0.5 1"/></asset>'
+        '<default><default class="cup_viz"><geom contype="0" conaffinity="0" group="1" type="mesh"/></default>'
+        '</default></mujocoinclude>')
+    (objects / "assets" / "cup.xml").write_text(
+        '<mujocoinclude><body name="cup" childclass="cup_viz">'
+        '<geom mesh="cup" material="red"/>'
+        '<body pos="0 0 0.06"><geom type="box" size="0.05 0.05 0.005" material="grey" euler="1.5708 0 0"/></body>'
+        '<geom type="cylinder" size="0.04 0.05" contype="1" conaffinity="1" group="4"/>'
+        '</body></mujocoinclude>')
+    lic = root / "metaworld-3.1.2.dist-info" / "licenses"
+    lic.mkdir(parents=True)
+    (lic / "LICENSE").write_text("MIT License\nCopyright (c) the test\n")
+    return root
+
+
+def test_mujoco_body_source_compiles_meshes_primitives_and_collision(tmp_path):
+    """A Meta-World body becomes one mesh of its visual geoms where MuJoCo puts them (the mesh scaled
+    2x, the lid in its child body and turned upright), one atlas cell a material, and its colliding
+    cylinder the convex piece."""
+    root = _metaworld_folder(tmp_path)
+    m = {"categories": {"cup": {"phrases": ["cup", "a cup"]}},
+         "instances": [{"id": "cup_red", "category": "cup", "source": "metaworld", "model": "cup.xml",
+                        "includes": ["cup_dependencies.xml"], "mass": 0.2, "split": "train"}]}
+    (tmp_path / "m.json").write_text(json.dumps(m))
+    res = build_assets(tmp_path / "m.json", {"metaworld": root}, tmp_path / "out")
+    assert res.instances == 1 and not res.left_out
+    (cup,) = load_catalogue(tmp_path / "out").instances()
+    # x: the lid's 0.1; y: the scaled cup's 0.08 (the upright lid is 0.01 thick); z: from the cup's
+    # bottom (-0.05) to the upright lid's top (0.06 + 0.05)
+    assert np.allclose(cup.extents, (0.1, 0.08, 0.16), atol=2e-3), cup.extents
+    (mesh,) = trimesh.load(str(cup.visual)).geometry.values()
+    img = np.asarray(mesh.visual.material.baseColorTexture.convert("RGB")).reshape(-1, 3).astype(int)
+    assert ((img[:, 0] > 180) & (img[:, 1] < 60)).any() and (abs(img[:, 0] - img[:, 2]) < 20).any()  # red, grey
+    pieces = trimesh.load(str(cup.collision), force="scene", split_object=True, group_material=False)
+    (piece,) = pieces.geometry.values()
+    assert np.allclose(piece.extents, (0.08, 0.08, 0.1), atol=2e-3)  # the collision cylinder, not the visual hull
+    assert "cup.xml from Meta-World 3.1.2" in cup.attribution
+    assert "Copyright (c) the test" in (tmp_path / "out" / "LICENSES" / "metaworld.txt").read_text()
+    # a body without a visual geom, and a file MuJoCo cannot compile: one line each
+    (root / "metaworld/assets/objects/assets/bad.xml").write_text("<mujocoinclude><body><geom type='nope'/></body>"
+                                                                  "</mujocoinclude>")
+    m["instances"][0]["model"] = "bad.xml"
+    (tmp_path / "m.json").write_text(json.dumps(m))
+    with pytest.raises(ManifestError, match="MuJoCo cannot compile it") as exc:
+        build_assets(tmp_path / "m.json", {"metaworld": root}, tmp_path / "out2")
+    assert "\n" not in str(exc.value)
 
 
 def test_untextured_model_needs_a_colour(tmp_path):
