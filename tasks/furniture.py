@@ -53,6 +53,8 @@ class Look:
     def __init__(self, style: Style | None = None):
         self.style = style
         self._textures: dict[str, sapien.render.RenderTexture2D] = {}
+        self.handle_length = style.handle_length if style is not None else 1.0
+        self.shaker = style is not None and style.front_profile == "shaker"
 
     def material(self, role: str, color, roughness: float = 0.6, metallic: float = 0.0,
                  size: float = 1.0) -> sapien.render.RenderMaterial:
@@ -84,9 +86,31 @@ def _box(b, center, half, look: Look, role: str, color, phys=None, collide: bool
     b.add_box_visual(pose=pose, half_size=list(map(float, half)), material=mat)
 
 
+SHAKER_RAIL = 0.05  # m: the width of a shaker front's frame
+SHAKER_DEPTH = 0.006  # m: how far the frame stands proud of the panel
+
+
+def _front(b, center, half, look: Look, color, phys, role: str = "front", **kw) -> None:
+    """A door or drawer front facing +x; a shaker style adds its frame (rails and stiles) on the face,
+    as visuals only, so that what the gripper touches and pushes stays the slab's."""
+    _box(b, center, half, look, role, color, phys, **kw)
+    if not look.shaker:
+        return
+    c, (hx, hy, hz) = np.asarray(center, float), half
+    rail = min(SHAKER_RAIL, hy / 3, hz / 3)
+    x = c[0] + hx + SHAKER_DEPTH / 2
+    for s in (-1, 1):
+        _box(b, [x, c[1] + s * (hy - rail / 2), c[2]], [SHAKER_DEPTH / 2, rail / 2, hz], look, role, color,
+             collide=False)  # stiles
+        _box(b, [x, c[1], c[2] + s * (hz - rail / 2)], [SHAKER_DEPTH / 2, hy - rail, rail / 2], look, role, color,
+             collide=False)  # rails
+
+
 def _bar_handle(b, center: np.ndarray, axis: str, length: float, phys, look: Look) -> None:
-    """A bar handle standing off the front (+x) by HANDLE_OFFSET: a bar and two posts."""
+    """A bar handle standing off the front (+x) by HANDLE_OFFSET: a bar and two posts. A style
+    scales its length (its section and standoff, what the fingers close on, stay)."""
     c = np.asarray(center, dtype=float)
+    length *= look.handle_length
     r = HANDLE_RADIUS
     half = [r, length / 2, r] if axis == "horizontal" else [r, r, length / 2]
     _box(b, c, half, look, "handle", HANDLE_MAT["color"], phys, roughness=0.25, metallic=0.9, density=2000)
@@ -125,7 +149,7 @@ def build_cabinet(scene, u: Unit, rec: Receptacle, phys, look: Look = CLASSIC_LO
     _door_joint(door, rec, axis_pose_z=0.0)
     d, w, p = u.depth, u.width, PANEL
     z0, z1 = TOE_KICK + 0.005, BASE_HEIGHT - 0.003
-    _box(door, [d / 2 + p / 2, 0, (z0 + z1) / 2], [p / 2, w / 2 - 0.002, (z1 - z0) / 2], look, "front", u.color, phys)
+    _front(door, [d / 2 + p / 2, 0, (z0 + z1) / 2], [p / 2, w / 2 - 0.002, (z1 - z0) / 2], look, u.color, phys)
     _bar_handle(door, rec.handle_local, "vertical", 0.14, phys, look)
     art = b.build(name=u.id, fix_root_link=True)
     _set_dynamics(art, DOOR_FRICTION, DOOR_DAMPING)
@@ -163,8 +187,8 @@ def build_drawer_stack(scene, u: Unit, recs: list[Receptacle], phys, look: Look 
         lb.set_joint_properties("prismatic", limits=[list(rec.joint_range)], pose_in_parent=sapien.Pose(),
                                 pose_in_child=sapien.Pose())
         # front panel
-        _box(lb, [d / 2 + p / 2, 0, (top + bottom) / 2], [p / 2, w / 2 - DRAWER_GAP, DRAWER_FRONT_H / 2 - DRAWER_GAP],
-             look, "front", u.color, phys)
+        _front(lb, [d / 2 + p / 2, 0, (top + bottom) / 2], [p / 2, w / 2 - DRAWER_GAP, DRAWER_FRONT_H / 2 - DRAWER_GAP],
+               look, u.color, phys)
         # tray: bottom, two sides, back, inner front (inside the slot, clear of the carcass)
         c, hx = rec.local_center, rec.local_half
         tray_bottom = c[2] - hx[2] - 0.008
@@ -205,8 +229,8 @@ def build_fridge(scene, u: Unit, recs: list[Receptacle], phys, look: Look = CLAS
     door.set_name("fridge_door_link")
     door.set_joint_name("fridge_door")
     _door_joint(door, recs[0], axis_pose_z=0.0)
-    _box(door, [d / 2 + FRIDGE_DOOR / 2, 0, (TOE_KICK + h) / 2], [FRIDGE_DOOR / 2, w / 2 - 0.002, (h - TOE_KICK) / 2 - 0.002],
-         look, "fridge", col, phys, density=300)
+    _front(door, [d / 2 + FRIDGE_DOOR / 2, 0, (TOE_KICK + h) / 2], [FRIDGE_DOOR / 2, w / 2 - 0.002, (h - TOE_KICK) / 2 - 0.002],
+           look, col, phys, role="fridge", density=300)
     _bar_handle(door, recs[0].handle_local, "vertical", 0.3, phys, look)
     art = b.build(name="fridge", fix_root_link=True)
     _set_dynamics(art, DOOR_FRICTION, FRIDGE_DOOR_DAMPING)

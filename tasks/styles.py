@@ -3,7 +3,8 @@
 A style gives every part role of the furniture (`ROLES`: cabinet fronts, carcasses, countertops,
 handles, walls, floor, ...) a `Finish` (colour, a procedural texture, roughness, metalness) and the
 room a `Lighting` (ambient level, a directional light, ceiling lights: number, intensity, colour
-temperature). The classic world does not use styles: its kitchens keep the colours their layout
+temperature), and two shapes: the bar handles' length and the fronts' profile (slab, or shaker with a
+raised frame; tasks/furniture.py builds both). The classic world does not use styles: its kitchens keep the colours their layout
 seed draws (tasks/layout.py).
 
 Styles are data fixed by their number: style k is drawn from its own seed, so it is the same on every
@@ -65,6 +66,8 @@ class Style:
     split: str
     finishes: dict[str, Finish]
     lighting: Lighting
+    handle_length: float = 1.0  # the bar handles' length, a factor of the classic lengths
+    front_profile: str = "slab"  # slab, or shaker: a raised frame round each door and drawer front
 
     def finish(self, role: str) -> Finish:
         return self.finishes[role]
@@ -95,6 +98,8 @@ _FLOORS = [("tiles", (0.8, 0.8, 0.78), "tiles", 0.4, 3.0), ("parquet", (0.6, 0.4
            ("vinyl", (0.7, 0.62, 0.5), "speckle", 0.6, 1.0), ("checker", (0.85, 0.85, 0.85), "tiles", 0.35, 2.0)]
 _WALLS = [("white", (0.93, 0.92, 0.9)), ("warm", (0.9, 0.84, 0.74)), ("blue", (0.7, 0.78, 0.85)),
           ("green", (0.74, 0.8, 0.7)), ("grey", (0.72, 0.72, 0.72)), ("pink", (0.9, 0.78, 0.76))]
+HANDLE_LENGTHS = (0.7, 1.0, 1.3, 1.6)  # short pulls to long bars; the bar's section and standoff stay
+FRONT_PROFILES = ("slab", "shaker")
 _HANDLES = [("steel", (0.75, 0.75, 0.78), 0.25, 0.9), ("brass", (0.78, 0.62, 0.3), 0.3, 0.9),
             ("black", (0.08, 0.08, 0.08), 0.4, 0.3), ("white", (0.9, 0.9, 0.9), 0.4, 0.0)]
 
@@ -144,7 +149,12 @@ def style(index: int) -> Style:
                         sun=float(rng.uniform(0.3, 0.9)), ceiling_lights=int(rng.integers(1, 5)),
                         ceiling=float(rng.uniform(0.8, 2.0)), kelvin=float(rng.uniform(2700, 6500)))
     split = "heldout" if index % HELD_OUT_EVERY == HELD_OUT_EVERY - 1 else "train"
-    return Style(index, f"{fname}-{kname}-{flname}-{wname}-{hname}", split, finishes, lighting)
+    # the shapes come from a seed of their own, so that the finishes and lights above stay as they were drawn
+    shapes = np.random.default_rng([index, 2805])
+    handle_length = float(shapes.choice(HANDLE_LENGTHS))
+    profile = FRONT_PROFILES[int(shapes.integers(len(FRONT_PROFILES)))]
+    name = f"{fname}-{kname}-{flname}-{wname}-{hname}-{profile}-x{handle_length:g}"
+    return Style(index, name, split, finishes, lighting, handle_length, profile)
 
 
 def styles(which: str = "all") -> list[Style]:

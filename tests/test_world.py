@@ -97,6 +97,9 @@ def test_styles_are_fixed_data_with_a_held_out_split():
     assert len({style_for_layout(s, "train").index for s in range(60)}) > len(train) // 2
     with pytest.raises(ValueError, match="no style"):
         style(STYLE_COUNT)
+    # shapes too: both front profiles and several handle lengths among the train styles
+    assert {s.front_profile for s in train} == {"slab", "shaker"}
+    assert len({s.handle_length for s in train}) >= 3
 
 
 @pytest.mark.parametrize("kind", ["wood", "stone", "tiles", "plaster", "speckle"])

@@ -84,3 +84,36 @@ def test_recoloured_objects_change_colour_and_come_back(new_env):
     assert np.abs(during.rgb[seen].astype(float) - before.rgb[seen]).mean() > 15
     assert np.array_equal(after.rgb, before.rgb)
     open_only(new_env, rid, 0.0)
+
+
+def _door_shapes(env, unit: str):
+    """The collision half sizes and the number of visual shapes of a unit's door link."""
+    import sapien
+
+    sc = env.unwrapped.scene.sub_scenes[0]
+    (link,) = [lk for a in sc.get_all_articulations() for lk in a.get_links() if lk.name.endswith(f"{unit}_door_link")]
+    rb = link.entity.find_component_by_type(sapien.render.RenderBodyComponent)
+    return [tuple(float(x) for x in c.half_size) for c in link.get_collision_shapes()], len(rb.render_shapes)
+
+
+def test_a_style_shapes_the_handles_and_fronts(new_env):
+    """A style's handle length scales the bar the fingers close on (its section stays); a shaker
+    front adds its frame as visuals only, so what the gripper touches is the slab's."""
+    from tasks.layout import HANDLE_RADIUS
+    from tasks.make import make_env
+
+    slab = new_env.unwrapped.style
+    assert (slab.front_profile, slab.handle_length) == ("slab", 1.6)
+    env = make_env(104, control_mode="pd_joint_pos", camera_width=160, camera_height=120, world={"name": "new"})
+    try:
+        env.reset(seed=4)
+        shaker = env.unwrapped.style
+        assert (shaker.front_profile, shaker.handle_length) == ("shaker", 1.3)
+        for e, st, frame in ((new_env, slab, 0), (env, shaker, 4)):
+            boxes, visuals = _door_shapes(e, "cabinet_0")
+            bar = boxes[1]  # the front, the bar, its two posts
+            assert bar[:2] == pytest.approx((HANDLE_RADIUS, HANDLE_RADIUS), abs=1e-6)
+            assert bar[2] == pytest.approx(0.07 * st.handle_length, abs=1e-6)
+            assert visuals == len(boxes) + frame
+    finally:
+        env.close()
