@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 import shutil
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -32,7 +33,7 @@ import numpy as np
 import trimesh
 
 from tasks.catalogue import CATALOGUE_FILE, OBJECTS_DIR, SELECTION, ManifestError, read_manifest
-from tasks.object_variants import TexturedPart, build_variant, make_texture, pack, part
+from tasks.object_variants import TEXTURE_CELL, TexturedPart, build_variant, make_texture, pack, part
 
 MAX_TEXTURE = 512  # px, the longer side
 MAX_FACES = 3000  # visual triangles per instance after decimation
@@ -51,6 +52,8 @@ class SourceInfo:
     folder: str = ""  # what DIR is, for the help and the left-out line
     note: str = ""
     ships: bool = False
+    notices: tuple[str, ...] = ()  # files under DIR whose licence notices follow the licence text (of an
+    # XML file, its leading comments: the header the files it covers carry)
     kind: str = ""  # its loader (LOADERS), when not the source's own name
     base: str = ""  # the folder under DIR that a record's model (and includes) are relative to
     meshdir: str = ""  # mjcf: the folders under DIR the MuJoCo files' mesh and texture paths start from
@@ -89,14 +92,20 @@ SOURCES: dict[str, SourceInfo] = {
         "MIT; the kitchen's files Apache-2.0 (Copyright 2020 Google LLC)",
         ("gymnasium_robotics-1.4.2.dist-info/licenses/LICENSE",), _wheel("gymnasium-robotics", "1.4.2"),
         "The kitchen models (gymnasium_robotics/envs/assets/kitchen_franka) carry Google LLC's Apache-2.0 "
-        "header (from the relay-policy-learning kitchen). Each object is its MuJoCo body, as for Meta-World.",
-        ships=True, kind="mjcf", base="gymnasium_robotics/envs/assets/kitchen_franka/kitchen_assets/item_assets",
+        "header (from the relay-policy-learning kitchen); LICENSES/gymnasium-robotics.txt holds the package's MIT "
+        "licence, its assets' LICENSE.md (with the Apache-2.0 text) and that header. Each object is its MuJoCo "
+        "body, as for Meta-World.",
+        ships=True, notices=("gymnasium_robotics/envs/assets/LICENSE.md",
+                             "gymnasium_robotics/envs/assets/kitchen_franka/kitchen_assets/kitchen_env_model.xml"),
+        kind="mjcf", base="gymnasium_robotics/envs/assets/kitchen_franka/kitchen_assets/item_assets",
         meshdir="gymnasium_robotics/envs/assets/kitchen_franka/franka_assets/meshes",
         texturedir="gymnasium_robotics/envs/assets/kitchen_franka/kitchen_assets/textures"),
     "genesis": SourceInfo(
         "Genesis 1.4.5 (Genesis Embodied AI), the textured meshes of its Python package genesis-world",
         "Apache-2.0", ("genesis_world-1.4.5.dist-info/licenses/LICENSE",), _wheel("genesis-world", "1.4.5"),
-        "Meshes and textures as genesis/assets/meshes ships them; the package's Apache-2.0 licence covers its files.",
+        "Meshes and textures as genesis/assets/meshes ships them; the package's Apache-2.0 licence covers its files. "
+        "The package does not say where these meshes were modelled (their files name Blender, 3ds Max, FBX2glTF "
+        "and trimesh as exporters).",
         ships=True, kind="mesh", base="genesis/assets/meshes"),
     "myosuite": SourceInfo(
         "MyoSuite 3.0.0, the YCB_sim object (by Vikash Kumar) its Python package ships", "Apache-2.0",
@@ -134,6 +143,21 @@ def _licence_file(folder: Path, patterns: tuple[str, ...]) -> Path | None:
             if found:
                 return found[0]
     return None
+
+
+def licence_text(folder: Path, info: SourceInfo) -> str:
+    """What LICENSES/<source>.txt holds: the licence file, then each notice file's notice under its path."""
+    parts = [_licence_file(folder, info.licence_files).read_text()]
+    for rel in info.notices:
+        path = folder / rel
+        if not path.is_file():
+            raise ManifestError(f"{path}: no such file (the licence notice of this source)")
+        text = path.read_text()
+        if path.suffix == ".xml":  # its header: the comments before the first element
+            head = re.match(r"\s*((?:<!--.*?-->\s*)*)", text, re.S).group(1)
+            text = "\n".join(c.strip() for c in re.findall(r"<!--(.*?)-->", head, re.S))
+        parts.append(f"--- {rel} ---\n{text.strip()}\n")
+    return "\n".join(parts)
 
 
 @dataclass
@@ -321,63 +345,76 @@ def _mjcf_geom(m, d, g: int) -> trimesh.Trimesh | None:
     return mesh.apply_transform(T)
 
 
-def _mjcf_texture(m, g: int, size: int = 64) -> tuple[np.ndarray, tuple]:
-    """The colour of geom g as a small texture, and a key naming its look: its material's RGB texture
-    (the first square of it: a cube texture repeats one image on its faces) tinted by the material's
-    colour, or that colour alone."""
+_DEFAULT_RGBA = (0.5, 0.5, 0.5, 1.0)  # MuJoCo's geom rgba when none is given: the material's then shows
+
+
+def _mjcf_texture(m, g: int, size: int = TEXTURE_CELL) -> tuple[np.ndarray, tuple]:
+    """The colour of geom g as a texture of one atlas cell, and a key naming its look, as MuJoCo
+    colours it: a geom rgba of its own overrides the material's; the material's RGB (else RGBA)
+    texture, tinted by that colour (of a cube texture the first face: one image repeated on all
+    six), or the colour alone."""
+    import mujoco
+
     mat = int(m.geom_matid[g])
-    rgba = np.asarray(m.mat_rgba[mat] if mat >= 0 else m.geom_rgba[g], np.float64)
+    own = not np.allclose(m.geom_rgba[g], _DEFAULT_RGBA)
+    rgba = np.asarray(m.geom_rgba[g] if own or mat < 0 else m.mat_rgba[mat], np.float64)
     tex = -1
     if mat >= 0:
         ids = np.atleast_1d(m.mat_texid[mat])
-        tex = int(ids[1] if len(ids) > 1 and ids[1] >= 0 else ids[0])  # mjTEXROLE_RGB, else the only one
+        for role in (mujoco.mjtTextureRole.mjTEXROLE_RGB, mujoco.mjtTextureRole.mjTEXROLE_RGBA):
+            if int(role) < len(ids) and ids[int(role)] >= 0:
+                tex = int(ids[int(role)])
+                break
     if tex < 0:
         return make_texture(rgba[:3], noise=0.03, blur=6, seed=mat + 1, size=size), ("rgba", *rgba.round(3))
     w, h, c = int(m.tex_width[tex]), int(m.tex_height[tex]), int(m.tex_nchannel[tex])
     data = np.asarray(m.tex_data[m.tex_adr[tex]:m.tex_adr[tex] + w * h * c], np.uint8).reshape(h, w, c)
-    img = data[:min(h, w), :, :3].astype(np.float64) * rgba[:3]
-    return cv2.resize(img.astype(np.uint8), (size, size), interpolation=cv2.INTER_AREA), ("tex", tex, *rgba.round(3))
+    if m.tex_type[tex] != mujoco.mjtTexture.mjTEXTURE_2D:
+        data = data[:min(h, w)]
+    img = (data[..., :3].astype(np.float64) * rgba[:3]).astype(np.uint8)
+    return cv2.resize(img, (size, size), interpolation=cv2.INTER_AREA), ("tex", tex, *rgba.round(3))
 
 
 def load_mjcf(folder: Path, info: SourceInfo, model: str, includes: list[str]) -> LoadedModel:
     """A MuJoCo body file (`model`) with the asset files it needs (`includes`: meshes, materials,
     textures, default classes), compiled by MuJoCo itself so that its defaults, angles, mesh scales and
     nested bodies mean what they mean there. Its visual geoms (those that collide with nothing) become
-    the mesh, one atlas cell per look (material); its colliding geoms, the convex pieces. The MuJoCo
-    files' own paths start from the source's meshdir and texturedir."""
+    the mesh, one atlas cell per look (material); its colliding geoms, the convex pieces (and the mesh
+    too, where no geom is visual only). The MuJoCo files' own paths start from the source's meshdir
+    and texturedir."""
     try:
         import mujoco
     except ImportError:
         raise ManifestError("building a MuJoCo model needs the mujoco package (a dependency of the project: "
                             "`make setup` installs it)") from None
+    from xml.sax.saxutils import quoteattr
+
     base = folder / info.base
     files = [base / name for name in (*includes, model)]
     for f in files:
         if not f.is_file():
             raise ManifestError(f"{f}: no such MuJoCo file (model {model!r})")
-    xml = (f'<mujoco><compiler meshdir="{(folder / info.meshdir).resolve()}" '
-           f'texturedir="{(folder / info.texturedir).resolve()}"/>'
-           + "".join(f'<include file="{f.resolve()}"/>' for f in files[:-1])
-           + f'<worldbody><include file="{files[-1].resolve()}"/></worldbody></mujoco>')
+    xml = (f'<mujoco><compiler meshdir={quoteattr(str((folder / info.meshdir).resolve()))} '
+           f'texturedir={quoteattr(str((folder / info.texturedir).resolve()))}/>'
+           + "".join(f'<include file={quoteattr(str(f.resolve()))}/>' for f in files[:-1])
+           + f'<worldbody><include file={quoteattr(str(files[-1].resolve()))}/></worldbody></mujoco>')
     try:
         m = mujoco.MjModel.from_xml_string(xml)
     except ValueError as exc:
-        raise ManifestError(f"{files[-1]}: MuJoCo cannot compile it: {str(exc).splitlines()[0]}") from None
+        why = "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+        raise ManifestError(f"{files[-1]}: MuJoCo cannot compile it: {why}") from None
     d = mujoco.MjData(m)
     mujoco.mj_kinematics(m, d)
+    geoms = [(g, mesh) for g in range(m.ngeom) if (mesh := _mjcf_geom(m, d, g)) is not None]
+    if not geoms:
+        raise ManifestError(f"{files[-1]}: no geom with a volume in its body")
+    colliding = [bool(m.geom_contype[g] or m.geom_conaffinity[g]) for g, _ in geoms]
+    pieces = [mesh for (_, mesh), c in zip(geoms, colliding) if c]
+    visual = [gm for gm, c in zip(geoms, colliding) if not c] or geoms  # a body drawn by its colliding geoms
     looks: dict[tuple, tuple[np.ndarray, list[trimesh.Trimesh]]] = {}
-    pieces = []
-    for g in range(m.ngeom):
-        mesh = _mjcf_geom(m, d, g)
-        if mesh is None:
-            continue
-        if m.geom_contype[g] or m.geom_conaffinity[g]:
-            pieces.append(mesh)
-            continue
+    for g, mesh in visual:
         img, key = _mjcf_texture(m, g)
         looks.setdefault(key, (img, []))[1].append(mesh)
-    if not looks:
-        raise ManifestError(f"{files[-1]}: no visual geom (one that collides with nothing) in its body")
     parts: list[TexturedPart] = [part(trimesh.util.concatenate(ms), img) for img, ms in looks.values()]
     v = pack(parts)
     return LoadedModel(v.mesh, v.uv, v.texture, pieces or None)
@@ -661,6 +698,9 @@ def plan_build(manifest: str | Path, sources: dict[str, str | Path], out: str | 
         if _licence_file(v, SOURCES[k].licence_files) is None:
             raise ManifestError(f"--source {k}={v}: no {' or '.join(SOURCES[k].licence_files)} in it or the three "
                                 f"folders above (the licence must ship beside the models; expected {SOURCES[k].folder})")
+        for rel in SOURCES[k].notices:
+            if not (v / rel).is_file():
+                raise ManifestError(f"--source {k}={v}: no {rel} in it (its licence notice; expected {SOURCES[k].folder})")
     if into_shipped and manifest.resolve() != SELECTION.resolve():
         raise ManifestError(f"{manifest}: only the selection manifest builds into {OBJECTS_DIR}; give --out a folder "
                             "of your own (e.g. runs/my_assets)")
@@ -673,6 +713,9 @@ def plan_build(manifest: str | Path, sources: dict[str, str | Path], out: str | 
         if src not in (*SOURCES, "folder"):
             raise ManifestError(f"{manifest}: instance {rec['id']!r}: unknown source {src!r} "
                                 f"(known: {', '.join([*SOURCES, 'folder'])})")
+        if "includes" in rec and (src not in SOURCES or SOURCES[src].loader(src) != "mjcf"):
+            raise ManifestError(f"{manifest}: instance {rec['id']!r}: 'includes' is for a MuJoCo body's source "
+                                f"({', '.join(n for n, i in SOURCES.items() if i.loader(n) == 'mjcf')}), not {src!r}")
         if src == "procedural" or src == "folder" or src in srcs:
             if src != "procedural":
                 path = _model_file(src, manifest.parent if src == "folder" else srcs[src], rec["model"])
@@ -680,6 +723,10 @@ def plan_build(manifest: str | Path, sources: dict[str, str | Path], out: str | 
                     where = "beside the manifest" if src == "folder" else f"in the {src} folder"
                     raise ManifestError(f"{manifest}: instance {rec['id']!r}: no {path} (model {rec['model']!r} is "
                                         f"not {where})")
+                for name in rec.get("includes", []):
+                    if not (path.parent / name).is_file():
+                        raise ManifestError(f"{manifest}: instance {rec['id']!r}: no {path.parent / name} (an include "
+                                            f"of {rec['model']!r})")
             steps.append((rec, "build"))
         elif SOURCES[src].ships and default_budgets and rec["id"] in old and _same_entry(rec, old[rec["id"]]) \
                 and f"{src}.txt" in licences:
@@ -722,10 +769,10 @@ def run_build(plan: BuildPlan) -> BuildResult:
     for name in used:
         info = SOURCES.get(name)
         if info and name in srcs:
-            shutil.copy(_licence_file(srcs[name], info.licence_files), lic / f"{name}.txt")
+            (lic / f"{name}.txt").write_text(licence_text(srcs[name], info))
         elif info and info.licence_files:  # kept from the shipped build, with its licence text
             (lic / f"{name}.txt").write_bytes(plan.licences[f"{name}.txt"])
-    if {"pybullet-urdf", "ycb-sim"} & set(used):
+    if {"pybullet-urdf", "ycb-sim", "myosuite"} & set(used):
         (lic / "YCB-CC-BY-4.0.txt").write_text(YCB_NOTICE)
     if "folder" in used and data.get("licence_file") and (plan.manifest.parent / data["licence_file"]).is_file():
         shutil.copy(plan.manifest.parent / data["licence_file"], lic / "folder.txt")

@@ -91,8 +91,9 @@ SHAKER_DEPTH = 0.006  # m: how far the frame stands proud of the panel
 
 
 def _front(b, center, half, look: Look, color, phys, role: str = "front", **kw) -> None:
-    """A door or drawer front facing +x; a shaker style adds its frame (rails and stiles) on the face,
-    as visuals only, so that what the gripper touches and pushes stays the slab's."""
+    """A door, drawer or fixed front facing +x; a shaker style adds its frame (rails and stiles, at most
+    a third of the front's half sides wide) on the face, as visuals only, so that what the gripper
+    touches and pushes stays the slab's."""
     _box(b, center, half, look, role, color, phys, **kw)
     if not look.shaker:
         return
@@ -133,7 +134,7 @@ def _carcass(b, u: Unit, phys, look: Look, front_closed_below: float | None = No
     _box(b, [d / 2 - 0.05, 0, TOE_KICK / 2], [p / 2, w / 2 - p, TOE_KICK / 2], look, "toe_kick", tuple(c * 0.5 for c in col), phys)
     if front_closed_below is not None:  # fixed front panel under the drawers
         z0, z1 = TOE_KICK, front_closed_below
-        _box(b, [d / 2 + p / 2, 0, (z0 + z1) / 2], [p / 2, w / 2, (z1 - z0) / 2], look, "front", col, phys)
+        _front(b, [d / 2 + p / 2, 0, (z0 + z1) / 2], [p / 2, w / 2, (z1 - z0) / 2], look, col, phys)
 
 
 def build_cabinet(scene, u: Unit, rec: Receptacle, phys, look: Look = CLASSIC_LOOK):

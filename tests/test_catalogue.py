@@ -61,7 +61,8 @@ def test_what_ships(cat):
 def test_shipped_folder_holds_only_what_may_ship(cat):
     """Every file under tasks/assets/objects is a shipped instance's, a shipping source's licence, the
     catalogue or the attribution: nothing built from a source that may not ship."""
-    expected = {"catalogue.json", "ATTRIBUTION.md"} | {f"LICENSES/{s}.txt" for s in SHIPPING if SOURCES[s].licence_files}
+    expected = {"catalogue.json", "ATTRIBUTION.md", "LICENSES/YCB-CC-BY-4.0.txt"}  # YCB's: MyoSuite's gelatin box
+    expected |= {f"LICENSES/{s}.txt" for s in SHIPPING if SOURCES[s].licence_files}
     for i in cat.instances():
         expected |= {str(i.visual.relative_to(OBJECTS_DIR)), str(i.collision.relative_to(OBJECTS_DIR))}
     files = {str(p.relative_to(OBJECTS_DIR)) for p in OBJECTS_DIR.rglob("*") if p.is_file()}
@@ -72,12 +73,17 @@ def test_licences_for_every_shipped_source(cat):
     for src in {i.source for i in cat.instances()}:
         if SOURCES[src].licence_files:
             text = (OBJECTS_DIR / "LICENSES" / f"{src}.txt").read_text()
-            name = SOURCES[src].licence.split()[0].rstrip(";").replace("Apache-2.0", "Apache License")
-            assert name in text.replace("MIT License", "MIT"), src
+            # every licence the source names is there in full, not only the first
+            for name, words in (("MIT", "Permission is hereby granted"), ("Apache-2.0", "Apache License")):
+                if name in SOURCES[src].licence:
+                    assert words in text, (src, name)
     assert "Stanford Vision and Learning Lab" in (OBJECTS_DIR / "LICENSES" / "robosuite.txt").read_text()
     attribution = (OBJECTS_DIR / "ATTRIBUTION.md").read_text()
     assert all(f"| {i.id} |" in attribution for i in cat.instances())
     assert "**robosuite**" in attribution and "MIT" in attribution
+    assert "Copyright 2020 Google LLC" in (OBJECTS_DIR / "LICENSES" / "gymnasium-robotics.txt").read_text()
+    # the YCB scan that MyoSuite ships carries YCB's notice
+    assert "CC BY 4.0" in (OBJECTS_DIR / "LICENSES" / "YCB-CC-BY-4.0.txt").read_text()
     for i in cat.instances():
         assert i.attribution, i.id
 
@@ -336,7 +342,12 @@ def _robosuite_folder(tmp_path: Path) -> Path:
         '<material name="juice" texrepeat="3 3" texture="tex-juice"/></asset>'
         '<worldbody><body><body name="object"><geom mesh="juice_mesh" type="mesh" material="juice"/></body>'
         '</body></worldbody></mujoco>')
-    lic = root / "robosuite-1.5.2.dist-info" / "licenses"
+    return _with_licence(root, "robosuite-1.5.2")
+
+
+def _with_licence(root: Path, dist: str) -> Path:
+    """The wheel folder `root` with an MIT licence in its <dist>.dist-info, as a wheel has it."""
+    lic = root / f"{dist}.dist-info" / "licenses"
     lic.mkdir(parents=True)
     (lic / "LICENSE").write_text("MIT License\nCopyright (c) the test\n")
     return root
@@ -369,28 +380,34 @@ def _metaworld_folder(tmp: Path) -> Path:
     (objects / "assets").mkdir()
     cup = trimesh.creation.cylinder(radius=0.02, height=0.05, sections=24)
     cup.export(str(objects / "meshes" / "cup" / "cup.stl"))
+    (root / "metaworld" / "assets" / "textures").mkdir()
+    green = np.zeros((16, 16, 3), np.uint8)
+    green[..., 1] = 200  # BGR: green
+    cv2.imwrite(str(root / "metaworld" / "assets" / "textures" / "green.png"), green)
     (objects / "assets" / "cup_dependencies.xml").write_text(
         '<mujocoinclude><compiler angle="radian"/><asset>'
         '<mesh name="cup" file="../objects/meshes/cup/cup.stl" scale="2 2 2"/>'
-        '<material name="red" rgba="0.9 0.1 0.1 1"/><material name="grey" rgba="0.5 0.5 0.5 1"/></asset>'
+        '<texture name="T_green" type="cube" file="../textures/green.png"/>'
+        '<material name="red" rgba="0.9 0.1 0.1 1"/><material name="grey" rgba="0.5 0.5 0.5 1"/>'
+        '<material name="green" texture="T_green" rgba="1 1 1 1"/></asset>'
         '<default><default class="cup_viz"><geom contype="0" conaffinity="0" group="1" type="mesh"/></default>'
         '</default></mujocoinclude>')
     (objects / "assets" / "cup.xml").write_text(
         '<mujocoinclude><body name="cup" childclass="cup_viz">'
         '<geom mesh="cup" material="red"/>'
         '<body pos="0 0 0.06"><geom type="box" size="0.05 0.05 0.005" material="grey" euler="1.5708 0 0"/></body>'
+        '<geom type="sphere" size="0.01" pos="0 0 -0.04" material="red" rgba="0 0 1 1"/>'
+        '<geom type="sphere" size="0.01" pos="0 0 0" material="green"/>'
         '<geom type="cylinder" size="0.04 0.05" contype="1" conaffinity="1" group="4"/>'
         '</body></mujocoinclude>')
-    lic = root / "metaworld-3.1.2.dist-info" / "licenses"
-    lic.mkdir(parents=True)
-    (lic / "LICENSE").write_text("MIT License\nCopyright (c) the test\n")
-    return root
+    return _with_licence(root, "metaworld-3.1.2")
 
 
 def test_mujoco_body_source_compiles_meshes_primitives_and_collision(tmp_path):
     """A Meta-World body becomes one mesh of its visual geoms where MuJoCo puts them (the mesh scaled
-    2x, the lid in its child body and turned upright), one atlas cell a material, and its colliding
-    cylinder the convex piece."""
+    2x, the lid in its child body and turned upright), coloured as MuJoCo colours them (a material's
+    colour, a geom's own rgba over its material's, a material's cube texture), one atlas cell a look,
+    and its colliding cylinder the convex piece."""
     root = _metaworld_folder(tmp_path)
     m = {"categories": {"cup": {"phrases": ["cup", "a cup"]}},
          "instances": [{"id": "cup_red", "category": "cup", "source": "metaworld", "model": "cup.xml",
@@ -404,13 +421,32 @@ def test_mujoco_body_source_compiles_meshes_primitives_and_collision(tmp_path):
     assert np.allclose(cup.extents, (0.1, 0.08, 0.16), atol=2e-3), cup.extents
     (mesh,) = trimesh.load(str(cup.visual)).geometry.values()
     img = np.asarray(mesh.visual.material.baseColorTexture.convert("RGB")).reshape(-1, 3).astype(int)
-    assert ((img[:, 0] > 180) & (img[:, 1] < 60)).any() and (abs(img[:, 0] - img[:, 2]) < 20).any()  # red, grey
+    r, g, b = img.T
+    assert ((r > 180) & (g < 60) & (b < 60)).any()  # the red material
+    assert ((b > 180) & (r < 60)).any()  # the sphere's own blue over its red material
+    assert ((g > 150) & (r < 60) & (b < 60)).any()  # the green cube texture
+    assert ((abs(r - b) < 20) & (abs(r - 128) < 40)).any()  # the grey lid
+    assert len(mesh.visual.material.baseColorTexture.size) == 2 and mesh.visual.material.baseColorTexture.size[0] == 4 * 128
     pieces = trimesh.load(str(cup.collision), force="scene", split_object=True, group_material=False)
     (piece,) = pieces.geometry.values()
     assert np.allclose(piece.extents, (0.08, 0.08, 0.1), atol=2e-3)  # the collision cylinder, not the visual hull
     assert "cup.xml from Meta-World 3.1.2" in cup.attribution
     assert "Copyright (c) the test" in (tmp_path / "out" / "LICENSES" / "metaworld.txt").read_text()
-    # a body without a visual geom, and a file MuJoCo cannot compile: one line each
+    # a body drawn only by colliding geoms: those make its mesh too
+    (root / "metaworld/assets/objects/assets/block.xml").write_text(
+        "<mujocoinclude><body><geom type='box' size='0.03 0.02 0.01' rgba='0.1 0.2 0.9 1'/></body></mujocoinclude>")
+    m["instances"][0].update(model="block.xml", includes=[])
+    (tmp_path / "m.json").write_text(json.dumps(m))
+    build_assets(tmp_path / "m.json", {"metaworld": root}, tmp_path / "out3")
+    (block,) = load_catalogue(tmp_path / "out3").instances()
+    assert np.allclose(block.extents, (0.06, 0.04, 0.02), atol=1e-3)
+    # a missing include is refused before anything is written; a file MuJoCo cannot compile: one line
+    m["instances"][0].update(model="cup.xml", includes=["nope.xml"])
+    (tmp_path / "m.json").write_text(json.dumps(m))
+    with pytest.raises(ManifestError, match="an include of 'cup.xml'"):
+        plan_build(tmp_path / "m.json", {"metaworld": root}, tmp_path / "out4")
+    assert not (tmp_path / "out4").exists()
+    m["instances"][0]["includes"] = ["cup_dependencies.xml"]
     (root / "metaworld/assets/objects/assets/bad.xml").write_text("<mujocoinclude><body><geom type='nope'/></body>"
                                                                   "</mujocoinclude>")
     m["instances"][0]["model"] = "bad.xml"

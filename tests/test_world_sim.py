@@ -96,9 +96,10 @@ def _door_shapes(env, unit: str):
     return [tuple(float(x) for x in c.half_size) for c in link.get_collision_shapes()], len(rb.render_shapes)
 
 
-def test_a_style_shapes_the_handles_and_fronts(new_env):
+def test_a_style_shapes_the_handles_and_fronts(new_env, camera_env):
     """A style's handle length scales the bar the fingers close on (its section stays); a shaker
-    front adds its frame as visuals only, so what the gripper touches is the slab's."""
+    front adds its frame as visuals only, so what the gripper touches is the slab's; the classic
+    world (no style) keeps the classic bar and slab."""
     from tasks.layout import HANDLE_RADIUS
     from tasks.make import make_env
 
@@ -109,11 +110,12 @@ def test_a_style_shapes_the_handles_and_fronts(new_env):
         env.reset(seed=4)
         shaker = env.unwrapped.style
         assert (shaker.front_profile, shaker.handle_length) == ("shaker", 1.3)
-        for e, st, frame in ((new_env, slab, 0), (env, shaker, 4)):
+        assert camera_env.unwrapped.style is None
+        for e, factor, frame in ((new_env, slab.handle_length, 0), (env, shaker.handle_length, 4), (camera_env, 1.0, 0)):
             boxes, visuals = _door_shapes(e, "cabinet_0")
             bar = boxes[1]  # the front, the bar, its two posts
             assert bar[:2] == pytest.approx((HANDLE_RADIUS, HANDLE_RADIUS), abs=1e-6)
-            assert bar[2] == pytest.approx(0.07 * st.handle_length, abs=1e-6)
+            assert bar[2] == pytest.approx(0.07 * factor, abs=1e-6)
             assert visuals == len(boxes) + frame
     finally:
         env.close()
