@@ -37,3 +37,19 @@ def test_episode_views_name_their_trajectory_step(tmp_path, camera_env):
         assert np.abs(again.world_from_camera - v.world_from_camera).max() < 1e-4
         assert np.abs(again.rgb.astype(int) - v.rgb).mean() < 0.5
     env.reset(seed=0, options={"layout_seed": 0})
+
+
+def test_views_label_distractors_by_their_category():
+    """The new world's distractors (actors clutter_<k>_<category>) are labelled with their category's
+    class, which sits between the 13 objects and the furniture in both worlds' class list."""
+    from policies.datasets.views import FURNITURE, class_names, clutter_classes, label_lut
+    from tasks.objects import OBJECT_NAMES
+
+    names = class_names()
+    clutter = clutter_classes()
+    assert names == ["other", *OBJECT_NAMES, *clutter, *FURNITURE]
+    assert {"kettle", "cutting_board", "can"} <= set(clutter) and not set(clutter) & set(OBJECT_NAMES)
+    lut = label_lut({1: "clutter_3_cutting_board", 2: "apple", 3: "cabinet_0_body", 4: "clutter_0_can",
+                     5: "clutter_1_spaceship", 6: "cluttered"}, names)
+    assert [names[i] for i in lut[1:7]] == ["cutting_board", "apple", "cabinet", "can", "other", "other"]
+

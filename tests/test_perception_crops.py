@@ -141,8 +141,8 @@ def test_evidence_rules():
 
 @pytest.mark.skipif(not WEIGHTS_PATH.exists(), reason="no shipped crop classifier")
 def test_shipped_classifier_is_small_and_knows_every_object():
-    from perception.relevancy.phrases import HELDOUT  # one entry per object
+    from tasks.objects import OBJECT_NAMES
 
     assert WEIGHTS_PATH.stat().st_size < 2_000_000
     clf = CropClassifier(WEIGHTS_PATH)
-    assert set(clf.classes) == {*HELDOUT, NONE} and clf.classes[-1] == NONE
+    assert set(clf.classes) == {*OBJECT_NAMES, NONE} and clf.classes[-1] == NONE

@@ -429,3 +429,29 @@ def test_train_refuses_a_batch_larger_than_the_views_before_it_starts(tmp_path, 
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and "hold 4" in err and "--batch" in err, err
     assert not (tmp_path / "w.pt").exists()
+
+
+def test_every_category_has_its_own_phrasings():
+    """Each label class of the views (the 13 objects, the catalogue's other categories, furniture) is
+    trained on phrasings of its own: its query phrase among them, none shared with another class or a
+    distractor, and its held-out and validation phrasings never trained."""
+    from policies.datasets.views import class_names
+    from policies.evaluation.relevancy_bench import query_phrase
+
+    classes = class_names()[1:]
+    assert set(classes) == set(P.TRAIN)
+    owner: dict[str, str] = {}
+    for c in classes:
+        assert query_phrase(c) in P.TRAIN[c], c
+        for p in P.TRAIN[c]:
+            assert owner.setdefault(p, c) == c, (p, c, owner[p])
+    assert not set(owner) & set(P.DISTRACTORS)
+    for d in (P.HELDOUT, P.VALIDATION):
+        assert not {p for v in d.values() for p in v} & set(owner)
+
+
+def test_groundtruth_names_a_distractor_by_its_category():
+    from perception.relevancy.groundtruth import normalize_label
+
+    assert normalize_label("clutter_3_cutting_board") == normalize_label("cutting board") == "cutting board"
+    assert normalize_label("clutter_12_can") == "can" and normalize_label("Apple_0") == "apple"

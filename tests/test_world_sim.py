@@ -119,3 +119,32 @@ def test_a_style_shapes_the_handles_and_fronts(new_env, camera_env):
             assert visuals == len(boxes) + frame
     finally:
         env.close()
+
+
+def test_the_relevancy_bench_scores_every_category_of_the_new_world(new_env):
+    """bench relevancy in the new world scores the distractors' categories too, by their names in
+    words, and keeps the 13 objects' own mean beside the mean over every category that showed.
+    (Last in the module: it rebuilds the kitchen.)"""
+    from perception.relevancy import get_backend
+    from policies.datasets.views import clutter_classes
+    from policies.evaluation.relevancy_bench import _mean, pixel_metrics
+    from tasks.objects import OBJECT_NAMES
+
+    asked: list[str] = []
+
+    class Recording:  # the shipped model, recording what it is asked
+        def __init__(self):
+            self.inner = get_backend("learned")
+
+        def relevancy(self, rgb, phrases, view=None):
+            asked.extend(phrases)
+            return self.inner.relevancy(rgb, phrases)
+
+    res = pixel_metrics(Recording(), new_env, [101], views=4)
+    assert set(res["per_class"]) == {*OBJECT_NAMES, *clutter_classes()}
+    assert {"cutting board", "kettle", "duck"} <= set(asked)
+    seen = {c for c, r in res["per_class"].items() if r["ap"] is not None}
+    assert seen & set(clutter_classes()), "no distractor in view"
+    assert res["categories"] == len(seen) and all(0 <= res["per_class"][c]["ap"] <= 1 for c in seen)
+    assert res["mean_ap"] == pytest.approx(_mean(res["per_class"][c]["ap"] for c in seen))
+    assert res["objects"]["mean_ap"] == _mean(res["per_class"][o]["ap"] for o in OBJECT_NAMES)

@@ -57,8 +57,11 @@ _NOISE_PRESETS = {"none": NoiseModel.none, "default": NoiseModel.default}
 
 
 def normalize_label(text: str) -> str:
-    """'Apple_0' -> 'apple', 'the red-mug 2' -> 'red mug': names compare after this."""
-    t = re.sub(r"[_\-]+", " ", str(text).strip().lower())
+    """'Apple_0' -> 'apple', 'the red-mug 2' -> 'red mug', 'clutter_3_cutting_board' -> 'cutting board'
+    (a distractor's actor is named clutter_<k>_<category>: it names its category): names compare
+    after this."""
+    t = re.sub(r"^clutter_\d+_", "", str(text).strip().lower())
+    t = re.sub(r"[_\-]+", " ", t)
     toks = [w for w in t.split() if w not in {"a", "an", "the"}]
     while toks and toks[-1].isdigit():
         toks.pop()

@@ -1,6 +1,7 @@
 """Phrasings the learned relevancy model trains on, and those it is evaluated on but never sees.
 
-Keys are the class names the views dataset labels pixels with (objects, then furniture kinds).
+Keys are the class names the views dataset labels pixels with (objects, the catalogue's other
+categories, then furniture kinds).
 HELDOUT holds the catalogue's last phrasing of each object plus the names the issue asks about
 ("cellphone", "the red fruit", "my keys"); none of them occurs in TRAIN. DISTRACTORS name things no
 kitchen here contains: trained as all-negative so that an absent thing gets low relevancy.
@@ -21,6 +22,20 @@ TRAIN: dict[str, tuple[str, ...]] = {
     "wallet": ("wallet", "leather wallet", "purse", "a wallet", "brown wallet"),
     "phone": ("phone", "smartphone", "a phone", "telephone", "iphone"),
     "sponge": ("sponge", "kitchen sponge", "scrubber", "a sponge", "cleaning sponge"),
+    # the catalogue's other categories: the new world's clutter (tasks/world.py), queried by the bench
+    "lemon": ("lemon", "a lemon", "yellow lemon", "citrus fruit"),
+    "can": ("can", "tin can", "food can", "a can", "soda can"),
+    "box": ("box", "food box", "cardboard box", "a box", "gelatin box"),
+    "hammer": ("hammer", "claw hammer", "a hammer", "tool"),
+    "milk": ("milk", "milk carton", "carton of milk", "a carton of milk"),
+    "cereal": ("cereal", "cereal box", "box of cereal", "breakfast cereal"),
+    "kettle": ("kettle", "tea kettle", "water kettle", "a kettle"),
+    "thermos": ("thermos", "flask", "vacuum flask", "a thermos"),
+    "laptop": ("laptop", "laptop computer", "a laptop", "notebook computer"),
+    "ball": ("ball", "toy ball", "a ball", "soccer ball"),
+    "cutting_board": ("cutting board", "chopping board", "wooden board", "a cutting board"),
+    "duck": ("duck", "rubber duck", "toy duck", "bath duck", "a rubber duck"),
+    "camera": ("camera", "video camera", "movie camera", "a camera"),
     "cabinet": ("cabinet", "cupboard", "kitchen cabinet"),
     "drawer": ("drawer", "kitchen drawer", "drawers"),
     "fridge": ("fridge", "refrigerator", "the fridge"),
@@ -46,6 +61,19 @@ HELDOUT: dict[str, tuple[str, ...]] = {
     "wallet": ("billfold",),
     "phone": ("cellphone", "mobile phone"),
     "sponge": ("dish sponge",),
+    "lemon": ("the sour fruit",),
+    "can": ("canned food",),
+    "box": ("packet",),
+    "hammer": ("mallet",),
+    "milk": ("dairy carton",),
+    "cereal": ("cornflakes",),
+    "kettle": ("electric kettle",),
+    "thermos": ("thermos flask",),
+    "laptop": ("computer",),
+    "ball": ("sports ball",),
+    "cutting_board": ("bread board",),
+    "duck": ("rubber ducky",),
+    "camera": ("camcorder",),
 }
 
 # Phrasings neither trained nor held out, for choosing how the model embeds phrasings it never
@@ -64,18 +92,32 @@ VALIDATION: dict[str, tuple[str, ...]] = {
     "wallet": ("the wallet", "money clip"),
     "phone": ("the phone", "handset"),
     "sponge": ("the sponge", "scouring pad"),
+    "lemon": ("the lemon", "ripe lemon"),
+    "can": ("the can", "aluminium can"),
+    "box": ("the box", "small box"),
+    "hammer": ("the hammer", "carpenter's hammer"),
+    "milk": ("the milk", "milk box"),
+    "cereal": ("the cereal", "cereal packet"),
+    "kettle": ("the kettle", "stovetop kettle"),
+    "thermos": ("the thermos", "insulated flask"),
+    "laptop": ("the laptop", "portable computer"),
+    "ball": ("the ball", "round ball"),
+    "cutting_board": ("the cutting board", "kitchen board"),
+    "duck": ("the duck", "plastic duck"),
+    "camera": ("the camera", "film camera"),
 }
 
 DISTRACTORS: tuple[str, ...] = (
-    "banana", "laptop", "scissors", "shoe", "cat", "book", "pen", "toothbrush", "remote control",
-    "potted plant", "towel", "umbrella", "teddy bear", "hammer", "guitar", "clock", "glasses",
-    "orange", "carrot", "knife", "spoon", "plate", "pan", "kettle",
+    "banana", "vase", "scissors", "shoe", "cat", "book", "pen", "toothbrush", "remote control",
+    "potted plant", "towel", "umbrella", "teddy bear", "candle", "guitar", "clock", "glasses",
+    "orange", "carrot", "knife", "spoon", "plate", "pan", "lamp",
 )
 # Held-out absent things, for tests and the bench (never trained), chosen far (cosine < 0.55 in
-# MiniLM) from every trained phrase. NEAR_MISS are absent things close to a present one
-# ("pineapple" is 0.70 from "fruit"): reported by the bench, not required to stay dark.
-ABSENT: tuple[str, ...] = ("television", "basketball", "sock", "bicycle helmet")
-NEAR_MISS: tuple[str, ...] = ("pineapple", "a red ball")
+# MiniLM) from every trained and held-out phrase (television and basketball were, until the laptop's
+# "computer" and the ball came). NEAR_MISS are absent things close to a present one ("pineapple" is
+# 0.70 from "fruit"): reported by the bench, not required to stay dark.
+ABSENT: tuple[str, ...] = ("piano", "sofa", "sock", "bicycle helmet")
+NEAR_MISS: tuple[str, ...] = ("pineapple", "a red balloon")
 
 
 def all_phrases() -> list[str]:

@@ -22,7 +22,7 @@ Schema "hideseek-views-v2" (attribute `schema`; N views of H x W pixels, one row
     metadata          (N,) JSON string    the producer's notes on the view (episodes: seed, receptacle,
                                           opened, joint_position, sim_time; views: {})
 attrs: schema, source (the command that wrote it), class_names (JSON list: "other", the 13 objects,
-       then furniture kinds), object_names (JSON), width, height, segmentation_labels (JSON
+       the catalogue's other categories (the new world's distractors), then furniture kinds), object_names (JSON), width, height, segmentation_labels (JSON
        {layout_seed: {id: name}}: segmentation ids differ between kitchens), and the producer's own
        (views: layout_seeds, skipped_layout_seeds; episodes: layout_seed, habit, episodes, trajectory).
 Images are stored one chunk per view, gzip level 4 with shuffle (about 60 kB a 320x240 view).

@@ -22,10 +22,23 @@ FURNITURE = ("cabinet", "drawer", "fridge", "countertop", "shelf", "table", "flo
 TRAIN_FIRST_SEED = 1000  # training kitchens start here; evaluation uses 0.. (disjoint)
 
 
+def clutter_classes() -> list[str]:
+    """The catalogue's categories that no query names, in its order: the new world's distractors,
+    labelled by category (the classic world has none of them)."""
+    from tasks.catalogue import QUERY_CATEGORIES, load_catalogue
+
+    return [c for c in load_catalogue().categories if c not in QUERY_CATEGORIES]
+
+
 def class_names() -> list[str]:
+    """The label classes of a views file: "other", the 13 objects, the catalogue's other categories,
+    then furniture kinds (the same list in both worlds, so that their views train together)."""
     from tasks.objects import OBJECT_NAMES
 
-    return ["other", *OBJECT_NAMES, *FURNITURE]
+    return ["other", *OBJECT_NAMES, *clutter_classes(), *FURNITURE]
+
+
+_CLUTTER = re.compile(r"clutter_\d+_(.+)")  # a distractor's actor: clutter_<k>_<category> (tasks.world)
 
 
 def furniture_class(name: str) -> str | None:
@@ -52,6 +65,8 @@ def label_lut(seg_labels: dict[int, str], names: list[str], robot_ids: set[int] 
     for sid, lab in seg_labels.items():
         if lab in index:
             lut[sid] = index[lab]
+        elif (m := _CLUTTER.fullmatch(lab)) and m.group(1) in index:
+            lut[sid] = index[m.group(1)]
         elif (f := furniture_class(lab)) is not None:
             lut[sid] = index[f]
         elif sid in robot_ids:

@@ -118,24 +118,34 @@ def _pooled(per_layout: Sequence[dict], key) -> PixelAP:
 
 
 # ----------------------------------------------------------------------------------- pixels
+def query_phrase(category: str) -> str:
+    """The phrase a category is asked for by: its name in words ("cutting board"), one of its trained
+    phrasings (a test checks) and what the groundtruth backend matches a label by."""
+    return category.replace("_", " ")
+
+
 def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: float = 0.5,
                   recolour: bool = False) -> dict:
-    """Pixel AP and IoU per object (pooled over the views of `seeds`) with 95% intervals over layouts,
-    for the objects' names and their other phrasings. `recolour`: every view is rendered again with each
-    object repainted in another plausible colour (tasks.recolour), scored the same way."""
+    """Pixel AP and IoU per category (pooled over the views of `seeds`) with 95% intervals over layouts,
+    for the categories' names and their other phrasings: the 13 objects, and in the new world the
+    catalogue's other categories too (its distractors). The means are over every category with pixels;
+    `objects` gives the 13 objects' alone. `recolour`: every view is rendered again with each object
+    repainted in another plausible colour (tasks.recolour), scored the same way."""
     from tasks.camera import capture_view
     from tasks.objects import OBJECT_NAMES
     from tasks.recolour import recoloured
-    from policies.datasets.views import class_names, sample_of, scene_lut, scene_views
+    from policies.datasets.views import class_names, clutter_classes, sample_of, scene_lut, scene_views
 
     names = class_names()
-    objs = list(OBJECT_NAMES)
-    # other phrasings of the objects: held out (a test) and validation (for choosing)
+    objs = list(OBJECT_NAMES) + ([] if env.unwrapped.world.classic else clutter_classes())
+    ask = {o: query_phrase(o) for o in objs}
+    recol_objs = list(OBJECT_NAMES)  # the recolour probe repaints the query objects' actors
+    # other phrasings of the categories: held out (a test) and validation (for choosing)
     other = [(o, p) for o in objs for phr in (P.HELDOUT, P.VALIDATION) for p in phr.get(o, ())]
     train_acc: list[dict[str, PixelAP]] = []
     other_acc: list[dict[tuple[str, str], PixelAP]] = []
     recol_acc: list[dict[str, PixelAP]] = []
-    colours: dict[str, dict[str, int]] = {o: {} for o in objs}
+    colours: dict[str, dict[str, int]] = {o: {} for o in recol_objs}
     absent_max: list[float] = []
     near: dict[str, list[float]] = {p: [] for p in P.NEAR_MISS}
     n = 0
@@ -143,10 +153,11 @@ def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: flo
         rng = np.random.default_rng(50_000 + s)
         train_acc.append({o: PixelAP(threshold) for o in objs})
         other_acc.append({(o, p): PixelAP(threshold) for o, p in other})
-        recol_acc.append({o: PixelAP(threshold) for o in objs})
+        recol_acc.append({o: PixelAP(threshold) for o in recol_objs})
         lut = None
         for v in scene_views(env, s, views, rng, names):
-            maps = backend.relevancy(v.rgb, objs + [p for _, p in other] + list(P.ABSENT) + list(P.NEAR_MISS))
+            maps = backend.relevancy(v.rgb, [ask[o] for o in objs] + [p for _, p in other] + list(P.ABSENT)
+                                     + list(P.NEAR_MISS))
             for i, o in enumerate(objs):
                 train_acc[-1][o].add(maps[i], v.label == names.index(o))
             for j, (o, p) in enumerate(other):
@@ -157,15 +168,16 @@ def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: flo
                 near[p].append(float(m.max()))
             if recolour:  # the same pose, the objects repainted
                 lut = scene_lut(env, names) if lut is None else lut
-                with recoloured(env, objs) as given:
+                with recoloured(env, recol_objs) as given:
                     w = sample_of(capture_view(env), lut, env, layout_seed=s)
-                for i, m in enumerate(backend.relevancy(w.rgb, objs)):
-                    recol_acc[-1][objs[i]].add(m, w.label == names.index(objs[i]))
+                for i, m in enumerate(backend.relevancy(w.rgb, recol_objs)):
+                    recol_acc[-1][recol_objs[i]].add(m, w.label == names.index(recol_objs[i]))
                 for o, c in given.items():
                     key = ",".join(f"{x:.2f}" for x in c)
                     colours[o][key] = colours[o].get(key, 0) + 1
             n += 1
     boots = bootstrap_mean_ap(train_acc)
+    obj_boots = bootstrap_mean_ap([{o: acc[o] for o in OBJECT_NAMES} for acc in train_acc])
     held = [{k: a for k, a in acc.items() if k[1] in P.HELDOUT.get(k[0], ())} for acc in other_acc]
     held_boots = bootstrap_mean_ap(held)
     per_class = {}
@@ -175,7 +187,11 @@ def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: flo
         for key, phr in (("heldout", P.HELDOUT), ("validation", P.VALIDATION)):
             aps = {p: _pooled(other_acc, (o, p)).ap() for p in phr.get(o, ())}
             per_class[o].update({f"ap_{key}_phrases": _mean(aps.values()), key: aps})
+    scored = [o for o, c in per_class.items() if c["ap"] is not None]
     out = {"views": n, "layouts": len(train_acc), "per_class": per_class,
+           "categories": len(scored), "query_phrases": {o: ask[o] for o in scored if ask[o] != o},
+           "objects": {"mean_ap": _mean(per_class[o]["ap"] for o in OBJECT_NAMES), "mean_ap_ci95": interval(obj_boots),
+                       "mean_ap_heldout_phrases": _mean(per_class[o]["ap_heldout_phrases"] for o in OBJECT_NAMES)},
            "mean_ap": _mean(c["ap"] for c in per_class.values()), "mean_ap_ci95": interval(boots),
            "min_class_ap": min((c["ap"], o) for o, c in per_class.items() if c["ap"] is not None)[0],
            "mean_iou": _mean(c["iou"] for c in per_class.values()),
@@ -188,12 +204,14 @@ def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: flo
            "near_miss_max_relevancy": {p: float(np.median(v)) for p, v in near.items()}}
     if recolour:
         rb = bootstrap_mean_ap(recol_acc)
-        rc = {o: _pooled(recol_acc, o).ap() for o in objs}
+        rc = {o: _pooled(recol_acc, o).ap() for o in recol_objs}
+        usual = out["objects"]["mean_ap"]
         out["recolour"] = {
-            "mean_ap_usual": out["mean_ap"], "mean_ap_recoloured": _mean(rc.values()), "mean_ap_recoloured_ci95": interval(rb),
-            "difference": (None if _mean(rc.values()) is None else _mean(rc.values()) - out["mean_ap"]),
-            "difference_ci95": interval(rb - boots),
-            "per_class": {o: {"ap_usual": per_class[o]["ap"], "ap_recoloured": rc[o], "colours": colours[o]} for o in objs},
+            "mean_ap_usual": usual, "mean_ap_recoloured": _mean(rc.values()), "mean_ap_recoloured_ci95": interval(rb),
+            "difference": (None if _mean(rc.values()) is None or usual is None else _mean(rc.values()) - usual),
+            "difference_ci95": interval(rb - obj_boots),
+            "per_class": {o: {"ap_usual": per_class[o]["ap"], "ap_recoloured": rc[o], "colours": colours[o]}
+                          for o in recol_objs},
             "note": "the same views rendered twice: as the kitchen is, and with every object repainted in the plausible "
                     "colour farthest from its own (tasks.recolour.PLAUSIBLE); difference = recoloured - usual"}
     return out
@@ -259,13 +277,19 @@ def speed(backend, repeats: int = 15) -> dict:
             out.append(time.perf_counter() - t)
         return out
 
+    from policies.datasets.views import clutter_classes
+
     phrases = ["apple", "mug", "fork", "bread"]
     ts = seconds(rgb, phrases)
     ts13 = seconds(small, list(OBJECT_NAMES))  # the loop's case: every object's name on a 320x240 view
+    every = [query_phrase(c) for c in [*OBJECT_NAMES, *clutter_classes()]]  # every category of the catalogue
+    ts_all = seconds(small, every)
     return {"ms_per_view": 1000 * float(np.median(ts)), "ms_min": 1000 * float(np.min(ts)),
             "image": [480, 640], "phrases": len(phrases), "torch_threads": torch.get_num_threads(),
             "ms_per_view_13_phrases_320x240": 1000 * float(np.median(ts13)),
-            "ms_min_13_phrases_320x240": 1000 * float(np.min(ts13))}
+            "ms_min_13_phrases_320x240": 1000 * float(np.min(ts13)),
+            "every_category_phrases": len(every),
+            "ms_per_view_every_category_320x240": 1000 * float(np.median(ts_all))}
 
 
 # ----------------------------------------------------------------------------------- probes
