@@ -126,9 +126,13 @@ def test_axes_table_has_a_row_per_run_and_refuses_other_json():
     run = {"weights": "runs/recipe/s9.pt", "layout_seeds": [0, 15], "localization": {"receptacle_accuracy": 0.5},
            "axes": {a: axis(0.3 + 0.1 * i) for i, a in enumerate(AXES)}}
     run["axes"]["layouts"]["recolour"] = {"mean_ap_recoloured": 0.1, "difference": -0.2, "difference_ci95": [-0.3, -0.1]}
-    text = axes_table([("a.json", run), ("b.json", {**run, "weights": None})])
+    every = {**run, "axes": {**run["axes"], "all": {**run["axes"]["all"], "categories": 26,
+                                                     "objects": {"mean_ap": 0.123}}}}
+    text = axes_table([("a.json", run), ("b.json", {**run, "weights": None}), ("c.json", every)])
     rows = text.strip().splitlines()
-    assert len(rows) == 4 and "s9.pt" in rows[2] and "shipped" in rows[3]
+    assert len(rows) == 5 and "s9.pt" in rows[2] and "shipped" in rows[3]
     assert "0.300 [0.20, 0.40]" in rows[2] and "-0.200" in rows[2] and "keys 0.20" in rows[2]
+    assert all(len(r.split("|")) == len(rows[0].split("|")) for r in rows)
+    assert "| – | – |" in rows[2] and "| 26 | 0.123 |" in rows[4]  # runs before every category was scored: –
     with pytest.raises(ValueError, match="no 'axes'"):
         axes_table([("c.json", {"layout_seeds": [0, 1]})])

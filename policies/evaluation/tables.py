@@ -234,14 +234,16 @@ def backends_table(summaries: Sequence[tuple[str, dict]], ap: dict | None = None
 
 def axes_table(runs: Sequence[tuple[str, dict]]) -> str:
     """One row per `bench relevancy --axes` JSON: mean pixel AP with its 95% interval on each
-    generalisation axis of the new world, the recolour probe, held-out phrasings, the weakest class
-    and receptacle accuracy."""
+    generalisation axis of the new world (over the categories that showed), the 13 objects' mean and
+    the number of categories with all held out, the recolour probe, held-out phrasings, the weakest
+    class and receptacle accuracy. Runs made before every category was scored show "–" there."""
     from policies.evaluation.relevancy_bench import AXES
 
     out = ["| run | weights | layouts | " + " | ".join(f"AP: {a} held out" if a != "layouts" else "AP: layouts held out"
                                                  for a in AXES)
-           + " | AP recoloured (− usual) | held-out phrasings (all) | weakest class (all) | receptacle accuracy |",
-           "|---|---|---|" + "---|" * (len(AXES) + 4)]
+           + " | categories (all) | AP, 13 objects (all) | AP recoloured (− usual) | held-out phrasings (all) "
+             "| weakest class (all) | receptacle accuracy |",
+           "|---|---|---|" + "---|" * (len(AXES) + 6)]
     for path, run in runs:
         axes = run.get("axes")
         if not axes:
@@ -252,7 +254,10 @@ def axes_table(runs: Sequence[tuple[str, dict]]) -> str:
         worst = min((c["ap"], o) for o, c in axes["all"]["per_class"].items() if c["ap"] is not None)
         lay = run["layout_seeds"]
         weights = ("not recorded" if "weights" not in run else Path(run["weights"]).name if run["weights"] else "shipped")
-        out.append(f"| `{path}` | {weights} | {lay[0]}-{lay[1]} | " + " | ".join(cells)
+        every = axes["all"]
+        cats = str(every["categories"]) if "categories" in every else "–"
+        objs = f"{every['objects']['mean_ap']:.3f}" if "objects" in every else "–"
+        out.append(f"| `{path}` | {weights} | {lay[0]}-{lay[1]} | " + " | ".join(cells) + f" | {cats} | {objs}"
                    + f" | {r['mean_ap_recoloured']:.3f} ({r['difference']:+.3f} [{r['difference_ci95'][0]:+.2f}, "
                    f"{r['difference_ci95'][1]:+.2f}]) | {axes['all']['mean_ap_heldout_phrases']:.3f} "
                    f"| {worst[1]} {worst[0]:.2f} | {run['localization']['receptacle_accuracy']:.2f} |")
