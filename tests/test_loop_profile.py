@@ -49,6 +49,26 @@ def test_an_inherited_method_is_wrapped_on_the_class_and_removed_after():
 
 
 @pytest.mark.sim
+def test_a_bare_step_is_timed_once_the_kitchen_has_settled():
+    """A kitchen just reset steps dearly while its objects settle: the bare step is the median of the
+    first block of steps that costs what the block before it did, not of the first steps."""
+    from policies.evaluation.loop_profile import settled_median
+
+    clock = [0.0]
+    costs = iter([5e-3] * 20 + [2e-3] * 20 + [5e-4] * 20 + [5.2e-4] * 20 + [1.0] * 1000)
+
+    def step():
+        clock[0] += next(costs)
+
+    assert settled_median(step, clock=lambda: clock[0]) == pytest.approx(5.2e-4)
+    flat = iter([1e-3] * 40)
+    assert settled_median(lambda: clock.__setitem__(0, clock[0] + next(flat)), clock=lambda: clock[0]) == pytest.approx(1e-3)
+    # never settling: the last of at most max_blocks blocks
+    falling = iter([2.0 ** -k for k in range(100) for _ in range(5)])
+    assert settled_median(lambda: clock.__setitem__(0, clock[0] + next(falling)), block=5, max_blocks=4,
+                          clock=lambda: clock[0]) == pytest.approx(2.0 ** -3)
+
+
 def test_a_search_is_charged_to_its_parts_beside_its_floor():
     res = loop_profile.profile_loop(100, ["oracle"], "keys", days=0, seed=0)
     (run,) = res["runs"]

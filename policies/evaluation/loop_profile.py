@@ -22,8 +22,9 @@ The parts (`PARTS`):
 
 The floor is the run's control steps times a bare step, plus its views times a bare render, plus
 its views times the perception each view cost in this run (relevancy and fusion per view). A bare
-step and a bare render are measured on the same kitchen: the robot held still, sensors off, and
-one head render. The ratio wall / floor says how much of the run is ours or avoidable.
+step and a bare render are measured on the same kitchen: the robot held still, sensors off, once
+the kitchen has settled, and one head render. The ratio wall / floor says how much of the run is
+ours or avoidable.
 
 Wrapping is done by hand, not with cProfile. cProfile's cumulative times overlap, because a
 render inside a second look counts in both, and its overhead per call inflates the many small
@@ -138,25 +139,43 @@ def _targets(env, backend) -> tuple[list, list]:
     return methods, functions
 
 
-def bare_costs(env, steps: int = 40, renders: int = 5) -> dict:
-    """Median seconds of a control step with the robot held still and sensors off, and of one head
-    render, in this kitchen as it stands."""
+def settled_median(step: Callable[[], None], block: int = 20, max_blocks: int = 12, tol: float = 0.1,
+                   clock: Callable[[], float] = time.perf_counter) -> float:
+    """The median seconds of `step` once it has settled: blocks of `block` calls are timed until a
+    block's median is within `tol` of the one before (a kitchen just reset is dearer to step while its
+    objects settle: in the new world's clutter the first 80 control steps cost 2-5 times what a still
+    kitchen does), at most `max_blocks` blocks; the last block's median."""
+    def median_of_block() -> float:
+        ts = []
+        for _ in range(block):
+            t = clock()
+            step()
+            ts.append(clock() - t)
+        return float(np.median(ts))
+
+    last = median_of_block()
+    for _ in range(max_blocks - 1):
+        now = median_of_block()
+        if abs(now - last) <= tol * last:
+            return now
+        last = now
+    return last
+
+
+def bare_costs(env, renders: int = 5) -> dict:
+    """Median seconds of a control step with the robot held still and sensors off, once the kitchen
+    has settled (`settled_median`), and of one head render, in this kitchen as it stands."""
     from policies.robot.skills.robot import Robot
     from tasks.camera import capture_view
 
     robot = Robot(env)
-    robot.step(n=3)
-    step_s = []
-    for _ in range(steps):
-        t = time.perf_counter()
-        robot.step()
-        step_s.append(time.perf_counter() - t)
+    step_s = settled_median(robot.step)
     render_s = []
     for _ in range(renders):
         t = time.perf_counter()
         capture_view(env)
         render_s.append(time.perf_counter() - t)
-    return {"step_s": float(np.median(step_s)), "render_s": float(np.median(render_s))}
+    return {"step_s": step_s, "render_s": float(np.median(render_s))}
 
 
 def _row(name: str, before: tuple, after: tuple, steps: int, sim_s: float, bare: dict, extra: dict) -> dict:
