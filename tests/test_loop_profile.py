@@ -55,18 +55,22 @@ def test_a_bare_step_is_timed_once_the_kitchen_has_settled():
     from policies.evaluation.loop_profile import settled_median
 
     clock = [0.0]
-    costs = iter([5e-3] * 20 + [2e-3] * 20 + [5e-4] * 20 + [5.2e-4] * 20 + [1.0] * 1000)
 
-    def step():
-        clock[0] += next(costs)
+    def stepper(costs):
+        it = iter(costs)
+        return lambda: clock.__setitem__(0, clock[0] + next(it))
 
-    assert settled_median(step, clock=lambda: clock[0]) == pytest.approx(5.2e-4)
-    flat = iter([1e-3] * 40)
-    assert settled_median(lambda: clock.__setitem__(0, clock[0] + next(flat)), clock=lambda: clock[0]) == pytest.approx(1e-3)
+    now = lambda: clock[0]  # noqa: E731
+    # a plateau while the objects settle (as on 777: 60 dear steps), then the still kitchen's cost
+    plateau = [2.6e-3] * 60 + [5e-4] * 40 + [5.2e-4] * 20 + [5e-4] * 20 + [1.0] * 1000
+    assert settled_median(stepper(plateau), clock=now) == pytest.approx(5e-4)
+    assert settled_median(stepper(plateau), rest=0, clock=now) == pytest.approx(2.6e-3)  # without resting first
+    # still falling after the rest: blocks until two agree
+    falling = [9e-3] * 10 + [5e-3] * 20 + [2e-3] * 20 + [5e-4] * 20 + [5.2e-4] * 20 + [1.0] * 1000
+    assert settled_median(stepper(falling), rest=10, clock=now) == pytest.approx(5.2e-4)
     # never settling: the last of at most max_blocks blocks
-    falling = iter([2.0 ** -k for k in range(100) for _ in range(5)])
-    assert settled_median(lambda: clock.__setitem__(0, clock[0] + next(falling)), block=5, max_blocks=4,
-                          clock=lambda: clock[0]) == pytest.approx(2.0 ** -3)
+    halving = [2.0 ** -k for k in range(100) for _ in range(5)]
+    assert settled_median(stepper(halving), block=5, max_blocks=4, rest=0, clock=now) == pytest.approx(2.0 ** -3)
 
 
 def test_a_search_is_charged_to_its_parts_beside_its_floor():

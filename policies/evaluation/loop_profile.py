@@ -140,11 +140,15 @@ def _targets(env, backend) -> tuple[list, list]:
 
 
 def settled_median(step: Callable[[], None], block: int = 20, max_blocks: int = 12, tol: float = 0.1,
-                   clock: Callable[[], float] = time.perf_counter) -> float:
-    """The median seconds of `step` once it has settled: blocks of `block` calls are timed until a
-    block's median is within `tol` of the one before (a kitchen just reset is dearer to step while its
-    objects settle: in the new world's clutter the first 80 control steps cost 2-5 times what a still
-    kitchen does), at most `max_blocks` blocks; the last block's median."""
+                   rest: int = 100, clock: Callable[[], float] = time.perf_counter) -> float:
+    """The median seconds of `step` once the kitchen rests: `rest` calls untimed, then blocks of
+    `block` calls timed until a block's median is within `tol` of the one before, at most
+    `max_blocks` blocks; the last block's median. A kitchen just reset is dearer to step until PhysX
+    puts its resting objects to sleep: in the new world's clutter on 777 the first 60 control steps
+    (3 s) cost 2.6 ms each and every later one 0.5 ms (on 101: the first 10)."""
+    for _ in range(rest):
+        step()
+
     def median_of_block() -> float:
         ts = []
         for _ in range(block):
