@@ -137,14 +137,15 @@ def choose_clutter(layout_seed: int, receptacles: Sequence[Receptacle], world: W
                    catalogue: Catalogue | None = None) -> list[Distractor]:
     """The distractors of the kitchen of `layout_seed`: `world.clutter` of them in each receptacle some
     distractor category has an affinity for, each a category drawn by its affinity for that receptacle
-    (CLUTTER_HABIT; categories it does not name: a small equal affinity wherever they fit), then any
-    instance of it that fits there. The instance split is not applied: it is about the objects the
-    robot is asked for, and no query names a distractor (held out, the shipped catalogue's clutter
-    would be cans alone: lemon, milk and cereal have one instance each)."""
+    (CLUTTER_HABIT; categories it does not name: a small equal affinity wherever they fit), then an
+    instance of it of the world's instance split that fits there. The split holds for the distractors
+    too, since perception is trained and scored on their categories: held out, only the categories
+    with a held-out instance appear (9 of the shipped 13: lemon, box, milk and cereal have one
+    instance each, a train one)."""
     if world.clutter == 0:
         return []
     cat = catalogue or load_catalogue()
-    pools = {c: cat.category(c).split("all") for c in cat.categories if c not in QUERY_CATEGORIES}
+    pools = {c: cat.category(c).split(world.instances) for c in cat.categories if c not in QUERY_CATEGORIES}
     pools = {c: p for c, p in pools.items() if p}
     rng = np.random.default_rng([layout_seed, 2802])
     out: list[Distractor] = []

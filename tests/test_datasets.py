@@ -45,9 +45,14 @@ def test_views_label_distractors_by_their_category():
     from policies.datasets.views import FURNITURE, class_names, clutter_classes, label_lut
     from tasks.objects import OBJECT_NAMES
 
+    from tasks.catalogue import load_catalogue
+
     names = class_names()
     clutter = clutter_classes()
-    assert names == ["other", *OBJECT_NAMES, *clutter, *FURNITURE]
+    assert len(set(names)) == len(names) and names[0] == "other"
+    assert names[1:14] == list(OBJECT_NAMES) and names[-len(FURNITURE):] == list(FURNITURE)
+    # every catalogue category is a class, and the new world's distractors are exactly the other ones
+    assert set(load_catalogue().categories) <= set(names) and set(clutter) == set(names[14:-len(FURNITURE)])
     assert {"kettle", "cutting_board", "can"} <= set(clutter) and not set(clutter) & set(OBJECT_NAMES)
     lut = label_lut({1: "clutter_3_cutting_board", 2: "apple", 3: "cabinet_0_body", 4: "clutter_0_can",
                      5: "clutter_1_spaceship", 6: "cluttered"}, names)

@@ -48,7 +48,6 @@ def test_an_inherited_method_is_wrapped_on_the_class_and_removed_after():
     assert "inner" not in vars(Child) and Child.inner is Box.inner
 
 
-@pytest.mark.sim
 def test_a_bare_step_is_timed_once_the_kitchen_has_settled():
     """A kitchen just reset steps dearly while its objects settle: the bare step is the median of the
     first block of steps that costs what the block before it did, not of the first steps."""
@@ -62,17 +61,18 @@ def test_a_bare_step_is_timed_once_the_kitchen_has_settled():
 
     now = lambda: clock[0]  # noqa: E731
     # a plateau while the objects settle (as on 777: 60 dear steps), then the still kitchen's cost
-    plateau = [2.6e-3] * 60 + [5e-4] * 40 + [5.2e-4] * 20 + [5e-4] * 20 + [1.0] * 1000
-    assert settled_median(stepper(plateau), clock=now) == pytest.approx(5e-4)
+    plateau = [2.6e-3] * 60 + [5e-4] * 40 + [5.2e-4] * 20 + [5e-4] * 20 + [5.1e-4] * 20 + [1.0] * 1000
+    assert settled_median(stepper(plateau), clock=now) == pytest.approx(5.1e-4)
     assert settled_median(stepper(plateau), rest=0, clock=now) == pytest.approx(2.6e-3)  # without resting first
-    # still falling after the rest: blocks until two agree
-    falling = [9e-3] * 10 + [5e-3] * 20 + [2e-3] * 20 + [5e-4] * 20 + [5.2e-4] * 20 + [1.0] * 1000
-    assert settled_median(stepper(falling), rest=10, clock=now) == pytest.approx(5.2e-4)
+    # still falling after the rest: blocks until three agree
+    falling = [9e-3] * 10 + [5e-3] * 20 + [2e-3] * 20 + [5e-4] * 20 + [5.2e-4] * 20 + [5.1e-4] * 20 + [1.0] * 1000
+    assert settled_median(stepper(falling), rest=10, clock=now) == pytest.approx(5.1e-4)
     # never settling: the last of at most max_blocks blocks
     halving = [2.0 ** -k for k in range(100) for _ in range(5)]
     assert settled_median(stepper(halving), block=5, max_blocks=4, rest=0, clock=now) == pytest.approx(2.0 ** -3)
 
 
+@pytest.mark.sim
 def test_a_search_is_charged_to_its_parts_beside_its_floor():
     res = loop_profile.profile_loop(100, ["oracle"], "keys", days=0, seed=0)
     (run,) = res["runs"]

@@ -455,3 +455,24 @@ def test_groundtruth_names_a_distractor_by_its_category():
 
     assert normalize_label("clutter_3_cutting_board") == normalize_label("cutting board") == "cutting board"
     assert normalize_label("clutter_12_can") == "can" and normalize_label("Apple_0") == "apple"
+
+
+def test_the_object_list_is_the_tasks_and_new_held_out_phrasings_point_home():
+    """phrases.OBJECTS is the tasks' 13 objects; each held-out phrasing of a category added with the
+    catalogue is nearest (in the cached MiniLM embeddings) to a trained phrasing of its own class, and
+    is not a near copy of one (cosine under 0.9)."""
+    from tasks.objects import OBJECT_NAMES
+
+    assert P.OBJECTS == tuple(OBJECT_NAMES)
+    _, cache, _ = load_weights()
+    train = [(c, p) for c, v in P.TRAIN.items() for p in v]
+    E = np.stack([cache[p] for _, p in train])
+    E /= np.linalg.norm(E, axis=1, keepdims=True)
+    for c, held in P.HELDOUT.items():
+        if c in P.OBJECTS:
+            continue  # the objects' held-out phrasings are the issue's, some hard on purpose ("tuber")
+        for p in held:
+            e = cache[p] / np.linalg.norm(cache[p])
+            sims = E @ e
+            assert train[int(sims.argmax())][0] == c, (c, p, train[int(sims.argmax())])
+            assert sims.max() < 0.9, (c, p, float(sims.max()))

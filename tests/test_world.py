@@ -46,14 +46,17 @@ def test_clutter_is_other_categories_in_receptacles_they_are_kept_in():
     d = choose_clutter(100, recs, world)
     assert d == choose_clutter(100, recs, world)
     assert d and not any(x.instance.category in QUERY_CATEGORIES for x in d)
-    assert {x.instance.split for x in choose_clutter(100, recs, World("new", clutter=4))} == {"train", "heldout"}
+    assert {x.instance.split for x in d} == {"train"}
+    assert {x.instance.split for x in choose_clutter(100, recs, World("new", "all", clutter=4))} == {"train", "heldout"}
     kept = {r for c in CLUTTER_HABIT.values() for r in c}
     assert all(x.receptacle in kept for x in d)
     per = {r: sum(x.receptacle == r for x in d) for r in {x.receptacle for x in d}}
     assert max(per.values()) <= 2
     assert choose_clutter(100, recs, World("new")) == []
-    # the split is the query objects': distractors are never asked for, so any instance is one
-    assert choose_clutter(100, recs, World("new", "heldout", clutter=2)) == d
+    # the split holds for the distractors too: perception is scored on their categories
+    held = choose_clutter(100, recs, World("new", "heldout", clutter=2))
+    assert held and {x.instance.split for x in held} == {"heldout"}
+    assert not {x.instance.category for x in held} & {"lemon", "box", "milk", "cereal"}  # no held-out instance
 
 
 def test_clutter_is_placed_inside_its_receptacle_apart_from_everything():

@@ -8,8 +8,13 @@ kitchen here contains: trained as all-negative so that an absent thing gets low 
 """
 from __future__ import annotations
 
+# The objects the robot is asked for (tasks.objects.OBJECT_NAMES; perception does not import tasks):
+# what training centres its object crops on and recolours, and what the recolour probe repaints.
+OBJECTS: tuple[str, ...] = ("apple", "tomato", "lettuce", "potato", "bowl", "mug", "fork", "bottle", "bread", "keys",
+                            "wallet", "phone", "sponge")
+
 TRAIN: dict[str, tuple[str, ...]] = {
-    "apple": ("apple", "red apple", "fruit", "an apple", "apple fruit"),
+    "apple": ("apple", "red apple", "an apple", "apple fruit"),  # not "fruit": the lemon is one too
     "tomato": ("tomato", "ripe tomato", "red tomato", "a tomato", "cherry tomato"),
     "lettuce": ("lettuce", "head of lettuce", "salad", "lettuce head", "green lettuce"),
     "potato": ("potato", "brown potato", "spud", "a potato", "raw potato"),
@@ -61,18 +66,18 @@ HELDOUT: dict[str, tuple[str, ...]] = {
     "wallet": ("billfold",),
     "phone": ("cellphone", "mobile phone"),
     "sponge": ("dish sponge",),
-    "lemon": ("the sour fruit",),
+    "lemon": ("lime-like fruit",),
     "can": ("canned food",),
     "box": ("packet",),
-    "hammer": ("mallet",),
-    "milk": ("dairy carton",),
+    "hammer": ("tool for nails",),
+    "milk": ("a pint of milk",),
     "cereal": ("cornflakes",),
     "kettle": ("electric kettle",),
     "thermos": ("thermos flask",),
     "laptop": ("computer",),
     "ball": ("sports ball",),
-    "cutting_board": ("bread board",),
-    "duck": ("rubber ducky",),
+    "cutting_board": ("chopping block",),
+    "duck": ("squeaky toy",),
     "camera": ("camcorder",),
 }
 
@@ -96,7 +101,7 @@ VALIDATION: dict[str, tuple[str, ...]] = {
     "can": ("the can", "aluminium can"),
     "box": ("the box", "small box"),
     "hammer": ("the hammer", "carpenter's hammer"),
-    "milk": ("the milk", "milk box"),
+    "milk": ("the milk", "milk jug"),
     "cereal": ("the cereal", "cereal packet"),
     "kettle": ("the kettle", "stovetop kettle"),
     "thermos": ("the thermos", "insulated flask"),
@@ -117,7 +122,7 @@ DISTRACTORS: tuple[str, ...] = (
 # "computer" and the ball came). NEAR_MISS are absent things close to a present one ("pineapple" is
 # 0.70 from "fruit"): reported by the bench, not required to stay dark.
 ABSENT: tuple[str, ...] = ("piano", "sofa", "sock", "bicycle helmet")
-NEAR_MISS: tuple[str, ...] = ("pineapple", "a red balloon")
+NEAR_MISS: tuple[str, ...] = ("pineapple", "a mandarin")
 
 
 def all_phrases() -> list[str]:

@@ -144,8 +144,10 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
     freq = (freq / freq.sum())[class_idx].float().clamp_min(1e-7)
     pos_w = cfg.pos_weight * ((cfg.balance_ref / freq) ** cfg.class_balance).clamp(1.0, cfg.balance_max)
     pos_w = torch.cat([pos_w, torch.full((cfg.distractors,), cfg.pos_weight)]).view(1, -1, 1, 1)
-    objects = torch.tensor([c in P.HELDOUT for c in classes])
-    object_ids = [names.index(c) for c in classes if c in P.HELDOUT]
+    # object crops and recolouring are for the 13 objects: the clutter's larger categories (a laptop,
+    # a cutting board) would otherwise take most crop centres from the keys and the fork
+    objects = torch.tensor([c in P.OBJECTS for c in classes])
+    object_ids = [names.index(c) for c in classes if c in P.OBJECTS]
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
 
     def lr_at(step: int) -> float:

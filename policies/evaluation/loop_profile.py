@@ -142,10 +142,11 @@ def _targets(env, backend) -> tuple[list, list]:
 def settled_median(step: Callable[[], None], block: int = 20, max_blocks: int = 12, tol: float = 0.1,
                    rest: int = 100, clock: Callable[[], float] = time.perf_counter) -> float:
     """The median seconds of `step` once the kitchen rests: `rest` calls untimed, then blocks of
-    `block` calls timed until a block's median is within `tol` of the one before, at most
+    `block` calls timed until three blocks in a row have medians within `tol` of each other, at most
     `max_blocks` blocks; the last block's median. A kitchen just reset is dearer to step until PhysX
     puts its resting objects to sleep: in the new world's clutter on 777 the first 60 control steps
-    (3 s) cost 2.6 ms each and every later one 0.5 ms (on 101: the first 10)."""
+    (3 s) cost 2.6 ms each, flat, and every later one 0.5 ms (on 101: the first 10); the rest is
+    longer than that plateau, which blocks alone could take for the settled cost."""
     for _ in range(rest):
         step()
 
@@ -157,13 +158,13 @@ def settled_median(step: Callable[[], None], block: int = 20, max_blocks: int = 
             ts.append(clock() - t)
         return float(np.median(ts))
 
-    last = median_of_block()
-    for _ in range(max_blocks - 1):
-        now = median_of_block()
-        if abs(now - last) <= tol * last:
-            return now
-        last = now
-    return last
+    seen = [median_of_block()]
+    while len(seen) < max_blocks:
+        seen.append(median_of_block())
+        last3 = seen[-3:]
+        if len(last3) == 3 and max(last3) - min(last3) <= tol * min(last3):
+            break
+    return seen[-1]
 
 
 def bare_costs(env, renders: int = 5) -> dict:
