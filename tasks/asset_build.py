@@ -497,9 +497,20 @@ def _transform(rec: dict, mesh: trimesh.Trimesh) -> np.ndarray:
     return C @ S @ T
 
 
-def _collision(model: LoadedModel, visual: trimesh.Trimesh, T: np.ndarray, max_pieces: int) -> list[trimesh.Trimesh]:
+def _flat_base(hull: trimesh.Trimesh, fraction: float) -> trimesh.Trimesh:
+    """The convex hull with its lowest `fraction` of the height pressed flat onto its bottom plane: a
+    round-bottomed model (a rubber duck) then rests on a foot instead of rolling over."""
+    v = hull.vertices.copy()
+    lo, hi = v[:, 2].min(), v[:, 2].max()
+    low = v[:, 2] < lo + fraction * (hi - lo)
+    v[low, 2] = lo
+    return trimesh.Trimesh(v, hull.faces, process=False).convex_hull
+
+
+def _collision(model: LoadedModel, visual: trimesh.Trimesh, T: np.ndarray, max_pieces: int,
+               flat_base: float = 0.0) -> list[trimesh.Trimesh]:
     if not model.pieces:
-        return [visual.convex_hull]
+        return [_flat_base(visual.convex_hull, flat_base) if flat_base else visual.convex_hull]
     pieces = [p.copy() for p in model.pieces]
     for p in pieces:
         p.apply_transform(T)
@@ -575,7 +586,7 @@ def build_instance(rec: dict, sources: dict[str, Path], manifest_dir: Path, out:
     rough = float(rec.get("roughness", model.roughness))
     metal = float(rec.get("metallic", model.metallic))
     (folder / "visual.glb").write_bytes(_glb(mesh, uv, img, rough, metal))
-    hulls = _collision(model, mesh, T, MAX_PIECES)
+    hulls = _collision(model, mesh, T, MAX_PIECES, float(rec.get("flat_base", 0.0)))
     scene = trimesh.Scene()
     for k, h in enumerate(hulls):
         scene.add_geometry(h, geom_name=f"piece_{k}")

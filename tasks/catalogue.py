@@ -160,6 +160,9 @@ def validate_manifest(data: Any, where: str = "manifest") -> dict:
         if "stretch" in rec and (not isinstance(rec["stretch"], list) or len(rec["stretch"]) != 3 or not all(
                 isinstance(x, (int, float)) and not isinstance(x, bool) and 0.2 <= x <= 5 for x in rec["stretch"])):
             _fail(w, "'stretch' must be three factors in 0.2..5 (x, y, z)")
+        if "flat_base" in rec and (isinstance(rec["flat_base"], bool) or not isinstance(rec["flat_base"], (int, float))
+                                   or not 0 < rec["flat_base"] < 0.5):
+            _fail(w, "'flat_base' must be a fraction of the height in (0, 0.5)")
         if "includes" in rec and (not isinstance(rec["includes"], list)
                                   or not all(isinstance(x, str) and x for x in rec["includes"])):
             _fail(w, "'includes' must be a list of file names (the MuJoCo files the model needs)")

@@ -456,6 +456,19 @@ def test_mujoco_body_source_compiles_meshes_primitives_and_collision(tmp_path):
     assert "\n" not in str(exc.value)
 
 
+def test_a_flat_base_gives_a_round_bottom_a_foot():
+    """flat_base presses the lowest part of the hull onto its bottom plane: a sphere's hull gains a
+    flat foot as wide as the sphere at that height, and keeps its box."""
+    from tasks.asset_build import _flat_base
+
+    ball = trimesh.creation.icosphere(3, 0.05).convex_hull
+    foot = _flat_base(ball, 0.25)
+    assert np.allclose(foot.bounds, ball.bounds, atol=1e-6)
+    bottom = foot.vertices[np.isclose(foot.vertices[:, 2], -0.05)]
+    assert len(bottom) >= 3 and np.ptp(bottom[:, 0]) > 0.07  # about 2 * sqrt(0.05^2 - 0.025^2) = 0.087
+    assert len(ball.vertices[np.isclose(ball.vertices[:, 2], -0.05)]) == 1  # the round one has a point
+
+
 def test_untextured_model_needs_a_colour(tmp_path):
     d = tmp_path / "plain"
     d.mkdir()
