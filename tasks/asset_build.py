@@ -24,6 +24,7 @@ import json
 import re
 import shutil
 import xml.etree.ElementTree as ET
+from xml.sax.saxutils import quoteattr
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -387,8 +388,6 @@ def load_mjcf(folder: Path, info: SourceInfo, model: str, includes: list[str]) -
     except ImportError:
         raise ManifestError("building a MuJoCo model needs the mujoco package (a dependency of the project: "
                             "`make setup` installs it)") from None
-    from xml.sax.saxutils import quoteattr
-
     base = folder / info.base
     files = [base / name for name in (*includes, model)]
     for f in files:

@@ -18,6 +18,7 @@ No simulator import: habit checks and the command line use it cheaply.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import asdict, dataclass
 from typing import Mapping, Sequence
 
@@ -133,6 +134,26 @@ def choose_instances(layout_seed: int, names: Sequence[str], which: str,
     return out
 
 
+def clutter_categories(catalogue: Catalogue | None = None) -> list[str]:
+    """The catalogue's categories that no query names, in its order: what distractors are drawn from."""
+    cat = catalogue or load_catalogue()
+    return [c for c in cat.categories if c not in QUERY_CATEGORIES]
+
+
+_DISTRACTOR = re.compile(r"clutter_\d+_(.+)")
+
+
+def distractor_name(k: int, category: str) -> str:
+    """The actor name of the k-th distractor of a kitchen: it names its category."""
+    return f"clutter_{k}_{category}"
+
+
+def distractor_category(name: str) -> str | None:
+    """The category an actor name of `distractor_name` names, or None for any other name."""
+    m = _DISTRACTOR.fullmatch(name)
+    return m.group(1) if m else None
+
+
 def choose_clutter(layout_seed: int, receptacles: Sequence[Receptacle], world: World,
                    catalogue: Catalogue | None = None) -> list[Distractor]:
     """The distractors of the kitchen of `layout_seed`: `world.clutter` of them in each receptacle some
@@ -145,7 +166,7 @@ def choose_clutter(layout_seed: int, receptacles: Sequence[Receptacle], world: W
     if world.clutter == 0:
         return []
     cat = catalogue or load_catalogue()
-    pools = {c: cat.category(c).split(world.instances) for c in cat.categories if c not in QUERY_CATEGORIES}
+    pools = {c: cat.category(c).split(world.instances) for c in clutter_categories(cat)}
     pools = {c: p for c, p in pools.items() if p}
     rng = np.random.default_rng([layout_seed, 2802])
     out: list[Distractor] = []
@@ -159,7 +180,7 @@ def choose_clutter(layout_seed: int, receptacles: Sequence[Receptacle], world: W
             fitting = [i for i in pools[c] if fits(instance_shape(i), rec)]
             if fitting:
                 inst = fitting[int(rng.integers(len(fitting)))]
-                out.append(Distractor(f"clutter_{len(out)}_{c}", inst, rec.id))
+                out.append(Distractor(distractor_name(len(out), c), inst, rec.id))
     return out
 
 

@@ -16,18 +16,18 @@ from typing import Iterator
 import numpy as np
 
 from policies.datasets.schema import ViewSample
-from tasks.world import CLASSIC, World
+from tasks.world import CLASSIC, World, distractor_category
 
 FURNITURE = ("cabinet", "drawer", "fridge", "countertop", "shelf", "table", "floor", "wall", "robot")
 TRAIN_FIRST_SEED = 1000  # training kitchens start here; evaluation uses 0.. (disjoint)
 
 
 def clutter_classes() -> list[str]:
-    """The catalogue's categories that no query names, in its order: the new world's distractors,
-    labelled by category (the classic world has none of them)."""
-    from tasks.catalogue import QUERY_CATEGORIES, load_catalogue
+    """The new world's distractor categories (tasks.world.clutter_categories), labelled by category
+    (the classic world has none of them)."""
+    from tasks.world import clutter_categories
 
-    return [c for c in load_catalogue().categories if c not in QUERY_CATEGORIES]
+    return clutter_categories()
 
 
 def class_names() -> list[str]:
@@ -37,8 +37,6 @@ def class_names() -> list[str]:
 
     return ["other", *OBJECT_NAMES, *clutter_classes(), *FURNITURE]
 
-
-_CLUTTER = re.compile(r"clutter_\d+_(.+)")  # a distractor's actor: clutter_<k>_<category> (tasks.world)
 
 
 def furniture_class(name: str) -> str | None:
@@ -65,8 +63,8 @@ def label_lut(seg_labels: dict[int, str], names: list[str], robot_ids: set[int] 
     for sid, lab in seg_labels.items():
         if lab in index:
             lut[sid] = index[lab]
-        elif (m := _CLUTTER.fullmatch(lab)) and m.group(1) in index:
-            lut[sid] = index[m.group(1)]
+        elif (cat := distractor_category(lab)) in index:
+            lut[sid] = index[cat]
         elif (f := furniture_class(lab)) is not None:
             lut[sid] = index[f]
         elif sid in robot_ids:
