@@ -178,14 +178,16 @@ def evidence(score: float, look: SecondLook | dict | None, rule: str = EVIDENCE_
 
 
 def _per_object(table: dict, default: float, backend, label: str, what: str) -> float:
-    """`label`'s threshold in `table` under `backend`: a backend object (its calibration: `calibrated_as`,
-    else `name`, perception.relevancy.calibration) or the name itself; a name not in the table: `default`."""
-    if not isinstance(backend, str):
-        backend = calibration(backend)
-    t = table.get(backend, default)
+    """`label`'s threshold under `backend`: a backend object's own `thresholds[what]` when it carries
+    them (learned weights calibrated by `bench verify --calibrate`), else `table`'s under its
+    calibration (`calibrated_as`, else `name`, perception.relevancy.calibration) or under the name
+    itself; a name not in the table: `default`."""
+    name = backend if isinstance(backend, str) else calibration(backend)
+    own = None if isinstance(backend, str) else (getattr(backend, "thresholds", None) or {}).get(what)
+    t = table.get(name, default) if own is None else own
     if isinstance(t, dict):
         if label not in t:
-            raise ValueError(f"no {what} threshold for {label!r} under {backend!r}; "
+            raise ValueError(f"no {what} threshold for {label!r} under {name!r}; "
                              f"rerun `hideseek bench verify` (have: {', '.join(sorted(t))})")
         return float(t[label])
     return float(t)

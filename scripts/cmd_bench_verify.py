@@ -3,6 +3,7 @@ chosen on training kitchens (perception.verify.VERIFY_THRESHOLDS)."""
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from perception.relevancy import DEFAULT_BACKEND
 
@@ -35,6 +36,11 @@ def register(add) -> None:
                         "chosen from it up (default: the lowest of the backend's, perception.verify)")
     p.add_argument("--width", type=int, default=320, help="head camera width: the loop's (default %(default)s)")
     p.add_argument("--height", type=int, default=240, help="head camera height (default %(default)s)")
+    p.add_argument("--weights", default=None,
+                   help="learned weights file (default: $HIDESEEK_LEARNED_WEIGHTS, else the shipped one)")
+    p.add_argument("--calibrate", default=None, metavar="OUT",
+                   help="learned only: write a copy of the weights with the thresholds chosen here; the loop "
+                        "uses them wherever those weights are loaded (with the same crop classifier)")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
     p.set_defaults(func=run)
 
@@ -59,8 +65,12 @@ def run(args: argparse.Namespace) -> int:
     seeds = layouts_from_args(args)
     world = world_from_args(args)
     check_relevancy(args.relevancy)
+    if (args.weights or args.calibrate) and args.relevancy != "learned":
+        raise InputError("--weights and --calibrate apply to the learned backend only")
+    if args.weights is not None and not Path(args.weights).is_file():
+        raise InputError(f"--weights: no weights file at {args.weights}")
     with checking():
-        backend = backend_from_options(args.relevancy, args.noise, 0, {})
+        backend = backend_from_options(args.relevancy, args.noise, 0, {"weights": args.weights} if args.weights else {})
     from perception.verify import detection_thresholds
     from tasks.objects import OBJECT_NAMES
 
@@ -76,5 +86,23 @@ def run(args: argparse.Namespace) -> int:
                            loop=loop, max_wrong=args.max_wrong, top=args.clusters)
     finally:
         env.close()
-    write_json({**res, "camera": [args.width, args.height], "world": world.to_dict()}, args.json)
+    res = {**res, "camera": [args.width, args.height], "world": world.to_dict()}
+    if args.calibrate:
+        res["calibrated"] = calibrate(backend, res, seeds, args)
+    write_json(res, args.json)
     return 0
+
+
+def calibrate(backend, res: dict, seeds: list[int], args: argparse.Namespace) -> str:
+    """Write the weights with the thresholds this run chose (and how they were chosen) to --calibrate."""
+    import hashlib
+
+    from perception.relevancy.learned import calibrate_weights
+
+    crops = getattr(getattr(backend, "crops", None), "weights", None)
+    chosen_by = {"command": "bench verify", "layouts": seeds, "world": res["world"], "max_false": args.max_false,
+                 "loop": list(args.loop), "max_wrong": args.max_wrong if args.loop else None,
+                 "crops": None if crops is None else {"path": str(crops), "sha256": hashlib.sha256(Path(crops).read_bytes()).hexdigest()}}
+    out = calibrate_weights(backend.weights, args.calibrate, res["chosen_thresholds"],
+                            res["chosen_detection_thresholds"], chosen_by)
+    return str(out)

@@ -54,6 +54,36 @@ def test_weights_round_trip(tmp_path):
     assert LearnedRelevancy(weights=path).input_size == INPUT_SIZE  # the inference size, not the training one
 
 
+def test_calibrated_weights_carry_their_own_thresholds(tmp_path):
+    """`bench verify --calibrate`: the copy's network is the same, and the loop's thresholds for a
+    backend loaded from it are the copy's; the name "learned" and the original weights keep the table's."""
+    from perception import verify
+    from perception.relevancy.learned import calibrate_weights
+
+    torch.manual_seed(0)
+    cache = _fake_text(["apple", "mug"])
+    path = save_weights(tmp_path / "w.pt", RelevancyNet(**TINY).eval(), cache, {"vocabulary": ["apple", "mug"]})
+    out = calibrate_weights(path, tmp_path / "c.pt", {"apple": 0.7, "mug": 0.55}, {"apple": 0.2, "mug": 0.1},
+                            {"layouts": [0, 1]})
+    own, plain = LearnedRelevancy(weights=out, crops=None), LearnedRelevancy(weights=path, crops=None)
+    assert own.weights == out and own.meta["thresholds"]["chosen_by"] == {"layouts": [0, 1]}
+    assert verify.verify_threshold(own, "apple") == 0.7 and verify.detection_threshold(own, "mug") == 0.1
+    assert verify.detection_thresholds(own, ["apple", "mug"]) == {"apple": 0.2, "mug": 0.1}
+    assert verify.verify_threshold(plain, "fork") == verify.verify_threshold("learned", "fork")
+    with pytest.raises(ValueError, match="no verification threshold for 'fork'"):
+        verify.verify_threshold(own, "fork")
+    a, b = load_weights(path)[0].state_dict(), load_weights(out)[0].state_dict()
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    with pytest.raises(ValueError, match="not a learned relevancy"):
+        calibrate_weights(_crop_weights(tmp_path), tmp_path / "x.pt", {}, {}, {})
+
+
+def _crop_weights(tmp_path):
+    from perception.relevancy import crops
+
+    return crops.save_weights(tmp_path / "crops.pt", crops.CropNet(classes=["none", "apple"]))
+
+
 def test_averaged_weights_are_the_mean_of_the_files(tmp_path):
     """`train average` (a model soup): every float parameter and buffer is the mean of the files',
     the training kitchens span the lineage's, and files of another network are refused."""

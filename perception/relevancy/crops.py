@@ -125,7 +125,8 @@ class CropClassifier:
     """P(object at a point) from a view: the classifier over a metric window (module docstring)."""
 
     def __init__(self, weights: str | Path | None = None, model: CropNet | None = None):
-        self.model, self.meta = (model.eval(), {}) if model is not None else load_weights(weights)
+        self.weights = None if model is not None else Path(weights or os.environ.get(WEIGHTS_ENV) or WEIGHTS_PATH)
+        self.model, self.meta = (model.eval(), {}) if model is not None else load_weights(self.weights)
         self.classes = list(self.model.classes)
 
     @torch.inference_mode()

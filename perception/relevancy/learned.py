@@ -203,9 +203,14 @@ def save_weights(path: str | Path, model: RelevancyNet, text_cache: dict[str, np
     return path
 
 
+def weights_path(path: str | Path | None = None) -> Path:
+    """The weights file `path` names, else $HIDESEEK_LEARNED_WEIGHTS, else the shipped one."""
+    return Path(path or os.environ.get(WEIGHTS_ENV) or WEIGHTS_PATH)
+
+
 def load_weights(path: str | Path | None = None) -> tuple[RelevancyNet, dict[str, np.ndarray], dict]:
     """Model (eval mode, float32), phrase cache and metadata from a weights file (default: shipped)."""
-    path = Path(path or os.environ.get(WEIGHTS_ENV) or WEIGHTS_PATH)
+    path = weights_path(path)
     if not path.exists():
         raise FileNotFoundError(f"learned relevancy weights not found at {path}; train them with "
                                 "`hideseek train relevancy --data DIR --out WEIGHTS` or set "
@@ -217,6 +222,19 @@ def load_weights(path: str | Path | None = None) -> tuple[RelevancyNet, dict[str
     emb = blob["text_embeddings"].float().numpy()
     cache = {p: emb[i] for i, p in enumerate(blob["text_phrases"])}
     return model, cache, dict(blob.get("meta", {}))
+
+
+def calibrate_weights(path: str | Path, out: str | Path, verification: dict[str, float],
+                      detection: dict[str, float], chosen_by: dict[str, Any]) -> Path:
+    """Copy the weights file `path` to `out` with the thresholds `bench verify` chose for it in its
+    metadata (`chosen_by`: how, recorded beside them); the network and the phrase cache are unchanged."""
+    blob = torch.load(path, map_location="cpu", weights_only=False)
+    if blob.get("format") != "hideseek-learned-relevancy-v1":
+        raise ValueError(f"{path} is not a learned relevancy weights file")
+    blob["meta"] = {**blob.get("meta", {}), "thresholds": {"verification": dict(verification),
+                                                           "detection": dict(detection), "chosen_by": chosen_by}}
+    torch.save(blob, out)
+    return Path(out)
 
 
 def _lineage_seeds(meta: dict | None) -> list[list[int]]:
@@ -290,8 +308,9 @@ class LearnedRelevancy:
         elif isinstance(crops, (str, Path)):
             crops = CropClassifier(crops)
         self.crops = crops
+        self.weights = None if model is not None else weights_path(weights)  # what `bench verify --calibrate` copies
         if model is None:
-            model, cache, meta = load_weights(weights)
+            model, cache, meta = load_weights(self.weights)
             # older weights: the phrase lists they were trained with
             vocabulary = vocabulary or meta.get("vocabulary") or trained_vocabulary()
         else:
@@ -300,6 +319,9 @@ class LearnedRelevancy:
         self.model = model.eval()
         self._pixels = inference_network(self.model)  # pixel_features, faster
         self.meta = meta
+        # {"verification": {object: t}, "detection": {object: t}} when `bench verify --calibrate` chose
+        # them for these weights (perception.verify prefers them to its table for "learned")
+        self.thresholds = meta.get("thresholds")
         self.text = TextEncoder(cache)
         self.input_size = tuple(input_size or INPUT_SIZE)
         if threads is not None:
@@ -343,4 +365,4 @@ class LearnedRelevancy:
         return check_output(rel.numpy(), rgb, phrases)
 
 
-__all__ = ["RelevancyNet", "LearnedRelevancy", "average_weights", "load_soup", "load_weights", "save_weights", "WEIGHTS_PATH"]
+__all__ = ["RelevancyNet", "LearnedRelevancy", "average_weights", "calibrate_weights", "load_soup", "load_weights", "save_weights", "weights_path", "WEIGHTS_PATH"]

@@ -474,13 +474,15 @@ def summary(suite: Suite, records: list[dict], run_dir: Path, wall_s: float, wor
 
 def training_sightings(suite: Suite, trained: dict) -> dict:
     """False sightings over the training days (closed_loop.sighting_errors), with the memory's
-    min_score: the verification threshold of the suite's backend."""
-    from perception.relevancy import calibration
+    min_score: the verification threshold of the suite's backend, built as the workers build it (learned
+    weights may carry their own thresholds)."""
+    from perception.relevancy import backend_from_options
     from perception.verify import verify_threshold
     from policies.evaluation.closed_loop import sighting_errors
 
     days = [d for t in trained.values() for d in t if not d.get("skipped")]  # trained.json: a layout's days
-    return sighting_errors(days, lambda label: verify_threshold(calibration(suite.relevancy), label))
+    backend = backend_from_options(suite.relevancy, suite.noise, seed=0)
+    return sighting_errors(days, lambda label: verify_threshold(backend, label))
 
 
 def by_day(records: list[dict], suite: Suite) -> dict:
