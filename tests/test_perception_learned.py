@@ -70,6 +70,11 @@ def test_calibrated_weights_carry_their_own_thresholds(tmp_path):
     assert verify.verify_threshold(own, "apple") == 0.7 and verify.detection_threshold(own, "mug") == 0.1
     assert verify.detection_thresholds(own, ["apple", "mug"]) == {"apple": 0.2, "mug": 0.1}
     assert verify.verify_threshold(plain, "fork") == verify.verify_threshold("learned", "fork")
+    from policies.evaluation.runner import weights_used
+
+    assert weights_used(own) == {"relevancy": {"path": str(out), "sha256": weights_used(own)["relevancy"]["sha256"]}}
+    assert weights_used(own)["relevancy"]["sha256"] != weights_used(plain)["relevancy"]["sha256"]
+    assert weights_used(get_backend("groundtruth")) == {}
     with pytest.raises(ValueError, match="no verification threshold for 'fork'"):
         verify.verify_threshold(own, "fork")
     a, b = load_weights(path)[0].state_dict(), load_weights(out)[0].state_dict()

@@ -284,8 +284,10 @@ class RayPool:
         self.ray = ray
         self.started = not ray.is_initialized()  # a cluster this pool started, it also stops
         if self.started:
-            if address:
-                ray.init(address=address, include_dashboard=False, log_to_driver=False)
+            if address:  # the cluster's workers load the weights this process was told of
+                env = {k: v for k, v in os.environ.items() if k.startswith("HIDESEEK_")}
+                ray.init(address=address, include_dashboard=False, log_to_driver=False,
+                         runtime_env={"env_vars": env} if env else None)
             else:
                 ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
         n = workers or int(ray.cluster_resources().get("CPU", 1))
@@ -463,8 +465,11 @@ def summary(suite: Suite, records: list[dict], run_dir: Path, wall_s: float, wor
         p = run_dir / "layouts" / str(lay) / "trained.json"
         if p.exists():
             trained[str(lay)] = json.loads(p.read_text())
+    from perception.relevancy import backend_from_options
+
+    backend = backend_from_options(suite.relevancy, suite.noise, seed=0)  # as the workers build it
     out = {"suite": suite.to_json(), **report(records, suite.policies, suite.pair_list()), "training": trained,
-           "training_sightings": training_sightings(suite, trained)}
+           "training_sightings": training_sightings(trained, backend), "weights": weights_used(backend)}
     if suite.scenario.dynamic:
         out["by_day"] = by_day(records, suite)
         out["changes"] = habit_changes(suite)
@@ -472,17 +477,24 @@ def summary(suite: Suite, records: list[dict], run_dir: Path, wall_s: float, wor
             "success": "found in the receptacle that holds the target (a find elsewhere is wrong_found)"}
 
 
-def training_sightings(suite: Suite, trained: dict) -> dict:
+def training_sightings(trained: dict, backend) -> dict:
     """False sightings over the training days (closed_loop.sighting_errors), with the memory's
-    min_score: the verification threshold of the suite's backend, built as the workers build it (learned
-    weights may carry their own thresholds)."""
-    from perception.relevancy import backend_from_options
+    min_score: the verification threshold of the suite's backend (learned weights may carry their own)."""
     from perception.verify import verify_threshold
     from policies.evaluation.closed_loop import sighting_errors
 
     days = [d for t in trained.values() for d in t if not d.get("skipped")]  # trained.json: a layout's days
-    backend = backend_from_options(suite.relevancy, suite.noise, seed=0)
     return sighting_errors(days, lambda label: verify_threshold(backend, label))
+
+
+def weights_used(backend) -> dict:
+    """The weights files the backend loaded (relevancy, crop classifier), with their hashes: which
+    model a run measured ($HIDESEEK_LEARNED_WEIGHTS and $HIDESEEK_CROP_WEIGHTS change them)."""
+    import hashlib
+
+    files = {"relevancy": getattr(backend, "weights", None), "crops": getattr(getattr(backend, "crops", None), "weights", None)}
+    return {k: {"path": str(p), "sha256": hashlib.sha256(Path(p).read_bytes()).hexdigest()[:16]}
+            for k, p in files.items() if p is not None}
 
 
 def by_day(records: list[dict], suite: Suite) -> dict:
