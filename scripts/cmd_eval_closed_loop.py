@@ -83,6 +83,13 @@ def suite_from_args(args: argparse.Namespace):
         if args.scenario is not None:  # the kind only: the suite's other scenario fields stay
             given["scenario"] = {**base.get("scenario", {}), "kind": args.scenario}
     given["world"] = world_from_args(args, base.get("world")).to_dict()
+    if "policies" in given and base.get("pairs"):  # --policies on a suite: its pairs of policies left out go
+        run = {p.strip() for p in given["policies"].split(",")}
+        kept = [pair for pair in base["pairs"] if set(pair) <= run]
+        if len(kept) < len(base["pairs"]):
+            dropped = ", ".join(" vs ".join(pair) for pair in base["pairs"] if pair not in kept)
+            print(f"hideseek: --policies leaves out the suite's pairs {dropped}", file=sys.stderr)
+        given["pairs"] = kept
     with checking():
         return Suite(**{**base, **given})  # the summary records every field
 

@@ -309,6 +309,20 @@ def test_interrupted_closed_loop_keeps_the_finished_episodes(tmp_path):
     assert out["episodes"] == [rec] and "run the same command again" in out["resume"]
 
 
+def test_policies_on_a_suite_keep_only_the_pairs_they_run(capsys):
+    """--policies over a shipped suite with pairs: the pairs of the policies run stay, the others go
+    with a line saying so (not a refusal of the suite's own pairs)."""
+    from scripts.cmd_eval_closed_loop import suite_from_args
+
+    def suite(*flags):
+        return suite_from_args(build_parser().parse_args(["eval", "closed-loop", "--suite", "hideseek-world", *flags]))
+
+    assert suite().pairs == [["bayes", "random"], ["bayes", "oracle"]]
+    assert suite("--policies", "bayes,random").pairs == [["bayes", "random"]]
+    assert "bayes vs oracle" in capsys.readouterr().err
+    assert suite("--policies", "bayes").pairs == [] and suite("--policies", "bayes").policies == ["bayes"]
+
+
 # ------------------------------------------------------------------ refusal or crash
 def test_a_bug_is_a_crash_with_its_traceback_not_bad_input(capsys, tmp_path, monkeypatch):
     """A KeyError deep in a command (a bug, not the user's input) exits 1 with its traceback and a
