@@ -50,16 +50,21 @@ test-sim: setup
 # (the commands that make those runs: docs/closed_loop.md). The summaries are kept in
 # docs/runs/perception/, docs/runs/throughput/ and docs/runs/baselines/, so the pages can be rebuilt from a fresh clone.
 PERCEPTION ?= docs/runs/perception
+WORLD ?= docs/runs/world
 RESULTS ?= docs/runs/throughput
 BASELINES ?= docs/runs/baselines
 docs-results: venv
 	@{ echo "# Results"; echo; \
-	  echo "Produced by \`make docs-results\` from the run JSON under \`$(PERCEPTION)/\`; the commands that make those runs"; \
+	  echo "Produced by \`make docs-results\` from the run JSON under \`$(PERCEPTION)/\` and \`$(WORLD)/\`; the commands that make those runs"; \
 	  echo "are in [closed_loop.md](closed_loop.md#results). The smoke suite and throughput: [throughput.md](throughput.md)."; echo; \
 	  echo "## Learned relevancy against the groundtruth oracle, every object"; echo; \
 	  $(VENV)/bin/hideseek eval table --backends $(PERCEPTION)/groundtruth.json $(PERCEPTION)/learned.json \
 	    --ap $(PERCEPTION)/bench_relevancy.json; echo; \
-	  $(VENV)/bin/hideseek eval table $(PERCEPTION)/groundtruth.json $(PERCEPTION)/learned.json; } > docs/results.md
+	  $(VENV)/bin/hideseek eval table $(PERCEPTION)/groundtruth.json $(PERCEPTION)/learned.json; echo; \
+	  echo "## The new world: held-out instances and styles, clutter 2 (not shipped weights: see perception.md)"; echo; \
+	  $(VENV)/bin/hideseek eval table --backends $(WORLD)/suite_groundtruth.json $(WORLD)/suite_learned.json \
+	    --ap $(WORLD)/axes_100-115_s11all.json; echo; \
+	  $(VENV)/bin/hideseek eval table $(WORLD)/suite_groundtruth.json $(WORLD)/suite_learned.json; } > docs/results.md
 	@echo "wrote docs/results.md"
 
 docs-throughput: venv

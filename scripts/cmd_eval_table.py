@@ -28,7 +28,8 @@ def register(add) -> None:
     p.add_argument("--loop", action="store_true",
                    help="tables of `bench loop --json` outputs instead: wall time by part, the floor, wall / floor")
     p.add_argument("--ap", default=None, metavar="BENCH_RELEVANCY.json",
-                   help="with --backends: per-object pixel AP from `bench relevancy --json` output")
+                   help="with --backends: per-object pixel AP from `bench relevancy --json` output (of a "
+                        "`--axes` run: its all-held-out axis)")
     p.set_defaults(func=run)
 
 
@@ -51,6 +52,8 @@ def run(args: argparse.Namespace) -> int:
         else:
             summaries = [(str(p), load_summary(p)) for p in args.summaries]
         ap = load_json(args.ap, "bench relevancy JSON") if args.ap else None
+        if ap is not None and "axes" in ap:  # a `--axes` run: the axis with everything held out
+            ap = ap["axes"]["all"]
         if args.estimate:
             Suite.load(args.estimate)
         if args.reuse:

@@ -40,6 +40,7 @@ if TYPE_CHECKING:
 
 WEIGHTS_PATH = Path(__file__).resolve().parent / "weights" / "learned.pt"
 WEIGHTS_ENV = "HIDESEEK_LEARNED_WEIGHTS"
+FORMAT = "hideseek-learned-relevancy-v1"  # a weights file's "format" field
 _MEAN = (0.485, 0.456, 0.406)
 _STD = (0.229, 0.224, 0.225)
 # Chosen on layouts 0-7 with phrases.VALIDATION (neither trained nor held out): pixel AP 0.590 with
@@ -198,7 +199,7 @@ def save_weights(path: str | Path, model: RelevancyNet, text_cache: dict[str, np
     state = {k: (v.half() if v.is_floating_point() else v) for k, v in model.state_dict().items()}
     phrases = list(text_cache)
     emb = torch.from_numpy(np.stack([text_cache[p] for p in phrases])).half() if phrases else torch.zeros(0, TEXT_DIM)
-    torch.save({"format": "hideseek-learned-relevancy-v1", "config": model.config, "state_dict": state,
+    torch.save({"format": FORMAT, "config": model.config, "state_dict": state,
                 "text_phrases": phrases, "text_embeddings": emb, "meta": dict(meta or {})}, path)
     return path
 
@@ -229,7 +230,7 @@ def calibrate_weights(path: str | Path, out: str | Path, verification: dict[str,
     """Copy the weights file `path` to `out` with the thresholds `bench verify` chose for it in its
     metadata (`chosen_by`: how, recorded beside them); the network and the phrase cache are unchanged."""
     blob = torch.load(path, map_location="cpu", weights_only=False)
-    if blob.get("format") != "hideseek-learned-relevancy-v1":
+    if blob.get("format") != FORMAT:
         raise ValueError(f"{path} is not a learned relevancy weights file")
     blob["meta"] = {**blob.get("meta", {}), "thresholds": {"verification": dict(verification),
                                                            "detection": dict(detection), "chosen_by": chosen_by}}
