@@ -20,6 +20,9 @@ def register(add) -> None:
     p.add_argument("--height", type=int, default=240, help="head camera height (default 240)")
     add_relevancy_args(p, "groundtruth")
     add_world_args(p)
+    p.add_argument("--solver-iterations", type=int, default=None, metavar="N",
+                   help="what-if: PhysX's position iterations per physics step (the task's: ManiSkill's 15); "
+                        "fewer make a step of the moving robot cheaper and change what the skills do")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
     p.set_defaults(func=run)
 
@@ -34,6 +37,7 @@ def run(args: argparse.Namespace) -> int:
     check_at_least(args.days, "--days", 0)
     check_at_least(args.width, "--width", 16)
     check_at_least(args.height, "--height", 16)
+    check_at_least(args.solver_iterations, "--solver-iterations", 1)
     with checking("--policies"):
         policies = check_policy_names([s.strip() for s in args.policies.split(",") if s.strip()])
     check_query(args.query, args.layout_seed)
@@ -45,6 +49,7 @@ def run(args: argparse.Namespace) -> int:
 
     with stage(f"bench loop: {args.days} training days and {', '.join(policies)} on layout {args.layout_seed}"):
         res = profile_loop(args.layout_seed, policies, args.query, days=args.days, seed=args.seed, habit=habit,
-                           backend=backend, width=args.width, height=args.height, world=world, log=say)
+                           backend=backend, width=args.width, height=args.height, world=world,
+                           solver_iterations=args.solver_iterations, log=say)
     write_json(res, args.json)
     return 0

@@ -346,6 +346,13 @@ def test_a_refusal_is_one_line_and_exit_2(capsys, tmp_path):
     assert "Traceback" not in err
 
 
+def test_verify_and_loop_flags_of_one_backend_or_physics_are_checked(capsys, tmp_path):
+    _refused(capsys, tmp_path, ["bench", "verify", "--relevancy", "groundtruth", "--calibrate", "x.pt"],
+             "--calibrate", "learned backend only")
+    _refused(capsys, tmp_path, ["bench", "verify", "--weights", str(tmp_path / "none.pt")], "--weights", "no weights file")
+    _refused(capsys, tmp_path, ["bench", "loop", "--solver-iterations", "0"], "--solver-iterations", "at least 1")
+
+
 def test_demo_takes_a_request_like_find(capsys, tmp_path):
     """The query clean-up is perception.query's: `demo --query "find the unicorn"` is refused for the
     unicorn, as `find "find the unicorn"` is, not for an object called "find the unicorn"."""

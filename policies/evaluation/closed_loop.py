@@ -94,10 +94,11 @@ def default_find_habit():
     return h
 
 
-def make_kitchen(layout_seed: int, width: int = 320, height: int = 240, world=None):
+def make_kitchen(layout_seed: int, width: int = 320, height: int = 240, world=None, sim_config: dict | None = None):
     """KitchenSearch-v1 for the skills (pd_joint_pos) with the head camera at width x height, in
     `world` (a tasks.world.World or its dict; default classic), truncated at the sweep's horizon
-    (tasks.kitchen_env.SWEEP_EPISODE_STEPS) rather than a search's."""
+    (tasks.kitchen_env.SWEEP_EPISODE_STEPS) rather than a search's. `sim_config`: ManiSkill's
+    overrides of the task's simulation settings (`bench loop --solver-iterations`)."""
     from tasks.kitchen_env import SWEEP_EPISODE_STEPS
     from tasks.make import make_env
 
@@ -111,7 +112,8 @@ def make_kitchen(layout_seed: int, width: int = 320, height: int = 240, world=No
     gc.collect()
     gc.freeze()
     return make_env(layout_seed, control_mode="pd_joint_pos", camera_width=width, camera_height=height,
-                    render_mode="rgb_array", world=world, max_episode_steps=SWEEP_EPISODE_STEPS)
+                    render_mode="rgb_array", world=world, max_episode_steps=SWEEP_EPISODE_STEPS,
+                    sim_config=dict(sim_config or {}))
 
 
 def reset_kitchen(env, seed: int, layout_seed: int, habit: Habit, placement: dict | None = None,

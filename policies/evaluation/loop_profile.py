@@ -202,10 +202,12 @@ def _row(name: str, before: tuple, after: tuple, steps: int, sim_s: float, bare:
 
 def profile_loop(layout_seed: int, policies: Sequence[str], query: str, *, days: int = 1, seed: int = 0,
                  habit=None, backend=None, width: int = 320, height: int = 240, world=None,
-                 log: Callable[[str], None] | None = None) -> dict:
+                 solver_iterations: int | None = None, log: Callable[[str], None] | None = None) -> dict:
     """Training days on `layout_seed` into a fresh memory, then one search for `query` by each of
     `policies` on a copy of it (the same placement for every policy, from `seed`), every run timed
-    by part (`PARTS`) beside its floor. Returns the JSON of `hideseek bench loop`."""
+    by part (`PARTS`) beside its floor. `solver_iterations`: PhysX's position iterations instead of
+    the task's (a what-if of the physics' cost; it changes what the skills do). Returns the JSON of
+    `hideseek bench loop`."""
     from perception.relevancy import backend_from_options
     from policies.evaluation.closed_loop import explore, make_kitchen, meta_path, open_memory, run_episode
     from tasks.habits import DEFAULT_HABIT
@@ -215,7 +217,8 @@ def profile_loop(layout_seed: int, policies: Sequence[str], query: str, *, days:
     backend = backend or backend_from_options("groundtruth")
     tmp = Path(tempfile.mkdtemp(prefix="hideseek-profile-"))
     t0 = time.perf_counter()
-    env = make_kitchen(layout_seed, width, height, world)
+    sim = {"scene_config": {"solver_position_iterations": int(solver_iterations)}} if solver_iterations else None
+    env = make_kitchen(layout_seed, width, height, world, sim)
     try:
         env.reset(seed=seed, options={"layout_seed": layout_seed})
         bare = bare_costs(env)
@@ -254,4 +257,5 @@ def profile_loop(layout_seed: int, policies: Sequence[str], query: str, *, days:
             "relevancy": getattr(backend, "name", ""), "camera": [width, height],
             "world": (world.to_dict() if hasattr(world, "to_dict") else world) or {"name": "classic"},
             "bare": {"step_ms": round(1000 * bare["step_s"], 2), "render_ms": round(1000 * bare["render_s"], 1)},
+            "solver_position_iterations": env.unwrapped.sim_config.scene_config.solver_position_iterations,
             "runs": rows, "wall_s": round(time.perf_counter() - t0, 1)}
