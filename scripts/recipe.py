@@ -4,6 +4,7 @@ line, run in its own process (its time is its own) so it lives beside the comman
 from __future__ import annotations
 
 import json
+import os
 import shlex
 import subprocess
 import sys
@@ -11,7 +12,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from perception.relevancy.recipe import STAGE_BUDGET_MINUTES, stage_argv, stage_outputs
+from perception.relevancy.recipe import STAGE_BUDGET_MINUTES, stage_argv, stage_env, stage_outputs
 
 
 class StageFailed(RuntimeError):
@@ -34,7 +35,9 @@ def run_recipe(recipe: dict, work: str | Path | None = None, start: str | None =
         argv = stage_argv(stage, work)
         outs = stage_outputs(argv)
         skip = k < first and outs and all(p.exists() for p in outs)
-        entry = {"stage": stage["name"], "command": "hideseek " + shlex.join(argv), "ran": False}
+        env = stage_env(stage, work)
+        entry = {"stage": stage["name"], "command": "".join(f"{k}={shlex.quote(v)} " for k, v in env.items())
+                 + "hideseek " + shlex.join(argv), "ran": False}
         if skip or dry_run:
             entry["skipped"] = "outputs exist" if skip else "dry run"
             log(f"[{stage['name']}] {'skip (outputs exist)' if skip else 'would run'}: {entry['command']}")
@@ -42,7 +45,7 @@ def run_recipe(recipe: dict, work: str | Path | None = None, start: str | None =
             continue
         log(f"[{stage['name']}] {entry['command']}")
         t = time.time()
-        rc = subprocess.call([sys.executable, "-m", "scripts.cli", *argv])
+        rc = subprocess.call([sys.executable, "-m", "scripts.cli", *argv], env={**os.environ, **env})
         entry.update(ran=True, minutes=round((time.time() - t) / 60, 2), returncode=rc,
                      within_budget=(time.time() - t) / 60 <= STAGE_BUDGET_MINUTES)
         done.append(entry)
