@@ -82,7 +82,10 @@ docs-throughput: venv
 	    --estimate hideseek-v1 --reuse $(RESULTS)/bench_sim.json; echo; \
 	  echo "## Where a loop's time goes"; echo; \
 	  $(VENV)/bin/hideseek eval table --loop $(RESULTS)/bench_loop_777_before.json $(RESULTS)/bench_loop_777.json \
-	    $(RESULTS)/bench_loop_777_new.json; \
+	    $(RESULTS)/bench_loop_777_new.json; echo; \
+	  echo "## What if PhysX iterated less (\`bench loop --solver-iterations\`: a what-if, not the task's physics)"; echo; \
+	  $(VENV)/bin/hideseek eval table --loop $(RESULTS)/bench_loop_777_si15.json $(RESULTS)/bench_loop_777_si8.json \
+	    $(RESULTS)/bench_loop_777_si4.json; \
 	  } > docs/throughput.md
 	@echo "wrote docs/throughput.md"
 

@@ -274,7 +274,9 @@ def loop_table(runs: Sequence[tuple[str, dict]]) -> str:
         if "runs" not in r or "bare" not in r:
             raise ValueError(f"{src} is not `bench loop --json` output (no 'runs' and 'bare' keys)")
         world = r.get("world", {}).get("name", "classic")
-        out.append(f"Layout {r['layout_seed']} ({world} world), relevancy `{r['relevancy']}`, query `{r['query']}`: "
+        solver = r.get("solver_position_iterations")
+        world += f" world, {solver} solver iterations" if solver else " world"
+        out.append(f"Layout {r['layout_seed']} ({world}), relevancy `{r['relevancy']}`, query `{r['query']}`: "
                    f"a bare control step {r['bare']['step_ms']:.2f} ms, a head render {r['bare']['render_ms']:.0f} ms "
                    f"(from `{src}`).\n")
         out.append("| run | wall s | sim s | control steps | views | floor s | wall / floor | "
