@@ -105,6 +105,25 @@ def test_training_learns_synthetic_objects_and_the_background(tmp_path):
     assert total == b["windows"] and b["confusion"]["mug"]["mug"] >= 0.9 * b["per_class"]["mug"]["n"]
 
 
+def test_recoloured_windows_change_the_objects_colour_only(tmp_path):
+    """`recolour`: the windows are cut where they were, with the objects' pixels in another colour
+    and the background and depth as they were; at chance 0 they are the plain ones, bit for bit."""
+    from perception.relevancy.train_crops import CropTrainConfig, extract
+
+    _scenes(tmp_path / "v.h5", 8, 0)
+    plain = extract([tmp_path / "v.h5"], CropTrainConfig())
+    assert np.array_equal(plain["x"], extract([tmp_path / "v.h5"], CropTrainConfig(recolour=0.0))["x"])
+    turned = extract([tmp_path / "v.h5"], CropTrainConfig(recolour=1.0))
+    assert np.array_equal(plain["y"], turned["y"])
+    assert np.array_equal(plain["x"][..., 3], turned["x"][..., 3])  # depth
+    changed = np.any(plain["x"][..., :3] != turned["x"][..., :3], axis=-1)  # (N, S, S)
+    none = plain["y"] == 2
+    assert changed[~none].mean() > 0.05  # the objects' pixels
+    assert changed[none].mean() < changed[~none].mean() / 2  # background windows: only objects near them
+    with pytest.raises(ValueError, match="recolour"):
+        CropTrainConfig(recolour=1.5)
+
+
 def test_bad_training_input_is_a_clear_error(tmp_path):
     from perception.relevancy.train_crops import CropTrainConfig, train
 

@@ -4,7 +4,9 @@ Windows are cut from the views' RGB-D with their labels (the schema: policies/da
 for every object with at least `min_pixels` pixels in a view, `per_object` windows centred on a
 random pixel of it, the centre moved by N(0, `jitter_m`) (a fused detection is a few cm off the
 object) and the window's size by +-15%; and `negatives` windows labelled NONE centred on pixels at
-least `clear_m` from every object (half of them within 15 cm of one: the near misses). A share of
+least `clear_m` from every object (half of them within 15 cm of one: the near misses). With
+`recolour`, each object of a view is first shown in another hue and saturation with that chance
+(`train.recolour_objects`), so that a colour alone does not name it. A share of
 the kitchens (`val_every`-th layout) is held out to report per-class accuracy. Deterministic for a
 seed on one thread count.
 """
@@ -38,6 +40,7 @@ class CropTrainConfig:
     min_pixels: int = 4
     jitter_m: float = 0.02
     clear_m: float = 0.06
+    recolour: float = 0.0  # chance that an object of a view is cut in another hue and saturation (train.recolour_objects)
     val_every: int = 10  # layouts whose seed % val_every == 0 are held out for validation (0: none)
     seed: int = 0
     threads: int | None = None
@@ -48,6 +51,8 @@ class CropTrainConfig:
                 raise ValueError(f"{k} must be at least 1, got {getattr(self, k)}")
         if self.lr <= 0 or self.negatives < 0 or self.jitter_m < 0 or self.clear_m <= 0:
             raise ValueError("lr and clear_m must be positive; negatives and jitter_m not negative")
+        if not 0 <= self.recolour <= 1:
+            raise ValueError(f"recolour is a chance in [0, 1], got {self.recolour}")
 
 
 def sample_windows(rgb: np.ndarray, depth: np.ndarray, label: np.ndarray, K: np.ndarray, objects: dict[int, int],
@@ -87,6 +92,7 @@ def sample_windows(rgb: np.ndarray, depth: np.ndarray, label: np.ndarray, K: np.
 def extract(paths: Sequence[str | Path], cfg: CropTrainConfig, progress=None) -> dict:
     """Windows of every view of the views files: x (N, S, S, 4) float16, y (N,), layout (N,), classes."""
     rng = np.random.default_rng(cfg.seed)
+    colours = np.random.default_rng([cfg.seed, 1])  # its own stream: the windows are cut where they would be without it
     xs, ys, lay, classes = [], [], [], None
     for path in paths:
         path = Path(path)
@@ -102,6 +108,10 @@ def extract(paths: Sequence[str | Path], cfg: CropTrainConfig, progress=None) ->
             chunks = range(0, n, 200)
             for s in (progress(chunks, desc=path.name) if progress else chunks):
                 rgb, depth, label = f["rgb"][s:s + 200], f["depth"][s:s + 200], f["label"][s:s + 200]
+                if cfg.recolour > 0:  # the same shapes in other colours: colour alone must not name the object
+                    from perception.relevancy.train import recolour_objects
+
+                    rgb = recolour_objects(rgb, label, list(objects), cfg.recolour, colours)
                 K, seeds = f["K"][s:s + 200], f["layout_seed"][s:s + 200]
                 for i in range(len(rgb)):
                     w, y = sample_windows(rgb[i], depth[i], label[i], K[i], objects, cfg, rng)
@@ -229,6 +239,8 @@ def add_arguments(p) -> None:
     p.add_argument("--per-object", type=int, default=d.per_object, help=f"windows per object per view (default {d.per_object})")
     p.add_argument("--negatives", type=int, default=d.negatives, help=f"NONE windows per view (default {d.negatives})")
     p.add_argument("--jitter", type=float, default=d.jitter_m, help=f"centre jitter, metres (default {d.jitter_m})")
+    p.add_argument("--recolour", type=float, default=d.recolour,
+                   help=f"chance that an object of a view is cut in another hue and saturation (default {d.recolour:g})")
     p.add_argument("--val-every", type=int, default=d.val_every,
                    help=f"hold out layouts with seed %% N == 0 for validation (default {d.val_every}; 0: none)")
     p.add_argument("--seed", type=int, default=d.seed)
@@ -237,7 +249,7 @@ def add_arguments(p) -> None:
 
 def config_from_args(a) -> CropTrainConfig:
     return CropTrainConfig(epochs=a.epochs, batch=a.batch, lr=a.lr, per_object=a.per_object, negatives=a.negatives,
-                           jitter_m=a.jitter, val_every=a.val_every, seed=a.seed, threads=a.threads)
+                           jitter_m=a.jitter, recolour=a.recolour, val_every=a.val_every, seed=a.seed, threads=a.threads)
 
 
 __all__ = ["CropTrainConfig", "confusion", "evaluate", "extract", "sample_windows", "train", "predict",
