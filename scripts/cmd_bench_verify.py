@@ -69,6 +69,9 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--weights and --calibrate apply to the learned backend only")
     if args.weights is not None and not Path(args.weights).is_file():
         raise InputError(f"--weights: no weights file at {args.weights}")
+    if args.calibrate:  # made now: a bad path must not cost the run
+        with checking("--calibrate"):
+            Path(args.calibrate).parent.mkdir(parents=True, exist_ok=True)
     with checking():
         backend = backend_from_options(args.relevancy, args.noise, 0, {"weights": args.weights} if args.weights else {})
     from perception.verify import detection_thresholds
@@ -95,14 +98,13 @@ def run(args: argparse.Namespace) -> int:
 
 def calibrate(backend, res: dict, seeds: list[int], args: argparse.Namespace) -> str:
     """Write the weights with the thresholds this run chose (and how they were chosen) to --calibrate."""
-    import hashlib
-
+    from perception.relevancy import file_sha256
     from perception.relevancy.learned import calibrate_weights
 
     crops = getattr(getattr(backend, "crops", None), "weights", None)
     chosen_by = {"command": "bench verify", "layouts": seeds, "world": res["world"], "max_false": args.max_false,
                  "loop": list(args.loop), "max_wrong": args.max_wrong if args.loop else None,
-                 "crops": None if crops is None else {"path": str(crops), "sha256": hashlib.sha256(Path(crops).read_bytes()).hexdigest()}}
+                 "crops": None if crops is None else {"path": str(crops), "sha256": file_sha256(crops)}}
     out = calibrate_weights(backend.weights, args.calibrate, res["chosen_thresholds"],
                             res["chosen_detection_thresholds"], chosen_by)
     return str(out)

@@ -19,6 +19,19 @@ class StageFailed(RuntimeError):
     """A stage's process exited with a non-zero status (its own error is above it on stderr)."""
 
 
+def finished(path: Path) -> bool:
+    """An output is there and whole: a JSON an interrupted command left (`"interrupted": true`, the
+    partial summary of `eval closed-loop`) is not."""
+    if not path.exists():
+        return False
+    if path.suffix != ".json":
+        return True
+    try:
+        return not json.loads(path.read_text()).get("interrupted")
+    except (ValueError, AttributeError):
+        return False
+
+
 def run_recipe(recipe: dict, work: str | Path | None = None, start: str | None = None, dry_run: bool = False,
                log: Callable[[str], None] = print, only: list[str] | None = None) -> dict:
     """Run the recipe's stages in order (skipping those whose outputs exist, unless at or after
@@ -34,7 +47,7 @@ def run_recipe(recipe: dict, work: str | Path | None = None, start: str | None =
             continue
         argv = stage_argv(stage, work)
         outs = stage_outputs(argv)
-        skip = k < first and outs and all(p.exists() for p in outs)
+        skip = k < first and outs and all(finished(p) for p in outs)
         env = stage_env(stage, work)
         entry = {"stage": stage["name"], "command": "".join(f"{k}={shlex.quote(v)} " for k, v in env.items())
                  + "hideseek " + shlex.join(argv), "ran": False}

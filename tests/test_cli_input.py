@@ -353,6 +353,26 @@ def test_verify_and_loop_flags_of_one_backend_or_physics_are_checked(capsys, tmp
     _refused(capsys, tmp_path, ["bench", "loop", "--solver-iterations", "0"], "--solver-iterations", "at least 1")
 
 
+def test_a_run_is_resumed_only_with_the_weights_it_began_with(tmp_path, monkeypatch):
+    """The run folder keeps the weights its backend loaded (weights.json): resuming with other
+    learned weights is refused; a cluster's workers are told the weights as absolute paths."""
+    from perception.relevancy.learned import WEIGHTS_ENV, RelevancyNet, load_weights, save_weights
+    from policies.evaluation.runner import check_run_dir, prepare_run_dir, weights_env
+    from scripts.cmd_eval_closed_loop import suite_from_args
+
+    suite = suite_from_args(build_parser().parse_args(["eval", "closed-loop", "--layouts", "3", "--run-dir", "x"]))
+    run_dir = tmp_path / "run"
+    prepare_run_dir(run_dir, suite)  # the shipped weights
+    check_run_dir(run_dir, suite)
+    _, cache, meta = load_weights()
+    other = save_weights(tmp_path / "other.pt", RelevancyNet(), cache, meta)  # a network of its own
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv(WEIGHTS_ENV, "other.pt")
+    with pytest.raises(ValueError, match="other weights"):
+        check_run_dir(run_dir, suite)
+    assert weights_env() == {WEIGHTS_ENV: str(other)}
+
+
 def test_demo_takes_a_request_like_find(capsys, tmp_path):
     """The query clean-up is perception.query's: `demo --query "find the unicorn"` is refused for the
     unicorn, as `find "find the unicorn"` is, not for an object called "find the unicorn"."""

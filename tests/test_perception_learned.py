@@ -70,10 +70,11 @@ def test_calibrated_weights_carry_their_own_thresholds(tmp_path):
     assert verify.verify_threshold(own, "apple") == 0.7 and verify.detection_threshold(own, "mug") == 0.1
     assert verify.detection_thresholds(own, ["apple", "mug"]) == {"apple": 0.2, "mug": 0.1}
     assert verify.verify_threshold(plain, "fork") == verify.verify_threshold("learned", "fork")
-    from policies.evaluation.runner import weights_used
+    import hashlib
 
-    assert weights_used(own) == {"relevancy": {"path": str(out), "sha256": weights_used(own)["relevancy"]["sha256"]}}
-    assert weights_used(own)["relevancy"]["sha256"] != weights_used(plain)["relevancy"]["sha256"]
+    from perception.relevancy import weights_used
+
+    assert weights_used(own) == {"relevancy": {"path": str(out), "sha256": hashlib.sha256(out.read_bytes()).hexdigest()}}
     assert weights_used(get_backend("groundtruth")) == {}
     with pytest.raises(ValueError, match="no verification threshold for 'fork'"):
         verify.verify_threshold(own, "fork")
@@ -83,10 +84,32 @@ def test_calibrated_weights_carry_their_own_thresholds(tmp_path):
         calibrate_weights(_crop_weights(tmp_path), tmp_path / "x.pt", {}, {}, {})
 
 
+def test_calibrated_weights_refuse_another_crop_classifier(tmp_path, monkeypatch):
+    """Thresholds chosen with one crop classifier are its probabilities: weights calibrated with it
+    load with it, and are refused with another, with none, or with a HIDESEEK_CROP_WEIGHTS naming no file."""
+    from perception.relevancy import crops, file_sha256
+    from perception.relevancy.learned import calibrate_weights
+
+    torch.manual_seed(0)
+    path = save_weights(tmp_path / "w.pt", RelevancyNet(**TINY).eval(), _fake_text(["apple"]), {"vocabulary": ["apple"]})
+    c1 = _crop_weights(tmp_path)
+    torch.manual_seed(1)
+    c2 = crops.save_weights(tmp_path / "other.pt", crops.CropNet(classes=["apple", "none"]))
+    out = calibrate_weights(path, tmp_path / "c.pt", {"apple": 0.7}, {"apple": 0.2},
+                            {"crops": {"path": str(c1), "sha256": file_sha256(c1)}})
+    assert LearnedRelevancy(weights=out, crops=str(c1)).thresholds["verification"] == {"apple": 0.7}
+    for other in (str(c2), None):
+        with pytest.raises(ValueError, match="thresholds chosen with"):
+            LearnedRelevancy(weights=out, crops=other)
+    monkeypatch.setenv(crops.WEIGHTS_ENV, str(tmp_path / "missing.pt"))
+    with pytest.raises(FileNotFoundError, match="names no file"):
+        LearnedRelevancy(weights=path)
+
+
 def _crop_weights(tmp_path):
     from perception.relevancy import crops
 
-    return crops.save_weights(tmp_path / "crops.pt", crops.CropNet(classes=["none", "apple"]))
+    return crops.save_weights(tmp_path / "crops.pt", crops.CropNet(classes=["apple", "none"]))
 
 
 def test_averaged_weights_are_the_mean_of_the_files(tmp_path):

@@ -43,3 +43,19 @@ def test_a_recipe_with_bad_variables_is_refused(tmp_path):
     path.write_text(json.dumps({"stages": [{"name": "a", "argv": ["x"], "env": {"V": 1}}]}))
     with pytest.raises(ValueError, match="'env' must map"):
         load_recipe(path)
+
+
+def test_an_interrupted_summary_is_not_a_finished_stage(tmp_path):
+    """`eval closed-loop` cut short leaves a partial summary at its --json: the stage runs again, and
+    `bench verify --loop` refuses to choose thresholds on it."""
+    from policies.evaluation.verify_bench import loop_candidates
+    from scripts.recipe import finished
+
+    part, whole = tmp_path / "part.json", tmp_path / "whole.json"
+    part.write_text(json.dumps({"interrupted": True, "episodes": []}))
+    whole.write_text(json.dumps({"episodes": []}))
+    assert not finished(part) and finished(whole) and not finished(tmp_path / "none.json")
+    recipe = {"name": "r", "stages": [{"name": "loop", "argv": ["eval", "closed-loop", "--json", str(part)]}]}
+    assert run_recipe(recipe, tmp_path, dry_run=True, log=lambda s: None)["stages"][0]["skipped"] == "dry run"
+    with pytest.raises(ValueError, match="interrupted"):
+        loop_candidates([json.loads(part.read_text())], "learned")

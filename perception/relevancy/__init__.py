@@ -119,6 +119,21 @@ def backend_from_options(name: str, noise: str | None = None, seed: int = 0,
     return get_backend(name, **kwargs)
 
 
+def file_sha256(path) -> str:
+    """The hex SHA-256 of a file: which weights a run or a calibration used."""
+    import hashlib
+    from pathlib import Path
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def weights_used(backend: Any) -> dict:
+    """The weights files a backend loaded (relevancy, crop classifier) with their hashes: which
+    model a run measured ($HIDESEEK_LEARNED_WEIGHTS and $HIDESEEK_CROP_WEIGHTS change them)."""
+    files = {"relevancy": getattr(backend, "weights", None), "crops": getattr(getattr(backend, "crops", None), "weights", None)}
+    return {k: {"path": str(p), "sha256": file_sha256(p)} for k, p in files.items() if p is not None}
+
+
 def check_output(maps: np.ndarray, rgb: np.ndarray, phrases: Sequence[str]) -> np.ndarray:
     """Validate a backend's output shape and return it as contiguous float32."""
     maps = np.ascontiguousarray(maps, dtype=np.float32)
@@ -129,4 +144,4 @@ def check_output(maps: np.ndarray, rgb: np.ndarray, phrases: Sequence[str]) -> n
 
 
 __all__ = ["DEFAULT_BACKEND", "GROUP", "RelevancyBackend", "register", "factory", "get_backend", "available",
-           "calibration", "check_output"]
+           "calibration", "check_output", "file_sha256", "weights_used"]

@@ -107,9 +107,14 @@ def save_weights(path: str | Path, model: CropNet, meta: dict[str, Any] | None =
     return path
 
 
+def weights_path(path: str | Path | None = None) -> Path:
+    """The weights file `path` names, else $HIDESEEK_CROP_WEIGHTS, else the shipped one."""
+    return Path(path or os.environ.get(WEIGHTS_ENV) or WEIGHTS_PATH)
+
+
 def load_weights(path: str | Path | None = None) -> tuple[CropNet, dict]:
     """Model (eval mode, float32) and metadata from a weights file (default: the shipped one)."""
-    path = Path(path or os.environ.get(WEIGHTS_ENV) or WEIGHTS_PATH)
+    path = weights_path(path)
     if not path.exists():
         raise FileNotFoundError(f"crop classifier weights not found at {path}; train them with "
                                 f"`hideseek train crops --data VIEWS.h5 --out WEIGHTS` or set {WEIGHTS_ENV}=PATH")
@@ -125,7 +130,7 @@ class CropClassifier:
     """P(object at a point) from a view: the classifier over a metric window (module docstring)."""
 
     def __init__(self, weights: str | Path | None = None, model: CropNet | None = None):
-        self.weights = None if model is not None else Path(weights or os.environ.get(WEIGHTS_ENV) or WEIGHTS_PATH)
+        self.weights = None if model is not None else weights_path(weights)
         self.model, self.meta = (model.eval(), {}) if model is not None else load_weights(self.weights)
         self.classes = list(self.model.classes)
 
@@ -147,10 +152,13 @@ class CropClassifier:
 
 
 def default_classifier() -> CropClassifier | None:
-    """The shipped (or $HIDESEEK_CROP_WEIGHTS) classifier; None when there are no weights."""
-    path = Path(os.environ.get(WEIGHTS_ENV) or WEIGHTS_PATH)
+    """The shipped (or $HIDESEEK_CROP_WEIGHTS) classifier; None when the shipped weights are absent.
+    A $HIDESEEK_CROP_WEIGHTS that names no file is an error, not a silent second look without one."""
+    path = weights_path()
+    if os.environ.get(WEIGHTS_ENV) and not path.exists():
+        raise FileNotFoundError(f"${WEIGHTS_ENV} names no file: {path}")
     return CropClassifier(path) if path.exists() else None
 
 
 __all__ = ["CropClassifier", "CropNet", "NONE", "WINDOW_M", "INPUT_PX", "window_at", "window_of", "half_window_px",
-           "load_weights", "save_weights", "default_classifier"]
+           "load_weights", "save_weights", "default_classifier", "weights_path"]

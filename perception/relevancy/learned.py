@@ -238,6 +238,21 @@ def calibrate_weights(path: str | Path, out: str | Path, verification: dict[str,
     return Path(out)
 
 
+def _check_calibrated_crops(weights: Path | None, thresholds: dict, crops: "CropClassifier | None") -> None:
+    """Calibrated thresholds are the crop classifier's probabilities: refuse them with another one."""
+    from perception.relevancy import file_sha256
+
+    chosen = (thresholds.get("chosen_by") or {}).get("crops", "unrecorded")
+    if chosen == "unrecorded":
+        return
+    have = None if crops is None or crops.weights is None else file_sha256(crops.weights)
+    if (chosen or {}).get("sha256") != have:
+        want = f"{chosen['path']} (sha256 {chosen['sha256'][:12]})" if chosen else "no crop classifier"
+        raise ValueError(f"{weights} carries thresholds chosen with {want}, but the crop classifier loaded is "
+                         f"{getattr(crops, 'weights', None) or 'none'}: set HIDESEEK_CROP_WEIGHTS to it, or "
+                         "recalibrate with `hideseek bench verify --calibrate`")
+
+
 def _lineage_seeds(meta: dict | None) -> list[list[int]]:
     """The training-layout ranges of a weights file and of the ones it was fine-tuned from."""
     if not isinstance(meta, dict):
@@ -323,6 +338,8 @@ class LearnedRelevancy:
         # {"verification": {object: t}, "detection": {object: t}} when `bench verify --calibrate` chose
         # them for these weights (perception.verify prefers them to its table for "learned")
         self.thresholds = meta.get("thresholds")
+        if self.thresholds:
+            _check_calibrated_crops(self.weights, self.thresholds, crops)
         self.text = TextEncoder(cache)
         self.input_size = tuple(input_size or INPUT_SIZE)
         if threads is not None:

@@ -108,11 +108,13 @@ def extract(paths: Sequence[str | Path], cfg: CropTrainConfig, progress=None) ->
             chunks = range(0, n, 200)
             for s in (progress(chunks, desc=path.name) if progress else chunks):
                 rgb, depth, label = f["rgb"][s:s + 200], f["depth"][s:s + 200], f["label"][s:s + 200]
-                if cfg.recolour > 0:  # the same shapes in other colours: colour alone must not name the object
+                K, seeds = f["K"][s:s + 200], f["layout_seed"][s:s + 200]
+                train = (seeds % cfg.val_every != 0) if cfg.val_every else np.ones(len(seeds), bool)
+                if cfg.recolour > 0 and train.any():  # the same shapes in other colours (not the validation views)
                     from perception.relevancy.train import recolour_objects
 
-                    rgb = recolour_objects(rgb, label, list(objects), cfg.recolour, colours)
-                K, seeds = f["K"][s:s + 200], f["layout_seed"][s:s + 200]
+                    rgb = rgb.copy()
+                    rgb[train] = recolour_objects(rgb[train], label[train], list(objects), cfg.recolour, colours)
                 for i in range(len(rgb)):
                     w, y = sample_windows(rgb[i], depth[i], label[i], K[i], objects, cfg, rng)
                     xs += w

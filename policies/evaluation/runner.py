@@ -272,6 +272,15 @@ class InProcess:
             self.worker.close()
 
 
+def weights_env() -> dict[str, str]:
+    """The weights variables of this process, as absolute paths: what a cluster's workers need to load
+    the same model (other HIDESEEK_ variables, such as the render backend, are the machine's own)."""
+    from perception.relevancy.crops import WEIGHTS_ENV as CROPS
+    from perception.relevancy.learned import WEIGHTS_ENV as LEARNED
+
+    return {k: os.path.abspath(os.environ[k]) for k in (LEARNED, CROPS) if os.environ.get(k)}
+
+
 class RayPool:
     """Ray actors, each a worker; calls go to whichever actor is free. Actors restart when their
     process dies and retry the call they had."""
@@ -285,7 +294,7 @@ class RayPool:
         self.started = not ray.is_initialized()  # a cluster this pool started, it also stops
         if self.started:
             if address:  # the cluster's workers load the weights this process was told of
-                env = {k: v for k, v in os.environ.items() if k.startswith("HIDESEEK_")}
+                env = weights_env()
                 ray.init(address=address, include_dashboard=False, log_to_driver=False,
                          runtime_env={"env_vars": env} if env else None)
             else:
@@ -349,10 +358,15 @@ def record_key(r: dict) -> tuple:
 
 
 def check_run_dir(run_dir: Path, suite: Suite) -> None:
-    """A ValueError if `run_dir` holds a run of another suite (reads only; a new folder passes)."""
+    """A ValueError if `run_dir` holds a run of another suite, or of other weights (weights.json:
+    the files its backend loaded); reads only, a new folder passes."""
     cfg = Path(run_dir) / "config.json"
     if not cfg.exists():
         return
+    used = Path(run_dir) / "weights.json"
+    if used.exists() and json.loads(used.read_text()) != suite_weights(suite):
+        raise ValueError(f"{run_dir} holds a run made with other weights ({used}); use another --run-dir, or "
+                         "the same HIDESEEK_LEARNED_WEIGHTS and HIDESEEK_CROP_WEIGHTS to resume")
     mine = {k: v for k, v in suite.to_json().items() if k != "name"}
     # read as a suite: a field added since the run began takes its default
     old = {k: v for k, v in Suite.load(cfg).to_json().items() if k != "name"}
@@ -368,6 +382,7 @@ def prepare_run_dir(run_dir: Path, suite: Suite) -> None:
     run_dir.mkdir(parents=True, exist_ok=True)
     cfg = run_dir / "config.json"
     cfg.write_text(json.dumps(suite.to_json(), indent=2) + "\n")
+    (run_dir / "weights.json").write_text(json.dumps(suite_weights(suite), indent=2) + "\n")
 
 
 def run_suite(suite: Suite, run_dir: str | Path, workers: int | None = 1, address: str | None = None,
@@ -465,7 +480,7 @@ def summary(suite: Suite, records: list[dict], run_dir: Path, wall_s: float, wor
         p = run_dir / "layouts" / str(lay) / "trained.json"
         if p.exists():
             trained[str(lay)] = json.loads(p.read_text())
-    from perception.relevancy import backend_from_options
+    from perception.relevancy import backend_from_options, weights_used
 
     backend = backend_from_options(suite.relevancy, suite.noise, seed=0)  # as the workers build it
     out = {"suite": suite.to_json(), **report(records, suite.policies, suite.pair_list()), "training": trained,
@@ -487,14 +502,11 @@ def training_sightings(trained: dict, backend) -> dict:
     return sighting_errors(days, lambda label: verify_threshold(backend, label))
 
 
-def weights_used(backend) -> dict:
-    """The weights files the backend loaded (relevancy, crop classifier), with their hashes: which
-    model a run measured ($HIDESEEK_LEARNED_WEIGHTS and $HIDESEEK_CROP_WEIGHTS change them)."""
-    import hashlib
+def suite_weights(suite: Suite) -> dict:
+    """The weights files the suite's backend loads here, with their hashes (perception.relevancy.weights_used)."""
+    from perception.relevancy import backend_from_options, weights_used
 
-    files = {"relevancy": getattr(backend, "weights", None), "crops": getattr(getattr(backend, "crops", None), "weights", None)}
-    return {k: {"path": str(p), "sha256": hashlib.sha256(Path(p).read_bytes()).hexdigest()[:16]}
-            for k, p in files.items() if p is not None}
+    return weights_used(backend_from_options(suite.relevancy, suite.noise, seed=0))
 
 
 def by_day(records: list[dict], suite: Suite) -> dict:

@@ -158,6 +158,9 @@ def loop_candidates(runs: Sequence[dict], backend: str, world: dict | None = Non
     want = World.of(world).to_dict()
     cases, episodes = [], Counter()
     for run in runs:
+        if run.get("interrupted"):
+            raise ValueError("a loop run was interrupted (its summary is partial): finish it with the same "
+                             "command, then choose thresholds on it")
         relevancy = run.get("suite", {}).get("relevancy")
         if relevancy != backend:
             raise ValueError(f"a loop run used relevancy {relevancy!r}, not {backend!r}: its candidates say nothing "
