@@ -219,6 +219,7 @@ def profile_loop(layout_seed: int, policies: Sequence[str], query: str, *, days:
     t0 = time.perf_counter()
     sim = {"scene_config": {"solver_position_iterations": int(solver_iterations)}} if solver_iterations else None
     env = make_kitchen(layout_seed, width, height, world, sim)
+    iterations = env.unwrapped.sim_config.scene_config.solver_position_iterations  # what the kitchen ran with
     try:
         env.reset(seed=seed, options={"layout_seed": layout_seed})
         bare = bare_costs(env)
@@ -257,5 +258,5 @@ def profile_loop(layout_seed: int, policies: Sequence[str], query: str, *, days:
             "relevancy": getattr(backend, "name", ""), "camera": [width, height],
             "world": (world.to_dict() if hasattr(world, "to_dict") else world) or {"name": "classic"},
             "bare": {"step_ms": round(1000 * bare["step_s"], 2), "render_ms": round(1000 * bare["render_s"], 1)},
-            "solver_position_iterations": env.unwrapped.sim_config.scene_config.solver_position_iterations,
+            "solver_position_iterations": iterations,
             "runs": rows, "wall_s": round(time.perf_counter() - t0, 1)}
