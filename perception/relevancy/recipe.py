@@ -6,9 +6,10 @@ A recipe is {"name", "output", "work_dir", "stages": [{"name", "argv", "env"?, "
 each stage's argv is a `hideseek` command line in which "{work}" stands for the work folder, and
 its env the variables set for it (the weights a `bench verify` or a suite loads:
 HIDESEEK_LEARNED_WEIGHTS, HIDESEEK_CROP_WEIGHTS), "{work}" filled in likewise. A stage whose
-outputs (its `--out`, `--calibrate` and `--json` paths) exist, whole (not an interrupted run's partial
-summary), is skipped, so an interrupted recipe resumes where it stopped; `--from STAGE` reruns from one stage on. Each stage runs in its own process (its time is
-its own) and the log records its wall minutes beside the budget of 60 minutes per stage.
+outputs (its `--out`, `--calibrate` and `--json` paths) exist, whole (not an interrupted run's
+partial summary), is skipped, so an interrupted recipe resumes where it stopped; `--from STAGE`
+reruns from one stage on. Each stage runs in its own process (its time is its own) and the log
+records its wall minutes beside the budget of 60 minutes per stage.
 """
 from __future__ import annotations
 

@@ -357,14 +357,14 @@ def record_key(r: dict) -> tuple:
     return (r["layout"], r["query"], r["seed"], r["policy"], r.get("day"))
 
 
-def check_run_dir(run_dir: Path, suite: Suite) -> None:
+def check_run_dir(run_dir: Path, suite: Suite, weights: dict | None = None) -> None:
     """A ValueError if `run_dir` holds a run of another suite, or of other weights (weights.json:
-    the files its backend loaded); reads only, a new folder passes."""
+    the files its backend loaded; `weights`: this run's, when known); reads only, a new folder passes."""
     cfg = Path(run_dir) / "config.json"
     if not cfg.exists():
         return
     used = Path(run_dir) / "weights.json"
-    if used.exists() and json.loads(used.read_text()) != suite_weights(suite):
+    if used.exists() and json.loads(used.read_text()) != (suite_weights(suite) if weights is None else weights):
         raise ValueError(f"{run_dir} holds a run made with other weights ({used}); use another --run-dir, or "
                          "the same HIDESEEK_LEARNED_WEIGHTS and HIDESEEK_CROP_WEIGHTS to resume")
     mine = {k: v for k, v in suite.to_json().items() if k != "name"}
@@ -378,11 +378,12 @@ def check_run_dir(run_dir: Path, suite: Suite) -> None:
 
 def prepare_run_dir(run_dir: Path, suite: Suite) -> None:
     """Create the run folder, or check that it holds this very suite (to resume it)."""
-    check_run_dir(run_dir, suite)
+    weights = suite_weights(suite)
+    check_run_dir(run_dir, suite, weights)
     run_dir.mkdir(parents=True, exist_ok=True)
     cfg = run_dir / "config.json"
     cfg.write_text(json.dumps(suite.to_json(), indent=2) + "\n")
-    (run_dir / "weights.json").write_text(json.dumps(suite_weights(suite), indent=2) + "\n")
+    (run_dir / "weights.json").write_text(json.dumps(weights, indent=2) + "\n")
 
 
 def run_suite(suite: Suite, run_dir: str | Path, workers: int | None = 1, address: str | None = None,
