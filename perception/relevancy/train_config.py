@@ -67,6 +67,11 @@ def add_arguments(p) -> None:
     p.add_argument("--stop-at", type=int, default=None,
                    help="stop after this many steps, the learning-rate schedule still spanning --steps "
                         "(replays exactly a run that --max-minutes cut short: its steps_done)")
+    p.add_argument("--widths", type=int, nargs=5, default=None, metavar="C",
+                   help="from scratch: the encoder's channels at strides 2, 4, 8, 16, 32 (default: RelevancyNet's)")
+    p.add_argument("--depth", type=int, nargs=4, default=None, metavar="N",
+                   help="from scratch: blocks in the encoder's stages at strides 4, 8, 16, 32 (default: RelevancyNet's)")
+    p.add_argument("--decoder", type=int, default=None, help="from scratch: the decoder's channels (default: RelevancyNet's)")
     p.add_argument("--plot", default=None, help="loss curve PNG (default: next to --out as <name>.loss.png)")
 
 
@@ -80,6 +85,13 @@ def config_from_args(a) -> TrainConfig:
         raise ValueError(f"--recolour is a chance in [0, 1], got {a.recolour}")
     if a.stop_at is not None and not 1 <= a.stop_at <= a.steps:
         raise ValueError("--stop-at must be between 1 and --steps")
+    model = {k: (list(v) if isinstance(v, list) else v) for k, v in
+             (("widths", a.widths), ("depth", a.depth), ("decoder", a.decoder)) if v is not None}
+    if model and a.init:
+        raise ValueError("--widths, --depth and --decoder shape a model trained from scratch; --init takes the "
+                         "shape of the weights it starts from")
+    if any(x < 1 for v in model.values() for x in (v if isinstance(v, list) else [v])):
+        raise ValueError("--widths, --depth and --decoder must be positive")
     return TrainConfig(steps=a.steps, batch=a.batch, lr=a.lr, warmup=a.warmup, class_balance=a.class_balance,
                       object_crop=a.object_crop, recolour=a.recolour, ce_weight=a.ce_weight, scale=tuple(a.scale), seed=a.seed, threads=a.threads,
-                      max_minutes=a.max_minutes, stop_at=a.stop_at, init=a.init)
+                      max_minutes=a.max_minutes, stop_at=a.stop_at, init=a.init, model=model)
