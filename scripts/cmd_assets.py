@@ -26,6 +26,15 @@ def register(add) -> None:
     p.add_argument("--max-texture", type=int, default=None, help="longest texture side in px (default 512)")
     p.add_argument("--max-faces", type=int, default=None, help="visual triangles per instance (default 3000)")
     p.set_defaults(func=run_build)
+    g = add("assets", "random", "build more training instances: procedural variants of the train instances in new "
+                                "proportions and colours, into a folder of one's own (name it in HIDESEEK_ASSETS "
+                                "while rendering training views)")
+    g.add_argument("--per-category", type=int, default=12, help="new instances a category (default 12)")
+    g.add_argument("--categories", default=None,
+                   help="comma-separated categories (default: every procedural one of the selection)")
+    g.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    g.add_argument("--out", required=True, help="output folder (its manifest.json and the built instances)")
+    g.set_defaults(func=run_random)
     q = add("assets", "list", "list the catalogue's instances of a split (the shipped folder and those of "
                               "HIDESEEK_ASSETS), as JSON")
     q.add_argument("--instances", default="all", help="train, heldout or all (default all)")
@@ -67,6 +76,31 @@ def run_build(args: argparse.Namespace) -> int:
     kept = f", {len(res.kept)} kept as shipped" if res.kept else ""
     print(f"built {res.instances} instances in {res.categories} categories into {res.out}{kept} "
           f"({res.bytes / 1e6:.1f} MB, {time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+    return 0
+
+
+def run_random(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    from tasks.asset_build import build_assets
+    from tasks.catalogue import OBJECTS_DIR, SELECTION, read_manifest
+    from tasks.random_instances import random_manifest
+
+    out = Path(args.out)
+    with checking():
+        if out.resolve() == OBJECTS_DIR.resolve():
+            raise InputError(f"--out {out}: random training instances never go into the shipped folder; give a folder "
+                             "of your own (e.g. runs/assets_random)")
+        cats = [c.strip() for c in args.categories.split(",") if c.strip()] if args.categories else None
+        manifest = random_manifest(read_manifest(SELECTION), args.per_category, args.seed, cats)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
+    t0 = time.perf_counter()
+    res = build_assets(out / "manifest.json", {}, out)
+    print(f"built {res.instances} random train instances in {res.categories} categories into {res.out} "
+          f"({res.bytes / 1e6:.1f} MB, {time.perf_counter() - t0:.0f} s); render training views with "
+          f"HIDESEEK_ASSETS={res.out}", file=sys.stderr)
     return 0
 
 

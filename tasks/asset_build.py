@@ -790,6 +790,8 @@ def run_build(plan: BuildPlan) -> BuildResult:
         lic.rmdir()
     cats = {r["category"] for r in records}
     catalogue = {"categories": {n: c for n, c in data["categories"].items() if n in cats}, "instances": records}
+    if data.get("train_only"):
+        catalogue["train_only"] = True
     (out / CATALOGUE_FILE).write_text(json.dumps(catalogue, indent=1) + "\n")
     (out / "ATTRIBUTION.md").write_text(attribution_text(records, used, data))
     size = sum(p.stat().st_size for p in out.rglob("*") if p.is_file())

@@ -114,7 +114,8 @@ def validate_manifest(data: Any, where: str = "manifest") -> dict:
     """Check a selection manifest (the build's input) and return it; a ManifestError (one line naming
     the file, the record and the field) on the first problem. Rules: categories have phrases;
     instances have a unique id, a known category, source, model, positive mass, a split; a
-    category with two or more instances holds at least one out."""
+    category with two or more instances holds at least one out, unless the manifest is `train_only`
+    (more training instances for a catalogue whose held-out ones are elsewhere: every one is train)."""
     if not isinstance(data, dict):
         _fail(where, "must be a JSON object with 'categories' and 'instances'")
     cats, insts = data.get("categories"), data.get("instances")
@@ -122,6 +123,9 @@ def validate_manifest(data: Any, where: str = "manifest") -> dict:
         _fail(where, "'categories' must be a non-empty object: name -> {\"phrases\": [...]}")
     if not isinstance(insts, list) or not insts:
         _fail(where, "'instances' must be a non-empty list")
+    train_only = data.get("train_only", False)
+    if not isinstance(train_only, bool):
+        _fail(where, "'train_only' must be true or false")
     for name, c in cats.items():
         w = f"{where}: category {name!r}"
         if not name or name != name.lower() or any(ch.isspace() for ch in name):
@@ -149,6 +153,8 @@ def validate_manifest(data: Any, where: str = "manifest") -> dict:
                 _fail(w, f"missing {key!r} (a string)")
         if rec.get("split") not in SPLITS:
             _fail(w, f"'split' must be one of {', '.join(SPLITS)}, not {rec.get('split')!r}")
+        if train_only and rec["split"] != "train":
+            _fail(w, "a train_only manifest holds train instances only")
         _number(w, rec, "mass")
         _number(w, rec, "scale", required=False)
         _number(w, rec, "size", required=False)
@@ -175,7 +181,7 @@ def validate_manifest(data: Any, where: str = "manifest") -> dict:
         count[rec["category"]] = count.get(rec["category"], 0) + 1
         held[rec["category"]] = held.get(rec["category"], 0) + (rec["split"] == "heldout")
     for name, n in count.items():
-        if n >= 2 and not held.get(name):
+        if n >= 2 and not held.get(name) and not train_only:
             _fail(where, f"category {name!r} has {n} instances and none held out: mark one \"split\": \"heldout\"")
     return data
 

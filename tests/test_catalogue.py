@@ -18,6 +18,7 @@ from tasks.asset_build import MAX_FACES, MAX_PIECES, MAX_TEXTURE, SOURCES, build
 from tasks.catalogue import (ASSETS_ENV, OBJECTS_DIR, QUERY_CATEGORIES, SELECTION, ManifestError, load_catalogue,
                              read_manifest, validate_manifest)
 from tasks.objects import OBJECT_NAMES
+from tasks.random_instances import COLOUR_KEYS as COLOURS
 
 TOTAL_BYTES = 40 * 1024 * 1024
 GLB_BYTES = 400 * 1024  # one instance's visual: about 3000 triangles and a 512 px JPEG
@@ -506,3 +507,52 @@ def test_assets_list_heldout(capsys, cat):
     assert main(["assets", "list", "--instances", "heldout"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["count"] == len(cat.instances("heldout")) and all(r["split"] == "heldout" for r in out["rows"])
+
+
+def test_random_training_instances_vary_train_ones_only(tmp_path, monkeypatch, cat):
+    from tasks.catalogue import read_manifest
+    from tasks.random_instances import random_manifest
+
+    sel = read_manifest(SELECTION)
+    m = random_manifest(sel, 3, seed=5, categories=["bread", "mug"])
+    assert m == random_manifest(sel, 3, seed=5, categories=["bread", "mug"])  # deterministic for a seed
+    train = {r["id"]: r for r in sel["instances"] if r["split"] == "train" and r["source"] == "procedural"}
+    held = [r for r in sel["instances"] if r["split"] == "heldout"]
+    for rec in m["instances"]:
+        assert rec["split"] == "train" and rec["category"] in ("bread", "mug")
+        assert all(0.8 - 1e-6 <= s <= 1.25 + 1e-6 for s in rec["stretch"])
+        base = [b for b in train.values() if b["category"] == rec["category"]
+                and {k: v for k, v in b.get("params", {}).items() if k not in COLOURS}
+                == {k: v for k, v in rec["params"].items() if k not in COLOURS}]
+        assert base, f"{rec['id']} keeps a train instance's shape choices"
+    # the held-out baguette's shape and the held-out mug's stripes are never drawn
+    assert not any(r["params"].get("shape") == "baguette" or r["params"].get("stripes") for r in m["instances"])
+    assert held and m["train_only"]
+    with pytest.raises(ValueError, match="no procedural train instance"):
+        random_manifest(sel, 2, categories=["lemon"])
+    # built through the command into a folder of one's own, merged by HIDESEEK_ASSETS: more train
+    # instances, the held-out split unchanged
+    out = tmp_path / "random"
+    assert main(["assets", "random", "--per-category", "2", "--categories", "apple,keys", "--out", str(out)]) == 0
+    assert main(["assets", "random", "--per-category", "2", "--out", str(OBJECTS_DIR)]) == 2
+    monkeypatch.setenv(ASSETS_ENV, str(out))
+    both = load_catalogue()
+    assert len(both.category("apple").split("train")) == len(cat.category("apple").split("train")) + 2
+    assert both.instances("heldout") == cat.instances("heldout")
+    keys = [i for i in both.category("keys").instances if "random" in i.id]
+    assert len(keys) == 2 and all(i.visual.is_file() and i.collision.is_file() for i in keys)
+
+
+def test_a_train_only_manifest_holds_no_held_out_instance(tmp_path):
+    from tasks.catalogue import validate_manifest
+
+    data = {"train_only": True, "categories": {"apple": {"phrases": ["apple"]}},
+            "instances": [{"id": f"a{k}", "category": "apple", "source": "procedural", "model": "apple", "mass": 0.1,
+                           "split": "train"} for k in range(2)]}
+    assert validate_manifest(data)
+    data["instances"][0]["split"] = "heldout"
+    with pytest.raises(ManifestError, match="train_only manifest holds train instances only"):
+        validate_manifest(data)
+    data["train_only"] = "yes"
+    with pytest.raises(ManifestError, match="'train_only' must be true or false"):
+        validate_manifest(data)

@@ -199,7 +199,12 @@ def run_config(scenes: int, views_per_scene: int, first_seed: int, width: int, h
     world's runs have no "world" key, as before it existed."""
     cfg = {"scenes": scenes, "views": views_per_scene, "first_seed": first_seed, "width": width,
            "height": height, "seed": seed}
-    return cfg if world.classic else {**cfg, "world": world.to_dict()}
+    if world.classic:
+        return cfg
+    from tasks.catalogue import user_folders
+
+    extra = [str(f.resolve()) for f in user_folders()]  # HIDESEEK_ASSETS: more instances (e.g. `assets random`)
+    return {**cfg, "world": world.to_dict(), **({"asset_folders": extra} if extra else {})}
 
 
 def generate(out: str | Path, scenes: int, views_per_scene: int = 20, first_seed: int = TRAIN_FIRST_SEED,
@@ -243,6 +248,8 @@ def generate(out: str | Path, scenes: int, views_per_scene: int = 20, first_seed
     skipped = [s for s in seeds if (parts / f"{s}.skipped").exists()]
     merge_views([parts / f"{s}.h5" for s in seeds if s not in skipped], path, width, height, names, OBJECT_NAMES,
                 "hideseek dataset views", layout_seeds=[s for s in seeds if s not in skipped],
-                skipped_layout_seeds=skipped, world=world.to_dict())
+                skipped_layout_seeds=skipped, world=world.to_dict(),
+                **{k: v for k, v in run_config(scenes, views_per_scene, first_seed, width, height, seed, world).items()
+                   if k == "asset_folders"})
     shutil.rmtree(parts)
     return path
