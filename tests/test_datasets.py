@@ -58,3 +58,19 @@ def test_views_label_distractors_by_their_category():
                      5: "clutter_1_spaceship", 6: "cluttered"}, names)
     assert [names[i] for i in lut[1:7]] == ["cutting_board", "apple", "cabinet", "can", "other", "other"]
 
+
+
+def test_views_record_the_extra_asset_folders(tmp_path, monkeypatch):
+    """A new-world views run rendered with HIDESEEK_ASSETS (e.g. `assets random`'s training instances)
+    names those folders in its config, so a resume under other folders is refused and the file says
+    where its objects came from; the classic world and an unset variable add nothing."""
+    from policies.datasets.views import run_config
+    from tasks.catalogue import ASSETS_ENV
+    from tasks.world import CLASSIC, World
+
+    monkeypatch.delenv(ASSETS_ENV, raising=False)
+    new = World(name="new")
+    assert "asset_folders" not in run_config(2, 3, 1000, 320, 240, 0, new)
+    monkeypatch.setenv(ASSETS_ENV, str(tmp_path / "more"))
+    assert run_config(2, 3, 1000, 320, 240, 0, new)["asset_folders"] == [str((tmp_path / "more").resolve())]
+    assert "asset_folders" not in run_config(2, 3, 1000, 320, 240, 0, CLASSIC)
