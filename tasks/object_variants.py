@@ -277,8 +277,52 @@ def sponge(p: dict, seed: int) -> list[TexturedPart]:
     return parts
 
 
+def lemon(p: dict, seed: int) -> list[TexturedPart]:
+    r = _p(p, "radius", 0.027)
+    body = _blob(r, [_p(p, "elong", 1.3), 1, 0.95], 0.1, r * 0.01, seed)
+    v = body.vertices.copy()  # the tips: the long axis drawn out where the fruit narrows
+    v[:, 0] *= 1 + 0.15 * (np.abs(v[:, 0]) / np.abs(v[:, 0]).max()) ** 4
+    body.vertices = v
+    return [part(body, make_texture(_p(p, "color", [0.95, 0.85, 0.2]), 0.04, 2, 0.04, _p(p, "speckle", [0.85, 0.7, 0.15]),
+                                    seed=seed), 0.5, uv="spherical")]
+
+
+def _carton(L: float, W: float, H: float, print_color, band, stripes: float, seed: int) -> TexturedPart:
+    tex = make_texture(print_color, 0.05, 4, 0.0, stripes=stripes, seed=seed)
+    h = tex.shape[0]
+    tex[int(h * 0.35):int(h * 0.6)] = (np.asarray(band[:3]) * 255).astype(np.uint8)  # a printed band
+    return part(_box((L, W, H)), cv2.GaussianBlur(tex, (0, 0), 1.0), 0.7)
+
+
+def box(p: dict, seed: int) -> list[TexturedPart]:
+    """A small printed food box (a packet of tea, gelatin, pudding)."""
+    L, W, H = _p(p, "size", [0.12, 0.07, 0.06])
+    return [_carton(L, W, H, _p(p, "color", [0.2, 0.5, 0.3]), _p(p, "band", [0.95, 0.9, 0.7]), 0.1, seed)]
+
+
+def cereal(p: dict, seed: int) -> list[TexturedPart]:
+    """A tall printed cereal box."""
+    L, W, H = _p(p, "size", [0.19, 0.06, 0.28])
+    return [_carton(L, W, H, _p(p, "color", [0.85, 0.5, 0.15]), _p(p, "band", [0.95, 0.95, 0.9]), 0.25, seed)]
+
+
+def milk(p: dict, seed: int) -> list[TexturedPart]:
+    """A gable-top milk carton: a box under a ridged roof."""
+    W, H = _p(p, "width", 0.07), _p(p, "height", 0.19)
+    body_h = H * 0.82
+    body = _box((W, W, body_h), (0, 0, -H / 2 + body_h / 2))
+    top, ridge = -H / 2 + body_h, -H / 2 + H
+    pts = [(x, y, top) for x in (-W / 2, W / 2) for y in (-W / 2, W / 2)] + [(0.004 * sx, y, ridge) for sx in (-1, 1)
+                                                                          for y in (-W / 2, W / 2)]
+    roof = trimesh.convex.convex_hull(np.array(pts))
+    paper = _carton(W, W, body_h, _p(p, "color", [0.95, 0.95, 0.93]), _p(p, "band", [0.2, 0.4, 0.8]), 0.0, seed)
+    paper.mesh.apply_translation([0, 0, -H / 2 + body_h / 2])
+    return [paper, part(roof, make_texture(_p(p, "color", [0.95, 0.95, 0.93]), 0.03, 4, seed=seed + 1), 0.7)]
+
+
 GENERATORS: dict[str, Callable[[dict, int], list[TexturedPart]]] = {
-    f.__name__: f for f in (apple, tomato, lettuce, potato, bowl, mug, fork, bottle, bread, keys, wallet, phone, sponge)
+    f.__name__: f for f in (apple, tomato, lettuce, potato, bowl, mug, fork, bottle, bread, keys, wallet, phone, sponge,
+                            lemon, box, cereal, milk)
 }
 
 

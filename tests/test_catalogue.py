@@ -42,7 +42,7 @@ REGISTRY = {"robosuite", "metaworld", "gymnasium-robotics", "genesis", "myosuite
 def test_what_ships(cat):
     assert SHIPPING == {"procedural"} | REGISTRY
     # the issue's floor: at least 25 categories and 80 instances in what the repository holds
-    assert len(cat.categories) == 26 and len(cat.instances()) == 81
+    assert len(cat.categories) == 26 and len(cat.instances()) == 85
     assert set(QUERY_CATEGORIES) == set(OBJECT_NAMES)  # the 13 query objects keep their names
     for name in QUERY_CATEGORIES:
         assert len(cat.category(name).instances) >= 3, name
@@ -95,8 +95,7 @@ def test_split_is_fixed_and_held_out_per_category(cat):
     assert not {i.id for i in train} & {i.id for i in held}
     for c in cat.categories.values():
         assert c.split("train"), c.name  # a shipped category is never held out whole
-        if len(c.instances) >= 2:
-            assert c.split("heldout"), c.name
+        assert c.split("heldout"), c.name  # every category holds one out: each axis can score all 26
     # the split is the selection manifest's, not drawn: the built catalogue carries it unchanged
     selection = {r["id"]: r["split"] for r in read_manifest(SELECTION)["instances"]}
     assert all(selection[i.id] == i.split for i in every)
@@ -104,7 +103,8 @@ def test_split_is_fixed_and_held_out_per_category(cat):
                                     "mug_striped", "fork_steel", "bottle_water", "bread_baguette", "keys_steel",
                                     "wallet_black", "phone_white", "sponge_pink", "can_tin", "kettle_red",
                                     "thermos_steel", "laptop_silver", "ball_basketball", "cutting_board_walnut",
-                                    "duck_blue", "camera_silver", "hammer_blue"}
+                                    "duck_blue", "camera_silver", "hammer_blue", "lemon_meyer", "box_tea",
+                                    "cereal_bran", "milk_gable"}
 
 
 def test_bad_split_is_one_clear_line(cat):
@@ -153,7 +153,7 @@ def test_build_without_sources_is_the_shipped_folder(tmp_path, capsys):
     out = tmp_path / "again"
     assert main(["assets", "build", "--out", str(out)]) == 0
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 2 and err[1].startswith("built 81 instances in 26 categories"), err
+    assert len(err) == 2 and err[1].startswith("built 85 instances in 26 categories"), err
     assert "left out 58 instances" in err[0] and "49 pybullet-urdf, 9 ycb-sim" in err[0], err[0]
     assert "--source pybullet-urdf=DIR --source ycb-sim=DIR --out runs/assets" in err[0]
     cmp = filecmp.dircmp(out, OBJECTS_DIR)

@@ -56,7 +56,8 @@ def test_clutter_is_other_categories_in_receptacles_they_are_kept_in():
     # the split holds for the distractors too: perception is scored on their categories
     held = choose_clutter(100, recs, World("new", "heldout", clutter=2))
     assert held and {x.instance.split for x in held} == {"heldout"}
-    assert not {x.instance.category for x in held} & {"lemon", "box", "milk", "cereal"}  # no held-out instance
+    assert len({x.instance.category for s in range(100, 120)
+                for x in choose_clutter(s, recs, World("new", "heldout", clutter=2))}) == 13  # each has a held-out one
 
 
 def test_clutter_is_placed_inside_its_receptacle_apart_from_everything():
