@@ -25,6 +25,7 @@ COMMAND_MODULES = [
     "scripts.cmd_bench_localize",
     "scripts.cmd_bench_verify",
     "scripts.cmd_bench_crops",
+    "scripts.cmd_bench_fit",
     "scripts.cmd_bench_findable",
     "scripts.cmd_dataset_views",
     "scripts.cmd_train_relevancy",

@@ -534,3 +534,29 @@ def test_the_object_list_is_the_tasks_and_new_held_out_phrasings_point_home():
             sims = E @ e
             assert train[int(sims.argmax())][0] == c, (c, p, train[int(sims.argmax())])
             assert sims.max() < 0.9, (c, p, float(sims.max()))
+
+
+def test_bench_fit_pools_each_category_over_the_views(tmp_path, capsys):
+    """`bench fit` scores the views of views files (no simulator): each category's pooled pixel AP is
+    the one PixelAP gives over the same views; furniture apart; a missing file is one line."""
+    from policies.evaluation.fit_bench import views_fit
+    from policies.evaluation.relevancy_bench import PixelAP
+    from scripts.cli import main
+
+    torch.manual_seed(0)
+    rgb, lab = _synthetic_views(tmp_path / "v.h5", n=6)
+    path = save_weights(tmp_path / "w.pt", RelevancyNet(**TINY).eval(), _fake_text(["apple", "mug"]),
+                        {"vocabulary": ["apple", "mug"]})
+    b = LearnedRelevancy(weights=path, input_size=(80, 64), crops=None)
+    res = views_fit(b, [tmp_path / "v.h5"], views=10)
+    assert res["views"] == 6 and res["categories"] == 2 and res["furniture_mean_ap"] is None
+    for k, name in ((1, "apple"), (2, "mug")):
+        acc = PixelAP()
+        for im, lb in zip(rgb, lab):
+            acc.add(b.relevancy(im, [name])[0], lb == k)
+        assert res["per_class"][name] == pytest.approx(acc.ap(), abs=1e-4)
+    assert res["objects_mean_ap"] == pytest.approx(np.mean(list(res["per_class"].values())), abs=1e-4)
+    assert views_fit(b, [tmp_path / "v.h5"], views=3, seed=1)["views"] == 3
+    assert main(["bench", "fit", "--data", str(tmp_path / "nope.h5")]) == 2
+    assert "no views file" in capsys.readouterr().err
+    assert main(["bench", "fit", "--data", str(tmp_path / "v.h5"), "--views", "0"]) == 2

@@ -1,0 +1,62 @@
+"""`hideseek bench fit`: a relevancy backend's pixel AP per class on the views of views files (the
+command scores the learned model).
+
+On the model's own training views it says how well the model fits them (a model that cannot fit
+its training views will not generalise from them; docs/perception.md measures the new world's
+candidates so); on any other views file, how it does there. No simulator: the views are read from
+the file, a random sample of `views` of them (seeded), each scored with every category's phrase
+(`relevancy_bench.query_phrase`) that has pixels in the sample, pooled over the views.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from policies.datasets.views import FURNITURE
+from policies.evaluation.relevancy_bench import PixelAP, query_phrase
+from tasks.catalogue import QUERY_CATEGORIES
+
+
+def views_fit(backend, paths: Sequence[str | Path], views: int = 200, seed: int = 0,
+              progress: Callable = lambda it, desc: it) -> dict:
+    """Pooled pixel AP per class of `backend` on `views` views drawn from the files at `paths`."""
+    from perception.views_file import open_views
+
+    rng = np.random.default_rng(seed)
+    counts, names = [], None
+    for path in paths:
+        with open_views(path) as f:
+            counts.append(len(f["rgb"]))
+            n = json.loads(f.attrs["class_names"])
+        if names is not None and n != names:
+            raise ValueError(f"{path}: its class names differ from {paths[0]}'s")
+        names = n
+    total = sum(counts)
+    if total == 0:
+        raise ValueError("the views files hold no views")
+    picked = np.sort(rng.choice(total, size=min(views, total), replace=False))
+    starts = np.cumsum([0] + counts)
+    acc: dict[str, PixelAP] = {}
+    for k, path in enumerate(paths):
+        rows = picked[(picked >= starts[k]) & (picked < starts[k + 1])] - starts[k]
+        if len(rows) == 0:
+            continue
+        with open_views(path) as f:
+            rgb, lab = f["rgb"][rows], f["label"][rows]
+        for im, lb in progress(list(zip(rgb, lab)), f"views of {Path(path).name}"):
+            present = [c for c in names[1:] if (lb == names.index(c)).any() or c in acc]
+            maps = backend.relevancy(im, [query_phrase(c) for c in present])
+            for c, m in zip(present, maps):
+                acc.setdefault(c, PixelAP()).add(m, lb == names.index(c))
+    per = {c: a.ap() for c, a in acc.items() if a.positives}
+    things = {c: v for c, v in per.items() if c not in FURNITURE}
+    objects = {c: v for c, v in things.items() if c in QUERY_CATEGORIES}
+    mean = lambda d: float(np.mean(list(d.values()))) if d else None  # noqa: E731
+    return {"data": [str(p) for p in paths], "views": int(len(picked)), "seed": seed,
+            "mean_ap": mean(things), "categories": len(things), "objects_mean_ap": mean(objects),
+            "furniture_mean_ap": mean({c: v for c, v in per.items() if c in FURNITURE}),
+            "per_class": {c: round(v, 4) for c, v in per.items()},
+            "positive_pixels": {c: acc[c].positives for c in per}}

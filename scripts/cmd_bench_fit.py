@@ -1,0 +1,40 @@
+"""`hideseek bench fit`: the learned relevancy model's pixel AP per class on the views of views files (on
+its own training views: how well it fits them)."""
+from __future__ import annotations
+
+import argparse
+
+
+def register(add) -> None:
+    p = add("bench", "fit", "the learned relevancy model's pixel AP per class on the views of views files, no "
+                            "simulator (on its own training views: how well it fits them); JSON")
+    p.add_argument("--data", required=True, nargs="+", help="views files (`hideseek dataset views`)")
+    p.add_argument("--views", type=int, default=200, help="views drawn from the files, seeded (default %(default)s)")
+    p.add_argument("--weights", default=None, help="learned weights file (default: the shipped one)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the views drawn (default %(default)s)")
+    p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from scripts.common import progress, write_json
+    from scripts.options import InputError, checking
+
+    for path in args.data:
+        if not Path(path).is_file():
+            raise InputError(f"--data: no views file at {path}")
+    if args.views < 1:
+        raise InputError(f"--views must be at least 1, got {args.views}")
+    if args.weights is not None and not Path(args.weights).is_file():
+        raise InputError(f"--weights: no weights file at {args.weights}")
+    from perception.relevancy.learned import LearnedRelevancy, weights_path
+    from policies.evaluation.fit_bench import views_fit
+
+    backend = LearnedRelevancy(args.weights, crops=None)  # the second look plays no part here
+    with checking("--data"):
+        res = views_fit(backend, args.data, args.views, args.seed,
+                        progress=lambda it, desc: progress(it, desc, unit="view"))
+    write_json({"weights": str(weights_path(args.weights)), **res}, args.json)
+    return 0
