@@ -89,11 +89,22 @@ def run(args: argparse.Namespace) -> int:
                            loop=loop, max_wrong=args.max_wrong, top=args.clusters)
     finally:
         env.close()
-    res = {**res, "camera": [args.width, args.height], "world": world.to_dict()}
+    res = {**res, "camera": [args.width, args.height], "world": world.to_dict(),
+           "never_accepted": never_accepted(res["chosen_thresholds"])}
+    if res["never_accepted"]:
+        from scripts.common import warn
+
+        warn(f"bench verify: the chosen threshold of {', '.join(res['never_accepted'])} is 1.0 (look-alikes pass "
+             "every lower one): the loop never accepts it, so every search for it fails")
     if args.calibrate:
         res["calibrated"] = calibrate(backend, res, seeds, args)
     write_json(res, args.json)
     return 0
+
+
+def never_accepted(thresholds: dict[str, float]) -> list[str]:
+    """The objects whose verification threshold is 1.0 or more: no second look can pass it."""
+    return sorted(o for o, t in thresholds.items() if t >= 1.0)
 
 
 def calibrate(backend, res: dict, seeds: list[int], args: argparse.Namespace) -> str:

@@ -434,3 +434,10 @@ def test_bench_open_does_not_resume_another_worlds_trials(capsys, tmp_path):
 ])
 def test_bench_sim_world_flags(capsys, tmp_path, argv, words):
     _refused(capsys, tmp_path, argv, *words)
+
+
+def test_bench_verify_names_the_objects_it_can_never_accept():
+    from scripts.cmd_bench_verify import never_accepted
+
+    assert never_accepted({"wallet": 1.0, "apple": 0.86, "potato": 1.2, "fork": 0.999}) == ["potato", "wallet"]
+    assert never_accepted({"apple": 0.5}) == []
