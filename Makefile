@@ -61,10 +61,10 @@ docs-results: venv
 	  $(VENV)/bin/hideseek eval table --backends $(PERCEPTION)/groundtruth.json $(PERCEPTION)/learned.json \
 	    --ap $(PERCEPTION)/bench_relevancy.json; echo; \
 	  $(VENV)/bin/hideseek eval table $(PERCEPTION)/groundtruth.json $(PERCEPTION)/learned.json; echo; \
-	  echo "## The new world: held-out instances and styles, clutter 2 (not shipped weights: see perception.md)"; echo; \
-	  $(VENV)/bin/hideseek eval table --backends $(WORLD)/suite_groundtruth.json $(WORLD)/suite_learned.json \
-	    --ap $(WORLD)/axes_100-115_s11all.json; echo; \
-	  $(VENV)/bin/hideseek eval table $(WORLD)/suite_groundtruth.json $(WORLD)/suite_learned.json; } > docs/results.md
+	  echo "## The new world: held-out instances and styles, clutter 2 (not shipped weights: s12-cal with crops-w3, see perception.md)"; echo; \
+	  $(VENV)/bin/hideseek eval table --backends $(WORLD)/suite_groundtruth_85.json $(WORLD)/suite_learned_w3.json \
+	    --ap $(WORLD)/axes_100-115_s12.json; echo; \
+	  $(VENV)/bin/hideseek eval table $(WORLD)/suite_groundtruth_85.json $(WORLD)/suite_learned_w3.json; } > docs/results.md
 	@echo "wrote docs/results.md"
 
 docs-throughput: venv
