@@ -84,7 +84,7 @@ def run_random(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from tasks.asset_build import build_assets
-    from tasks.catalogue import OBJECTS_DIR, SELECTION, read_manifest
+    from tasks.catalogue import CATALOGUE_FILE, OBJECTS_DIR, SELECTION, read_manifest
     from tasks.random_instances import random_manifest
 
     out = Path(args.out)
@@ -92,12 +92,17 @@ def run_random(args: argparse.Namespace) -> int:
         if out.resolve() == OBJECTS_DIR.resolve():
             raise InputError(f"--out {out}: random training instances never go into the shipped folder; give a folder "
                              "of your own (e.g. runs/assets_random)")
+        built = out / CATALOGUE_FILE
+        if built.is_file() and not json.loads(built.read_text()).get("train_only"):
+            raise InputError(f"--out {out}: it holds another build ({built}), which this would replace; give a "
+                             "folder of its own")
         cats = [c.strip() for c in args.categories.split(",") if c.strip()] if args.categories else None
         manifest = random_manifest(read_manifest(SELECTION), args.per_category, args.seed, cats)
     out.mkdir(parents=True, exist_ok=True)
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
     t0 = time.perf_counter()
-    res = build_assets(out / "manifest.json", {}, out)
+    with checking():
+        res = build_assets(out / "manifest.json", {}, out)
     print(f"built {res.instances} random train instances in {res.categories} categories into {res.out} "
           f"({res.bytes / 1e6:.1f} MB, {time.perf_counter() - t0:.0f} s); render training views with "
           f"HIDESEEK_ASSETS={res.out}", file=sys.stderr)

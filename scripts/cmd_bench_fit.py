@@ -32,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
     from perception.relevancy.learned import LearnedRelevancy, weights_path
     from policies.evaluation.fit_bench import views_fit
 
-    backend = LearnedRelevancy(args.weights, crops=None)  # the second look plays no part here
+    backend = LearnedRelevancy(args.weights, crops=False)  # relevancy maps only: the second look plays no part
     with checking("--data"):
         res = views_fit(backend, args.data, args.views, args.seed,
                         progress=lambda it, desc: progress(it, desc, unit="view"))

@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
         from scripts.common import warn
 
         warn(f"bench verify: the chosen threshold of {', '.join(res['never_accepted'])} is 1.0 (look-alikes pass "
-             "every lower one): the loop never accepts it, so every search for it fails")
+             "every lower one): only evidence of exactly 1.0 passes it, so its searches practically always fail")
     if args.calibrate:
         res["calibrated"] = calibrate(backend, res, seeds, args)
     write_json(res, args.json)
@@ -103,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def never_accepted(thresholds: dict[str, float]) -> list[str]:
-    """The objects whose verification threshold is 1.0 or more: no second look can pass it."""
+    """The objects whose verification threshold is 1.0 or more: only evidence of exactly 1.0 passes it."""
     return sorted(o for o, t in thresholds.items() if t >= 1.0)
 
 

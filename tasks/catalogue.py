@@ -220,6 +220,11 @@ def load_catalogue(*folders: str | Path) -> Catalogue:
                                     f"{'' if folder == OBJECTS_DIR else ' --out ' + str(folder)})")
         data = json.loads(path.read_text())
         validate_manifest(data, str(path))
+        if data.get("train_only"):
+            new = sorted(set(data["categories"]) - set(cats))
+            if new:  # its categories would have no held-out instance
+                raise ManifestError(f"{path}: a train_only folder adds train instances to categories loaded before "
+                                    f"it; {', '.join(new)} is not among them")
         for name, c in data["categories"].items():
             entry = cats.setdefault(name, {"phrases": [], "instances": {}})
             entry["phrases"] += [p for p in c["phrases"] if p not in entry["phrases"]]

@@ -310,7 +310,6 @@ def milk(p: dict, seed: int) -> list[TexturedPart]:
     """A gable-top milk carton: a box under a ridged roof."""
     W, H = _p(p, "width", 0.07), _p(p, "height", 0.19)
     body_h = H * 0.82
-    body = _box((W, W, body_h), (0, 0, -H / 2 + body_h / 2))
     top, ridge = -H / 2 + body_h, -H / 2 + H
     pts = [(x, y, top) for x in (-W / 2, W / 2) for y in (-W / 2, W / 2)] + [(0.004 * sx, y, ridge) for sx in (-1, 1)
                                                                           for y in (-W / 2, W / 2)]

@@ -44,7 +44,7 @@ def variant_of(rec: dict, new_id: str, rng: np.random.Generator, seed: int) -> d
     out = copy.deepcopy(rec)
     params = out.setdefault("params", {})
     body = _BODY.get(rec["model"], "color")
-    for key in {body, *(k for k in COLOUR_KEYS if k in params)}:
+    for key in dict.fromkeys([body, *(k for k in COLOUR_KEYS if k in params)]):  # ordered: the same draws every run
         params[key] = random_colour(rng, None if rng.random() < 0.5 else params.get(key))
     stretch = np.asarray(rec.get("stretch", [1, 1, 1]), float) * rng.uniform(*STRETCH, 3)
     out.update(id=new_id, split="train", seed=int(seed), stretch=[round(float(x), 3) for x in stretch],

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import filecmp
 import json
+import os
 from pathlib import Path
 
 import cv2
@@ -516,6 +517,15 @@ def test_random_training_instances_vary_train_ones_only(tmp_path, monkeypatch, c
     sel = read_manifest(SELECTION)
     m = random_manifest(sel, 3, seed=5, categories=["bread", "mug"])
     assert m == random_manifest(sel, 3, seed=5, categories=["bread", "mug"])  # deterministic for a seed
+    # ... in another process too, whatever its string hashing (a set's order would change the draws)
+    import subprocess
+    import sys
+
+    code = ("import json; from tasks.catalogue import read_manifest, SELECTION; from tasks.random_instances import "
+            "random_manifest; print(json.dumps(random_manifest(read_manifest(SELECTION), 3, 5, ['keys', 'mug'])))")
+    runs = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                           env={**os.environ, "PYTHONHASHSEED": h}).stdout for h in ("1", "2")}
+    assert len(runs) == 1
     train = {r["id"]: r for r in sel["instances"] if r["split"] == "train" and r["source"] == "procedural"}
     held = [r for r in sel["instances"] if r["split"] == "heldout"]
     for rec in m["instances"]:
@@ -535,6 +545,12 @@ def test_random_training_instances_vary_train_ones_only(tmp_path, monkeypatch, c
     out = tmp_path / "random"
     assert main(["assets", "random", "--per-category", "2", "--categories", "apple,keys", "--out", str(out)]) == 0
     assert main(["assets", "random", "--per-category", "2", "--out", str(OBJECTS_DIR)]) == 2
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "catalogue.json").write_text(json.dumps({"categories": {}, "instances": []}))
+    assert main(["assets", "random", "--per-category", "2", "--out", str(other)]) == 2  # another build: kept
+    with pytest.raises(ManifestError, match="train_only folder adds train instances"):
+        load_catalogue(out)  # alone, its categories have no held-out instance
     monkeypatch.setenv(ASSETS_ENV, str(out))
     both = load_catalogue()
     assert len(both.category("apple").split("train")) == len(cat.category("apple").split("train")) + 2

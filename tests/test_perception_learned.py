@@ -101,6 +101,9 @@ def test_calibrated_weights_refuse_another_crop_classifier(tmp_path, monkeypatch
     for other in (str(c2), None):
         with pytest.raises(ValueError, match="thresholds chosen with"):
             LearnedRelevancy(weights=out, crops=other)
+    # relevancy maps alone (bench relevancy, bench fit) take no second look: nothing to refuse
+    maps_only = LearnedRelevancy(weights=out, crops=False)
+    assert maps_only.crops is None and maps_only.thresholds["verification"] == {"apple": 0.7}
     monkeypatch.setenv(crops.WEIGHTS_ENV, str(tmp_path / "missing.pt"))
     with pytest.raises(FileNotFoundError, match="names no file"):
         LearnedRelevancy(weights=path)

@@ -316,10 +316,13 @@ class LearnedRelevancy:
                  threads: int | None = None, model: RelevancyNet | None = None,
                  text_cache: dict[str, np.ndarray] | None = None,
                  anchor_temperature: float | None = ANCHOR_TEMPERATURE, vocabulary: Sequence[str] | None = None,
-                 crops: "CropClassifier | str | None" = "default"):
+                 crops: "CropClassifier | str | None | bool" = "default"):
         from perception.relevancy.crops import CropClassifier, default_classifier
 
-        if crops == "default":
+        pixels_only = crops is False  # relevancy maps alone (a bench of them): no second look to check
+        if pixels_only:
+            crops = None
+        elif crops == "default":
             crops = default_classifier() if model is None else None
         elif isinstance(crops, (str, Path)):
             crops = CropClassifier(crops)
@@ -338,7 +341,7 @@ class LearnedRelevancy:
         # {"verification": {object: t}, "detection": {object: t}} when `bench verify --calibrate` chose
         # them for these weights (perception.verify prefers them to its table for "learned")
         self.thresholds = meta.get("thresholds")
-        if self.thresholds:
+        if self.thresholds and not pixels_only:
             _check_calibrated_crops(self.weights, self.thresholds, crops)
         self.text = TextEncoder(cache)
         self.input_size = tuple(input_size or INPUT_SIZE)

@@ -4,8 +4,9 @@ command scores the learned model).
 On the model's own training views it says how well the model fits them (a model that cannot fit
 its training views will not generalise from them; docs/perception.md measures the new world's
 candidates so); on any other views file, how it does there. No simulator: the views are read from
-the file, a random sample of `views` of them (seeded), each scored with every category's phrase
-(`relevancy_bench.query_phrase`) that has pixels in the sample, pooled over the views.
+the file, a random sample of `views` of them (seeded), each scored with the phrase
+(`relevancy_bench.query_phrase`) of every category that has pixels somewhere in the sample (so a
+view without it counts as its negatives), pooled over the views.
 """
 from __future__ import annotations
 
@@ -39,18 +40,23 @@ def views_fit(backend, paths: Sequence[str | Path], views: int = 200, seed: int 
         raise ValueError("the views files hold no views")
     picked = np.sort(rng.choice(total, size=min(views, total), replace=False))
     starts = np.cumsum([0] + counts)
-    acc: dict[str, PixelAP] = {}
-    for k, path in enumerate(paths):
-        rows = picked[(picked >= starts[k]) & (picked < starts[k + 1])] - starts[k]
-        if len(rows) == 0:
+    rows = [picked[(picked >= starts[k]) & (picked < starts[k + 1])] - starts[k] for k in range(len(paths))]
+    labels = []
+    for path, r in zip(paths, rows):  # the classes first: each is scored on every view, its absences too
+        with open_views(path) as f:
+            labels.append(f["label"][r] if len(r) else None)
+    ids = np.unique(np.concatenate([np.unique(lab) for lab in labels if lab is not None]))
+    present = [c for c in names[1:] if names.index(c) in ids]
+    acc = {c: PixelAP() for c in present}
+    for path, r, lab in zip(paths, rows, labels):
+        if lab is None:
             continue
         with open_views(path) as f:
-            rgb, lab = f["rgb"][rows], f["label"][rows]
+            rgb = f["rgb"][r]
         for im, lb in progress(list(zip(rgb, lab)), f"views of {Path(path).name}"):
-            present = [c for c in names[1:] if (lb == names.index(c)).any() or c in acc]
             maps = backend.relevancy(im, [query_phrase(c) for c in present])
             for c, m in zip(present, maps):
-                acc.setdefault(c, PixelAP()).add(m, lb == names.index(c))
+                acc[c].add(m, lb == names.index(c))
     per = {c: a.ap() for c, a in acc.items() if a.positives}
     things = {c: v for c, v in per.items() if c not in FURNITURE}
     objects = {c: v for c, v in things.items() if c in QUERY_CATEGORIES}

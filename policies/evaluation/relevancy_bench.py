@@ -483,9 +483,9 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
 
     kw: dict[str, Any] = {}
     if backend == "learned":
-        # crops=None: the pixel metrics and localisation never take the second look, so a calibrated
+        # crops=False: the pixel metrics and localisation never take the second look, so a calibrated
         # file needs no HIDESEEK_CROP_WEIGHTS here
-        kw = {"weights": weights, "threads": threads, "crops": None}
+        kw = {"weights": weights, "threads": threads, "crops": False}
         if anchor_temperature is not None:
             kw["anchor_temperature"] = anchor_temperature
         if input_size is not None:
