@@ -16,16 +16,11 @@ def register(add) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from scripts.common import progress, write_json
-    from scripts.options import InputError, checking
+    from scripts.options import check_files, checking
 
-    for path in args.data:
-        if not Path(path).is_file():
-            raise InputError(f"--data: no views file at {path}")
-    if args.weights is not None and not Path(args.weights).is_file():
-        raise InputError(f"--weights: no weights file at {args.weights}")
+    check_files(args.data, "--data", "views file")
+    check_files([args.weights], "--weights", "weights file")
     from perception.relevancy.crops import WEIGHTS_PATH, load_weights
     from perception.relevancy.train_crops import CropTrainConfig, evaluate
 

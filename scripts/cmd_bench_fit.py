@@ -17,18 +17,12 @@ def register(add) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from scripts.common import progress, write_json
-    from scripts.options import InputError, checking
+    from scripts.options import check_at_least, check_files, checking
 
-    for path in args.data:
-        if not Path(path).is_file():
-            raise InputError(f"--data: no views file at {path}")
-    if args.views < 1:
-        raise InputError(f"--views must be at least 1, got {args.views}")
-    if args.weights is not None and not Path(args.weights).is_file():
-        raise InputError(f"--weights: no weights file at {args.weights}")
+    check_files(args.data, "--data", "views file")
+    check_files([args.weights], "--weights", "weights file")
+    check_at_least(args.views, "--views")
     from perception.relevancy.learned import LearnedRelevancy, weights_path
     from policies.evaluation.fit_bench import views_fit
 

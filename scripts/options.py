@@ -162,6 +162,15 @@ def check_relevancy(name: str) -> None:
         factory(name)
 
 
+def check_files(paths, flag: str, what: str) -> None:
+    """Every path given to `flag` (a list; None entries skipped) is a file, else one-line InputError."""
+    from pathlib import Path
+
+    for path in paths:
+        if path is not None and not Path(path).is_file():
+            raise InputError(f"{flag}: no {what} at {path}")
+
+
 def check_at_least(value: int | None, flag: str, low: int = 1) -> None:
     if value is not None and value < low:
         raise InputError(f"{flag} must be at least {low}, got {value}")
