@@ -225,7 +225,8 @@ def generate(out: str | Path, scenes: int, views_per_scene: int = 20, first_seed
     from tasks.objects import OBJECT_NAMES
 
     path, parts = output_paths(out)
-    start_parts(parts, run_config(scenes, views_per_scene, first_seed, width, height, seed, world))
+    cfg = run_config(scenes, views_per_scene, first_seed, width, height, seed, world)
+    start_parts(parts, cfg)
     names, seeds = class_names(), list(range(first_seed, first_seed + scenes))
     done = lambda s: (parts / f"{s}.h5").exists() or (parts / f"{s}.skipped").exists()  # noqa: E731
     todo = [s for s in seeds if not done(s)]
@@ -249,7 +250,6 @@ def generate(out: str | Path, scenes: int, views_per_scene: int = 20, first_seed
     merge_views([parts / f"{s}.h5" for s in seeds if s not in skipped], path, width, height, names, OBJECT_NAMES,
                 "hideseek dataset views", layout_seeds=[s for s in seeds if s not in skipped],
                 skipped_layout_seeds=skipped, world=world.to_dict(),
-                **{k: v for k, v in run_config(scenes, views_per_scene, first_seed, width, height, seed, world).items()
-                   if k == "asset_folders"})
+                **{k: cfg[k] for k in ("asset_folders",) if k in cfg})
     shutil.rmtree(parts)
     return path

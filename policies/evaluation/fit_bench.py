@@ -46,7 +46,8 @@ def views_fit(backend, paths: Sequence[str | Path], views: int = 200, seed: int 
         with open_views(path) as f:
             labels.append(f["label"][r] if len(r) else None)
     ids = np.unique(np.concatenate([np.unique(lab) for lab in labels if lab is not None]))
-    present = [c for c in names[1:] if names.index(c) in ids]
+    index = {c: names.index(c) for c in names[1:] if names.index(c) in ids}  # the classes the sample shows
+    present = list(index)
     acc = {c: PixelAP() for c in present}
     for path, r, lab in zip(paths, rows, labels):
         if lab is None:
@@ -56,7 +57,7 @@ def views_fit(backend, paths: Sequence[str | Path], views: int = 200, seed: int 
         for im, lb in progress(list(zip(rgb, lab)), f"views of {Path(path).name}"):
             maps = backend.relevancy(im, [query_phrase(c) for c in present])
             for c, m in zip(present, maps):
-                acc[c].add(m, lb == names.index(c))
+                acc[c].add(m, lb == index[c])
     per = {c: a.ap() for c, a in acc.items() if a.positives}
     things = {c: v for c, v in per.items() if c not in FURNITURE}
     objects = {c: v for c, v in things.items() if c in QUERY_CATEGORIES}
