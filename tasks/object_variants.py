@@ -71,12 +71,34 @@ def _uv_planar(mesh: trimesh.Trimesh) -> np.ndarray:
     return np.stack([v[:, 0] * 0.5 + v[:, 2] * 0.5, v[:, 1]], 1)  # x and z both vary the texture
 
 
+def _uv_box(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, np.ndarray]:
+    """Per-face projection (each face along its normal's largest axis) of a copy of `mesh` whose faces
+    have vertices of their own. The sides take (across, height), so a printed band runs around a
+    carton; the top and bottom take (x, y) in the texture's lowest 30% (below a band). A single
+    planar projection smears the faces it runs along into one row of texels."""
+    m = mesh.copy()
+    m.unmerge_vertices()
+    lo, hi = m.bounds
+    v = (m.vertices - lo) / np.maximum(hi - lo, 1e-6)
+    axis = np.argmax(np.abs(m.face_normals), 1)
+    uv = np.zeros((len(m.vertices), 2))
+    for a, (i, j) in enumerate(((1, 2), (0, 2), (0, 1))):  # the face's normal along x, y, z
+        corners = m.faces[axis == a].ravel()
+        uv[corners] = v[corners][:, [i, j]]
+    caps = m.faces[axis == 2].ravel()
+    uv[caps, 1] *= 0.3
+    return m, uv
+
+
 def part(mesh: trimesh.Trimesh, texture: np.ndarray, roughness: float = 0.6, metallic: float = 0.0,
          uv: str = "planar") -> TexturedPart:
-    """A TexturedPart with UVs by spherical or planar projection (the textures are stationary noise,
-    so the projection's seams do not show)."""
-    mesh = mesh.copy()
-    coords = _uv_spherical(mesh) if uv == "spherical" else _uv_planar(mesh)
+    """A TexturedPart with UVs by spherical, planar or per-face ("box") projection (the textures are
+    stationary noise or bands, so the projection's seams do not show)."""
+    if uv == "box":
+        mesh, coords = _uv_box(mesh)
+    else:
+        mesh = mesh.copy()
+        coords = _uv_spherical(mesh) if uv == "spherical" else _uv_planar(mesh)
     mesh.visual = trimesh.visual.TextureVisuals(uv=np.clip(coords, 0, 1))
     return TexturedPart(mesh, texture, roughness, metallic)
 
@@ -291,7 +313,7 @@ def _carton(L: float, W: float, H: float, print_color, band, stripes: float, see
     tex = make_texture(print_color, 0.05, 4, 0.0, stripes=stripes, seed=seed)
     h = tex.shape[0]
     tex[int(h * 0.35):int(h * 0.6)] = (np.asarray(band[:3]) * 255).astype(np.uint8)  # a printed band
-    return part(_box((L, W, H)), cv2.GaussianBlur(tex, (0, 0), 1.0), 0.7)
+    return part(_box((L, W, H)), cv2.GaussianBlur(tex, (0, 0), 1.0), 0.7, uv="box")
 
 
 def box(p: dict, seed: int) -> list[TexturedPart]:
@@ -316,7 +338,7 @@ def milk(p: dict, seed: int) -> list[TexturedPart]:
     roof = trimesh.convex.convex_hull(np.array(pts))
     paper = _carton(W, W, body_h, _p(p, "color", [0.95, 0.95, 0.93]), _p(p, "band", [0.2, 0.4, 0.8]), 0.0, seed)
     paper.mesh.apply_translation([0, 0, -H / 2 + body_h / 2])
-    return [paper, part(roof, make_texture(_p(p, "color", [0.95, 0.95, 0.93]), 0.03, 4, seed=seed + 1), 0.7)]
+    return [paper, part(roof, make_texture(_p(p, "color", [0.95, 0.95, 0.93]), 0.03, 4, seed=seed + 1), 0.7, uv="box")]
 
 
 GENERATORS: dict[str, Callable[[dict, int], list[TexturedPart]]] = {

@@ -572,3 +572,18 @@ def test_a_train_only_manifest_holds_no_held_out_instance(tmp_path):
     data["train_only"] = "yes"
     with pytest.raises(ManifestError, match="'train_only' must be true or false"):
         validate_manifest(data)
+
+
+def test_a_cartons_faces_each_show_their_print():
+    """Cartons (box, cereal, milk) project the texture per face: every side spans its texture in
+    both directions (a single planar projection gave the long sides one row of texels), and the
+    band's rows fall across the sides' height."""
+    from tasks.object_variants import build_variant
+
+    for gen in ("box", "cereal", "milk"):
+        v = build_variant(gen, {}, 0)
+        n = v.mesh.face_normals
+        sides = np.abs(n[:, 2]) < 0.1
+        for f in v.mesh.faces[sides]:
+            span = np.ptp(v.uv[f], axis=0)
+            assert (span > 0.1).all(), (gen, span)
