@@ -74,7 +74,9 @@ def test_calibrated_weights_carry_their_own_thresholds(tmp_path):
 
     from perception.relevancy import weights_used
 
-    assert weights_used(own) == {"relevancy": {"path": str(out), "sha256": hashlib.sha256(out.read_bytes()).hexdigest()}}
+    used = weights_used(own)["relevancy"]
+    assert {k: used[k] for k in ("path", "sha256")} == {"path": str(out), "sha256": hashlib.sha256(out.read_bytes()).hexdigest()}
+    assert used["network_sha256"] == weights_used(plain)["relevancy"]["network_sha256"]  # the copy's network is the file's
     assert weights_used(get_backend("groundtruth")) == {}
     with pytest.raises(ValueError, match="no verification threshold for 'fork'"):
         verify.verify_threshold(own, "fork")

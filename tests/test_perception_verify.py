@@ -221,6 +221,41 @@ def test_loop_candidates_refuse_held_out_kitchens_and_other_backends():
     assert loop_candidates([run], "learned", new)[1] == {"keys": 1}
 
 
+def test_loop_candidates_need_the_network_and_crop_classifier_they_choose_for(tmp_path):
+    """Thresholds for weights W come from loop runs of W's network (a calibrated copy of W counts: the
+    same network in another file) and of the crop classifier they will be used with."""
+    torch = pytest.importorskip("torch")
+    from perception.relevancy import weights_used
+    from perception.relevancy.learned import LearnedRelevancy, RelevancyNet, calibrate_weights, save_weights
+    from policies.evaluation.verify_bench import loop_candidates
+
+    tiny = dict(widths=(8, 8, 16, 16, 16), decoder=8, embed=8, depth=(1, 1, 1, 1))
+    torch.manual_seed(0)
+    w = save_weights(tmp_path / "w.pt", RelevancyNet(**tiny), {}, {})
+    other = save_weights(tmp_path / "other.pt", RelevancyNet(**tiny), {}, {})
+    cal = calibrate_weights(w, tmp_path / "w-cal.pt", {"keys": 0.7}, {"keys": 0.2}, {})
+    here = weights_used(LearnedRelevancy(weights=w, crops=None))
+    ep = {"layout": 4, "object": "keys", "policy": "bayes", "candidates": []}
+
+    def run(weights):
+        r = _loop_run([ep])
+        r["weights"] = weights
+        return [r]
+
+    ran_cal = weights_used(LearnedRelevancy(weights=cal, crops=None))
+    assert ran_cal["relevancy"]["sha256"] != here["relevancy"]["sha256"]
+    assert loop_candidates(run(ran_cal), "learned", weights=here)[1] == {"keys": 1}
+    older = {"relevancy": {k: v for k, v in ran_cal["relevancy"].items() if k != "network_sha256"}}
+    assert loop_candidates(run(older), "learned", weights=here)[1] == {"keys": 1}  # from the file it names
+    with pytest.raises(ValueError, match="another network"):
+        loop_candidates(run(weights_used(LearnedRelevancy(weights=other, crops=None))), "learned", weights=here)
+    with pytest.raises(ValueError, match="crop classifier"):
+        loop_candidates(run({**ran_cal, "crops": {"path": "c.pt", "sha256": "ab"}}), "learned", weights=here)
+    gone = {"relevancy": {**older["relevancy"], "path": str(tmp_path / "moved.pt")}}
+    with pytest.raises(ValueError, match="another network"):  # nothing says which network it was
+        loop_candidates(run(gone), "learned", weights=here)
+
+
 def test_a_rejection_says_why():
     from perception.verify import SecondLook, rejection
 

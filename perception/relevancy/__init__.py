@@ -131,7 +131,10 @@ def weights_used(backend: Any) -> dict:
     """The weights files a backend loaded (relevancy, crop classifier) with their hashes: which
     model a run measured ($HIDESEEK_LEARNED_WEIGHTS and $HIDESEEK_CROP_WEIGHTS change them)."""
     files = {"relevancy": getattr(backend, "weights", None), "crops": getattr(getattr(backend, "crops", None), "weights", None)}
-    return {k: {"path": str(p), "sha256": file_sha256(p)} for k, p in files.items() if p is not None}
+    out = {k: {"path": str(p), "sha256": file_sha256(p)} for k, p in files.items() if p is not None}
+    if "relevancy" in out and getattr(backend, "network_sha256", None):  # a calibrated copy: another file, one network
+        out["relevancy"]["network_sha256"] = backend.network_sha256
+    return out
 
 
 def check_output(maps: np.ndarray, rgb: np.ndarray, phrases: Sequence[str]) -> np.ndarray:

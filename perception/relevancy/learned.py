@@ -209,8 +209,28 @@ def weights_path(path: str | Path | None = None) -> Path:
     return Path(path or os.environ.get(WEIGHTS_ENV) or WEIGHTS_PATH)
 
 
+def network_sha256(config: dict, state: dict[str, torch.Tensor]) -> str:
+    """The hex SHA-256 of a network: its config and parameters as stored, not the file's metadata, so
+    that a calibrated copy (`calibrate_weights`) is the same network as the file it copies."""
+    import hashlib
+    import json
+
+    h = hashlib.sha256(json.dumps(config, sort_keys=True).encode())
+    for k in sorted(state):
+        h.update(k.encode())
+        h.update(state[k].detach().cpu().contiguous().numpy().tobytes())
+    return h.hexdigest()
+
+
+def weights_network_sha256(path: str | Path) -> str:
+    """`network_sha256` of a weights file."""
+    blob = torch.load(path, map_location="cpu", weights_only=False)
+    return network_sha256(blob["config"], blob["state_dict"])
+
+
 def load_weights(path: str | Path | None = None) -> tuple[RelevancyNet, dict[str, np.ndarray], dict]:
-    """Model (eval mode, float32), phrase cache and metadata from a weights file (default: shipped)."""
+    """Model (eval mode, float32), phrase cache and metadata from a weights file (default: shipped);
+    the metadata also gives the network's `network_sha256`."""
     path = weights_path(path)
     if not path.exists():
         raise FileNotFoundError(f"learned relevancy weights not found at {path}; train them with "
@@ -222,7 +242,7 @@ def load_weights(path: str | Path | None = None) -> tuple[RelevancyNet, dict[str
     model.eval()
     emb = blob["text_embeddings"].float().numpy()
     cache = {p: emb[i] for i, p in enumerate(blob["text_phrases"])}
-    return model, cache, dict(blob.get("meta", {}))
+    return model, cache, {**blob.get("meta", {}), "network_sha256": network_sha256(blob["config"], blob["state_dict"])}
 
 
 def calibrate_weights(path: str | Path, out: str | Path, verification: dict[str, float],
@@ -338,6 +358,7 @@ class LearnedRelevancy:
         self.model = model.eval()
         self._pixels = inference_network(self.model)  # pixel_features, faster
         self.meta = meta
+        self.network_sha256 = meta.get("network_sha256")  # which network a run used (weights_used)
         # {"verification": {object: t}, "detection": {object: t}} when `bench verify --calibrate` chose
         # them for these weights (perception.verify prefers them to its table for "learned")
         self.thresholds = meta.get("thresholds")

@@ -364,7 +364,9 @@ def check_run_dir(run_dir: Path, suite: Suite, weights: dict | None = None) -> N
     if not cfg.exists():
         return
     used = Path(run_dir) / "weights.json"
-    if used.exists() and json.loads(used.read_text()) != (suite_weights(suite) if weights is None else weights):
+    # the files and their hashes (a run folder from before networks were recorded resumes too)
+    files = lambda w: {k: {f: x for f, x in v.items() if f != "network_sha256"} for k, v in w.items()}  # noqa: E731
+    if used.exists() and files(json.loads(used.read_text())) != files(suite_weights(suite) if weights is None else weights):
         raise ValueError(f"{run_dir} holds a run made with other weights ({used}); use another --run-dir, or "
                          "the same HIDESEEK_LEARNED_WEIGHTS and HIDESEEK_CROP_WEIGHTS to resume")
     mine = {k: v for k, v in suite.to_json().items() if k != "name"}

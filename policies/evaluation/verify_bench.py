@@ -25,11 +25,13 @@ from __future__ import annotations
 
 import time
 from collections import Counter
+from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 
 from perception.pipeline import locate
+from perception.relevancy import file_sha256, weights_used
 from perception.verify import (EVIDENCE_RULE, EVIDENCE_RULES, MIN_VERIFY_THRESHOLD, best_view, detection_threshold,
                                evidence, second_look, verify_threshold)
 from policies.evaluation.localize_bench import boxes_as_observed
@@ -148,11 +150,31 @@ def accepting(look: np.ndarray, right: np.ndarray, thresholds: np.ndarray, absen
             "wrong_accepted": wrong, "false_per_absent_pair": wrong / absent if absent else None}
 
 
-def loop_candidates(runs: Sequence[dict], backend: str, world: dict | None = None) -> tuple[list[dict], Counter]:
+def _same_network(ran: dict | None, here: dict) -> bool:
+    """Whether a run's recorded relevancy weights (`weights_used`) hold the network of `here`'s: the
+    same file, the same recorded network, or (runs from before networks were recorded) the file the
+    run names, unchanged, with that network."""
+    from perception.relevancy.learned import weights_network_sha256
+
+    if ran is None or here is None:
+        return ran is None and here is None
+    if ran.get("sha256") == here.get("sha256"):
+        return True
+    if ran.get("network_sha256") or not here.get("network_sha256"):
+        return ran.get("network_sha256") == here.get("network_sha256")
+    path = Path(ran.get("path", ""))
+    return (path.is_file() and file_sha256(path) == ran.get("sha256")
+            and weights_network_sha256(path) == here["network_sha256"])
+
+
+def loop_candidates(runs: Sequence[dict], backend: str, world: dict | None = None,
+                    weights: dict | None = None) -> tuple[list[dict], Counter]:
     """The stops the closed loop considered in `runs` (`eval closed-loop` JSON), each with its
     object, and the number of episodes per object. The runs must be on training kitchens of `world`
     (a World's dict; None: classic) and use the backend of this name: thresholds are chosen where
-    nothing is reported, for the world they are used in."""
+    nothing is reported, for the world they are used in. With `weights` (the backend's
+    `weights_used`), they must also have used its network and its crop classifier: the stops'
+    evidence is those models' (a calibrated copy of the weights is the same network)."""
     from tasks.world import World
 
     want = World.of(world).to_dict()
@@ -165,6 +187,17 @@ def loop_candidates(runs: Sequence[dict], backend: str, world: dict | None = Non
         if relevancy != backend:
             raise ValueError(f"a loop run used relevancy {relevancy!r}, not {backend!r}: its candidates say nothing "
                              f"about {backend!r}'s second look")
+        if weights is not None:
+            ran = run.get("weights") or {}
+            if not _same_network(ran.get("relevancy"), weights.get("relevancy")):
+                raise ValueError(f"a loop run used relevancy weights {(ran.get('relevancy') or {}).get('path')}, another "
+                                 f"network than {(weights.get('relevancy') or {}).get('path')}'s: choose its thresholds "
+                                 "on loop runs of this network (HIDESEEK_LEARNED_WEIGHTS)")
+            mine, theirs = (weights.get("crops") or {}).get("sha256"), (ran.get("crops") or {}).get("sha256")
+            if mine != theirs:
+                raise ValueError(f"a loop run used crop classifier {(ran.get('crops') or {}).get('path')}, not "
+                                 f"{(weights.get('crops') or {}).get('path')}: set HIDESEEK_CROP_WEIGHTS to the one the "
+                                 "thresholds are for")
         ran = World.of(run.get("suite", {}).get("world")).to_dict()
         if ran != want:
             raise ValueError(f"a loop run was made in world {World.of(ran).label()}, not {World.of(want).label()}: "
@@ -218,7 +251,8 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.005, t
     the new look; the chosen threshold is the new look's (the one the agent applies to a find),
     raised by the `loop` runs' stops (`raise_for_loop`) when any are given."""
     t0 = time.perf_counter()
-    cases_loop, episodes = loop_candidates(loop, backend.name, env.unwrapped.world.to_dict())  # bad runs fail first
+    cases_loop, episodes = loop_candidates(loop, backend.name, env.unwrapped.world.to_dict(),  # bad runs fail first
+                                           weights_used(backend))
     cases: list[dict] = []
     per_label: Counter = Counter()
     for seed in (progress(seeds) if progress else seeds):
