@@ -21,9 +21,12 @@ class StageFailed(RuntimeError):
 
 def finished(path: Path) -> bool:
     """An output is there and whole: a JSON an interrupted command left (`"interrupted": true`, the
-    partial summary of `eval closed-loop`) is not."""
+    partial summary of `eval closed-loop`) is not, nor a folder without the catalogue.json and
+    ATTRIBUTION.md an asset build (`assets build`, `assets random`) writes last."""
     if not path.exists():
         return False
+    if path.is_dir():
+        return (path / "catalogue.json").is_file() and (path / "ATTRIBUTION.md").is_file()
     if path.suffix != ".json":
         return True
     try:

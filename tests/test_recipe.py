@@ -59,3 +59,16 @@ def test_an_interrupted_summary_is_not_a_finished_stage(tmp_path):
     assert run_recipe(recipe, tmp_path, dry_run=True, log=lambda s: None)["stages"][0]["skipped"] == "dry run"
     with pytest.raises(ValueError, match="interrupted"):
         loop_candidates([json.loads(part.read_text())], "learned")
+
+
+def test_an_asset_folder_cut_short_is_not_a_finished_stage(tmp_path):
+    """`assets random --out DIR` stopped before its catalogue: the stage runs again."""
+    from scripts.recipe import finished
+
+    folder = tmp_path / "assets_random"
+    (folder / "apple").mkdir(parents=True)
+    assert not finished(folder)
+    (folder / "catalogue.json").write_text("{}")
+    assert not finished(folder)  # ATTRIBUTION.md comes last
+    (folder / "ATTRIBUTION.md").write_text("")
+    assert finished(folder)
