@@ -24,6 +24,7 @@ from tasks.catalogue import QUERY_CATEGORIES
 def views_fit(backend, paths: Sequence[str | Path], views: int = 200, seed: int = 0,
               progress: Callable = lambda it, desc: it) -> dict:
     """Pooled pixel AP per class of `backend` on `views` views drawn from the files at `paths`."""
+    from perception.camera import View
     from perception.views_file import open_views
 
     rng = np.random.default_rng(seed)
@@ -53,9 +54,10 @@ def views_fit(backend, paths: Sequence[str | Path], views: int = 200, seed: int 
         if lab is None:
             continue
         with open_views(path) as f:
-            rgb = f["rgb"][r]
-        for im, lb in progress(list(zip(rgb, lab)), f"views of {Path(path).name}"):
-            maps = backend.relevancy(im, [query_phrase(c) for c in present])
+            cams = [View(rgb, depth, K, T) for rgb, depth, K, T in
+                    zip(f["rgb"][r], f["depth"][r], f["K"][r], f["world_from_camera"][r])]
+        for view, lb in progress(list(zip(cams, lab)), f"views of {Path(path).name}"):
+            maps = backend.relevancy(view.rgb, [query_phrase(c) for c in present], view=view)
             for c, m in zip(present, maps):
                 acc[c].add(m, lb == index[c])
     per = {c: a.ap() for c, a in acc.items() if a.positives}

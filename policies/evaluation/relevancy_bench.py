@@ -19,6 +19,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from perception.camera import View, intrinsics_from_fov
 from perception.pipeline import locate
 from perception.relevancy import phrases as P
 from policies.evaluation.localize_bench import bench_localize
@@ -157,7 +158,7 @@ def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: flo
         lut = None
         for v in scene_views(env, s, views, rng, names):
             maps = backend.relevancy(v.rgb, [ask[o] for o in objs] + [p for _, p in other] + list(P.ABSENT)
-                                     + list(P.NEAR_MISS))
+                                     + list(P.NEAR_MISS), view=v)
             for i, o in enumerate(objs):
                 train_acc[-1][o].add(maps[i], v.label == names.index(o))
             for j, (o, p) in enumerate(other):
@@ -170,7 +171,7 @@ def pixel_metrics(backend, env, seeds: Sequence[int], views: int, threshold: flo
                 lut = scene_lut(env, names) if lut is None else lut
                 with recoloured(env, recol_objs) as given:
                     w = sample_of(capture_view(env), lut, env, layout_seed=s)
-                for i, m in enumerate(backend.relevancy(w.rgb, recol_objs)):
+                for i, m in enumerate(backend.relevancy(w.rgb, recol_objs, view=w)):
                     recol_acc[-1][recol_objs[i]].add(m, w.label == names.index(recol_objs[i]))
                 for o, c in given.items():
                     key = ",".join(f"{x:.2f}" for x in c)
@@ -269,11 +270,13 @@ def speed(backend, repeats: int = 15) -> dict:
     from tasks.objects import OBJECT_NAMES
 
     def seconds(image, words) -> list[float]:
-        backend.relevancy(image, words)  # warm-up
+        h, w = image.shape[:2]  # a wall 1.5 m ahead: for a backend that takes the depth too
+        view = View(image, np.full((h, w), 1.5, np.float32), intrinsics_from_fov(w, h, 0.8), np.eye(4))
+        backend.relevancy(image, words, view=view)  # warm-up
         out = []
         for _ in range(repeats):
             t = time.perf_counter()
-            backend.relevancy(image, words)
+            backend.relevancy(image, words, view=view)
             out.append(time.perf_counter() - t)
         return out
 
@@ -333,7 +336,7 @@ def _local_xy(u, rid: str, world_xy) -> list[float]:
 def _pair_probe(name: str, view, a: str, b: str, backend, threshold: float, png, note: str) -> dict:
     """Two objects in one view: each phrase must clear the threshold on its own object (mean over
     its pixels) and be higher there than on the other object."""
-    m = backend.relevancy(view.rgb, [a, b])
+    m = backend.relevancy(view.rgb, [a, b], view=view)
     ma, mb = _mask(view, a), _mask(view, b)
     r = {"name": name, "query": f"{a} / {b}", f"{a}_on_{a}": _mean_on(m[0], ma), f"{a}_on_{b}": _mean_on(m[0], mb),
          f"{b}_on_{b}": _mean_on(m[1], mb), f"{b}_on_{a}": _mean_on(m[1], ma)}
