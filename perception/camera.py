@@ -184,33 +184,3 @@ def intrinsics_from_fov(width: int, height: int, fov_y: float) -> np.ndarray:
     """Pinhole K with square pixels and principal point at the image centre; fov_y in radians."""
     f = 0.5 * height / np.tan(0.5 * fov_y)
     return np.array([[f, 0.0, (width - 1) / 2.0], [0.0, f, (height - 1) / 2.0], [0.0, 0.0, 1.0]])
-
-
-def surface_normals(depth: np.ndarray, K: np.ndarray) -> np.ndarray:
-    """(H, W, 3) float32 unit normals in camera coordinates of a depth image (metres), facing the
-    camera (n_z <= 0); zero where a pixel or a neighbour has no valid depth.
-
-    Central differences of the back-projected points, crossed (by hand: OpenCV's rgbd module is in
-    the contrib build only, and Open3D is a heavy dependency for ten lines). A colour-free cue of an
-    object's shape, which the `learned` relevancy model can take beside the RGB."""
-    d = np.asarray(depth, np.float32)
-    if d.ndim != 2:
-        raise ValueError(f"depth must be HxW, got {d.shape}")
-    H, W = d.shape
-    valid = np.isfinite(d) & (d > 0)
-    z = np.where(valid, d, 0.0).astype(np.float32)
-    rx, ry = _rays(H, W, float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]))
-    P = np.stack([rx.reshape(H, W) * z, ry.reshape(H, W) * z, z], axis=-1)
-    du = np.zeros_like(P)
-    dv = np.zeros_like(P)
-    du[:, 1:-1] = P[:, 2:] - P[:, :-2]
-    dv[1:-1] = P[2:] - P[:-2]
-    n = np.cross(du, dv)  # x right, y down: du x dv points away from the camera; flipped below
-    norm = np.linalg.norm(n, axis=-1, keepdims=True)
-    ok = valid & (norm[..., 0] > 0)
-    ok[:, 1:-1] &= valid[:, 2:] & valid[:, :-2]
-    ok[1:-1] &= valid[2:] & valid[:-2]
-    ok[[0, -1]] = False
-    ok[:, [0, -1]] = False
-    n = np.where(ok[..., None], -n / np.maximum(norm, 1e-12), 0.0)
-    return n.astype(np.float32)

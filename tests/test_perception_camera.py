@@ -55,23 +55,3 @@ def test_backproject_mask_and_stride():
     mask[:5] = True
     assert backproject(depth, np.eye(3), np.eye(4), mask=mask)[0].shape[0] == 50
     assert backproject(depth, np.eye(3), np.eye(4), stride=2)[0].shape[0] == 25
-
-
-def test_surface_normals_of_planes_face_the_camera():
-    from perception.camera import intrinsics_from_fov, surface_normals
-
-    K = intrinsics_from_fov(64, 48, 1.0)
-    flat = surface_normals(np.full((48, 64), 2.0, np.float32), K)
-    assert np.allclose(flat[5:-5, 5:-5], [0, 0, -1], atol=1e-5)
-    u = (np.arange(64) - K[0, 2]) / K[0, 0]
-    tilted = np.broadcast_to(2.0 / (1 - 0.5 * u), (48, 64)).astype(np.float32)  # z = 2 + 0.5 x
-    want = np.array([0.5, 0.0, -1.0]) / np.linalg.norm([0.5, 0.0, -1.0])
-    assert np.allclose(surface_normals(tilted, K)[20, 30], want, atol=1e-4)
-    holes = np.full((48, 64), 2.0, np.float32)
-    holes[10, 10] = 0.0
-    holes[30, 30] = np.nan
-    n = surface_normals(holes, K)
-    assert not n[9:12, 10].any() and not n[30, 29:32].any() and np.isfinite(n).all()
-    assert not n[0].any() and not n[:, -1].any()  # no neighbour on the border
-    with pytest.raises(ValueError):
-        surface_normals(np.zeros((4, 4, 1)), K)

@@ -236,89 +236,6 @@ def test_training_loop_learns_synthetic_objects(tmp_path):
         assert acc.ap() > 0.8, (name, acc.ap())
 
 
-def _shape_views(path, n=32, H=48, W=64, seed=0):
-    """Views whose RGB is one grey everywhere and whose depth holds a dome ("apple") on a plane: only
-    the shape (the surface normals) tells where the apple is."""
-    from policies.datasets.schema import ViewSample, ViewsWriter
-
-    rng = np.random.default_rng(seed)
-    K = np.array([[60.0, 0, W / 2], [0, 60.0, H / 2], [0, 0, 1]])
-    yy, xx = np.mgrid[:H, :W]
-    views = []
-    with ViewsWriter(path, W, H, ["other", "apple"], ["apple"], source="test") as w:
-        for _ in range(n):
-            rgb = np.full((H, W, 3), rng.integers(90, 170), np.uint8)
-            cy, cx, r = rng.integers(10, H - 10), rng.integers(10, W - 10), rng.integers(5, 9)
-            d2 = ((yy - cy) ** 2 + (xx - cx) ** 2) * (1.5 / 60.0) ** 2  # metres² across at 1.5 m
-            R = r * 1.5 / 60.0
-            depth = (1.5 - np.sqrt(np.clip(R ** 2 - d2, 0, None))).astype(np.float32)
-            lab = (d2 < (0.8 * R) ** 2).astype(np.uint8)  # the dome's steeper rim is its edge, not labelled
-            w.append(ViewSample(rgb=rgb, depth=depth, label=lab, segmentation=lab.astype(np.int32), K=K,
-                                world_from_camera=np.eye(4), layout_seed=1000, labels={1: "apple"}))
-            views.append((rgb, depth, K, lab))
-    return views
-
-
-def test_a_network_with_normals_finds_what_only_its_shape_shows(tmp_path):
-    """`--normals`: the training loop with surface normals beside the RGB learns an object whose
-    colour is the background's; inference then needs the view (its depth)."""
-    from perception.camera import View
-    from perception.relevancy.train import TrainConfig, train
-    from policies.evaluation.relevancy_bench import PixelAP
-
-    _shape_views(tmp_path / "a.h5", n=32, seed=0)
-    cfg = TrainConfig(steps=80, batch=8, crop=(48, 64), lr=5e-3, warmup=5, distractors=2, model=TINY, seed=0,
-                      scale=(0.9, 1.1), normals=True, checkpoint_every=0)
-    train(tmp_path / "a.h5", tmp_path / "w.pt", cfg, progress=False)
-    b = LearnedRelevancy(weights=tmp_path / "w.pt", input_size=(64, 48))
-    assert b.model.config["inputs"] == "rgb+normals"
-    acc = PixelAP()
-    for rgb, depth, K, lab in _shape_views(tmp_path / "test.h5", n=8, seed=1):
-        assert len(np.unique(rgb)) == 1  # nothing in the colours
-        acc.add(b.relevancy(rgb, ["apple"], view=View(rgb, depth, K, np.eye(4)))[0], lab == 1)
-    assert acc.ap() > 0.8, acc.ap()
-    with pytest.raises(ValueError, match="surface normals"):
-        b.relevancy(rgb, ["apple"])
-    # the benches hand it the views' depth: bench fit from the views file, the speed bench a wall
-    from policies.evaluation.fit_bench import views_fit
-    from policies.evaluation.relevancy_bench import speed
-
-    assert views_fit(b, [tmp_path / "test.h5"], views=8)["per_class"]["apple"] == pytest.approx(acc.ap(), abs=1e-3)
-    assert speed(b, repeats=1)["ms_per_view_13_phrases_320x240"] > 0
-
-
-def test_an_rgb_network_gains_normal_inputs_at_zero_weight():
-    """Fine-tuning an RGB model with --normals starts from the very same maps."""
-    from perception.relevancy.learned import network_input, with_normal_inputs
-
-    torch.manual_seed(0)
-    rgb_net = RelevancyNet(**TINY).eval()
-    both = with_normal_inputs(rgb_net).eval()
-    assert both.config["inputs"] == "rgb+normals" and rgb_net.config["inputs"] == "rgb"
-    img = torch.from_numpy(np.random.default_rng(0).integers(0, 255, (1, 32, 48, 3), dtype=np.uint8))
-    normals = torch.nn.functional.normalize(torch.randn(1, 32, 48, 3), dim=-1)
-    t = torch.randn(2, 384)
-    with torch.no_grad():
-        assert torch.allclose(rgb_net.logits(network_input(img), t), both.logits(network_input(img, normals), t), atol=1e-5)
-    with pytest.raises(ValueError, match="already"):
-        with_normal_inputs(both)
-    with pytest.raises(ValueError, match="inputs"):
-        RelevancyNet(**TINY, inputs="depth")
-
-
-def test_a_mirrored_crop_turns_the_normals_x():
-    from perception.relevancy.train import _augment
-
-    g = torch.Generator().manual_seed(0)
-    x = torch.zeros(4, 6, 16, 16)
-    x[:, 3] = 0.6  # every normal points right
-    x[:, 5] = -0.8
-    out, _ = _augment(x, torch.zeros(4, 1, 16, 16), (16, 16), g, scale=(1.0, 1.0))
-    nx = out[:, 3, 8, 8]
-    assert set(nx.tolist()) <= {0.6000000238418579, -0.6000000238418579} and (nx < 0).any() and (nx > 0).any()
-    assert torch.allclose(out[:, 5], torch.full_like(out[:, 5], -0.8))  # brightness leaves normals alone
-
-
 def test_recolour_augmentation_turns_objects_hue_and_keeps_the_rest():
     from perception.relevancy.train import recolour_objects
 
@@ -648,3 +565,31 @@ def test_bench_fit_pools_each_category_over_the_views(tmp_path, capsys):
     assert main(["bench", "fit", "--data", str(tmp_path / "nope.h5")]) == 2
     assert "no views file" in capsys.readouterr().err
     assert main(["bench", "fit", "--data", str(tmp_path / "v.h5"), "--views", "0"]) == 2
+
+
+def test_the_benches_hand_a_backend_its_view(tmp_path):
+    """`bench fit` and the speed bench pass the view (its depth and camera) beside the RGB, as the
+    loop does, so a backend that reads the depth is measured as it runs."""
+    from policies.datasets.schema import ViewSample, ViewsWriter
+    from policies.evaluation.fit_bench import views_fit
+    from policies.evaluation.relevancy_bench import speed
+
+    class NearIsApple:  # relevancy 1 where the depth is under a metre
+        name = "near"
+
+        def relevancy(self, rgb, phrases, view=None):
+            if view is None or view.depth.shape != rgb.shape[:2]:
+                raise ValueError("no view")
+            return np.stack([(view.depth < 1.0).astype(np.float32)] * len(phrases))
+
+    rng = np.random.default_rng(0)
+    with ViewsWriter(tmp_path / "v.h5", 32, 24, ["other", "apple"], ["apple"], source="test") as w:
+        for _ in range(4):
+            lab = np.zeros((24, 32), np.uint8)
+            y, x = rng.integers(0, 18), rng.integers(0, 26)
+            lab[y:y + 6, x:x + 6] = 1
+            w.append(ViewSample(rgb=np.full((24, 32, 3), 128, np.uint8), depth=np.where(lab == 1, 0.8, 2.0).astype(np.float32),
+                                label=lab, segmentation=lab.astype(np.int32), K=np.eye(3), world_from_camera=np.eye(4),
+                                layout_seed=1000, labels={1: "apple"}))
+    assert views_fit(NearIsApple(), [tmp_path / "v.h5"])["per_class"]["apple"] == 1.0
+    assert speed(NearIsApple(), repeats=1)["ms_per_view_13_phrases_320x240"] >= 0

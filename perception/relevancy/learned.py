@@ -31,7 +31,6 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from perception.camera import surface_normals
 from perception.relevancy import check_output, register
 from perception.text import TEXT_DIM, TextEncoder
 
@@ -50,8 +49,6 @@ ANCHOR_TEMPERATURE = 0.02
 # (width, height) the image is resized to before the network. Chosen on layouts 0-7 among sizes
 # whose 13-phrase relevancy of a 320x240 view takes at most 60 ms on one thread (docs/perception.md).
 INPUT_SIZE = (480, 360)
-# a network's input channels by what it takes
-INPUT_CHANNELS = {"rgb": 3, "rgb+normals": 6}
 
 
 # ---------------------------------------------------------------------------------- image side
@@ -82,19 +79,15 @@ class RelevancyNet(nn.Module):
     widths: channels at strides 2, 4, 8, 16, 32. The decoder's 3x3 convolutions stop at stride 4;
     the stride-2 step adds the stem's features through 1x1 convolutions only (cheap at full width).
     The text projection maps 384-d sentence embeddings into the same space; scale and bias turn
-    cosine similarity into a logit. inputs: "rgb", or "rgb+normals" (the view's surface normals,
-    `perception.camera.surface_normals`, as three more channels: a cue of shape that colour does not
-    change).
+    cosine similarity into a logit.
     """
 
     def __init__(self, widths: Sequence[int] = (16, 32, 64, 96, 128), decoder: int = 48, embed: int = 64,
-                 depth: Sequence[int] = (1, 2, 2, 2), inputs: str = "rgb"):
+                 depth: Sequence[int] = (1, 2, 2, 2)):
         super().__init__()
-        if inputs not in INPUT_CHANNELS:
-            raise ValueError(f"inputs must be one of {sorted(INPUT_CHANNELS)}, got {inputs!r}")
         w = list(widths)
-        self.config = dict(widths=w, decoder=decoder, embed=embed, depth=list(depth), inputs=inputs)
-        self.stem = nn.Sequential(_cbr(INPUT_CHANNELS[inputs], w[0], 2), _cbr(w[0], w[0]))
+        self.config = dict(widths=w, decoder=decoder, embed=embed, depth=list(depth))
+        self.stem = nn.Sequential(_cbr(3, w[0], 2), _cbr(w[0], w[0]))
         stages = []
         for i in range(4):
             blocks = [_Block(w[i], w[i + 1], 2)] + [_Block(w[i + 1], w[i + 1]) for _ in range(depth[i] - 1)]
@@ -196,26 +189,6 @@ def normalise_images(rgb: torch.Tensor) -> torch.Tensor:
     mean = torch.tensor(_MEAN, dtype=x.dtype).view(1, 3, 1, 1)
     std = torch.tensor(_STD, dtype=x.dtype).view(1, 3, 1, 1)
     return (x - mean) / std
-
-
-def network_input(rgb: torch.Tensor, normals: torch.Tensor | None = None) -> torch.Tensor:
-    """(B, H, W, 3) uint8 images and, for an "rgb+normals" network, (B, H, W, 3) surface normals ->
-    (B, 3 or 6, H, W) float: the images ImageNet-normalised, the normals (in [-1, 1]) as they are."""
-    x = normalise_images(rgb)
-    return x if normals is None else torch.cat([x, normals.permute(0, 3, 1, 2).to(x.dtype)], 1)
-
-
-def with_normal_inputs(model: RelevancyNet) -> RelevancyNet:
-    """An "rgb+normals" copy of an "rgb" network whose normal channels start at zero weight: the
-    same maps as `model` until training teaches it to use them (fine-tuning a trained RGB model)."""
-    if model.config.get("inputs", "rgb") != "rgb":
-        raise ValueError(f"the network already takes {model.config['inputs']}")
-    out = RelevancyNet(**{**model.config, "inputs": "rgb+normals"})
-    state = model.state_dict()
-    w = state["stem.0.0.weight"]
-    state["stem.0.0.weight"] = torch.cat([w, torch.zeros_like(w)], 1)
-    out.load_state_dict(state)
-    return out
 
 
 def save_weights(path: str | Path, model: RelevancyNet, text_cache: dict[str, np.ndarray],
@@ -423,12 +396,8 @@ class LearnedRelevancy:
         H, W = rgb.shape[:2]
         if not phrases:
             return check_output(np.zeros((0, H, W), np.float32), rgb, phrases)
-        normals = None
-        if self.model.config.get("inputs", "rgb") == "rgb+normals":
-            if view is None:
-                raise ValueError("this network takes surface normals beside the RGB: pass the view (its depth and K)")
-            normals = torch.from_numpy(surface_normals(view.depth, view.K))[None]
-        x = network_input(torch.from_numpy(np.ascontiguousarray(rgb, dtype=np.uint8))[None], normals)
+        x = torch.from_numpy(np.ascontiguousarray(rgb, dtype=np.uint8))[None]
+        x = normalise_images(x)
         w, h = self.input_size
         if (H, W) != (h, w):  # antialiasing matters only when shrinking
             x = F.interpolate(x, size=(h, w), mode="bilinear", align_corners=False, antialias=h < H or w < W)
@@ -438,5 +407,4 @@ class LearnedRelevancy:
         return check_output(rel.numpy(), rgb, phrases)
 
 
-__all__ = ["RelevancyNet", "LearnedRelevancy", "average_weights", "calibrate_weights", "load_soup", "load_weights",
-           "network_input", "network_sha256", "save_weights", "weights_network_sha256", "weights_path", "with_normal_inputs", "WEIGHTS_PATH"]
+__all__ = ["RelevancyNet", "LearnedRelevancy", "average_weights", "calibrate_weights", "load_soup", "load_weights", "save_weights", "weights_path", "WEIGHTS_PATH"]

@@ -1,8 +1,7 @@
 """Training the `learned` relevancy model on views datasets (the schema: policies/datasets/schema.py).
 
 Each step takes a batch of views with random scale (0.8-1.25), crop, flip and brightness jitter
-(and, with `recolour`, objects in other colours: `recolour_objects`; with `normals`, the views'
-surface normals from their depth as three more input channels);
+(and, with `recolour`, objects in other colours: `recolour_objects`);
 for every labelled class one of its training phrasings (perception.relevancy.phrases.TRAIN) is
 drawn, plus a few distractor phrases naming nothing present. The loss is per-pixel binary cross
 entropy against the class masks (area-averaged to the model's stride-2 output) plus a soft Dice
@@ -21,9 +20,7 @@ import torch
 import torch.nn.functional as F
 
 from perception.relevancy import phrases as P
-from perception.camera import surface_normals
-from perception.relevancy.learned import (RelevancyNet, network_input, save_weights, trained_vocabulary,
-                                          with_normal_inputs)
+from perception.relevancy.learned import RelevancyNet, normalise_images, save_weights, trained_vocabulary
 from perception.relevancy.train_config import TrainConfig
 from perception.text import TextEncoder
 from perception.views_file import open_views
@@ -48,16 +45,6 @@ def load_views(paths: str | Path | Sequence[str | Path]) -> tuple[np.ndarray, np
         return parts[0][0], parts[0][1], names, parts[0][3]
     return (np.concatenate([q[0] for q in parts]), np.concatenate([q[1] for q in parts]), names,
             np.concatenate([q[3] for q in parts]))
-
-
-def load_depth(paths: str | Path | Sequence[str | Path]) -> tuple[np.ndarray, np.ndarray]:
-    """depth (N, H, W) float32 metres and K (N, 3, 3) of `load_views`'s views, in its order: what a
-    network that takes surface normals needs beside them."""
-    parts = []
-    for path in [paths] if isinstance(paths, (str, Path)) else list(paths):
-        with open_views(path) as f:
-            parts.append((f["depth"][:], f["K"][:]))
-    return np.concatenate([d for d, _ in parts]), np.concatenate([k for _, k in parts])
 
 
 # RGB -> YIQ: Y is the luma, I and Q the chroma plane a hue turns in
@@ -120,12 +107,8 @@ def _augment(rgb: torch.Tensor, onehot: torch.Tensor, crop: tuple[int, int], g: 
     rgb = torch.where(flip.view(B, 1, 1, 1), rgb.flip(-1), rgb)
     onehot = torch.where(flip.view(B, 1, 1, 1), onehot.flip(-1), onehot)
     gain = torch.empty(B, 1, 1, 1).uniform_(0.75, 1.25, generator=g) * torch.empty(B, 3, 1, 1).uniform_(0.95, 1.05, generator=g)
-    shift = torch.empty(B, 1, 1, 1).uniform_(-0.15, 0.15, generator=g)
-    if rgb.shape[1] == 3:
-        return rgb * gain + shift, onehot
-    # channels 3-5 are surface normals: brightness leaves them alone; a mirror turns their x
-    normals = torch.cat([torch.where(flip.view(B, 1, 1, 1), -rgb[:, 3:4], rgb[:, 3:4]), rgb[:, 4:]], 1)
-    return torch.cat([rgb[:, :3] * gain + shift, normals], 1), onehot
+    rgb = rgb * gain + torch.empty(B, 1, 1, 1).uniform_(-0.15, 0.15, generator=g)
+    return rgb, onehot
 
 
 def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plot: str | Path | None = None,
@@ -148,7 +131,7 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
     vocab = trained_vocabulary(classes)
     text.encode(vocab)
     table = {p: torch.from_numpy(text.cache[p]) for p in vocab}
-    model = RelevancyNet(**cfg.model, inputs="rgb+normals" if cfg.normals else "rgb")
+    model = RelevancyNet(**cfg.model)
     init_meta = None
     if cfg.init:
         from perception.relevancy.learned import load_weights
@@ -156,10 +139,6 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
         init_model, _, init_meta = load_weights(cfg.init)
         model = RelevancyNet(**init_model.config)
         model.load_state_dict(init_model.state_dict())
-        if cfg.normals and model.config["inputs"] == "rgb":
-            model = with_normal_inputs(model)
-    normals = model.config["inputs"] == "rgb+normals"
-    depth_all, K_all = load_depth(data) if normals else (None, None)
     model.train()
     freq = torch.from_numpy(np.bincount(lab_all.ravel(), minlength=len(names)).astype(np.float64))
     freq = (freq / freq.sum())[class_idx].float().clamp_min(1e-7)
@@ -182,8 +161,7 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
     bar = tqdm(range(cfg.steps), desc="train relevancy", unit="step", disable=not progress)
     for step in bar:
         idx = rng.choice(N, size=cfg.batch, replace=False)
-        nrm = torch.from_numpy(np.stack([surface_normals(depth_all[i], K_all[i]) for i in idx])) if normals else None
-        x = network_input(torch.from_numpy(recolour_objects(rgb_all[idx], lab_all[idx], object_ids, cfg.recolour, rng)), nrm)
+        x = normalise_images(torch.from_numpy(recolour_objects(rgb_all[idx], lab_all[idx], object_ids, cfg.recolour, rng)))
         lab = torch.from_numpy(lab_all[idx]).long()
         onehot = (lab[:, None] == class_idx.view(1, -1, 1, 1)).float()
         x, onehot = _augment(x, onehot, cfg.crop, g, cfg.scale, objects, cfg.object_crop)

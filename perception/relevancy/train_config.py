@@ -29,9 +29,6 @@ class TrainConfig:
     scale: tuple[float, float] = (0.8, 1.5)  # random zoom of each batch
     object_crop: float = 0.5  # chance that a view's crop is centred on one of its objects' pixels
     recolour: float = 0.0  # chance that an object of a view is shown in another hue and saturation (train.recolour_objects)
-    # the network also takes the views' surface normals (from depth); with `init` an RGB network
-    # gains the channels at zero weight (learned.with_normal_inputs)
-    normals: bool = False
     init: str | None = None  # weights file to start from (fine-tuning); None: random init from the seed
     seed: int = 0
     threads: int = 1
@@ -75,9 +72,6 @@ def add_arguments(p) -> None:
     p.add_argument("--depth", type=int, nargs=4, default=None, metavar="N",
                    help="from scratch: blocks in the encoder's stages at strides 4, 8, 16, 32 (default: RelevancyNet's)")
     p.add_argument("--decoder", type=int, default=None, help="from scratch: the decoder's channels (default: RelevancyNet's)")
-    p.add_argument("--normals", action="store_true",
-                   help="the network also takes each view's surface normals (from its depth) as input; with --init "
-                        "an RGB network gains them at zero weight")
     p.add_argument("--plot", default=None, help="loss curve PNG (default: next to --out as <name>.loss.png)")
 
 
@@ -100,4 +94,4 @@ def config_from_args(a) -> TrainConfig:
         raise ValueError("--widths, --depth and --decoder must be positive")
     return TrainConfig(steps=a.steps, batch=a.batch, lr=a.lr, warmup=a.warmup, class_balance=a.class_balance,
                       object_crop=a.object_crop, recolour=a.recolour, ce_weight=a.ce_weight, scale=tuple(a.scale), seed=a.seed, threads=a.threads,
-                      max_minutes=a.max_minutes, stop_at=a.stop_at, init=a.init, normals=a.normals, model=model)
+                      max_minutes=a.max_minutes, stop_at=a.stop_at, init=a.init, model=model)
