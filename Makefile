@@ -10,7 +10,7 @@ STAMP := $(VENV)/.hideseek-installed
 TORCH_SPEC ?= torch==2.13.0
 PYTEST_ARGS ?=
 
-.PHONY: all setup system chromium venv demo test test-fast test-sim docs-results docs-throughput clean help
+.PHONY: all setup system chromium venv constraints demo test test-fast test-sim docs-results docs-throughput clean help
 all: help
 help:
 	@echo "make demo | make test | make test-fast (no simulator) | make test-sim | make setup | make clean"
@@ -26,13 +26,21 @@ chromium:
 
 venv: $(STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	@py=$$(bash tools/find-python.sh) || exit 1; \
 	  [ -x $(PY) ] || { echo "creating $(VENV) with $$py"; $$py -m venv $(VENV); }
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install -q "$(TORCH_SPEC)"
-	$(PY) -m pip install -q -e ".[dev]"
+	$(PY) -m pip install -q -c constraints.txt -e ".[dev]"
 	@touch $(STAMP)
+
+# constraints.txt: the versions installed now (after an upgrade whose runs docs/ then reports)
+constraints: venv
+	@{ echo "# The versions the project's measurements were made with (docs/), for \`make setup\`: pip install -c"; \
+	  echo "# constraints.txt pins every package it installs to them, so a fresh machine reproduces the runs' trajectories"; \
+	  echo "# (newer numpy, scipy, gymnasium or trimesh change them). torch is set by the Makefile's TORCH_SPEC."; \
+	  echo "# Regenerate after an upgrade with: make constraints"; \
+	  $(PY) -m pip freeze --exclude-editable | grep -v "^#" | grep -iv "^torch=="; } > constraints.txt
 
 demo: setup
 	$(VENV)/bin/hideseek demo
