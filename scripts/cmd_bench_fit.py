@@ -6,7 +6,7 @@ import argparse
 
 
 def register(add) -> None:
-    p = add("bench", "fit", "the learned relevancy model's pixel AP per class on the views of views files, no "
+    p = add("bench", "fit", "the learned relevancy model's pixel AP per class on the views of views files (and how often its map peaks on the class), no "
                             "simulator (on its own training views: how well it fits them); JSON")
     p.add_argument("--data", required=True, nargs="+", help="views files (`hideseek dataset views`)")
     p.add_argument("--views", type=int, default=200, help="views drawn from the files, seeded (default %(default)s)")

@@ -561,6 +561,10 @@ def test_bench_fit_pools_each_category_over_the_views(tmp_path, capsys):
             acc.add(b.relevancy(im, [name])[0], lb == k)
         assert res["per_class"][name] == pytest.approx(acc.ap(), abs=1e-4)
     assert res["objects_mean_ap"] == pytest.approx(np.mean(list(res["per_class"].values())), abs=1e-4)
+    for k, name in ((1, "apple"), (2, "mug")):  # the share of the views showing it whose map peaks on it
+        shown = [(im, lb) for im, lb in zip(rgb, lab) if (lb == k).any()]
+        on = sum(bool((lb == k).flat[int(np.argmax(b.relevancy(im, [name])[0]))]) for im, lb in shown)
+        assert res["views_showing"][name] == len(shown) and res["peak_on_class"][name] == pytest.approx(on / len(shown), abs=1e-4)
     assert views_fit(b, [tmp_path / "v.h5"], views=3, seed=1)["views"] == 3
     assert main(["bench", "fit", "--data", str(tmp_path / "nope.h5")]) == 2
     assert "no views file" in capsys.readouterr().err

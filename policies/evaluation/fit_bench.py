@@ -6,7 +6,8 @@ its training views will not generalise from them; docs/perception.md measures th
 candidates so); on any other views file, how it does there. No simulator: the views are read from
 the file, a random sample of `views` of them (seeded), each scored with the phrase
 (`relevancy_bench.query_phrase`) of every category that has pixels somewhere in the sample (so a
-view without it counts as its negatives), pooled over the views.
+view without it counts as its negatives), pooled over the views; and per class the share of the views
+showing it whose map peaks on it (`peak_on_class`: each view alone, as a search's look at it is).
 """
 from __future__ import annotations
 
@@ -50,6 +51,7 @@ def views_fit(backend, paths: Sequence[str | Path], views: int = 200, seed: int 
     index = {c: names.index(c) for c in names[1:] if names.index(c) in ids}  # the classes the sample shows
     present = list(index)
     acc = {c: PixelAP() for c in present}
+    peaks = {c: [0, 0] for c in present}  # views that show the class, and of them those whose map peaks on it
     for path, r, lab in zip(paths, rows, labels):
         if lab is None:
             continue
@@ -59,7 +61,11 @@ def views_fit(backend, paths: Sequence[str | Path], views: int = 200, seed: int 
         for view, lb in progress(list(zip(cams, lab)), f"views of {Path(path).name}"):
             maps = backend.relevancy(view.rgb, [query_phrase(c) for c in present], view=view)
             for c, m in zip(present, maps):
-                acc[c].add(m, lb == index[c])
+                mask = lb == index[c]
+                acc[c].add(m, mask)
+                if mask.any():
+                    peaks[c][0] += 1
+                    peaks[c][1] += bool(mask.flat[int(np.argmax(m))])
     per = {c: a.ap() for c, a in acc.items() if a.positives}
     things = {c: v for c, v in per.items() if c not in FURNITURE}
     objects = {c: v for c, v in things.items() if c in QUERY_CATEGORIES}
@@ -68,4 +74,9 @@ def views_fit(backend, paths: Sequence[str | Path], views: int = 200, seed: int 
             "mean_ap": mean(things), "categories": len(things), "objects_mean_ap": mean(objects),
             "furniture_mean_ap": mean({c: v for c, v in per.items() if c in FURNITURE}),
             "per_class": {c: round(v, 4) for c, v in per.items()},
-            "positive_pixels": {c: acc[c].positives for c in per}}
+            "positive_pixels": {c: acc[c].positives for c in per},
+            # the share of the views showing a class whose map peaks on it: each view on its own, the
+            # maps' levels across views (which the pooled AP ranks together) aside
+            "peak_on_class": {c: round(peaks[c][1] / peaks[c][0], 4) for c in per},
+            "objects_peak_on_class": mean({c: peaks[c][1] / peaks[c][0] for c in objects}),
+            "views_showing": {c: peaks[c][0] for c in per}}
