@@ -565,6 +565,9 @@ def test_bench_fit_pools_each_category_over_the_views(tmp_path, capsys):
         shown = [(im, lb) for im, lb in zip(rgb, lab) if (lb == k).any()]
         on = sum(bool((lb == k).flat[int(np.argmax(b.relevancy(im, [name])[0]))]) for im, lb in shown)
         assert res["views_showing"][name] == len(shown) and res["peak_on_class"][name] == pytest.approx(on / len(shown), abs=1e-4)
+    sizes = {b["pixels_from"]: b["views"] for b in res["objects_peak_by_size"]}
+    disc = [int((lb == 1).sum()) for lb in lab if (lb == 1).any()]  # discs of 25-64 px, boxes of 80 less the overlap
+    assert sum(sizes.values()) == sum(res["views_showing"].values()) and sizes[1] >= sum(n < 64 for n in disc)
     assert views_fit(b, [tmp_path / "v.h5"], views=3, seed=1)["views"] == 3
     assert main(["bench", "fit", "--data", str(tmp_path / "nope.h5")]) == 2
     assert "no views file" in capsys.readouterr().err

@@ -7,7 +7,8 @@ candidates so); on any other views file, how it does there. No simulator: the vi
 the file, a random sample of `views` of them (seeded), each scored with the phrase
 (`relevancy_bench.query_phrase`) of every category that has pixels somewhere in the sample (so a
 view without it counts as its negatives), pooled over the views; and per class the share of the views
-showing it whose map peaks on it (`peak_on_class`: each view alone, as a search's look at it is).
+showing it whose map peaks on it (`peak_on_class`: each view alone, as a search's look at it is),
+and that share for the 13 objects by their size in the view (`objects_peak_by_size`).
 """
 from __future__ import annotations
 
@@ -20,6 +21,10 @@ import numpy as np
 from policies.datasets.views import FURNITURE
 from policies.evaluation.relevancy_bench import PixelAP, query_phrase
 from tasks.catalogue import QUERY_CATEGORIES
+
+
+# lower ends of the apparent sizes (an object's pixels in a view) `objects_peak_by_size` groups by
+SIZE_BINS = (1, 64, 256, 1024)
 
 
 def views_fit(backend, paths: Sequence[str | Path], views: int = 200, seed: int = 0,
@@ -52,6 +57,7 @@ def views_fit(backend, paths: Sequence[str | Path], views: int = 200, seed: int 
     present = list(index)
     acc = {c: PixelAP() for c in present}
     peaks = {c: [0, 0] for c in present}  # views that show the class, and of them those whose map peaks on it
+    by_size = np.zeros((len(SIZE_BINS), 2), np.int64)  # the same for the 13 objects, by their pixels in the view
     for path, r, lab in zip(paths, rows, labels):
         if lab is None:
             continue
@@ -64,8 +70,11 @@ def views_fit(backend, paths: Sequence[str | Path], views: int = 200, seed: int 
                 mask = lb == index[c]
                 acc[c].add(m, mask)
                 if mask.any():
+                    on = bool(mask.flat[int(np.argmax(m))])
                     peaks[c][0] += 1
-                    peaks[c][1] += bool(mask.flat[int(np.argmax(m))])
+                    peaks[c][1] += on
+                    if c in QUERY_CATEGORIES:
+                        by_size[np.searchsorted(SIZE_BINS, int(mask.sum()), side="right") - 1] += (1, on)
     per = {c: a.ap() for c, a in acc.items() if a.positives}
     things = {c: v for c, v in per.items() if c not in FURNITURE}
     objects = {c: v for c, v in things.items() if c in QUERY_CATEGORIES}
@@ -79,4 +88,6 @@ def views_fit(backend, paths: Sequence[str | Path], views: int = 200, seed: int 
             # maps' levels across views (which the pooled AP ranks together) aside
             "peak_on_class": {c: round(peaks[c][1] / peaks[c][0], 4) for c in per},
             "objects_peak_on_class": mean({c: peaks[c][1] / peaks[c][0] for c in objects}),
-            "views_showing": {c: peaks[c][0] for c in per}}
+            "views_showing": {c: peaks[c][0] for c in per},
+            "objects_peak_by_size": [{"pixels_from": int(lo), "views": int(n), "peak_on_object": round(k / n, 4) if n else None}
+                                     for lo, (n, k) in zip(SIZE_BINS, by_size)]}
