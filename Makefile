@@ -31,16 +31,18 @@ $(STAMP): pyproject.toml constraints.txt
 	  [ -x $(PY) ] || { echo "creating $(VENV) with $$py"; $$py -m venv $(VENV); }
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install -q "$(TORCH_SPEC)"
-	$(PY) -m pip install -q -c constraints.txt -e ".[dev]"
+	@want=$$(sed -n 's/^# python \([0-9.]*\)$$/\1/p' constraints.txt); \
+	  have=$$($(PY) -c 'import sys; print("%d.%d" % sys.version_info[:2])'); \
+	  if [ "$$want" = "$$have" ]; then pins="-c constraints.txt"; \
+	  else pins=""; echo "constraints.txt pins versions for Python $$want; on $$have the newest that fit are installed"; fi; \
+	  echo "$(PY) -m pip install -q $$pins -e .[dev]"; $(PY) -m pip install -q $$pins -e ".[dev]"
 	@touch $(STAMP)
 
-# constraints.txt: the versions installed now (after an upgrade whose runs docs/ then reports)
-constraints: venv
-	@{ echo "# The versions the project's measurements were made with (docs/), for \`make setup\`: pip install -c"; \
-	  echo "# constraints.txt pins every package it installs to them, so a fresh machine reproduces the runs' trajectories"; \
-	  echo "# (newer numpy, scipy, gymnasium or trimesh change them). torch is set by the Makefile's TORCH_SPEC."; \
-	  echo "# Regenerate after an upgrade with: make constraints"; \
-	  $(PY) -m pip freeze --exclude-editable | grep -v "^#" | grep -iv "^torch=="; } > constraints.txt
+# constraints.txt from the venv as it is (after an upgrade whose runs docs/ then reports)
+constraints:
+	@[ -x $(PY) ] || { echo "no $(VENV) yet: make setup first"; exit 1; }
+	$(PY) tools/freeze_constraints.py constraints.txt
+	@[ ! -e $(STAMP) ] || touch $(STAMP)
 
 demo: setup
 	$(VENV)/bin/hideseek demo

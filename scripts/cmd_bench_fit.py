@@ -30,5 +30,8 @@ def run(args: argparse.Namespace) -> int:
     with checking("--data"):
         res = views_fit(backend, args.data, args.views, args.seed,
                         progress=lambda it, desc: progress(it, desc, unit="view"))
-    write_json({"weights": str(weights_path(args.weights)), **res}, args.json)
+    from perception.relevancy import weights_used
+
+    # the file and its hashes (its network's too): which model the numbers are of
+    write_json({"weights": str(weights_path(args.weights)), "weights_used": weights_used(backend), **res}, args.json)
     return 0

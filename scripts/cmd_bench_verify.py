@@ -25,7 +25,8 @@ def register(add) -> None:
                         "object not in it) pair of that object (default %(default)s)")
     p.add_argument("--loop", nargs="+", default=[], metavar="RUN_JSON",
                    help="`eval closed-loop --json` runs on training kitchens with this backend: each object's "
-                        "threshold is raised until its loop candidates accept at most --max-wrong wrong stops per episode")
+                        "threshold is raised until its loop candidates accept at most --max-wrong wrong stops per episode "
+                        "(runs of another network or crop classifier are refused; a calibrated copy is the same network)")
     p.add_argument("--max-wrong", type=float, default=0.02,
                    help="with --loop: wrong stops accepted per loop episode of an object (default %(default)s)")
     p.add_argument("--clusters", type=int, default=3,

@@ -22,7 +22,8 @@ class StageFailed(RuntimeError):
 def finished(path: Path) -> bool:
     """An output is there and whole: a JSON an interrupted command left (`"interrupted": true`, the
     partial summary of `eval closed-loop`) is not, nor a folder without the catalogue.json and
-    ATTRIBUTION.md an asset build (`assets build`, `assets random`) writes last."""
+    ATTRIBUTION.md an asset build (`assets build`, `assets random`) writes last: the recipe's only
+    folder outputs are asset builds (another kind of folder would need its own rule here)."""
     if not path.exists():
         return False
     if path.is_dir():

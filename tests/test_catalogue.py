@@ -576,8 +576,7 @@ def test_a_train_only_manifest_holds_no_held_out_instance(tmp_path):
 
 def test_a_cartons_faces_each_show_their_print():
     """Cartons (box, cereal, milk) project the texture per face: every side spans its texture in
-    both directions (a single planar projection gave the long sides one row of texels), and the
-    band's rows fall across the sides' height."""
+    both directions (a single planar projection gave the long sides one row of texels)."""
     from tasks.object_variants import build_variant
 
     for gen in ("box", "cereal", "milk"):

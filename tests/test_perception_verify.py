@@ -254,6 +254,12 @@ def test_loop_candidates_need_the_network_and_crop_classifier_they_choose_for(tm
     gone = {"relevancy": {**older["relevancy"], "path": str(tmp_path / "moved.pt")}}
     with pytest.raises(ValueError, match="another network"):  # nothing says which network it was
         loop_candidates(run(gone), "learned", weights=here)
+    plugin = {"relevancy": {"path": "a.bin", "sha256": "aa"}}  # a backend that records no network: the file only
+    assert loop_candidates(run(plugin), "learned", weights=plugin)[1] == {"keys": 1}
+    with pytest.raises(ValueError, match="another network"):
+        loop_candidates(run({"relevancy": {"path": "b.bin", "sha256": "bb"}}), "learned", weights=plugin)
+    with pytest.raises(ValueError, match="records no weights"):
+        loop_candidates([_loop_run([ep])], "learned", weights=here)
 
 
 def test_a_rejection_says_why():

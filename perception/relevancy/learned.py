@@ -211,7 +211,8 @@ def weights_path(path: str | Path | None = None) -> Path:
 
 def network_sha256(config: dict, state: dict[str, torch.Tensor]) -> str:
     """The hex SHA-256 of a network: its config and parameters as stored, not the file's metadata, so
-    that a calibrated copy (`calibrate_weights`) is the same network as the file it copies."""
+    that a calibrated copy (`calibrate_weights`) is the same network as the file it copies (the phrase
+    cache and vocabulary, which embed phrases it never trained on, are not part of it)."""
     import hashlib
     import json
 
@@ -407,4 +408,5 @@ class LearnedRelevancy:
         return check_output(rel.numpy(), rgb, phrases)
 
 
-__all__ = ["RelevancyNet", "LearnedRelevancy", "average_weights", "calibrate_weights", "load_soup", "load_weights", "save_weights", "weights_path", "WEIGHTS_PATH"]
+__all__ = ["RelevancyNet", "LearnedRelevancy", "average_weights", "calibrate_weights", "load_soup", "load_weights",
+           "network_sha256", "save_weights", "weights_network_sha256", "weights_path", "WEIGHTS_PATH"]

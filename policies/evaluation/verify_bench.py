@@ -150,18 +150,22 @@ def accepting(look: np.ndarray, right: np.ndarray, thresholds: np.ndarray, absen
             "wrong_accepted": wrong, "false_per_absent_pair": wrong / absent if absent else None}
 
 
-def _same_network(ran: dict | None, here: dict) -> bool:
+def _same_network(ran: dict | None, here: dict | None) -> bool:
     """Whether a run's recorded relevancy weights (`weights_used`) hold the network of `here`'s: the
     same file, the same recorded network, or (runs from before networks were recorded) the file the
-    run names, unchanged, with that network."""
+    run names, unchanged, with that network. Weights of a backend that records no network match only
+    the very file."""
     from perception.relevancy.learned import weights_network_sha256
 
     if ran is None or here is None:
         return ran is None and here is None
     if ran.get("sha256") == here.get("sha256"):
         return True
-    if ran.get("network_sha256") or not here.get("network_sha256"):
-        return ran.get("network_sha256") == here.get("network_sha256")
+    if not here.get("network_sha256"):
+        return False
+    if ran.get("network_sha256"):
+        return ran["network_sha256"] == here["network_sha256"]
+    # a weights file the run names, read only if its hash is the recorded one (the file that run loaded)
     path = Path(ran.get("path", ""))
     return (path.is_file() and file_sha256(path) == ran.get("sha256")
             and weights_network_sha256(path) == here["network_sha256"])
@@ -188,16 +192,19 @@ def loop_candidates(runs: Sequence[dict], backend: str, world: dict | None = Non
             raise ValueError(f"a loop run used relevancy {relevancy!r}, not {backend!r}: its candidates say nothing "
                              f"about {backend!r}'s second look")
         if weights is not None:
-            ran = run.get("weights") or {}
+            if "weights" not in run:
+                raise ValueError("a loop run records no weights (it predates that record): rerun it with "
+                                 "`hideseek eval closed-loop` before choosing thresholds on it")
+            ran = run["weights"] or {}
             if not _same_network(ran.get("relevancy"), weights.get("relevancy")):
                 raise ValueError(f"a loop run used relevancy weights {(ran.get('relevancy') or {}).get('path')}, another "
                                  f"network than {(weights.get('relevancy') or {}).get('path')}'s: choose its thresholds "
                                  "on loop runs of this network (HIDESEEK_LEARNED_WEIGHTS)")
             mine, theirs = (weights.get("crops") or {}).get("sha256"), (ran.get("crops") or {}).get("sha256")
             if mine != theirs:
-                raise ValueError(f"a loop run used crop classifier {(ran.get('crops') or {}).get('path')}, not "
-                                 f"{(weights.get('crops') or {}).get('path')}: set HIDESEEK_CROP_WEIGHTS to the one the "
-                                 "thresholds are for")
+                raise ValueError(f"a loop run used crop classifier {(ran.get('crops') or {}).get('path', 'none')}, not "
+                                 f"{(weights.get('crops') or {}).get('path', 'none')}: set HIDESEEK_CROP_WEIGHTS to the one "
+                                 "the thresholds are for")
         ran = World.of(run.get("suite", {}).get("world")).to_dict()
         if ran != want:
             raise ValueError(f"a loop run was made in world {World.of(ran).label()}, not {World.of(want).label()}: "
