@@ -23,6 +23,7 @@ def run(args: argparse.Namespace) -> int:
     check_files(args.data, "--data", "views file")
     check_files([args.weights], "--weights", "weights file")
     check_at_least(args.views, "--views")
+    from perception.relevancy import weights_used
     from perception.relevancy.learned import LearnedRelevancy, weights_path
     from policies.evaluation.fit_bench import views_fit
 
@@ -30,8 +31,6 @@ def run(args: argparse.Namespace) -> int:
     with checking("--data"):
         res = views_fit(backend, args.data, args.views, args.seed,
                         progress=lambda it, desc: progress(it, desc, unit="view"))
-    from perception.relevancy import weights_used
-
     # the file and its hashes (its network's too): which model the numbers are of
     write_json({"weights": str(weights_path(args.weights)), "weights_used": weights_used(backend), **res}, args.json)
     return 0

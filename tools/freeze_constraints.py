@@ -18,6 +18,7 @@ import tempfile
 from pathlib import Path
 
 from packaging.requirements import Requirement
+from packaging.utils import canonicalize_name
 
 HEADER = """# The versions the project's measurements (docs/) were made with; `make setup` installs them
 # (pip install -c constraints.txt) under the Python below. torch and what it requires are left to
@@ -26,18 +27,14 @@ HEADER = """# The versions the project's measurements (docs/) were made with; `m
 """
 
 
-def _name(n: str) -> str:
-    return re.sub(r"[-_.]+", "-", n).lower()
-
-
 def torch_closure() -> set[str]:
     """torch and the packages it requires, recursively (markers evaluated here, extras left out)."""
     seen, todo = set(), ["torch"]
     while todo:
         name = todo.pop()
-        if _name(name) in seen:
+        if canonicalize_name(name) in seen:
             continue
-        seen.add(_name(name))
+        seen.add(canonicalize_name(name))
         try:
             reqs = md.requires(name) or []
         except md.PackageNotFoundError:
@@ -52,7 +49,7 @@ def main(out: str = "constraints.txt") -> int:
     frozen = subprocess.run([sys.executable, "-m", "pip", "freeze", "--exclude-editable"], check=True,
                             capture_output=True, text=True).stdout.splitlines()
     skip = torch_closure() | {"hideseek"}
-    pins = [ln for ln in frozen if ln and not ln.startswith("#") and _name(re.split(r"[=@ ]", ln)[0]) not in skip]
+    pins = [ln for ln in frozen if ln and not ln.startswith("#") and canonicalize_name(re.split(r"[=@ ]", ln)[0]) not in skip]
     if not pins:
         raise SystemExit("pip freeze listed no packages: constraints.txt left as it was")
     text = HEADER.format(python="%d.%d" % sys.version_info[:2]) + "\n".join(pins) + "\n"
