@@ -47,7 +47,7 @@ GROUP_HELP = {
     "dataset": "generate datasets of views",
     "train": "train models",
     "habit": "check habits against the placements they produce",
-    "assets": "build, list and show the object catalogue's assets",
+    "assets": "build, list and show the object catalogue's assets; rebuild the NanoDet backbone",
 }
 
 
