@@ -8,14 +8,15 @@ import sys
 
 
 def register(add) -> None:
-    from scripts.options import add_world_args
+    from scripts.options import add_scene_arg, add_world_args
 
     p = add("habit", "check", "place the objects N times (no simulator) and compare where they land with the "
                               "habit's law; JSON")
     p.add_argument("--habit", default=None, help="habit JSON (default: the one find, explore and demo use, "
                                                  "the default habit with keys in four drawers; eval closed-loop "
-                                                 "suites use the default habit itself)")
-    p.add_argument("--layout-seed", type=int, default=0, help="the kitchen layout (default 0)")
+                                                 "suites use the default habit itself; a home: the home habit)")
+    add_scene_arg(p)
+    p.add_argument("--layout-seed", type=int, default=0, help="the kitchen (or home) layout (default 0)")
     p.add_argument("--samples", type=int, default=2000, help="placements, seeds 0 .. N-1 (default 2000)")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
     add_world_args(p)
@@ -26,14 +27,16 @@ def run(args: argparse.Namespace) -> int:
     import time
 
     from scripts.common import write_json
-    from scripts.options import check_at_least, habit_from_args, world_from_args
+    from scripts.options import check_at_least, checking, habit_from_args, world_from_args
     from tasks.habit_check import check_habit
 
     check_at_least(args.samples, "--samples")
     world = world_from_args(args)
-    habit = habit_from_args(args.habit)  # a receptacle this kitchen lacks is reported as dropped, not refused
+    habit = habit_from_args(args.habit, scene=args.scene)  # a receptacle this kitchen lacks: a one-line refusal
     t0 = time.perf_counter()
-    res = check_habit(habit, args.layout_seed, args.samples, world=world)
+    with checking(f"habit, {args.scene} layout {args.layout_seed}"):
+        law_check(habit, args.layout_seed, args.scene)
+    res = check_habit(habit, args.layout_seed, args.samples, world=world, scene=args.scene)
     out = res.to_json()
     out["wall_s"] = round(time.perf_counter() - t0, 2)
     for d in res.dropped:
@@ -45,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
         hab = "-" if r.habit_weight is None else f"{r.habit_weight:.3f}"
         print(f"{r.object:<9} {r.receptacle:<15} {hab:>6} {r.effective_weight:6.3f} {r.frequency:6.3f} "
               f"{r.deviation:+7.3f}", file=sys.stderr)
-    print(f"layout {res.layout_seed}: max |realised - effective| {res.max_abs_deviation:.4f} over {res.samples} "
+    print(f"{args.scene} layout {res.layout_seed}: max |realised - effective| {res.max_abs_deviation:.4f} over {res.samples} "
           f"placements, {res.failed} failed, {len(res.dropped)} clusters dropped, {len(res.unseeable)} unseeable",
           file=sys.stderr)
     if res.clutter:
@@ -53,3 +56,12 @@ def run(args: argparse.Namespace) -> int:
               f"on average (fewest {res.clutter['placed_min']}); {world.label()}", file=sys.stderr)
     write_json(out, args.json)
     return 0
+
+
+def law_check(habit, layout_seed: int, scene: str) -> None:
+    """The habit's law in the layout (tasks.habits.effective_law): a ValueError for a receptacle the
+    layout lacks (outside a room a home lacks), before the placements."""
+    from tasks.habits import effective_law
+    from tasks.scenes import scene_receptacles
+
+    effective_law(habit, scene_receptacles(scene, layout_seed))

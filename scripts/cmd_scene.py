@@ -6,10 +6,12 @@ from pathlib import Path
 
 
 def register(add) -> None:
-    p = add(None, "scene", "build a kitchen; write an overview, the head camera's RGB/depth/segmentation, a plan and "
-                           "a JSON (or, with --sheet, one overview per kitchen of --layouts on a contact sheet)")
-    from scripts.options import add_kitchen_episode_args, add_layouts_arg, add_world_args
+    p = add(None, "scene", "build a kitchen or a home; write an overview, the head camera's RGB/depth/segmentation, a "
+                           "plan and a JSON (a home's: its rooms and doorways) (or, with --sheet, one overview per "
+                           "kitchen of --layouts on a contact sheet, a home's beside its plan)")
+    from scripts.options import add_kitchen_episode_args, add_layouts_arg, add_scene_arg, add_world_args
 
+    add_scene_arg(p)
     add_kitchen_episode_args(p)
     add_world_args(p)
     p.add_argument("--habit", default=None, help="habit JSON for the placement (default: the built-in habit)")
@@ -31,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
     layout, seed = kitchen_and_episode(args)
     world = world_from_args(args)
     if args.habit:
-        habit_from_args(args.habit, layout)  # a bad habit file fails here, before the simulator
+        habit_from_args(args.habit, layout, args.scene)  # a bad habit file fails here, before the simulator
     if (args.sheet is None) != (args.layouts is None):
         raise InputError("--sheet and --layouts go together: --sheet PNG --layouts 100-115")
     if args.sheet:
@@ -41,8 +43,8 @@ def run(args: argparse.Namespace) -> int:
     from tasks.snapshot import depth_image, plan_image, scene_record, segmentation_image
 
     out = Path(args.out)
-    with stage(f"building kitchen layout {layout}, {world.label()} world (the first render compiles shaders)"):
-        env = make_env(layout, habit=args.habit, camera_width=args.width, camera_height=args.height,
+    with stage(f"building {args.scene} layout {layout}, {world.label()} world (the first render compiles shaders)"):
+        env = make_env(layout, args.scene, habit=args.habit, camera_width=args.width, camera_height=args.height,
                        render_mode="rgb_array", world=world)
         obs, _ = env.reset(seed=seed)
     out.mkdir(parents=True, exist_ok=True)
@@ -57,6 +59,9 @@ def run(args: argparse.Namespace) -> int:
     env.close()
     if record["style"]:
         say(f"style {record['style']['index']} ({record['style']['split']}): {record['style']['name']}")
+    for room in record.get("rooms", []):
+        say(f"{room['name']}: {room['area_m2']} m2, doorways to "
+            + ", ".join(next(r for r in d["rooms"] if r != room["name"]) for d in room["doorways"]))
     say(f"wrote {out}/overview.png, head_rgb.png, head_depth.png, head_segmentation.png, plan.png, scene.json")
     return 0
 
@@ -66,20 +71,45 @@ def _sheet(layouts: list[int], seed: int, world, args: argparse.Namespace) -> in
 
     from scripts.common import progress, say
     from tasks.make import make_env
-    from tasks.snapshot import contact_sheet, scene_label
+    from tasks.snapshot import contact_sheet, plan_array, scene_label
 
     frames, labels = [], []
-    env = make_env(layouts[0], habit=args.habit, camera_width=64, camera_height=48, render_mode="rgb_array",
+    env = make_env(layouts[0], args.scene, habit=args.habit, camera_width=64, camera_height=48, render_mode="rgb_array",
                    world=world)  # the overview camera is what the sheet shows: the head camera small
     try:
-        for lay in progress(layouts, "kitchens", unit="kitchen"):
+        for lay in progress(layouts, "kitchens" if args.scene == "kitchen" else "homes", unit=args.scene):
             env.reset(seed=seed, options={"layout_seed": lay})
-            frames.append(env.unwrapped.render_rgb_array("render_camera")[0].cpu().numpy())
+            frame = env.unwrapped.render_rgb_array("render_camera")[0].cpu().numpy()
+            if args.scene == "home":  # the overview beside the plan, both as high as the overview
+                u = env.unwrapped
+                frame = _side_by_side(frame, plan_array(u.layout, u.receptacles, u.floorplan, frame.shape[0]))
+            frames.append(frame)
             labels.append(scene_label(env))
     finally:
         env.close()
     path = Path(args.sheet)
     path.parent.mkdir(parents=True, exist_ok=True)
-    imageio.imwrite(path, contact_sheet(frames, labels, width=args.width // 2))
-    say(f"wrote {path} ({len(frames)} kitchens)")
+    width = args.width // 2 if args.scene == "kitchen" else args.width
+    imageio.imwrite(path, contact_sheet(_same_size(frames), labels, width=width, cols=4 if args.scene == "kitchen" else 2))
+    say(f"wrote {path} ({len(frames)} {args.scene}s)")
     return 0
+
+
+def _side_by_side(a, b):
+    """Two RGB images of one height, side by side."""
+    import numpy as np
+
+    h = a.shape[0]
+    if b.shape[0] != h:
+        import cv2
+
+        b = cv2.resize(b, (int(round(b.shape[1] * h / b.shape[0])), h), interpolation=cv2.INTER_AREA)
+    return np.concatenate([a[..., :3], b[..., :3]], axis=1)
+
+
+def _same_size(frames):
+    """The frames padded with white to the widest (a home's plan is as wide as the home)."""
+    import numpy as np
+
+    w = max(f.shape[1] for f in frames)
+    return [np.pad(f, ((0, 0), (0, w - f.shape[1]), (0, 0)), constant_values=255) for f in frames]

@@ -217,19 +217,29 @@ def parse_pairs(items: list[str], what: str, as_json: bool = False) -> dict:
     return out
 
 
-def receptacles_from_args(text: str | None, layout_seed: int, flag: str = "--receptacles") -> list[str] | None:
-    """Comma-separated receptacle ids, each one of this kitchen's (from the layout); None: all."""
+def receptacles_from_args(text: str | None, layout_seed: int, flag: str = "--receptacles",
+                          scene: str = "kitchen") -> list[str] | None:
+    """Comma-separated receptacle ids, each one of this kitchen's or home's (from the layout); None: all."""
     if text is None:
         return None
     ids = [t.strip() for t in text.split(",") if t.strip()]
     if not ids:
         raise InputError(f"{flag} is empty; give ids such as drawer_0,drawer_1")
-    from tasks.layout import generate_layout
-    from tasks.receptacles import check_ids, layout_receptacles
+    from tasks.receptacles import check_ids
+    from tasks.scenes import scene_receptacles
 
     with checking():
-        check_ids(ids, layout_receptacles(generate_layout(layout_seed)), flag)
+        check_ids(ids, scene_receptacles(scene, layout_seed), flag)
     return ids
+
+
+def add_scene_arg(p: argparse.ArgumentParser) -> None:
+    """--scene: the kitchen (the default: every result in docs/ was made there) or a home of rooms (tasks/scenes.py)."""
+    from tasks.scenes import DEFAULT_SCENE, SCENES
+
+    p.add_argument("--scene", default=DEFAULT_SCENE, choices=SCENES,
+                   help="kitchen (the default: one kitchen, as docs/ was made) or home (2-5 rooms joined by doorways, "
+                        "the kitchen of the same layout seed among them; docs/home.md)")
 
 
 def add_kitchen_args(p: argparse.ArgumentParser) -> None:
@@ -294,24 +304,52 @@ def add_prior_arg(p: argparse.ArgumentParser, default: str | None = "uniform") -
                         "a description of each receptacle kind), mixed with the memory by its evidence")
 
 
-def habit_from_args(path: str | None, layout_seeds: int | list[int] | None = None):
-    """The habit a command runs with: a file, or the default habit with keys in four drawers.
-    With `layout_seeds`, a habit file is checked against those kitchens before any simulator
-    starts: every receptacle it names exists there and can hold its object."""
+def habit_from_args(path: str | None, layout_seeds: int | list[int] | None = None, scene: str = "kitchen"):
+    """The habit a command runs with: a file, or the default habit with keys in four drawers (a home:
+    the home habit, tasks.habits.DEFAULT_HOME_HABIT). With `layout_seeds`, a habit file is checked
+    against those kitchens (homes) before any simulator starts: every receptacle it names exists there
+    (in a home, or lies in a room the home lacks) and can hold its object."""
     from policies.evaluation.closed_loop import default_find_habit
     from tasks.habits import Habit, effective_law
-    from tasks.layout import generate_layout
-    from tasks.receptacles import layout_receptacles
+    from tasks.scenes import scene_receptacles
 
     if path is None:
-        return default_find_habit()
+        return default_find_habit(scene)
     with checking():
         h = Habit.load(path)
     seeds = [] if layout_seeds is None else [layout_seeds] if isinstance(layout_seeds, int) else layout_seeds
     for seed in seeds:
-        with checking(f"habit file {path}, kitchen layout {seed}"):
-            effective_law(h, layout_receptacles(generate_layout(seed)))
+        with checking(f"habit file {path}, {scene} layout {seed}"):
+            effective_law(h, scene_receptacles(scene, seed))
     return h
+
+
+def add_enroll_arg(p: argparse.ArgumentParser) -> None:
+    """--enroll N: teach the robot the kitchen's own objects first, N photographs of each."""
+    p.add_argument("--enroll", type=int, default=0, metavar="N",
+                   help="show the robot each object of the kitchen first: N photographs of its very instance on a "
+                        "neutral table (kept beside --memory, `hideseek enroll`), matched by the pretrained backend "
+                        "(0: off, the default; needs --world new)")
+
+
+def check_enroll(views: int, world, relevancy: str, backend=None) -> None:
+    """--enroll N is refused up front where it cannot work: a negative N, the classic world, a backend
+    that matches no exemplars, or (when `backend` is built) weights without the fusion of exemplar
+    and category scores."""
+    if views < 0:
+        raise InputError(f"--enroll: a number of views per object, at least 0, got {views}")
+    if not views:
+        return
+    if world.classic:
+        raise InputError("--enroll photographs the kitchen's catalogue instances: add --world new")
+    from perception.relevancy import factory
+
+    with checking("--relevancy"):
+        if not hasattr(factory(relevancy), "enroll"):
+            raise InputError(f"--enroll: the {relevancy} backend matches no exemplars; use --relevancy pretrained")
+    if backend is not None and getattr(backend, "fusion", True) is None:
+        raise InputError(f"--enroll: {getattr(backend, 'weights', relevancy)} carries no fusion of exemplar and "
+                         "category scores; fit one with `hideseek train fusion`")
 
 
 def backend_from_args(args: argparse.Namespace):
@@ -323,41 +361,40 @@ def backend_from_args(args: argparse.Namespace):
         return backend_from_options(args.relevancy, args.noise, seed=getattr(args, "seed", 0) or 0)
 
 
-def check_query(text: str, layout_seed: int | None = None) -> str:
-    """The query's target must be a kitchen object and its reference a receptacle of the layout;
-    returns the target."""
+def check_query(text: str, layout_seed: int | None = None, scene: str = "kitchen") -> str:
+    """The query's target must be a kitchen object and its reference a receptacle (in a home, also a
+    room) of the layout; returns the target."""
     from perception import parse_query
-    from perception.query import receptacles_for
-    from policies.robot.agent import check_target
+    from policies.robot.agent import check_target, referenced_receptacles
 
     with checking():
         q = parse_query(text)
         check_target(q)
         if q.reference and layout_seed is not None:
-            from tasks.layout import generate_layout
-            from tasks.receptacles import layout_receptacles
+            from tasks.scenes import scene_receptacles
 
-            receptacles_for(q.reference, [r.id for r in layout_receptacles(generate_layout(layout_seed))])
+            referenced_receptacles(q.reference, scene_receptacles(scene, layout_seed))
     return q.target
 
 
-def check_placement(placement: dict, layout_seed: int, flag: str = "--place") -> None:
-    """--place OBJECT=RECEPTACLE: a known object, and a receptacle of this kitchen (from the layout)."""
+def check_placement(placement: dict, layout_seed: int, flag: str = "--place", scene: str = "kitchen") -> None:
+    """--place OBJECT=RECEPTACLE: a known object, and a receptacle of this kitchen or home (from the layout)."""
     if not placement:
         return
-    from tasks.layout import generate_layout
     from tasks.objects import OBJECT_NAMES
-    from tasks.receptacles import check_ids, layout_receptacles
+    from tasks.receptacles import check_ids
+    from tasks.scenes import scene_receptacles
 
     bad = [o for o in placement if o not in OBJECT_NAMES]
     if bad:
         raise InputError(f"{flag}: unknown object {bad[0]!r}; the objects are {', '.join(OBJECT_NAMES)}")
     with checking():
-        check_ids(placement.values(), layout_receptacles(generate_layout(layout_seed)), flag)
+        check_ids(placement.values(), scene_receptacles(scene, layout_seed), flag)
 
 
-def check_memory(path: str | None, layout_seed: int, must_exist: bool = True) -> None:
-    """Refuse a missing, corrupt or foreign memory before the simulator starts (minutes saved)."""
+def check_memory(path: str | None, layout_seed: int, must_exist: bool = True, scene: str = "kitchen") -> None:
+    """Refuse a missing, corrupt or foreign memory (another layout, or a kitchen's for a home) before
+    the simulator starts (minutes saved)."""
     from pathlib import Path
 
     if path is None or (not must_exist and not Path(path).exists()):
@@ -369,4 +406,4 @@ def check_memory(path: str | None, layout_seed: int, must_exist: bool = True) ->
         if Path(path).is_file():
             check_file(path)  # PRAGMA quick_check: a damaged page fails here, not mid-episode
     with checking():
-        open_memory(path, layout_seed, create=False).close()
+        open_memory(path, layout_seed, create=False, scene=scene).close()

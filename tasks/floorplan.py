@@ -39,6 +39,32 @@ class FloorPlan:
         occ[:, :r] = occ[:, -r:] = 1
         return cls(origin, resolution, occ == 0)
 
+    @classmethod
+    def from_home(cls, home, resolution: float = 0.05, radius: float = ROBOT_RADIUS) -> "FloorPlan":
+        """The floor of a home (tasks.home.HomeLayout): free inside the rooms and through the doorways,
+        less the furniture, inflated by the robot's radius as the kitchen's is. The grid's cells line
+        up with the kitchen's own plan (the kitchen is centred on the origin), so its floor is cut the
+        same way in both."""
+        lx, ly = home.kitchen.room
+        e = home.extent()
+        kx, ky = -lx / 2 + resolution / 2, -ly / 2 + resolution / 2  # the kitchen plan's cell (0, 0)
+        origin = np.array([kx - resolution * np.ceil((kx - e.x0) / resolution),
+                           ky - resolution * np.ceil((ky - e.y0) / resolution)])
+        w = int(np.ceil((e.x1 - origin[0]) / resolution)) + 1
+        h = int(np.ceil((e.y1 - origin[1]) / resolution)) + 1
+        xs = origin[0] + np.arange(w) * resolution
+        ys = origin[1] + np.arange(h) * resolution
+        inside = np.zeros((h, w), bool)
+        for r in [room.rect for room in home.rooms] + [d.gap() for d in home.doorways]:
+            inside |= ((ys[:, None] > r.y0) & (ys[:, None] < r.y1)) & ((xs[None, :] > r.x0) & (xs[None, :] < r.x1))
+        occ = (~inside).astype(np.uint8)
+        for corners, _ in home.footprints():
+            pix = np.round((corners - origin) / resolution).astype(np.int32)
+            cv2.fillConvexPoly(occ, pix, 1)
+        r = int(np.ceil(radius / resolution))
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+        return cls(origin, resolution, cv2.dilate(occ, kernel) == 0)
+
     def with_obstacles(self, segments: list[tuple[np.ndarray, np.ndarray, float]], radius: float = ROBOT_RADIUS) -> "FloorPlan":
         """A copy with extra obstacles: (start xy, end xy, half thickness) segments, inflated by `radius`."""
         occ = (~self.free).astype(np.uint8)

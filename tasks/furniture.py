@@ -12,7 +12,6 @@ import sapien
 from transforms3d.euler import euler2quat
 
 from tasks.layout import (
-    BASE_HEIGHT,
     COUNTER_THICKNESS,
     DRAWER_FRONT_H,
     HANDLE_OFFSET,
@@ -22,7 +21,8 @@ from tasks.layout import (
     KitchenLayout,
     Unit,
 )
-from tasks.receptacles import DRAWER_GAP, FRIDGE_DOOR, FRIDGE_WALL, TOE_KICK, Receptacle, fridge_geometry
+from tasks.receptacles import (DRAWER_GAP, FRIDGE_DOOR, FRIDGE_WALL, TOE_KICK, Receptacle, cabinet_compartments,
+                               fridge_geometry)
 from tasks.styles import ROLES, Style, texture_file
 
 # Joint dynamics. PhysX's joint friction is a coefficient on the joint's reaction force (a heavy
@@ -123,8 +123,9 @@ def _bar_handle(b, center: np.ndarray, axis: str, length: float, phys, look: Loo
 
 
 def _carcass(b, u: Unit, phys, look: Look, front_closed_below: float | None = None) -> None:
-    """Base-unit carcass in the unit frame: bottom, top, sides, back, toe kick; open at the front."""
-    d, w, h, p = u.depth, u.width, BASE_HEIGHT, PANEL
+    """Base-unit carcass in the unit frame: bottom, top, sides, back, toe kick; open at the front.
+    Its height is the unit's (a kitchen's base units: tasks.layout.BASE_HEIGHT; a home's pieces their own)."""
+    d, w, h, p = u.depth, u.width, u.height, PANEL
     col = u.color
     _box(b, [0, 0, TOE_KICK + p / 2], [d / 2, w / 2, p / 2], look, "carcass", col, phys)  # bottom
     _box(b, [0, 0, h - p / 2], [d / 2, w / 2, p / 2], look, "carcass", col, phys)  # top
@@ -138,18 +139,22 @@ def _carcass(b, u: Unit, phys, look: Look, front_closed_below: float | None = No
 
 
 def build_cabinet(scene, u: Unit, rec: Receptacle, phys, look: Look = CLASSIC_LOOK):
-    """A base cabinet with one revolute door (hinged on `u.hinge`), as a fixed-root articulation."""
+    """A cabinet with one revolute door (hinged on `u.hinge`), as a fixed-root articulation; a unit of
+    several compartments (a wardrobe) has a board between each two."""
     b = scene.create_articulation_builder()
     b.initial_pose = _pose(u.x, u.y, u.yaw)
     body = b.create_link_builder()
     body.set_name(f"{u.id}_body")
     _carcass(b=body, u=u, phys=phys, look=look)
+    for lo, _ in cabinet_compartments(u)[1:]:  # the boards under the upper compartments
+        _box(body, [0, 0, lo - PANEL / 2], [u.depth / 2 - PANEL, u.width / 2 - PANEL, PANEL / 2], look, "carcass",
+             u.color, phys)
     door = b.create_link_builder(body)
     door.set_name(f"{u.id}_door_link")
     door.set_joint_name(rec.joint)
     _door_joint(door, rec, axis_pose_z=0.0)
     d, w, p = u.depth, u.width, PANEL
-    z0, z1 = TOE_KICK + 0.005, BASE_HEIGHT - 0.003
+    z0, z1 = TOE_KICK + 0.005, u.height - 0.003
     _front(door, [d / 2 + p / 2, 0, (z0 + z1) / 2], [p / 2, w / 2 - 0.002, (z1 - z0) / 2], look, u.color, phys)
     _bar_handle(door, rec.handle_local, "vertical", 0.14, phys, look)
     art = b.build(name=u.id, fix_root_link=True)
@@ -172,15 +177,15 @@ def build_drawer_stack(scene, u: Unit, recs: list[Receptacle], phys, look: Look 
     b.initial_pose = _pose(u.x, u.y, u.yaw)
     body = b.create_link_builder()
     body.set_name(f"{u.id}_body")
-    lowest = BASE_HEIGHT - len(recs) * DRAWER_FRONT_H
+    lowest = u.height - len(recs) * DRAWER_FRONT_H
     _carcass(body, u, phys, look, front_closed_below=lowest)
     d, w, p = u.depth, u.width, PANEL
     # Dividers: each drawer slides in its own closed slot.
     for j in range(1, len(recs) + 1):
-        z = BASE_HEIGHT - j * DRAWER_FRONT_H
+        z = u.height - j * DRAWER_FRONT_H
         _box(body, [0, 0, z + p / 2], [d / 2 - p, w / 2 - p, p / 2], look, "carcass", u.color, phys)
     for j, rec in enumerate(recs):
-        top = BASE_HEIGHT - j * DRAWER_FRONT_H
+        top = u.height - j * DRAWER_FRONT_H
         bottom = top - DRAWER_FRONT_H
         lb = b.create_link_builder(body)
         lb.set_name(f"{rec.id}_link")
@@ -212,7 +217,7 @@ def build_fridge(scene, u: Unit, recs: list[Receptacle], phys, look: Look = CLAS
     b = scene.create_articulation_builder()
     b.initial_pose = _pose(u.x, u.y, u.yaw)
     body = b.create_link_builder()
-    body.set_name("fridge_body")
+    body.set_name(f"{u.id}_body")
     d, w, h, t = u.depth, u.width, u.height, FRIDGE_WALL
     col = u.color
     inner_col = (0.97, 0.97, 0.97)
@@ -227,15 +232,32 @@ def build_fridge(scene, u: Unit, recs: list[Receptacle], phys, look: Look = CLAS
         _box(body, [(g["x0"] + g["x1"]) / 2, 0, z + PANEL / 2], [(g["x1"] - g["x0"]) / 2, g["y"], PANEL / 2],
              look, "fridge_shelf", (0.85, 0.92, 0.95), phys, roughness=0.1)
     door = b.create_link_builder(body)
-    door.set_name("fridge_door_link")
-    door.set_joint_name("fridge_door")
+    door.set_name(f"{u.id}_door_link")
+    door.set_joint_name(recs[0].joint)
     _door_joint(door, recs[0], axis_pose_z=0.0)
     _front(door, [d / 2 + FRIDGE_DOOR / 2, 0, (TOE_KICK + h) / 2], [FRIDGE_DOOR / 2, w / 2 - 0.002, (h - TOE_KICK) / 2 - 0.002],
            look, col, phys, role="fridge", density=300)
     _bar_handle(door, recs[0].handle_local, "vertical", 0.3, phys, look)
-    art = b.build(name="fridge", fix_root_link=True)
+    art = b.build(name=u.id, fix_root_link=True)
     _set_dynamics(art, DOOR_FRICTION, FRIDGE_DOOR_DAMPING)
     return art
+
+
+def build_units(scene, units, receptacles: list[Receptacle], phys, look: Look = CLASSIC_LOOK) -> dict:
+    """The articulated units (cabinets, drawer stacks, fridges) among `units`, by unit id; the others
+    (tables, a home's sofas and beds) are floor footprints only, their bodies are surfaces'."""
+    by_unit: dict[str, list[Receptacle]] = {}
+    for r in receptacles:
+        by_unit.setdefault(r.unit_id, []).append(r)
+    out = {}
+    for u in units:
+        if u.kind == "cabinet":
+            out[u.id] = build_cabinet(scene, u, by_unit[u.id][0], phys, look)
+        elif u.kind == "drawers":
+            out[u.id] = build_drawer_stack(scene, u, by_unit[u.id], phys, look)
+        elif u.kind == "fridge":
+            out[u.id] = build_fridge(scene, u, by_unit[u.id], phys, look)
+    return out
 
 
 def _set_dynamics(art, friction: float, damping: float) -> None:
@@ -244,20 +266,43 @@ def _set_dynamics(art, friction: float, damping: float) -> None:
         j.set_drive_properties(stiffness=0.0, damping=damping)
 
 
-def build_surface_bodies(scene, layout: KitchenLayout, phys, look: Look = CLASSIC_LOOK) -> list:
-    """Countertops, the wall shelf (board and brackets) and the table, as static bodies."""
+SOFA_BACK, SOFA_BACK_HEIGHT, SOFA_ARM, SOFA_ARM_HEIGHT = 0.2, 0.82, 0.16, 0.6  # m: behind and beside a sofa's seat
+HEADBOARD, HEADBOARD_HEIGHT, MATTRESS = 0.06, 1.0, 0.2  # m: behind a bed's mattress, and the mattress's thickness
+
+
+def build_surface_bodies(scene, layout: KitchenLayout, phys, look: Look = CLASSIC_LOOK, surfaces=None) -> list:
+    """The surfaces as static bodies: countertops, the wall shelf (board and brackets) and the table, and
+    in a home the sofa (seat, back, arms) and the bed (frame, mattress, headboard); `surfaces`: these
+    (a home builds each room's in its own look) instead of the layout's."""
     out = []
-    for s in layout.surfaces:
+    for s in layout.surfaces if surfaces is None else surfaces:
         b = scene.create_actor_builder()
         b.initial_pose = _pose(s.x, s.y, s.yaw)
-        if s.id.startswith("countertop"):
+        kind = s.body
+        if kind == "countertop":
             _box(b, [0, 0, s.top - COUNTER_THICKNESS / 2], [s.depth / 2, s.width / 2, COUNTER_THICKNESS / 2], look, "countertop", s.color, phys,
                  roughness=0.3)
-        elif s.id.startswith("shelf"):
+        elif kind == "shelf":
             _box(b, [0, 0, s.top - PANEL / 2], [s.depth / 2, s.width / 2, PANEL / 2], look, "shelf", s.color, phys)
             for k in (-1, 1):
                 _box(b, [s.depth / 2 - 0.12, k * (s.width / 2 - 0.05), s.top - PANEL - 0.06], [0.12, 0.01, 0.06],
                      look, "bracket", (0.3, 0.3, 0.3), phys)
+        elif kind == "sofa":
+            d, w = s.depth, s.width
+            _box(b, [0, 0, s.top / 2], [d / 2, w / 2, s.top / 2], look, "upholstery", s.color, phys, roughness=0.9)
+            _box(b, [-d / 2 - SOFA_BACK / 2, 0, SOFA_BACK_HEIGHT / 2], [SOFA_BACK / 2, w / 2 + SOFA_ARM, SOFA_BACK_HEIGHT / 2],
+                 look, "upholstery", s.color, phys, roughness=0.9)
+            for k in (-1, 1):
+                _box(b, [0, k * (w / 2 + SOFA_ARM / 2), SOFA_ARM_HEIGHT / 2], [d / 2, SOFA_ARM / 2, SOFA_ARM_HEIGHT / 2],
+                     look, "upholstery", s.color, phys, roughness=0.9)
+        elif kind == "bed":
+            d, w = s.depth, s.width
+            frame = tuple(c * 0.6 for c in s.color)
+            _box(b, [0, 0, (s.top - MATTRESS) / 2], [d / 2, w / 2, (s.top - MATTRESS) / 2], look, "table", frame, phys)
+            _box(b, [0, 0, s.top - MATTRESS / 2], [d / 2 - 0.01, w / 2 - 0.01, MATTRESS / 2], look, "linen", s.color, phys,
+                 roughness=0.95)
+            _box(b, [-d / 2 - HEADBOARD / 2, 0, HEADBOARD_HEIGHT / 2], [HEADBOARD / 2, w / 2, HEADBOARD_HEIGHT / 2], look,
+                 "table", frame, phys)
         else:  # table
             _box(b, [0, 0, s.top - 0.02], [s.depth / 2, s.width / 2, 0.02], look, "table", s.color, phys)
             for kx in (-1, 1):
@@ -289,3 +334,35 @@ def build_room(scene, layout: KitchenLayout, phys, look: Look = CLASSIC_LOOK) ->
     w.initial_pose = sapien.Pose()
     walls = w.build_static(name="walls")
     return [floor, walls]
+
+
+def build_home_rooms(scene, home, phys, looks: dict) -> list:
+    """A home's floor and walls, static: one floor plane for the physics, each room's floor and its
+    side of each wall (tasks.home.wall_strips) in its own look (`looks`: room name -> Look), the
+    doorways' thresholds in the looks of the rooms they join; no ceiling (a home is seen from above).
+    The floor's actor comes first."""
+    from tasks.home import wall_strips
+
+    b = scene.create_actor_builder()
+    b.add_plane_collision(sapien.Pose(p=[0, 0, 0], q=[0.7071068, 0, -0.7071068, 0]), material=phys)
+    h = 0.05
+    for room in home.rooms:
+        r = room.rect
+        (cx, cy), (sx, sy) = r.center, r.size
+        b.add_box_visual(sapien.Pose(p=[cx, cy, -0.01]), half_size=[sx / 2 + h, sy / 2 + h, 0.01],
+                         material=looks[room.name].material("floor", room.floor_color, 0.8, size=max(sx, sy)))
+    for d in home.doorways:
+        g = d.gap()
+        (cx, cy), (sx, sy) = g.center, g.size
+        room = home.room_named(d.rooms[0])
+        b.add_box_visual(sapien.Pose(p=[cx, cy, -0.009]), half_size=[sx / 2, sy / 2, 0.01],
+                         material=looks[room.name].material("floor", room.floor_color, 0.8, size=max(sx, sy)))
+    b.initial_pose = sapien.Pose()
+    floor = b.build_static(name="floor")
+    w = scene.create_actor_builder()
+    for name, strip in wall_strips(home):
+        (cx, cy), (sx, sy) = strip.center, strip.size
+        _box(w, [cx, cy, WALL_HEIGHT / 2], [sx / 2, sy / 2, WALL_HEIGHT / 2], looks[name], "wall",
+             home.room_named(name).wall_color, phys, roughness=0.9)
+    w.initial_pose = sapien.Pose()
+    return [floor, w.build_static(name="walls")]

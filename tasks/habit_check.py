@@ -10,9 +10,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from tasks.habits import DroppedCluster, Habit, PlacementError, effective_law, place_objects, shape_of
-from tasks.layout import generate_layout
 from tasks.objects import OBJECT_NAMES
-from tasks.receptacles import layout_receptacles
+from tasks.scenes import scene_receptacles
 from tasks.visibility import Sightline, best_sightline
 from tasks.world import CLASSIC, World, kitchen_things, place_clutter
 
@@ -79,6 +78,7 @@ class HabitCheck:
     unseeable: list[Unseeable]
     world: World = CLASSIC
     clutter: dict | None = None  # the new world's distractors: how many, how many placed per sample
+    scene: str = "kitchen"
 
     @property
     def max_abs_deviation(self) -> float:
@@ -86,7 +86,8 @@ class HabitCheck:
         return max((abs(r.deviation) for r in self.rows), default=0.0)
 
     def to_json(self) -> dict:
-        return {"layout_seed": self.layout_seed, "samples": self.samples,
+        return {"layout_seed": self.layout_seed, **({"scene": self.scene} if self.scene != "kitchen" else {}),
+                "samples": self.samples,
                 "max_abs_deviation": round(self.max_abs_deviation, 4), "failed": self.failed,
                 "failures": self.failures, "dropped": [d.to_json() for d in self.dropped],
                 "unseeable": [u.to_json() for u in self.unseeable], "world": self.world.to_dict(),
@@ -94,12 +95,14 @@ class HabitCheck:
 
 
 def check_habit(habit: Habit, layout_seed: int, samples: int,
-                names: tuple[str, ...] = OBJECT_NAMES, world: World = CLASSIC) -> HabitCheck:
+                names: tuple[str, ...] = OBJECT_NAMES, world: World = CLASSIC, scene: str = "kitchen") -> HabitCheck:
     """Place `names` with seeds 0..samples-1 in layout `layout_seed` of `world` (the new world: its
-    instances' shapes, then its clutter, as the environment places them); rows per object and receptacle."""
+    instances' shapes, then its clutter, as the environment places them) and `scene` (a home: its
+    receptacles; clusters in rooms it lacks are dropped, as the environment drops them); rows per
+    object and receptacle."""
     if samples < 1:
         raise ValueError(f"samples must be at least 1, got {samples}")
-    receptacles = layout_receptacles(generate_layout(layout_seed))
+    receptacles = scene_receptacles(scene, layout_seed)
     things = kitchen_things(layout_seed, names, receptacles, world)
     shapes, distractors = things.shapes, things.distractors
     law = effective_law(habit, receptacles, names, shapes)
@@ -131,4 +134,4 @@ def check_habit(habit: Habit, layout_seed: int, samples: int,
         "distractors": len(distractors), "placed_mean": round(float(np.mean(clutter_placed)), 3) if clutter_placed else 0.0,
         "placed_min": int(min(clutter_placed, default=0))}
     return HabitCheck(layout_seed, samples, samples - made, dict(failures), list(law.dropped), rows,
-                      unseeable_clusters(habit, receptacles, names, law, shapes), world, clutter)
+                      unseeable_clusters(habit, receptacles, names, law, shapes), world, clutter, scene)

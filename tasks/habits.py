@@ -151,6 +151,47 @@ DEFAULT_HABIT = Habit({
 })
 
 
+def _k(r, w, m=(0.0, 0.0), s=0.05):
+    """A cluster in a home's kitchen: the kitchen's receptacle id, as the home names it."""
+    return _c(f"kitchen_{r}", w, m, s)
+
+
+# The habit of every home (HomeSearch-v1): each object's kitchen places, with the default habit's
+# spots, and places in the other rooms (entry, hallway, bedroom, living room, study, bathroom). A home
+# lacks some rooms: their clusters are dropped there and the rest renormalised (`absent_rooms`); the
+# kitchen's, which every home has, keep every object placeable. Only places the robot can see
+# (tasks.visibility; `habit check` names any it cannot).
+DEFAULT_HOME_HABIT = Habit({
+    "keys": [_c("entry_console_0", 0.35, (0.0, 0.15)), _c("hallway_console_drawer_0", 0.3, (0.0, 0.05), 0.04),
+             _c("bedroom_nightstand_top_0", 0.2), _c("living_room_coffee_table_0", 0.1, (0.05, -0.2)),
+             _k("drawer_1", 0.15, (0.05, 0.1)), _k("table_0", 0.1, (-0.1, -0.3))],
+    "wallet": [_c("hallway_console_drawer_0", 0.35, (0.0, -0.1), 0.04), _c("entry_console_0", 0.2, (0.0, -0.2)),
+               _c("bedroom_nightstand_drawer_0", 0.2, (0.0, 0.0), 0.04), _c("study_desk_drawer_0", 0.15, (0.0, 0.0), 0.04),
+               _k("drawer_1", 0.15, (0.0, -0.1)), _k("table_0", 0.1, (0.0, 0.3))],
+    "phone": [_c("bedroom_nightstand_top_0", 0.35), _c("living_room_sofa_0", 0.2, (0.0, 0.3), 0.1),
+              _c("living_room_coffee_table_0", 0.15), _c("study_desk_0", 0.15, (0.0, 0.3)),
+              _k("table_0", 0.15, (0.1, 0.0)), _k("countertop_0", 0.1)],
+    "mug": [_c("living_room_coffee_table_0", 0.3, (0.0, 0.2)), _c("study_desk_0", 0.2, (0.05, -0.3)),
+            _c("bedroom_nightstand_top_0", 0.1), _k("shelf_0", 0.2, (0.0, -0.2)), _k("countertop_0", 0.15, (0.0, -0.3))],
+    "bottle": [_k("fridge_shelf_1", 0.4, (-0.05, -0.12)), _k("countertop_0", 0.2, (0.0, 0.5)),
+               _c("bedroom_nightstand_top_0", 0.15), _c("living_room_tv_cabinet_0", 0.15), _c("study_desk_0", 0.1)],
+    "apple": [_k("fridge_shelf_1", 0.45, (0.0, 0.08)), _k("table_0", 0.2), _k("countertop_0", 0.1),
+              _c("living_room_coffee_table_0", 0.2, (0.0, -0.2)), _c("study_desk_0", 0.05)],
+    "tomato": list(DEFAULT_HABIT.clusters["tomato"]),
+    "lettuce": list(DEFAULT_HABIT.clusters["lettuce"]),
+    "potato": list(DEFAULT_HABIT.clusters["potato"]),
+    "bowl": [_k("cabinet_1", 0.5), _k("shelf_0", 0.2), _k("table_0", 0.15), _c("living_room_coffee_table_0", 0.15)],
+    "fork": list(DEFAULT_HABIT.clusters["fork"]),
+    "bread": list(DEFAULT_HABIT.clusters["bread"]),
+    "sponge": [_k("countertop_0", 0.5, (0.05, 0.6)), _k("cabinet_0", 0.1, (0.1, 0.0)), _c("bathroom_vanity_0", 0.25),
+               _c("bathroom_vanity_top_0", 0.15, (0.0, 0.15))],
+})
+for _name in ("tomato", "lettuce", "potato", "fork", "bread"):  # the kitchen's own, named as the home names them
+    DEFAULT_HOME_HABIT.clusters[_name] = [Cluster(f"kitchen_{c.receptacle}", c.weight, c.mean, c.std)
+                                          for c in DEFAULT_HABIT.clusters[_name]]
+del _name
+
+
 @dataclass(frozen=True)
 class Placement:
     """Where one object starts: its receptacle and world pose (position, yaw about z)."""
@@ -226,23 +267,44 @@ class Law:
         return _distribution(self.clusters[name])
 
 
+def absent_rooms(habit: Habit, receptacles: Sequence[Receptacle]) -> dict[str, str]:
+    """In a home (receptacles named by room), the receptacles `habit` names in rooms this home lacks,
+    each with the reason: one habit serves every home, and a cluster in a bedroom a home has not got
+    is dropped there, as a cluster in a receptacle too small is. Empty in a kitchen scene."""
+    rooms = {r.room for r in receptacles if r.room}
+    if not rooms:
+        return {}
+    from tasks.home import room_of
+
+    have = {r.id for r in receptacles}
+    out = {}
+    for cl in habit.clusters.values():
+        for c in cl:
+            room = room_of(c.receptacle)
+            if c.receptacle not in have and room is not None and room not in rooms:
+                out[c.receptacle] = f"this home has no {room.replace('_', ' ')}"
+    return out
+
+
 def effective_law(habit: Habit, receptacles: Sequence[Receptacle], names: Iterable[str] | None = None,
                   shapes: Mapping[str, Shape] | None = None) -> Law:
     """The law placements of `names` (default: the habit's objects) follow among `receptacles`.
 
     Clusters whose receptacle cannot hold the object are dropped (and reported) before any
     sampling; objects the habit does not mention go uniformly to any receptacle they fit. `shapes`:
-    the objects' shapes where they are not the classic objects' (a world's instances). An object
-    left with no cluster of positive weight is a PlacementError, so it fails before the simulator.
+    the objects' shapes where they are not the classic objects' (a world's instances). In a home,
+    clusters in rooms it lacks are dropped too (`absent_rooms`). An object left with no cluster of
+    positive weight is a PlacementError, so it fails before the simulator.
     """
     recs = {r.id: r for r in receptacles}
-    habit.check(set(recs))
+    absent = absent_rooms(habit, receptacles)
+    habit.check(set(recs) | set(absent))
     kept: dict[str, tuple[Cluster, ...]] = {}
     dropped: list[DroppedCluster] = []
     for name in (habit.clusters if names is None else names):
         cl: list[Cluster] = []
         for c in habit.clusters.get(name) or [Cluster(r.id, 1.0, std=math.inf) for r in receptacles]:
-            why = _misfit(shape_of(name, shapes), recs[c.receptacle])
+            why = absent.get(c.receptacle) or _misfit(shape_of(name, shapes), recs[c.receptacle])
             if not why:
                 cl.append(c)
             elif name in habit.clusters:

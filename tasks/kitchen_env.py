@@ -36,7 +36,7 @@ from tasks.camera import HEAD_FAR, HEAD_FOVY, HEAD_NEAR, in_head_frame
 from tasks.catalogue import Instance
 from tasks.drive import LeanDrive
 from tasks.floorplan import FloorPlan
-from tasks.furniture import Look, build_cabinet, build_drawer_stack, build_fridge, build_room, build_surface_bodies
+from tasks.furniture import Look, build_room, build_surface_bodies, build_units
 from tasks.habits import DEFAULT_HABIT, Habit, Placement, Shape, place_objects
 from tasks.layout import KitchenLayout, generate_layout
 from tasks.objects import OBJECT_NAMES, get_spec, mesh_file
@@ -108,6 +108,9 @@ class KitchenSearchEnv(BaseEnv):
     """
 
     SUPPORTED_ROBOTS = ["kitchen_fetch", "fetch"]
+    GYM_ID = GYM_ID  # the id this env reports (a subclass registered elsewhere reports its own)
+    DEFAULT_HABIT = DEFAULT_HABIT  # the habit placements follow when none is given
+    SCENE = "kitchen"  # tasks.scenes' name of what this env builds
     SUPPORTED_REWARD_MODES = ("sparse", "none")  # the first is the default; see the class docstring
     agent: Fetch
     _spec: EnvSpec | None = None
@@ -125,7 +128,7 @@ class KitchenSearchEnv(BaseEnv):
             get_spec(n)
         self.default_target = self._check_target(target if target is not None else self.object_names[0])
         self.target = self.default_target
-        self.habit = _as_habit(habit) or DEFAULT_HABIT
+        self.habit = _as_habit(habit) or self.DEFAULT_HABIT
         self.world = World.of(world)
         if camera_width < 16 or camera_height < 16:
             raise ValueError("camera_width and camera_height must be at least 16 pixels")
@@ -153,7 +156,7 @@ class KitchenSearchEnv(BaseEnv):
 
     @spec.setter
     def spec(self, spec: EnvSpec | None) -> None:
-        self._spec = spec if spec is None or spec.id == GYM_ID else dataclasses.replace(spec, id=GYM_ID)
+        self._spec = spec if spec is None or spec.id == self.GYM_ID else dataclasses.replace(spec, id=self.GYM_ID)
 
     def _set_layout(self, layout_seed: int) -> None:
         """The kitchen of `layout_seed`: layout, receptacles and floor plan (the scene is built from them)."""
@@ -222,23 +225,10 @@ class KitchenSearchEnv(BaseEnv):
             self._set_layout(int(options["layout_seed"]))
         scene = self.scene
         wood = sapien.physx.PhysxMaterial(static_friction=0.6, dynamic_friction=0.5, restitution=0.0)
-        look = Look(self.style)
-        room = build_room(scene, self.layout, wood, look)
+        floor = self._load_furniture(scene, wood)
         # The base moves on planar joints: its wheels must not touch the floor.
-        room[0].set_collision_group_bit(group=2, bit_idx=FETCH_WHEELS_COLLISION_BIT, bit=1)
-        room[0].set_collision_group_bit(group=2, bit_idx=FETCH_BASE_COLLISION_BIT, bit=1)
-        self.articulations: dict[str, Any] = {}
-        by_unit: dict[str, list[Receptacle]] = {}
-        for r in self.receptacles:
-            by_unit.setdefault(r.unit_id, []).append(r)
-        for u in self.layout.units:
-            if u.kind == "cabinet":
-                self.articulations[u.id] = build_cabinet(scene, u, by_unit[u.id][0], wood, look)
-            elif u.kind == "drawers":
-                self.articulations[u.id] = build_drawer_stack(scene, u, by_unit[u.id], wood, look)
-            elif u.kind == "fridge":
-                self.articulations[u.id] = build_fridge(scene, u, by_unit[u.id], wood, look)
-        self.static_bodies = build_surface_bodies(scene, self.layout, wood, look)
+        floor.set_collision_group_bit(group=2, bit_idx=FETCH_WHEELS_COLLISION_BIT, bit=1)
+        floor.set_collision_group_bit(group=2, bit_idx=FETCH_BASE_COLLISION_BIT, bit=1)
         self.joints: dict[str, Any] = {}
         for art in self.articulations.values():
             for j in art.active_joints:
@@ -256,6 +246,15 @@ class KitchenSearchEnv(BaseEnv):
         self.clutter: dict[str, Any] = {
             d.name: build_instance_actor(scene, d.instance, d.name, self._parking(len(self.object_names) + k))
             for k, d in enumerate(self.distractors)}
+
+    def _load_furniture(self, scene, wood) -> Any:
+        """The room and its furniture: `articulations` (unit id -> articulation) and `static_bodies`;
+        returns the floor's actor."""
+        look = Look(self.style)
+        room = build_room(scene, self.layout, wood, look)
+        self.articulations: dict[str, Any] = build_units(scene, self.layout.units, self.receptacles, wood, look)
+        self.static_bodies = build_surface_bodies(scene, self.layout, wood, look)
+        return room[0]
 
     def _parking(self, k: int) -> sapien.Pose:
         """Where the k-th object waits when an episode does not place it: on the floor outside the
@@ -311,11 +310,15 @@ class KitchenSearchEnv(BaseEnv):
             else:
                 x, y = self._sample_start(rng)
                 # face the kitchen's receptacles, roughly: a start view that shows something
-                c = np.mean([r.box.center[:2] for r in self.receptacles], axis=0)
+                c = self._start_facing(x, y)
                 yaw = float(np.arctan2(c[1] - y, c[0] - x) + rng.uniform(-0.4, 0.4))
             self.agent.reset(self.agent.keyframes["tuck" if "tuck" in self.agent.keyframes else "rest"].qpos)
             self.agent.robot.set_pose(Pose.create_from_pq(torch.tensor([[x, y, 0.0]]).repeat(b, 1),
                                                           torch.tensor(euler2quat(0, 0, yaw), dtype=torch.float32)))
+
+    def _start_facing(self, x: float, y: float) -> np.ndarray:
+        """The point (x, y) a robot starting at (x, y) faces, roughly: the receptacles' mean."""
+        return np.mean([r.box.center[:2] for r in self.receptacles], axis=0)
 
     def _sample_start(self, rng: np.random.Generator) -> np.ndarray:
         """A free floor spot out of every door's swing and every drawer's travel."""

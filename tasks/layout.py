@@ -39,6 +39,11 @@ class Unit:
     n_drawers: int = 0
     hinge: str = ""  # "left" or "right" (seen from the front) for cabinet and fridge doors
     fridge_shelves: int = 0
+    # a home's furniture (tasks/home.py); the kitchen's units leave these at their defaults
+    room: str = ""  # the room the unit stands in ("": a kitchen scene, ids as they always were)
+    shelves: int = 1  # a cabinet's compartments behind its one door, one above the other (a wardrobe: 2)
+    handle_z: float = 0.0  # a cabinet's handle height (0: 0.16 m below its top, as the kitchen's)
+    piece: str = ""  # the piece of furniture it is part of, which names its receptacles (a TV cabinet: two units)
 
     def to_world(self, local: np.ndarray) -> np.ndarray:
         """Local points (..., 3) of this unit to world coordinates."""
@@ -62,6 +67,17 @@ class Surface:
     top: float  # height of the supporting plane
     clearance: float  # usable height above it
     color: tuple[float, float, float]
+    # a home's surfaces (tasks/home.py): what body to build ("": from the id, countertop/shelf/table, as the
+    # kitchen's) and the room it is in
+    kind: str = ""
+    room: str = ""
+
+    @property
+    def body(self) -> str:
+        """The body built for it (tasks.furniture): countertop, shelf, table, sofa or bed."""
+        if self.kind:
+            return self.kind
+        return "countertop" if self.id.startswith("countertop") else "shelf" if self.id.startswith("shelf") else "table"
 
 
 @dataclass

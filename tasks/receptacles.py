@@ -14,7 +14,6 @@ import numpy as np
 
 from memory.boxes import Box
 from tasks.layout import (
-    BASE_HEIGHT,
     DRAWER_FRONT_H,
     HANDLE_OFFSET,
     PANEL,
@@ -55,6 +54,10 @@ class Receptacle:
     handle_local: np.ndarray | None = None  # handle bar centre in the unit frame, closed
     handle_axis: str = ""  # "horizontal" or "vertical" bar
     front_x: float = 0.0  # local x of the closed front face
+    room: str = ""  # the room it is in, in a home (tasks/home.py); "" in a kitchen scene
+    # the kitchen kind a home's place is described as, for the language prior (perception.text knows
+    # the kitchen's kinds only: a nightstand's top is like a "table"); "": its own kind, as in a kitchen
+    like: str = ""
 
     @property
     def articulated(self) -> bool:
@@ -111,7 +114,7 @@ class Receptacle:
         c = self.local_center.copy()
         if self.joint_type == "prismatic":
             c[0] += q
-        return Box(self.id, self.to_world(c), self.local_half.copy(), self.rotation, self.kind)
+        return Box(self.id, self.to_world(c), self.local_half.copy(), self.rotation, self.like or self.kind)
 
     @property
     def box(self) -> Box:
@@ -142,46 +145,67 @@ class Receptacle:
         return float(p[0]), float(p[1]), float(np.arctan2(np.sin(yaw + np.pi), np.cos(yaw + np.pi)))
 
     def to_json(self) -> dict:
-        return {"id": self.id, "kind": self.kind, "unit": self.unit_id, "joint": self.joint,
-                "joint_type": self.joint_type, "joint_range": self.joint_range, "hinge": self.hinge or None,
-                "interior": self.box.to_json(), "standoff": self.standoff()}
+        out = {"id": self.id, "kind": self.kind, "unit": self.unit_id, "joint": self.joint,
+               "joint_type": self.joint_type, "joint_range": self.joint_range, "hinge": self.hinge or None,
+               "interior": self.box.to_json(), "standoff": self.standoff()}
+        return {**out, "room": self.room} if self.room else out
 
 
 def _base_unit_receptacles(u: Unit, drawer_counter: list[int]) -> list[Receptacle]:
-    d, w = u.depth, u.width
+    """A cabinet's compartments behind its door, or a drawer stack's drawers. Kitchen ids: `drawer_i`
+    counted over the layout, a cabinet by its unit; a home's unit (`u.room`) is named by its piece,
+    `<piece>_drawer_i` and `<piece>_i`, `counter` counting over the piece's units (a TV cabinet's
+    two doors: `_0`, `_1`; a wardrobe's compartments bottom up: `_0`, `_1`)."""
+    d, w, h = u.depth, u.width, u.height
     pose = (u.x, u.y, u.yaw)
     front = d / 2 + PANEL
     out = []
     if u.kind == "cabinet":
         inner_d = d - 2 * PANEL
-        z0, z1 = TOE_KICK + PANEL, BASE_HEIGHT - PANEL
         hinge_y = -w / 2 if u.hinge == "left" else w / 2
         free_sign = 1.0 if u.hinge == "left" else -1.0
-        out.append(Receptacle(
-            id=u.id, kind="cabinet", unit_id=u.id,
-            local_center=np.array([0.0, 0.0, (z0 + z1) / 2]),
-            local_half=np.array([inner_d / 2, w / 2 - PANEL, (z1 - z0) / 2]),
-            unit_pose=pose, joint=f"{u.id}_door", joint_type="revolute", joint_range=(0.0, 1.75),
-            hinge=u.hinge, hinge_local=np.array([front, hinge_y, 0.0]),
-            handle_local=np.array([front + HANDLE_OFFSET, hinge_y + free_sign * (w - 0.06), BASE_HEIGHT - 0.16]),
-            handle_axis="vertical", front_x=front))
+        handle = np.array([front + HANDLE_OFFSET, hinge_y + free_sign * (w - 0.06), u.handle_z or h - 0.16])
+        for lo, hi in cabinet_compartments(u):
+            rid = u.id
+            if u.room:
+                rid = f"{u.piece}_{drawer_counter[0]}"
+                drawer_counter[0] += 1
+            out.append(Receptacle(
+                id=rid, kind="cabinet", unit_id=u.id,
+                local_center=np.array([0.0, 0.0, (lo + hi) / 2]),
+                local_half=np.array([inner_d / 2, w / 2 - PANEL, (hi - lo) / 2]),
+                unit_pose=pose, joint=f"{u.id}_door", joint_type="revolute", joint_range=(0.0, 1.75),
+                hinge=u.hinge, hinge_local=np.array([front, hinge_y, 0.0]),
+                handle_local=handle.copy(), handle_axis="vertical", front_x=front, room=u.room))
     elif u.kind == "drawers":
         for j in range(u.n_drawers):
             i = drawer_counter[0]
             drawer_counter[0] += 1
-            top = BASE_HEIGHT - j * DRAWER_FRONT_H
+            top = h - j * DRAWER_FRONT_H
             bottom = top - DRAWER_FRONT_H
             tray_bottom = bottom + PANEL + 0.01
             inner_h = DRAWER_FRONT_H - 0.06
             inner_d = d - 0.08
+            rid = f"{u.piece}_drawer_{i}" if u.room else f"drawer_{i}"
             out.append(Receptacle(
-                id=f"drawer_{i}", kind="drawer", unit_id=u.id,
+                id=rid, kind="drawer", unit_id=u.id,
                 local_center=np.array([d / 2 - 0.012 - inner_d / 2, 0.0, tray_bottom + 0.008 + inner_h / 2]),
                 local_half=np.array([inner_d / 2, w / 2 - PANEL - 0.02, inner_h / 2]),
-                unit_pose=pose, joint=f"drawer_{i}", joint_type="prismatic", joint_range=(0.0, round(d - 0.14, 3)),
+                unit_pose=pose, joint=rid, joint_type="prismatic", joint_range=(0.0, round(d - 0.14, 3)),
                 handle_local=np.array([front + HANDLE_OFFSET, 0.0, (top + bottom) / 2]),
-                handle_axis="horizontal", front_x=front))
+                handle_axis="horizontal", front_x=front, room=u.room))
     return out
+
+
+def cabinet_compartments(u: Unit) -> list[tuple[float, float]]:
+    """(floor, ceiling) heights of a cabinet's compartments in its frame, bottom up: the space between
+    its bottom and top panels, split by `u.shelves - 1` boards (PANEL thick) into equal parts."""
+    z0, z1 = TOE_KICK + PANEL, u.height - PANEL
+    n = max(1, u.shelves)
+    if n == 1:
+        return [(z0, z1)]
+    c = (z1 - z0 - (n - 1) * PANEL) / n  # each compartment's height
+    return [(z0 + k * (c + PANEL), z0 + k * (c + PANEL) + c) for k in range(n)]
 
 
 def fridge_geometry(u: Unit) -> dict:

@@ -32,7 +32,8 @@ TEXTURES = ("none", "wood", "stone", "tiles", "plaster", "speckle")
 TEXTURE_PX = 256  # square textures; at most 512 px (the asset budget of docs/objects.md)
 # The parts a style dresses. Every _box of tasks/furniture.py names one.
 ROLES = ("front", "carcass", "drawer_inner", "toe_kick", "handle", "countertop", "shelf", "bracket", "table",
-         "table_leg", "fridge", "fridge_inner", "fridge_shelf", "fridge_plinth", "wall", "ceiling", "floor")
+         "table_leg", "fridge", "fridge_inner", "fridge_shelf", "fridge_plinth", "wall", "ceiling", "floor",
+         "upholstery", "linen")  # the last two: a home's sofa and bed (appended: the others keep their textures)
 
 
 @dataclass(frozen=True)
@@ -104,6 +105,11 @@ _HANDLES = [("steel", (0.75, 0.75, 0.78), 0.25, 0.9), ("brass", (0.78, 0.62, 0.3
             ("black", (0.08, 0.08, 0.08), 0.4, 0.3), ("white", (0.9, 0.9, 0.9), 0.4, 0.0)]
 
 
+_FABRICS = [(0.35, 0.38, 0.45), (0.55, 0.5, 0.42), (0.25, 0.3, 0.25), (0.6, 0.3, 0.25), (0.7, 0.68, 0.64),
+            (0.2, 0.2, 0.22)]
+_LINENS = [(0.95, 0.95, 0.93), (0.85, 0.88, 0.93), (0.9, 0.86, 0.8), (0.78, 0.84, 0.78)]
+
+
 def _jitter(rng: np.random.Generator, c, spread: float = 0.04) -> tuple[float, float, float]:
     return tuple(float(np.clip(x + rng.uniform(-spread, spread), 0.03, 0.97)) for x in c)
 
@@ -153,6 +159,10 @@ def style(index: int) -> Style:
     shapes = np.random.default_rng([index, 2805])
     handle_length = float(shapes.choice(HANDLE_LENGTHS))
     profile = FRONT_PROFILES[int(shapes.integers(len(FRONT_PROFILES)))]
+    # a home's sofa and bed, from a seed of their own too (the kitchen's finishes stay as they were drawn)
+    soft = np.random.default_rng([index, 2807])
+    finishes["upholstery"] = Finish(_jitter(soft, _FABRICS[int(soft.integers(len(_FABRICS)))]), "speckle", 0.9, scale=2.0)
+    finishes["linen"] = Finish(_jitter(soft, _LINENS[int(soft.integers(len(_LINENS)))], 0.03), "none", 0.95)
     name = f"{fname}-{kname}-{flname}-{wname}-{hname}-{profile}-x{handle_length:g}"
     return Style(index, name, split, finishes, lighting, handle_length, profile)
 
@@ -168,6 +178,15 @@ def style_for_layout(layout_seed: int, which: str) -> Style:
     the layout seed, so a kitchen keeps its look run after run (and its geometry does not change)."""
     pool = styles(which)
     return pool[int(np.random.default_rng([layout_seed, 2804]).integers(len(pool)))]
+
+
+def style_for_room(layout_seed: int, room_index: int, which: str) -> Style:
+    """The style room `room_index` of the home of `layout_seed` wears among the styles of split `which`:
+    the kitchen (room 0) the kitchen's own (`style_for_layout`), each other room a fixed draw of its own."""
+    if room_index == 0:
+        return style_for_layout(layout_seed, which)
+    pool = styles(which)
+    return pool[int(np.random.default_rng([layout_seed, 2806, room_index]).integers(len(pool)))]
 
 
 # ------------------------------------------------------------------------------------ textures

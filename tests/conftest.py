@@ -56,3 +56,14 @@ def showcase_env():
     env.reset(seed=0)
     yield env
     env.close()
+
+
+@pytest.fixture(scope="session")
+def home_env():
+    """HomeSearch-v1 for the skills, home 2 (a kitchen and a bedroom), head camera 160x120."""
+    from tasks.make import make_env
+
+    env = make_env(2, scene="home", control_mode="pd_joint_pos", camera_width=160, camera_height=120)
+    env.reset(seed=0)
+    yield env
+    env.close()

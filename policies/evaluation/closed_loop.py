@@ -27,9 +27,10 @@ def meta_path(path: str | Path) -> Path:
     return Path(str(path) + ".kitchen.json")
 
 
-def open_memory(path: str | Path, layout_seed: int, *, create: bool = True) -> ObservationStore:
-    """Open (or create) a memory file for kitchen `layout_seed`; a file that is not a hideseek memory,
-    or one built in another layout, is a ValueError with a message (the file is left untouched)."""
+def open_memory(path: str | Path, layout_seed: int, *, create: bool = True, scene: str = "kitchen") -> ObservationStore:
+    """Open (or create) a memory file for kitchen (or home: `scene`) `layout_seed`; a file that is not a
+    hideseek memory, or one built in another layout or scene, is a ValueError with a message (the
+    file is left untouched). The note beside it records the layout, and the scene when it is a home."""
     p = Path(path)
     if p.is_dir():
         raise ValueError(f"memory path {p} is a directory; give a file such as {p / 'memory.sqlite'}")
@@ -40,11 +41,15 @@ def open_memory(path: str | Path, layout_seed: int, *, create: bool = True) -> O
     meta = meta_path(p)
     if existed and meta.exists():
         try:
-            built = json.loads(meta.read_text()).get("layout_seed")
+            note = json.loads(meta.read_text())
+            built, built_scene = note.get("layout_seed"), note.get("scene", "kitchen")
         except (json.JSONDecodeError, AttributeError):
-            built = None
+            built, built_scene = None, scene
+        if built is not None and built_scene != scene:
+            raise ValueError(f"memory {p} was built in a {built_scene} (layout {built}), not a {scene}: "
+                             f"pass --scene {built_scene}, or start a new memory file")
         if built is not None and int(built) != int(layout_seed):
-            raise ValueError(f"memory {p} was built in kitchen layout {built}, not layout {layout_seed}: "
+            raise ValueError(f"memory {p} was built in {scene} layout {built}, not layout {layout_seed}: "
                              f"pass --layout-seed {built}, or start a new memory file")
     try:
         store = ObservationStore(p, create=create)
@@ -52,7 +57,8 @@ def open_memory(path: str | Path, layout_seed: int, *, create: bool = True) -> O
     except sqlite3.DatabaseError as exc:
         raise ValueError(f"memory {p} is not a readable hideseek memory ({exc}); it was left as it is") from None
     if not meta.exists():
-        meta.write_text(json.dumps({"layout_seed": int(layout_seed)}) + "\n")
+        note = {"layout_seed": int(layout_seed)} if scene == "kitchen" else {"layout_seed": int(layout_seed), "scene": scene}
+        meta.write_text(json.dumps(note) + "\n")
     return store
 
 
@@ -74,8 +80,13 @@ def copy_memory(src: str | Path, dst: str | Path) -> Path:
     return dst
 
 
-def load_habit(path: str | Path | None) -> Habit:
-    return DEFAULT_HABIT if path is None else Habit.load(path)
+def load_habit(path: str | Path | None, scene: str = "kitchen") -> Habit:
+    """A habit file, or the scene's default habit (a home's: tasks.habits.DEFAULT_HOME_HABIT)."""
+    if path is not None:
+        return Habit.load(path)
+    from tasks.habits import DEFAULT_HOME_HABIT
+
+    return DEFAULT_HOME_HABIT if scene == "home" else DEFAULT_HABIT
 
 
 # A habit over four drawers, asymmetric: what the demo and the measurement use by default.
@@ -86,21 +97,29 @@ DRAWER_HABIT = {"objects": {"keys": [
     {"receptacle": "drawer_3", "weight": 0.05, "mean": [0.0, 0.0, 0.0], "std": 0.04}]}}
 
 
-def default_find_habit():
+def default_find_habit(scene: str = "kitchen"):
     """The habit `find`, `explore`, `demo` and `dataset episodes` run with when none is given: the
-    default habit with the keys in the four drawers (DRAWER_HABIT)."""
+    default habit with the keys in the four drawers (DRAWER_HABIT); in a home, the home's habit."""
+    if scene == "home":
+        return load_habit(None, scene)
     h = Habit(dict(DEFAULT_HABIT.clusters))
     h.clusters.update(Habit.from_dict(DRAWER_HABIT).clusters)
     return h
 
 
-def make_kitchen(layout_seed: int, width: int = 320, height: int = 240, world=None, sim_config: dict | None = None):
-    """KitchenSearch-v1 for the skills (pd_joint_pos) with the head camera at width x height, in
-    `world` (a tasks.world.World or its dict; default classic), truncated at the sweep's horizon
-    (tasks.kitchen_env.SWEEP_EPISODE_STEPS) rather than a search's. `sim_config`: ManiSkill's
+def make_kitchen(layout_seed: int, width: int = 320, height: int = 240, world=None, sim_config: dict | None = None,
+                 scene: str = "kitchen"):
+    """KitchenSearch-v1 (`scene` "home": HomeSearch-v1) for the skills (pd_joint_pos) with the head
+    camera at width x height, in `world` (a tasks.world.World or its dict; default classic),
+    truncated at the sweep's horizon (tasks.kitchen_env.SWEEP_EPISODE_STEPS, a home's
+    tasks.home_env.HOME_SWEEP_EPISODE_STEPS) rather than a search's. `sim_config`: ManiSkill's
     overrides of the task's simulation settings (`bench loop --solver-iterations`)."""
     from tasks.kitchen_env import SWEEP_EPISODE_STEPS
     from tasks.make import make_env
+
+    steps = SWEEP_EPISODE_STEPS
+    if scene == "home":
+        from tasks.home_env import HOME_SWEEP_EPISODE_STEPS as steps
 
     # Every seeded reset builds a fresh scene, and ManiSkill's `_clear` runs a full garbage
     # collection for it (the old scene's SAPIEN objects hold cycles). With the process's long-lived
@@ -111,9 +130,8 @@ def make_kitchen(layout_seed: int, width: int = 320, height: int = 240, world=No
     gc.unfreeze()
     gc.collect()
     gc.freeze()
-    return make_env(layout_seed, control_mode="pd_joint_pos", camera_width=width, camera_height=height,
-                    render_mode="rgb_array", world=world, max_episode_steps=SWEEP_EPISODE_STEPS,
-                    sim_config=dict(sim_config or {}))
+    return make_env(layout_seed, scene, control_mode="pd_joint_pos", camera_width=width, camera_height=height,
+                    render_mode="rgb_array", world=world, max_episode_steps=steps, sim_config=dict(sim_config or {}))
 
 
 def reset_kitchen(env, seed: int, layout_seed: int, habit: Habit, placement: dict | None = None,
@@ -257,7 +275,7 @@ def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: i
 
     reset_kitchen(env, seed, layout_seed, habit, placement, target=parse_query(query).target)
     u = env.unwrapped
-    store = open_memory(memory, layout_seed) if memory else None
+    store = open_memory(memory, layout_seed, scene=u.SCENE) if memory else None
     from policies.evaluation.video import Recorder  # imports the simulator: only when a video is made
 
     rec = Recorder(env, every=video_every, title=f"{query} ({policy})") if video else None

@@ -55,6 +55,35 @@ def check_target(query: Query) -> None:
                          f"known objects: {', '.join(OBJECT_NAMES)}")
 
 
+KIND_WORDS = {"drawer": "drawer", "cabinet": "cabinet", "fridge": "fridge", "fridge_shelf": "fridge"}
+
+
+def referenced_receptacles(reference: str, receptacles: Sequence) -> list[str]:
+    """The receptacle ids a query's reference names. In a kitchen, `perception.query.receptacles_for`
+    (an id, or a kind: "fridge", "drawer"). In a home (receptacles named by room) also a room ("in the
+    bedroom", "living room") or a piece ("nightstand", "kitchen table"): a kind word ("drawer",
+    "cupboard") names every receptacle of that kind, other words every id holding all of them."""
+    from perception.query import REFERENCE_ALIASES
+
+    ids = [r.id for r in receptacles]
+    if not any(r.room for r in receptacles):
+        return receptacles_for(reference, ids)
+    key = reference.strip().lower().replace(" ", "_")
+    if key in ids:
+        return [key]
+    alias = REFERENCE_ALIASES.get(reference.strip().lower(), key)
+    if alias in KIND_WORDS:
+        found = [r.id for r in receptacles if r.kind == KIND_WORDS[alias]]
+    else:
+        words = set(alias.split("_"))
+        found = [r.id for r in receptacles if words <= set(r.id.split("_"))]
+    if not found:
+        rooms = sorted({r.room for r in receptacles})
+        raise ValueError(f"the query's reference {reference!r} names no receptacle or room of this home; its rooms: "
+                         f"{', '.join(rooms)}; its receptacles: {', '.join(ids)}")
+    return found
+
+
 @dataclass
 class AgentConfig:
     # fused relevancy a detection must reach (None: the backend's, per object, perception.verify)
@@ -183,7 +212,7 @@ class Agent:
         cfg = self.config_for(target)
         boxes = [r.box for r in u.receptacles]  # closed interiors, where memory keeps sightings
         ids = [b.id for b in boxes]
-        referenced = receptacles_for(q.reference, ids) if q.reference else ids
+        referenced = referenced_receptacles(q.reference, u.receptacles) if q.reference else ids
         memory, evidence = belief_from_memory(self.store, target, boxes, cfg, self._now(), seed)
         n_mem = evidence.sightings
         truth = self.truth.get(target) or {i: 1.0 for i in ids}

@@ -1,0 +1,40 @@
+"""HomeSearch-v1 in the simulator: the home's bodies are its plan's, its doorways open, its drawers and
+doors hide what they hold; the kitchen keeps its own id."""
+from __future__ import annotations
+
+import pytest
+
+from tests.sim_util import drive_joint
+
+pytestmark = pytest.mark.sim
+
+
+def test_ids_and_the_plan(home_env):
+    from tasks.home import generate_home, home_receptacles
+    from tasks.home_env import GYM_ID
+    from tasks.kitchen_env import GYM_ID as KITCHEN_ID
+
+    assert home_env.spec.id == GYM_ID == "tasks.home_env:HomeSearch-v1"
+    assert KITCHEN_ID == "tasks.kitchen_env:KitchenSearch-v1"
+    u = home_env.unwrapped
+    assert [r.id for r in u.receptacles] == [r.id for r in home_receptacles(generate_home(2))]
+    assert {r.joint for r in u.receptacles if r.joint} == set(u.joints)
+    gt = u.ground_truth()
+    assert all(g["receptacle"] in {r.id for r in u.receptacles} for g in gt.values())
+    assert u.layout.room_at(u.robot_pose()[:2]) is not None  # the robot starts in a room
+
+
+@pytest.mark.parametrize("rid", ["bedroom_nightstand_drawer_0", "bedroom_wardrobe_1"])
+def test_a_closed_drawer_or_door_hides_what_it_holds(home_env, rid):
+    from tasks.staging import observe_receptacle
+
+    u = home_env.unwrapped
+    home_env.reset(seed=1, options={"placement": {"phone": rid}})
+    rec = u.receptacle(rid)
+    phone = u.objects["phone"].per_scene_id.item()
+    views = observe_receptacle(home_env, rid, opened=True, with_closed=True)
+    assert views.ground_truth["phone"]["receptacle"] == rid  # it rode out with the drawer
+    assert max(int((v.segmentation == phone).sum()) for v in views.open) > 20
+    assert all(int((v.segmentation == phone).sum()) == 0 for v in views.closed)
+    q = drive_joint(home_env, rec.joint, rec.joint_range[1])  # the joint moves when driven
+    assert q > 0.8 * rec.joint_range[1]
