@@ -32,6 +32,7 @@ _BUILTIN: dict[str, str] = {
     "groundtruth": "perception.relevancy.groundtruth",
     "clip": "perception.relevancy.clip",
     "learned": "perception.relevancy.learned",
+    "pretrained": "perception.relevancy.pretrained",
 }
 # What `--relevancy` flags default to: the learned model trained on the kitchen's own views
 # (perception/relevancy/learned.py, shipped weights). `groundtruth` remains the oracle.

@@ -73,14 +73,78 @@ class _Block(nn.Module):
         return x + y if self.skip else y
 
 
-class RelevancyNet(nn.Module):
-    """Encoder (strides 2..32) + FPN-style decoder; per-pixel embeddings of `embed` dims at stride 2.
+class PhraseSpace(nn.Module):
+    """The text side every relevancy network shares, and its logits.
+
+    The text projection maps 384-d sentence embeddings into the image side's embedding space; scale
+    and bias turn cosine similarity into a logit. A subclass gives `pixel_features(x)`: (B, 3, H, W)
+    ImageNet-normalised images -> (B, H/stride, W/stride, embed), channels last, not yet
+    L2-normalised, and sets `stride` and `config` (whose "arch" names it for `build_network`)."""
+
+    stride: int = 2
+
+    def _init_text(self, embed: int) -> None:
+        """The text side's parameters; a subclass calls it last, after its image side (the order its
+        parameters draw from the random generator, kept since the first weights)."""
+        self.text_proj = nn.Linear(TEXT_DIM, embed)
+        self.logit_scale = nn.Parameter(torch.tensor(10.0))
+        self.logit_bias = nn.Parameter(torch.tensor(-4.0))
+
+    def pixel_features(self, x: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def pixel_embeddings(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, 3, H, W) normalised images -> (B, embed, H/stride, W/stride) L2-normalised embeddings."""
+        return F.normalize(self.pixel_features(x), dim=-1).permute(0, 3, 1, 2)
+
+    def text_embeddings(self, t: torch.Tensor) -> torch.Tensor:
+        """(Q, 384) sentence embeddings -> (Q, embed) L2-normalised."""
+        return F.normalize(self.text_proj(t), dim=-1)
+
+    def anchored_text_embeddings(self, t: torch.Tensor, anchors: torch.Tensor, temperature: float) -> torch.Tensor:
+        """(Q, 384) sentence embeddings of unseen phrases -> (Q, embed): the softmax(cos / temperature)
+        weighted mean of the projected `anchors` (A, 384), the phrasings the model was trained on."""
+        w = torch.softmax(t @ anchors.T / temperature, dim=-1)
+        return F.normalize(w @ self.text_embeddings(anchors), dim=-1)
+
+    def logits(self, x: torch.Tensor, t: torch.Tensor, projected: bool = False) -> torch.Tensor:
+        """(B, Q, H/stride, W/stride) logits of every pixel for every phrase (t: (Q, 384) or (B, Q, 384)
+        sentence embeddings, or with `projected` already the model's (Q, embed) text embeddings)."""
+        return self.logits_of(self.pixel_features(x), t if projected else self.text_embeddings(t))
+
+    def logits_of(self, feats: torch.Tensor, txt: torch.Tensor) -> torch.Tensor:
+        """(B, Q, h, w) logits from `pixel_features` (B, h, w, embed) and the model's text embeddings
+        (Q, embed) or (B, Q, embed). The cosine divides the Q dot products by the pixel's norm rather
+        than normalising its embed channels first: the same number, a fraction of the memory traffic."""
+        norm = torch.linalg.vector_norm(feats, dim=-1).clamp_min(1e-12)[:, None]
+        if txt.dim() == 2:
+            dots = torch.einsum("bhwc,qc->bqhw", feats, txt)
+        else:
+            dots = torch.einsum("bhwc,bqc->bqhw", feats, txt)
+        return self.logit_scale * (dots / norm) + self.logit_bias
+
+    def inference(self) -> nn.Module:
+        """A module computing `pixel_features` for inference on channels-last images (default: this one)."""
+        return _PixelFeatures(self)
+
+    def stored_state(self) -> dict[str, torch.Tensor]:
+        """The parameters and buffers a weights file holds (default: all of them)."""
+        return self.state_dict()
+
+    def load_stored_state(self, state: dict[str, torch.Tensor]) -> None:
+        """Load what `stored_state` gave (float32)."""
+        self.load_state_dict(state)
+
+
+class RelevancyNet(PhraseSpace):
+    """Encoder (strides 2..32) + FPN-style decoder; per-pixel embeddings of `embed` dims at stride 2,
+    trained from scratch on the kitchen's views.
 
     widths: channels at strides 2, 4, 8, 16, 32. The decoder's 3x3 convolutions stop at stride 4;
     the stride-2 step adds the stem's features through 1x1 convolutions only (cheap at full width).
-    The text projection maps 384-d sentence embeddings into the same space; scale and bias turn
-    cosine similarity into a logit.
     """
+
+    stride = 2
 
     def __init__(self, widths: Sequence[int] = (16, 32, 64, 96, 128), decoder: int = 48, embed: int = 64,
                  depth: Sequence[int] = (1, 2, 2, 2)):
@@ -97,9 +161,7 @@ class RelevancyNet(nn.Module):
         self.lateral = nn.ModuleList([nn.Conv2d(c, decoder, 1) for c in w])
         self.smooth = nn.ModuleList([_cbr(decoder, decoder) for _ in range(3)])  # strides 16, 8, 4
         self.head = nn.Sequential(nn.Conv2d(decoder, decoder, 1), nn.ReLU(inplace=True), nn.Conv2d(decoder, embed, 1))
-        self.text_proj = nn.Linear(TEXT_DIM, embed)
-        self.logit_scale = nn.Parameter(torch.tensor(10.0))
-        self.logit_bias = nn.Parameter(torch.tensor(-4.0))
+        self._init_text(embed)
 
     def pixel_features(self, x: torch.Tensor) -> torch.Tensor:
         """(B, 3, H, W) normalised images -> (B, H/2, W/2, embed) embeddings, channels last and not yet
@@ -117,35 +179,14 @@ class RelevancyNet(nn.Module):
         y = F.relu(y + _pointwise(self.lateral[0], feats[0].permute(0, 2, 3, 1)))
         return _pointwise(self.head[2], F.relu(_pointwise(self.head[0], y)))
 
-    def pixel_embeddings(self, x: torch.Tensor) -> torch.Tensor:
-        """(B, 3, H, W) normalised images -> (B, embed, H/2, W/2) L2-normalised embeddings."""
-        return F.normalize(self.pixel_features(x), dim=-1).permute(0, 3, 1, 2)
+    def inference(self) -> nn.Module:
+        """Batch norms folded into the convolutions (`torch.fx.experimental.optimization.fuse`) and
+        channels-last weights: the same features to float rounding, in about 60% of the time."""
+        import copy
 
-    def text_embeddings(self, t: torch.Tensor) -> torch.Tensor:
-        """(Q, 384) sentence embeddings -> (Q, embed) L2-normalised."""
-        return F.normalize(self.text_proj(t), dim=-1)
+        from torch.fx.experimental.optimization import fuse
 
-    def anchored_text_embeddings(self, t: torch.Tensor, anchors: torch.Tensor, temperature: float) -> torch.Tensor:
-        """(Q, 384) sentence embeddings of unseen phrases -> (Q, embed): the softmax(cos / temperature)
-        weighted mean of the projected `anchors` (A, 384), the phrasings the model was trained on."""
-        w = torch.softmax(t @ anchors.T / temperature, dim=-1)
-        return F.normalize(w @ self.text_embeddings(anchors), dim=-1)
-
-    def logits(self, x: torch.Tensor, t: torch.Tensor, projected: bool = False) -> torch.Tensor:
-        """(B, Q, H/2, W/2) logits of every pixel for every phrase (t: (Q, 384) or (B, Q, 384) sentence
-        embeddings, or with `projected` already the model's (Q, embed) text embeddings)."""
-        return self.logits_of(self.pixel_features(x), t if projected else self.text_embeddings(t))
-
-    def logits_of(self, feats: torch.Tensor, txt: torch.Tensor) -> torch.Tensor:
-        """(B, Q, h, w) logits from `pixel_features` (B, h, w, embed) and the model's text embeddings
-        (Q, embed) or (B, Q, embed). The cosine divides the Q dot products by the pixel's norm rather
-        than normalising its embed channels first: the same number, a fraction of the memory traffic."""
-        norm = torch.linalg.vector_norm(feats, dim=-1).clamp_min(1e-12)[:, None]
-        if txt.dim() == 2:
-            dots = torch.einsum("bhwc,qc->bqhw", feats, txt)
-        else:
-            dots = torch.einsum("bhwc,bqc->bqhw", feats, txt)
-        return self.logit_scale * (dots / norm) + self.logit_bias
+        return fuse(_PixelFeatures(copy.deepcopy(self).eval())).to(memory_format=torch.channels_last)
 
 
 def _pointwise(conv: nn.Conv2d, x: torch.Tensor) -> torch.Tensor:
@@ -164,15 +205,24 @@ class _PixelFeatures(nn.Module):
         return self.net.pixel_features(x)
 
 
-def inference_network(model: RelevancyNet) -> nn.Module:
-    """A copy of the model's image side for inference: batch norms folded into the convolutions
-    (`torch.fx.experimental.optimization.fuse`) and channels-last weights. It takes channels-last
-    images; its features equal `model.pixel_features` to float rounding."""
-    import copy
+def inference_network(model: PhraseSpace) -> nn.Module:
+    """A copy of the model's image side for inference (`model.inference()`); it takes channels-last
+    images and its features equal `model.pixel_features` to float rounding."""
+    return model.inference()
 
-    from torch.fx.experimental.optimization import fuse
 
-    return fuse(_PixelFeatures(copy.deepcopy(model).eval())).to(memory_format=torch.channels_last)
+def build_network(config: dict) -> PhraseSpace:
+    """The network a weights file's `config` describes: its "arch" (absent: the from-scratch
+    RelevancyNet; "pretrained": perception/relevancy/pretrained.py's), the rest its constructor's."""
+    config = dict(config)
+    arch = config.pop("arch", "scratch")
+    if arch == "scratch":
+        return RelevancyNet(**config)
+    if arch == "pretrained":
+        from perception.relevancy.pretrained import PretrainedRelevancyNet
+
+        return PretrainedRelevancyNet(**config)
+    raise ValueError(f"unknown network arch {arch!r} in a weights file")
 
 
 def trained_vocabulary(classes: Sequence[str] | None = None) -> list[str]:
@@ -191,12 +241,12 @@ def normalise_images(rgb: torch.Tensor) -> torch.Tensor:
     return (x - mean) / std
 
 
-def save_weights(path: str | Path, model: RelevancyNet, text_cache: dict[str, np.ndarray],
+def save_weights(path: str | Path, model: PhraseSpace, text_cache: dict[str, np.ndarray],
                  meta: dict[str, Any] | None = None) -> Path:
-    """Write the model (fp16 state dict), its config and the phrase-embedding cache."""
+    """Write the model (fp16 state dict of what it stores), its config and the phrase-embedding cache."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    state = {k: (v.half() if v.is_floating_point() else v) for k, v in model.state_dict().items()}
+    state = {k: (v.half() if v.is_floating_point() else v) for k, v in model.stored_state().items()}
     phrases = list(text_cache)
     emb = torch.from_numpy(np.stack([text_cache[p] for p in phrases])).half() if phrases else torch.zeros(0, TEXT_DIM)
     torch.save({"format": FORMAT, "config": model.config, "state_dict": state,
@@ -204,9 +254,9 @@ def save_weights(path: str | Path, model: RelevancyNet, text_cache: dict[str, np
     return path
 
 
-def weights_path(path: str | Path | None = None) -> Path:
-    """The weights file `path` names, else $HIDESEEK_LEARNED_WEIGHTS, else the shipped one."""
-    return Path(path or os.environ.get(WEIGHTS_ENV) or WEIGHTS_PATH)
+def weights_path(path: str | Path | None = None, default: str | Path | None = None, env: str = WEIGHTS_ENV) -> Path:
+    """The weights file `path` names, else $`env` (HIDESEEK_LEARNED_WEIGHTS), else `default` (the shipped learned.pt)."""
+    return Path(path or os.environ.get(env) or default or WEIGHTS_PATH)
 
 
 def network_sha256(config: dict, state: dict[str, torch.Tensor]) -> str:
@@ -229,17 +279,20 @@ def weights_network_sha256(path: str | Path) -> str:
     return network_sha256(blob["config"], blob["state_dict"])
 
 
-def load_weights(path: str | Path | None = None) -> tuple[RelevancyNet, dict[str, np.ndarray], dict]:
-    """Model (eval mode, float32), phrase cache and metadata from a weights file (default: shipped);
-    the metadata also gives the network's `network_sha256`."""
-    path = weights_path(path)
+def load_weights(path: str | Path | None = None, default: str | Path | None = None,
+                 env: str = WEIGHTS_ENV) -> tuple[PhraseSpace, dict[str, np.ndarray], dict]:
+    """Model (eval mode, float32), phrase cache and metadata from a weights file (`path`, else $`env`,
+    else `default`, else the shipped learned.pt); the metadata also gives the network's `network_sha256`."""
+    path = weights_path(path, default, env)
     if not path.exists():
-        raise FileNotFoundError(f"learned relevancy weights not found at {path}; train them with "
+        raise FileNotFoundError(f"relevancy weights not found at {path}; train them with "
                                 "`hideseek train relevancy --data DIR --out WEIGHTS` or set "
-                                f"{WEIGHTS_ENV}=PATH")
+                                f"{env}=PATH")
     blob = torch.load(path, map_location="cpu", weights_only=False)
-    model = RelevancyNet(**blob["config"])
-    model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in blob["state_dict"].items()})
+    if blob.get("format") != FORMAT:
+        raise ValueError(f"{path}: not a relevancy weights file (format {blob.get('format')!r})")
+    model = build_network(blob["config"])
+    model.load_stored_state({k: v.float() if v.is_floating_point() else v for k, v in blob["state_dict"].items()})
     model.eval()
     emb = blob["text_embeddings"].float().numpy()
     cache = {p: emb[i] for i, p in enumerate(blob["text_phrases"])}
@@ -332,24 +385,27 @@ class LearnedRelevancy:
     """
 
     name = "learned"
+    default_weights: Path = WEIGHTS_PATH
+    weights_env: str = WEIGHTS_ENV
+    default_input_size: tuple[int, int] = INPUT_SIZE
 
     def __init__(self, weights: str | Path | None = None, input_size: tuple[int, int] | None = None,
                  threads: int | None = None, model: RelevancyNet | None = None,
                  text_cache: dict[str, np.ndarray] | None = None,
                  anchor_temperature: float | None = ANCHOR_TEMPERATURE, vocabulary: Sequence[str] | None = None,
                  crops: "CropClassifier | str | None | bool" = "default"):
-        from perception.relevancy.crops import CropClassifier, default_classifier
+        from perception.relevancy.crops import CropClassifier
 
         pixels_only = crops is False  # relevancy maps alone (a bench of them): no second look to check
         if pixels_only:
             crops = None
         elif crops == "default":
-            crops = default_classifier() if model is None else None
+            crops = self._default_crops() if model is None else None
         elif isinstance(crops, (str, Path)):
             crops = CropClassifier(crops)
         self.crops = crops
-        self.weights = None if model is not None else weights_path(weights)  # what `bench verify --calibrate` copies
-        if model is None:
+        self.weights = None if model is not None else weights_path(weights, self.default_weights, self.weights_env)
+        if model is None:  # self.weights is what `bench verify --calibrate` copies
             model, cache, meta = load_weights(self.weights)
             # older weights: the phrase lists they were trained with
             vocabulary = vocabulary or meta.get("vocabulary") or trained_vocabulary()
@@ -366,7 +422,7 @@ class LearnedRelevancy:
         if self.thresholds and not pixels_only:
             _check_calibrated_crops(self.weights, self.thresholds, crops)
         self.text = TextEncoder(cache)
-        self.input_size = tuple(input_size or INPUT_SIZE)
+        self.input_size = tuple(input_size or self.default_input_size)
         if threads is not None:
             torch.set_num_threads(int(threads))
         if anchor_temperature is not None and anchor_temperature < 0:
@@ -375,6 +431,13 @@ class LearnedRelevancy:
         self.vocabulary = list(vocabulary or [])
         self._known = set(self.vocabulary)
         self._anchors: torch.Tensor | None = None
+
+    @staticmethod
+    def _default_crops() -> "CropClassifier | None":
+        """The second look's crop classifier when none is named: the shipped one (crops.py)."""
+        from perception.relevancy.crops import default_classifier
+
+        return default_classifier()
 
     @torch.inference_mode()
     def text_embeddings(self, phrases: Sequence[str]) -> torch.Tensor:
@@ -402,10 +465,13 @@ class LearnedRelevancy:
         w, h = self.input_size
         if (H, W) != (h, w):  # antialiasing matters only when shrinking
             x = F.interpolate(x, size=(h, w), mode="bilinear", align_corners=False, antialias=h < H or w < W)
-        feats = self._pixels(x.contiguous(memory_format=torch.channels_last))
-        logits = self.model.logits_of(feats, self.text_embeddings(phrases))
+        logits = self.image_logits(x.contiguous(memory_format=torch.channels_last), phrases)
         rel = torch.sigmoid(F.interpolate(logits, size=(H, W), mode="bilinear", align_corners=False))[0]
         return check_output(rel.numpy(), rgb, phrases)
+
+    def image_logits(self, x: torch.Tensor, phrases: Sequence[str]) -> torch.Tensor:
+        """(1, Q, h, w) logits of each phrase on a normalised, resized image (1, 3, H, W)."""
+        return self.model.logits_of(self._pixels(x), self.text_embeddings(phrases))
 
 
 __all__ = ["RelevancyNet", "LearnedRelevancy", "average_weights", "calibrate_weights", "load_soup", "load_weights",

@@ -20,7 +20,7 @@ import torch
 import torch.nn.functional as F
 
 from perception.relevancy import phrases as P
-from perception.relevancy.learned import RelevancyNet, normalise_images, save_weights, trained_vocabulary
+from perception.relevancy.learned import build_network, normalise_images, save_weights, trained_vocabulary
 from perception.relevancy.train_config import TrainConfig
 from perception.text import TextEncoder
 from perception.views_file import open_views
@@ -131,14 +131,13 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
     vocab = trained_vocabulary(classes)
     text.encode(vocab)
     table = {p: torch.from_numpy(text.cache[p]) for p in vocab}
-    model = RelevancyNet(**cfg.model)
     init_meta = None
     if cfg.init:
         from perception.relevancy.learned import load_weights
 
-        init_model, _, init_meta = load_weights(cfg.init)
-        model = RelevancyNet(**init_model.config)
-        model.load_state_dict(init_model.state_dict())
+        model, _, init_meta = load_weights(cfg.init)
+    else:
+        model = build_network(cfg.network())
     model.train()
     freq = torch.from_numpy(np.bincount(lab_all.ravel(), minlength=len(names)).astype(np.float64))
     freq = (freq / freq.sum())[class_idx].float().clamp_min(1e-7)
@@ -148,7 +147,10 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
     # a cutting board) would otherwise take most crop centres from the keys and the fork
     objects = torch.tensor([c in P.OBJECTS for c in classes])
     object_ids = [names.index(c) for c in classes if c in P.OBJECTS]
-    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    # a pretrained backbone learns at backbone_lr times the rate of the rest (PretrainedRelevancyNet)
+    groups = model.trainable_groups(cfg.backbone_lr) if hasattr(model, "trainable_groups") else \
+        [{"params": list(model.parameters()), "lr_scale": 1.0}]
+    opt = torch.optim.AdamW(groups, lr=cfg.lr, weight_decay=cfg.weight_decay)
 
     def lr_at(step: int) -> float:
         if step < cfg.warmup:
@@ -165,7 +167,7 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
         lab = torch.from_numpy(lab_all[idx]).long()
         onehot = (lab[:, None] == class_idx.view(1, -1, 1, 1)).float()
         x, onehot = _augment(x, onehot, cfg.crop, g, cfg.scale, objects, cfg.object_crop)
-        target = F.avg_pool2d(onehot, 2)  # soft targets at the model's stride 2
+        target = F.avg_pool2d(onehot, model.stride)  # soft targets at the model's output stride
         phr = [P.TRAIN[c][int(rng.integers(len(P.TRAIN[c])))] for c in classes]
         phr += list(rng.choice(P.DISTRACTORS, size=cfg.distractors, replace=False))
         t = torch.stack([table[p] for p in phr])
@@ -173,7 +175,7 @@ def train(data: str | Path, out: str | Path, cfg: TrainConfig | None = None, plo
             t = F.normalize(t + cfg.text_noise * torch.randn(t.shape, generator=g), dim=-1)
         target = torch.cat([target, target.new_zeros(target.shape[0], cfg.distractors, *target.shape[2:])], 1)
         for grp in opt.param_groups:
-            grp["lr"] = lr_at(step)
+            grp["lr"] = lr_at(step) * grp["lr_scale"]
         logits = model.logits(x, t)
         bce = F.binary_cross_entropy_with_logits(logits, target, pos_weight=pos_w)
         prob = torch.sigmoid(logits)

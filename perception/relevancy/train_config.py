@@ -35,8 +35,17 @@ class TrainConfig:
     max_minutes: float | None = None  # stop early (and say so) past this wall time
     stop_at: int | None = None  # stop after this many steps (the schedule still spans `steps`): replays a run cut by max_minutes
     checkpoint_every: int = 500
-    model: dict = field(default_factory=dict)
+    arch: str = "scratch"  # the network: "scratch" (learned.RelevancyNet) or "pretrained" (pretrained.py)
+    backbone_lr: float = 0.1  # a trained pretrained backbone's learning rate, relative to lr
+    model: dict = field(default_factory=dict)  # the network's constructor arguments beyond its defaults
 
+    def network(self) -> dict:
+        """The config `learned.build_network` makes the network of a training from scratch from."""
+        return {"arch": self.arch, **self.model}
+
+
+
+ARCHS = ("scratch", "pretrained")
 
 
 def add_arguments(p) -> None:
@@ -72,6 +81,16 @@ def add_arguments(p) -> None:
     p.add_argument("--depth", type=int, nargs=4, default=None, metavar="N",
                    help="from scratch: blocks in the encoder's stages at strides 4, 8, 16, 32 (default: RelevancyNet's)")
     p.add_argument("--decoder", type=int, default=None, help="from scratch: the decoder's channels (default: RelevancyNet's)")
+    p.add_argument("--arch", choices=ARCHS, default=d.arch,
+                   help="the network: scratch (the learned backend's, from random weights) or pretrained (the "
+                        "NanoDet backbone with a decoder: the pretrained backend's)")
+    p.add_argument("--finetune", action="store_true",
+                   help="--arch pretrained: train the backbone too (default: frozen, only the decoder and phrase side learn)")
+    p.add_argument("--random-init", action="store_true",
+                   help="--arch pretrained: the backbone's weights drawn afresh (the control of what pretraining adds; "
+                        "implies --finetune)")
+    p.add_argument("--backbone-lr", type=float, default=d.backbone_lr,
+                   help="a trained backbone's learning rate relative to --lr (default %(default)s)")
     p.add_argument("--plot", default=None, help="loss curve PNG (default: next to --out as <name>.loss.png)")
 
 
@@ -87,11 +106,22 @@ def config_from_args(a) -> TrainConfig:
         raise ValueError("--stop-at must be between 1 and --steps")
     model = {k: (list(v) if isinstance(v, list) else v) for k, v in
              (("widths", a.widths), ("depth", a.depth), ("decoder", a.decoder)) if v is not None}
+    if a.arch == "pretrained":
+        if a.widths or a.depth:
+            raise ValueError("--widths and --depth shape the scratch network; the pretrained one has NanoDet's backbone")
+        model.update({k: True for k, v in (("finetune", a.finetune),) if v})
+        if a.random_init:
+            model["pretrained"] = False
+    elif a.finetune or a.random_init:
+        raise ValueError("--finetune and --random-init are options of --arch pretrained")
+    if a.backbone_lr <= 0:
+        raise ValueError("--backbone-lr must be positive")
     if model and a.init:
         raise ValueError("--widths, --depth and --decoder shape a model trained from scratch; --init takes the "
                          "shape of the weights it starts from")
-    if any(x < 1 for v in model.values() for x in (v if isinstance(v, list) else [v])):
+    if any(x < 1 for v in model.values() if not isinstance(v, bool) for x in (v if isinstance(v, list) else [v])):
         raise ValueError("--widths, --depth and --decoder must be positive")
     return TrainConfig(steps=a.steps, batch=a.batch, lr=a.lr, warmup=a.warmup, class_balance=a.class_balance,
                       object_crop=a.object_crop, recolour=a.recolour, ce_weight=a.ce_weight, scale=tuple(a.scale), seed=a.seed, threads=a.threads,
-                      max_minutes=a.max_minutes, stop_at=a.stop_at, init=a.init, model=model)
+                      max_minutes=a.max_minutes, stop_at=a.stop_at, init=a.init, model=model, arch=a.arch,
+                      backbone_lr=a.backbone_lr)
