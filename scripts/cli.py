@@ -32,6 +32,7 @@ COMMAND_MODULES = [
     "scripts.cmd_bench_relevancy",
     "scripts.cmd_explore",
     "scripts.cmd_find",
+    "scripts.cmd_enroll",
     "scripts.cmd_demo",
     "scripts.cmd_eval_closed_loop",
     "scripts.cmd_eval_table",

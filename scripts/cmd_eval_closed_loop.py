@@ -43,13 +43,15 @@ def register(add) -> None:
                         "docs/closed_loop.md, Moved objects)")
     p.add_argument("--width", type=int, default=None, help="head camera width (default 320)")
     p.add_argument("--height", type=int, default=None, help="head camera height (default 240)")
-    from scripts.options import add_executor_args, add_prior_arg, add_world_args, deprecated
+    from scripts.options import add_enroll_arg, add_executor_args, add_prior_arg, add_world_args, deprecated
 
     deprecated(p, "--query", "--objects", dest="_old_query")
     deprecated(p, "--first-seed", "--seed", type=int)
 
     add_prior_arg(p, default=None)
     add_world_args(p, instances="heldout", styles="heldout")
+    add_enroll_arg(p)
+    p.set_defaults(enroll=None)  # a suite's own unless given
     add_executor_args(p)
     p.add_argument("--run-dir", default=None, help="where memories and episodes.jsonl live (default: beside --json)")
     p.add_argument("--json", default=None, help="summary JSON (default <run-dir>/summary.json)")
@@ -74,7 +76,8 @@ def suite_from_args(args: argparse.Namespace):
         args.layouts = str(args.layout_seed)
     fields = {"layouts": args.layouts, "objects": args.objects, "episodes": args.episodes, "policies": args.policies,
               "train_days": args.train_days, "first_seed": args.seed, "max_searches": args.max_searches,
-              "habit": args.habit, "relevancy": args.relevancy, "noise": args.noise, "prior": args.prior}
+              "habit": args.habit, "relevancy": args.relevancy, "noise": args.noise, "prior": args.prior,
+              "enroll": args.enroll}
     given = {k: v for k, v in fields.items() if v is not None}
     if args.width is not None or args.height is not None:
         given["camera"] = (args.width or 320, args.height or 240)
@@ -106,7 +109,11 @@ def run(args: argparse.Namespace) -> int:
     suite = suite_from_args(args)
     check_relevancy(suite.relevancy)
     with checking():  # a bad backend fails before anything starts
-        backend_from_options(suite.relevancy, suite.noise)
+        backend = backend_from_options(suite.relevancy, suite.noise)
+    from scripts.options import check_enroll
+    from tasks.world import World
+
+    check_enroll(suite.enroll, World.of(suite.world), suite.relevancy, backend)
     if suite.habit is not None:
         habit_from_args(suite.habit, list(suite.layouts))  # every kitchen of the suite has its receptacles
     workers, address = executor_from_args(args)

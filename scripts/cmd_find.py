@@ -25,10 +25,11 @@ def register(add) -> None:
     p.add_argument("--video", default=None, help="write an MP4 of the follow camera here")
     p.add_argument("--video-every", type=int, default=4, help="a video frame every N control steps (default 4)")
     p.add_argument("--json", default=None, help="write the result here (default: print it on stdout)")
-    from scripts.options import add_kitchen_args, add_prior_arg
+    from scripts.options import add_enroll_arg, add_kitchen_args, add_prior_arg
 
     add_prior_arg(p)
     add_kitchen_args(p)
+    add_enroll_arg(p)
     p.set_defaults(func=run)
 
 
@@ -37,8 +38,8 @@ def run(args: argparse.Namespace) -> int:
     from policies.evaluation.suite import policy_half_life, split_policy
     from policies.robot.search import check_policy_names
     from scripts.common import say, stage, write_json
-    from scripts.options import (InputError, backend_from_args, check_at_least, check_memory, check_placement,
-                                 check_query, checking, habit_from_args, parse_pairs, world_from_args)
+    from scripts.options import (InputError, backend_from_args, check_at_least, check_enroll, check_memory,
+                                 check_placement, check_query, checking, habit_from_args, parse_pairs, world_from_args)
 
     check_at_least(args.video_every, "--video-every")
     if (args.query is None) == (args.query_flag is None):
@@ -55,10 +56,17 @@ def run(args: argparse.Namespace) -> int:
     check_placement(placement, args.layout_seed)
     backend = backend_from_args(args)
     world = world_from_args(args)
+    check_enroll(args.enroll, world, args.relevancy, backend)
 
     from policies.evaluation.closed_loop import make_kitchen, run_episode
     from policies.robot.agent import AgentConfig
 
+    enrolled = {}
+    if args.enroll:
+        from policies.robot.enrollment import enroll_backend, exemplars_for
+
+        with stage(f"enrolling the kitchen's objects ({args.enroll} views each)"):
+            enrolled = enroll_backend(backend, exemplars_for(args.layout_seed, world, args.enroll, args.memory))
     with stage(f"building kitchen layout {args.layout_seed}"):
         env = make_kitchen(args.layout_seed, args.width, args.height, world)
     try:
@@ -74,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         env.close()
     # the policy as asked (bayes@forget), and the memory's half-life it stands for (None: static)
-    result = {**result, "policy": args.policy, "half_life": half_life}
+    result = {**result, "policy": args.policy, "half_life": half_life, "enrolled": enrolled}
     write_json(result, args.json)
     from policies.evaluation.report import report_beside
 

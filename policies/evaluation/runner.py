@@ -73,6 +73,8 @@ class KitchenWorker:
         self.habit_json = habit
         self.env = None
         self.backend = None
+        self.enrolled_in: int | None = None  # the layout whose objects the backend has enrolled
+        self.enrolled: dict = {}
         self.tmp = Path(tempfile.mkdtemp(prefix="hideseek-worker-"))
 
     def pid(self) -> int:
@@ -93,6 +95,11 @@ class KitchenWorker:
             w, h = self.suite.camera
             self.env = make_kitchen(layout, w, h, world=self.suite.world)
             self.backend = backend_from_options(self.suite.relevancy, self.suite.noise, seed=0)
+        if self.suite.enroll and self.enrolled_in != layout:  # this household's own objects, shown once
+            from policies.robot.enrollment import enroll_backend, photograph_kitchen
+
+            self.enrolled = enroll_backend(self.backend, photograph_kitchen(layout, self.suite.world, self.suite.enroll))
+            self.enrolled_in = layout
         return self.env
 
     def _backend(self, seed: int):
@@ -234,7 +241,8 @@ class KitchenWorker:
                 "order": [s["chosen"] for s in res["steps"]], "candidates": stops, "found": res["found"],
                 "correct": bool(res["found"] and res["correct"]), "receptacle": res["receptacle"],
                 "opened": res["opened"], "searched": res["searched"], "skill_failures": res["skill_failures"],
-                "sim_s": res["sim_seconds"], "wall_s": res["wall_seconds"], "reason": res["reason"]}
+                "sim_s": res["sim_seconds"], "wall_s": res["wall_seconds"], "reason": res["reason"],
+                **({"enrolled": self.enrolled} if self.suite.enroll else {})}
 
 
 # ------------------------------------------------------------------------------------ executors

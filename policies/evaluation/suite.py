@@ -254,6 +254,7 @@ class Suite:
     scenario: Scenario = field(default_factory=Scenario)
     pairs: list[list[str]] | None = None
     world: dict = field(default_factory=lambda: {"name": "classic"})  # tasks.world.World's fields
+    enroll: int = 0  # photographs of each of a kitchen's objects shown to the robot first (0: none)
     name: str = "custom"
 
     def __post_init__(self) -> None:
@@ -280,6 +281,10 @@ class Suite:
                              f"train_days + days below {MAX_DAY}")
         if self.episodes < 1:
             raise ValueError(f"episodes must be at least 1, got {self.episodes}")
+        if isinstance(self.enroll, bool) or not isinstance(self.enroll, int) or self.enroll < 0:
+            raise ValueError(f"enroll must be a number of views per object, at least 0, got {self.enroll!r}")
+        if self.enroll and World.of(self.world).classic:
+            raise ValueError("enroll photographs a kitchen's catalogue instances: it needs the new world")
         if self.train_days < 0:
             raise ValueError(f"train_days must be >= 0, got {self.train_days}")
         if self.max_searches is not None and self.max_searches < 1:
