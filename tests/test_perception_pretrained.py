@@ -1,0 +1,166 @@
+"""The `pretrained` relevancy backend (NanoDet's backbone, a decoder, the learned phrase side), the
+household's exemplars and their matching (no simulator)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from perception.exemplars import Exemplar, ExemplarSet, beside  # noqa: E402
+from perception.relevancy import available, get_backend  # noqa: E402
+from perception.relevancy.learned import load_weights, save_weights  # noqa: E402
+from perception.relevancy.matching import Fusion, fit_fusion, phrase_labels, prototypes, similarity  # noqa: E402
+from perception.relevancy.pretrained import PretrainedRelevancy, PretrainedRelevancyNet  # noqa: E402
+
+
+def _fake_text(phrases):
+    rng = np.random.default_rng(0)
+    return {p: (lambda v: v / np.linalg.norm(v))(rng.standard_normal(384).astype(np.float32)) for p in phrases}
+
+
+@pytest.fixture(scope="module")
+def net():
+    torch.manual_seed(0)
+    return PretrainedRelevancyNet(decoder=16, embed=8).eval()
+
+
+def _scene(seed=0, H=96, W=128):
+    """A grey table with a red-and-white striped object (the one to find) and a blue box."""
+    rng = np.random.default_rng(seed)
+    rgb = np.full((H, W, 3), 150, np.uint8) + rng.integers(0, 10, (H, W, 3), dtype=np.uint8)
+    y, x = int(rng.integers(10, H - 40)), int(rng.integers(10, W - 40))
+    obj = np.zeros((H, W), bool)
+    obj[y:y + 28, x:x + 28] = True
+    stripes = (np.arange(W)[None, :] // 4) % 2 == 0
+    rgb[obj & stripes] = (220, 30, 30)
+    rgb[obj & ~stripes] = (250, 250, 250)
+    by, bx = (y + 40) % (H - 20), (x + 50) % (W - 20)
+    rgb[by:by + 16, bx:bx + 16] = (30, 60, 200)
+    return rgb, obj
+
+
+def test_pretrained_is_registered():
+    assert "pretrained" in available()
+
+
+def test_network_shapes_and_what_it_stores(net):
+    x = torch.randn(2, 3, 100, 130)
+    emb = net.pixel_features(x)
+    assert emb.shape == (2, 25, 33, 8)  # stride 4, the unpadded size rounded up
+    stored = net.stored_state()
+    assert stored and not any(k.startswith("backbone.") for k in stored)  # a frozen backbone is the shipped file
+    assert not any(p.requires_grad for p in net.backbone.parameters())
+    assert net.config["backbone_sha256"] and net.config["arch"] == "pretrained"
+
+
+def test_random_init_control_draws_the_backbone_afresh_and_trains_it(net):
+    torch.manual_seed(1)
+    ctl = PretrainedRelevancyNet(decoder=16, embed=8, pretrained=False)
+    assert ctl.finetune and all(p.requires_grad for p in ctl.backbone.parameters())
+    a = dict(net.backbone.named_parameters())
+    b = dict(ctl.backbone.named_parameters())
+    assert a.keys() == b.keys()
+    assert all(not torch.equal(a[k], b[k]) for k in a if a[k].dim() == 4)
+    assert any(k.startswith("backbone.") for k in ctl.stored_state())  # its backbone is its own: stored
+    groups = ctl.trainable_groups(0.1)
+    assert [g["lr_scale"] for g in groups] == [1.0, 0.1]
+
+
+def test_weights_round_trip_and_backend_maps(net, tmp_path):
+    path = save_weights(tmp_path / "p.pt", net, _fake_text(["apple", "mug"]), {"input_size": [128, 96]})
+    m2, _, _ = load_weights(path)
+    assert isinstance(m2, PretrainedRelevancyNet)
+    rgb, _ = _scene()
+    b = PretrainedRelevancy(weights=path, input_size=(128, 96), crops=None)
+    out = b.relevancy(rgb, ["apple", "mug"])
+    assert out.shape == (2, 96, 128) and np.all((out >= 0) & (out <= 1))
+    ref = PretrainedRelevancy(model=net, input_size=(128, 96), text_cache=_fake_text(["apple", "mug"])).relevancy(
+        rgb, ["apple", "mug"])
+    assert np.abs(out - ref).max() < 2e-2  # fp16 storage of the decoder
+
+
+def test_backend_refuses_the_scratch_networks_weights(tmp_path):
+    from perception.relevancy.learned import RelevancyNet
+
+    path = save_weights(tmp_path / "s.pt", RelevancyNet(widths=(8, 8, 16, 16, 16), decoder=8, embed=8,
+                                                        depth=(1, 1, 1, 1)), _fake_text(["apple"]))
+    with pytest.raises(ValueError, match="not the pretrained"):
+        PretrainedRelevancy(weights=path, crops=None)
+
+
+def test_backbone_file_of_another_conversion_is_refused(net, tmp_path):
+    cfg = dict(net.config, backbone_sha256="0" * 64)
+    with pytest.raises(ValueError, match="SHA-256"):
+        PretrainedRelevancyNet(**{k: v for k, v in cfg.items() if k != "arch"})
+
+
+def test_prototypes_and_similarity():
+    feats = torch.zeros(1, 4, 4, 3)
+    feats[..., 0] = 1.0
+    feats[0, 1:3, 1:3] = torch.tensor([0.0, 1.0, 0.0])  # the object's cells
+    mask = torch.zeros(1, 16, 16, dtype=torch.bool)
+    mask[0, 4:12, 4:12] = True
+    p = prototypes(feats, mask)
+    assert torch.allclose(p, torch.tensor([[0.0, 1.0, 0.0]]), atol=1e-6)
+    sim = similarity(feats, p)
+    assert sim.shape == (1, 4, 4)
+    assert torch.allclose(sim[0, 1:3, 1:3], torch.ones(2, 2)) and float(sim[0, 0, 0]) == pytest.approx(0.0)
+    tiny = torch.zeros(1, 16, 16, dtype=torch.bool)
+    tiny[0, 5, 5] = True  # covers no cell by MIN_COVER: the best-covered one stands in
+    assert torch.allclose(prototypes(feats, tiny), p, atol=1e-6)
+
+
+def test_fusion_learns_to_trust_the_score_that_predicts():
+    rng = np.random.default_rng(0)
+    y = rng.random(20000) < 0.05
+    cat = rng.standard_normal(20000)  # uninformative
+    sim = np.where(y, 0.8, 0.3) + 0.05 * rng.standard_normal(20000)
+    fusion, summary = fit_fusion(cat, sim, y)
+    assert fusion.b > 5 * abs(fusion.a)
+    assert summary["ap_similarity"] > 0.9 and summary["ap_category"] < 0.2 and summary["ap_fused"] > 0.9
+    with pytest.raises(ValueError):
+        fit_fusion(cat, sim, np.zeros_like(y))
+    assert Fusion().to_json() == {"a": 1.0, "b": 0.0, "c": 0.0}
+
+
+def test_phrase_labels_name_enrolled_objects_by_label_or_phrasing():
+    labels = phrase_labels(["Keys ", "a set of keys", "mug", "wallet"], ["keys", "wallet"],
+                           {"keys": ["a set of keys"]})
+    assert labels == ["keys", "keys", None, "wallet"]
+
+
+def test_exemplars_round_trip_beside_the_memory(tmp_path):
+    rgb, obj = _scene()
+    s = ExemplarSet()
+    s.add("Keys", [Exemplar(rgb, obj, "keys_steel"), Exemplar(rgb[::-1].copy(), obj[::-1].copy(), "keys_steel")])
+    folder = beside(tmp_path / "kitchen0.sqlite")
+    assert folder.name == "kitchen0.enroll"
+    s.save(folder)
+    back = ExemplarSet.load(folder)
+    assert back.labels == ["keys"] and back.summary() == {"keys": {"views": 2, "sources": ["keys_steel"]}}
+    assert np.array_equal(back.views["keys"][1].rgb, rgb[::-1]) and np.array_equal(back.views["keys"][0].mask, obj)
+    with pytest.raises(FileNotFoundError, match="hideseek enroll"):
+        ExemplarSet.load(tmp_path / "nowhere")
+    with pytest.raises(ValueError, match="mask"):
+        Exemplar(rgb, np.zeros(rgb.shape[:2], bool))
+    with pytest.raises(ValueError, match="HxWx3"):
+        Exemplar(rgb[..., 0], obj)
+
+
+def test_enrolled_object_is_found_by_its_exemplars(net):
+    """With a fusion that trusts the similarity, the enrolled object's pixels outscore the rest of a
+    new view of it; without a fusion enrolling is refused; enrolling nothing restores the category."""
+    b = PretrainedRelevancy(model=net, input_size=(128, 96), text_cache=_fake_text(["keys"]))
+    ex_rgb, ex_mask = _scene(seed=1)
+    s = ExemplarSet()
+    s.add("keys", [Exemplar(ex_rgb, ex_mask, "test")])
+    with pytest.raises(ValueError, match="fusion"):
+        b.enroll(s)
+    b.enroll(s, fusion=Fusion(a=0.0, b=20.0, c=-15.0))
+    assert b.enrolled == {"keys": {"views": 1, "sources": ["test"]}}
+    rgb, obj = _scene(seed=2)
+    rel = b.relevancy(rgb, ["keys"])[0]
+    assert rel[obj].mean() > 2 * rel[~obj].mean()
+    b.enroll(None)
+    assert b.enrolled == {} and not b._protos
