@@ -6,6 +6,7 @@ uses it to start the robot at a free spot.
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import cv2
@@ -104,7 +105,42 @@ class FloorPlan:
         labels, _ = ndimage.label(self.free, structure=np.ones((3, 3), int))
         return labels == labels[self.to_cell(start)]
 
-    def nearest_free(self, xy) -> np.ndarray:
+    def nearest_free(self, xy, within=None) -> np.ndarray:
+        """The free cell nearest (x, y); `within`: a rectangle (x0, y0, x1, y1 attributes, a home's
+        room) to look in first, so that a point in a piece of furniture is not snapped through a wall."""
         cells = np.argwhere(self.free)
         world = self.origin + cells[:, ::-1] * self.resolution
+        if within is not None:
+            mine = (world[:, 0] >= within.x0) & (world[:, 0] <= within.x1) & (world[:, 1] >= within.y0) & (world[:, 1] <= within.y1)
+            if mine.any():
+                world = world[mine]
         return world[np.argmin(np.linalg.norm(world - np.asarray(xy)[:2], axis=1))]
+
+    def distances(self, xy) -> np.ndarray:
+        """(H, W) metres of the shortest 8-connected path over free cells from (x, y) (snapped to the
+        nearest free cell) to each cell; inf where none reaches. scipy's Dijkstra on the grid graph,
+        built once per plan."""
+        from scipy.sparse.csgraph import dijkstra
+
+        start = xy if self.is_free(xy) else self.nearest_free(xy)
+        iy, ix = self.to_cell(start)
+        d = dijkstra(self._graph, indices=iy * self.free.shape[1] + ix)
+        return d.reshape(self.free.shape) * self.resolution
+
+    @functools.cached_property
+    def _graph(self):
+        """The free cells' 8-neighbour graph (CSR), edges weighted by their length in cells."""
+        from scipy.sparse import coo_matrix
+
+        h, w = self.free.shape
+        idx = np.arange(h * w).reshape(h, w)
+        rows, cols, cost = [], [], []
+        for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
+            ys, ys2 = slice(0, h - dy), slice(dy, h)
+            xs, xs2 = (slice(0, w - dx), slice(dx, w)) if dx >= 0 else (slice(-dx, w), slice(0, w + dx))
+            ok = self.free[ys, xs] & self.free[ys2, xs2]
+            a, b = idx[ys, xs][ok], idx[ys2, xs2][ok]
+            rows += [a, b]
+            cols += [b, a]
+            cost += [np.full(2 * len(a), np.hypot(dy, dx))]
+        return coo_matrix((np.concatenate(cost), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)).tocsr()

@@ -38,3 +38,23 @@ def test_a_closed_drawer_or_door_hides_what_it_holds(home_env, rid):
     assert all(int((v.segmentation == phone).sum()) == 0 for v in views.closed)
     q = drive_joint(home_env, rec.joint, rec.joint_range[1])  # the joint moves when driven
     assert q > 0.8 * rec.joint_range[1]
+
+
+def test_a_trip_to_another_room_goes_through_the_doorway(home_env):
+    import numpy as np
+
+    from policies.robot.skills.robot import Robot
+    from policies.robot.sweep import trip_to
+    from policies.robot.travel import home_travel
+
+    home_env.reset(seed=0)
+    u = home_env.unwrapped
+    robot = Robot(home_env)
+    here = u.layout.room_at(robot.base_pose()[:2]).name
+    rec = next(r for r in u.receptacles if r.room != here and r.articulated)
+    metres = home_travel(home_env).metres(robot.base_pose()[:2], [rec.id])[0]
+    res = trip_to(robot, [rec])
+    assert res is not None and res.skill == "trip" and res.success, res.reason
+    assert u.layout.room_at(robot.base_pose()[:2]).name == rec.room
+    assert res.info["plan_s"] >= 0 and abs(res.info["path_m"] - metres) < 0.3 * metres + 0.3
+    assert trip_to(robot, [rec]) is None  # already in its room: the opening's own approach does

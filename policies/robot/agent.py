@@ -28,6 +28,7 @@ from policies.robot.search import CostModel, SearchContext, make_policy
 from policies.robot.sightings import check_sightings, detect, record_sightings, verify_inside
 from policies.robot.skills.robot import Robot
 from policies.robot.sweep import ViewRecord, stops, visit
+from policies.robot.travel import HOME_SPEED, home_travel
 from tasks.objects import OBJECT_NAMES
 
 Log = Callable[[str], None]
@@ -55,6 +56,7 @@ def check_target(query: Query) -> None:
                          f"known objects: {', '.join(OBJECT_NAMES)}")
 
 
+PATH_EVERY = 20  # control steps (1 s) between the base positions a search keeps (FindResult.path)
 KIND_WORDS = {"drawer": "drawer", "cabinet": "cabinet", "fridge": "fridge", "fridge_shelf": "fridge"}
 
 
@@ -104,6 +106,7 @@ class AgentConfig:
     # long), and for looking at a surface; travel is charged at 0.5 m/s
     open_time_s: float = 40.0
     look_time_s: float = 2.0
+    home_speed: float = HOME_SPEED  # m/s of travel over a home's floor plan (a kitchen: 0.5 m/s in a straight line)
     max_searches: int | None = None  # default: every stop once
     record_others: bool = True  # detections of other objects go into memory too
 
@@ -151,11 +154,12 @@ class FindResult:
     memory_sightings: int = 0  # sightings of the target the belief was fitted on
     recorded: int = 0  # sightings appended to memory in this episode
     steps: list[SearchStep] = field(default_factory=list)
+    path: list[list[float]] = field(default_factory=list)  # the base's (x, y) every PATH_EVERY steps, start and end
 
     def to_json(self) -> dict:
         d = {k: getattr(self, k) for k in ("query", "target", "policy", "found", "reason", "receptacle", "position",
                                             "seen_at", "truth", "correct", "opened", "searched", "skill_failures",
-                                            "memory_sightings", "recorded")}
+                                            "memory_sightings", "recorded", "path")}
         d["position_frame"] = "memory"
         d["sim_seconds"] = round(self.sim_seconds, 2)
         d["wall_seconds"] = round(self.wall_seconds, 2)
@@ -206,6 +210,7 @@ class Agent:
 
     def find(self, query: str | Query, seed: int = 0) -> FindResult:
         t0, s0 = time.perf_counter(), self.robot.steps
+        self.robot.trace_every, self.robot.trace = PATH_EVERY, [self.robot.base_pose()[:2]]
         q = parse_query(query) if isinstance(query, str) else query
         check_target(q)
         target, u = q.target, self.u
@@ -221,7 +226,8 @@ class Agent:
             truth = {i: 1.0 for i in ids}
         # what a search costs: travel, plus opening and closing a door or drawer (a surface is only looked at)
         cost = CostModel(open_time=cfg.open_time_s,
-                         open_times={r.id: cfg.look_time_s for r in u.receptacles if not r.articulated})
+                         open_times={r.id: cfg.look_time_s for r in u.receptacles if not r.articulated},
+                         travel=home_travel(self.robot.env, cfg.home_speed))  # a home: over its floor plan
         policy = make_policy(self.policy_name, boxes, cost=cost, q=cfg.q, truth=truth)
         belief = policy.initial_belief(SearchContext(target, tuple(boxes), memory, evidence.receptacles))
         rng = np.random.default_rng(seed)
@@ -263,6 +269,8 @@ class Agent:
                         self.store.add_miss(rid, time=self._now(), episode=self.episode, label=target)
         res.sim_seconds = (self.robot.steps - s0) * self.robot.dt
         res.wall_seconds = time.perf_counter() - t0
+        res.path = [[round(float(x), 2), round(float(y), 2)] for x, y in [*self.robot.trace, self.robot.base_pose()[:2]]]
+        self.robot.trace_every = 0
         if res.found:
             res.reason = f"found in {res.receptacle} after {res.searched} searches ({res.opened} opened)"
             if res.truth:

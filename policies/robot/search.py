@@ -63,11 +63,14 @@ class SearchContext:
 
 @dataclass
 class CostModel:
-    """Seconds to search a place from a position: travel distance / speed + opening time."""
+    """Seconds to search a place from a position: travel distance / speed + opening time. `travel`:
+    seconds of travel from a position to each place, measured otherwise (a home's floor plan, through
+    its doorways: policies.robot.travel.FloorTravel) instead of the straight line."""
 
     speed: float = 0.5  # m/s, Fetch's base drives at about this
     open_time: float = 2.0  # s to open, look and close a receptacle
     open_times: Mapping[str, float] = field(default_factory=dict)  # per-receptacle overrides
+    travel: Callable[[Any, Sequence[str]], np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         if self.speed <= 0:
@@ -76,8 +79,10 @@ class CostModel:
             raise ValueError("opening times must be non-negative")
 
     def costs(self, position: Any, ids: Sequence[str], centers: np.ndarray) -> np.ndarray:
-        travel = np.linalg.norm(np.asarray(centers, float) - np.asarray(position, float), axis=-1)
         opening = np.array([self.open_times.get(i, self.open_time) for i in ids], dtype=float)
+        if self.travel is not None:
+            return np.asarray(self.travel(position, list(ids)), float) + opening
+        travel = np.linalg.norm(np.asarray(centers, float) - np.asarray(position, float), axis=-1)
         return travel / self.speed + opening
 
 

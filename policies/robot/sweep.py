@@ -25,6 +25,7 @@ from policies.robot.skills.articulate import TUCK_TORSO, can_look_in, close_rece
 from policies.robot.skills.look import look_at
 from policies.robot.skills.navigate import navigate_to
 from policies.robot.skills.robot import Robot, SkillResult
+from policies.robot.travel import home_travel
 
 VIEW_DISTANCE = 1.0  # m from the front, to see an open interior whole
 HIGH = 1.2  # interiors centred above this are seen with the torso raised
@@ -60,13 +61,18 @@ def stops(receptacles: Sequence) -> list[list]:
     return list(groups.values())
 
 
-def greedy_order(groups: list[list], start_xy) -> list[list]:
-    """Nearest-neighbour tour over the groups' standoff points."""
+def greedy_order(groups: list[list], start_xy, travel=None) -> list[list]:
+    """Nearest-neighbour tour over the groups' standoff points: in a straight line, or with `travel`
+    (a home's policies.robot.travel.FloorTravel) by the path over the floor, so that a room is done
+    before the next (a wall between two fronts makes them far)."""
     left = list(groups)
     here = np.asarray(start_xy, float)
     out = []
     while left:
-        d = [np.hypot(*(np.array(g[0].standoff()[:2]) - here)) for g in left]
+        if travel is None:
+            d = [np.hypot(*(np.array(g[0].standoff()[:2]) - here)) for g in left]
+        else:
+            d = list(travel.metres(here, [g[0].id for g in left]))
         g = left.pop(int(np.argmin(d)))
         out.append(g)
         here = np.array(g[0].standoff()[:2])
@@ -127,10 +133,38 @@ class Visit:
     opened: SkillResult | None = None  # None: a surface, nothing to open
     closed: SkillResult | None = None  # None: a surface, or kept open
     looked: bool = True  # open enough to look in (articulate.can_look_in); a surface always
+    trip: SkillResult | None = None  # in a home, the walk from another room first (`trip_to`)
 
     @property
     def skills(self) -> list[SkillResult]:
-        return [s for s in (self.opened, self.closed) if s is not None]
+        return [s for s in (self.trip, self.opened, self.closed) if s is not None]
+
+
+TRIP_SPEED = 0.25  # m/s: a trip's step budget allows this slow an average (the base drives at up to 0.6)
+
+
+def trip_to(robot: Robot, group: list, log: Callable[[str], None] | None = None) -> SkillResult | None:
+    """In a home, when the stop is in another room than the robot: walk there first, to the pose it is
+    looked at from, with a step budget for the path's length (a kitchen, or the same room: None, the
+    opening's own approach does). Its result carries the path's length and the planning time (the
+    navigate skill's `path_m`, `plan_s`)."""
+    u = robot.u
+    rooms = getattr(u.layout, "rooms", None)
+    rec = group[0]
+    if not rooms:
+        return None
+    x, y, _ = robot.base_pose()
+    here = u.layout.room_at((x, y))
+    if here is not None and here.name == rec.room:
+        return None
+    goal = view_pose(robot, rec)
+    metres = float(home_travel(robot.env).metres((x, y), [rec.id])[0])
+    budget = max(1200, int(np.ceil(metres / TRIP_SPEED / robot.dt)) if np.isfinite(metres) else 1200)
+    res = navigate_to(robot, goal, f"{rec.room} ({rec.id})", budget=budget)
+    res.skill = "trip"
+    if log and not res.success:
+        log(f"    trip to {rec.room} for {rec.id}: {res.reason}")
+    return res
 
 
 def visit(robot: Robot, group: list, inspect: Callable[[list[ViewRecord]], Any] | None = None, *,
@@ -143,6 +177,7 @@ def visit(robot: Robot, group: list, inspect: Callable[[list[ViewRecord]], Any] 
     `inspect` returned (None when nothing was looked at)."""
     rec = group[0]
     v, result = Visit(list(group)), None
+    v.trip = trip_to(robot, group, log)
     if rec.articulated:
         if closed_views:
             v.views += capture_views(robot, group, opened=False, log=log, on_view=on_view)
@@ -170,7 +205,7 @@ def sweep(robot: Robot, receptacle_ids: Sequence[str] | None = None, closed_view
     u = robot.u
     recs = [u.receptacle(i) for i in receptacle_ids] if receptacle_ids is not None else list(u.receptacles)
     result = SweepResult()
-    tour = greedy_order(stops(recs), robot.base_pose()[:2])
+    tour = greedy_order(stops(recs), robot.base_pose()[:2], home_travel(robot.env))
     for k, group in enumerate(tour):
         rec = group[0]
         name = rec.joint or rec.id

@@ -2,6 +2,8 @@
 follower that turns in place when the heading is far off, and a final turn to the goal heading."""
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
@@ -132,15 +134,21 @@ def back_off(robot: Robot, distance: float = 0.25, speed: float = 0.2) -> bool:
 def navigate_to(robot: Robot, goal: tuple[float, float, float], target: str = "", budget: int = 1200) -> SkillResult:
     """Drive the base to (x, y, yaw) around the furniture, then face yaw."""
 
+    planning = [0.0, 0.0]  # wall seconds spent planning, metres of the first pass's path
+
     def body():
         for attempt in range(2):  # a second pass from where the first stopped (the base was pushed off)
+            t0 = time.perf_counter()
             plan = robot.u.current_floorplan()
             x, y, _ = robot.base_pose()
             if not plan.is_free(goal[:2]):
                 return False, f"goal ({goal[0]:.2f}, {goal[1]:.2f}) is not on free floor", {}
             path = plan_path(plan, (x, y), goal[:2])
+            planning[0] += time.perf_counter() - t0
             if path is None:
                 return False, "no path over the free floor", {}
+            if attempt == 0:
+                planning[1] = float(sum(np.hypot(*(b - a)) for a, b in zip(path[:-1], path[1:])))
             if not all(_drive_to(robot, p, final=i == len(path) - 1) for i, p in enumerate(path[1:], 1)):
                 x, y, _ = robot.base_pose()
                 touching = sorted(robot.contacts())
@@ -156,4 +164,6 @@ def navigate_to(robot: Robot, goal: tuple[float, float, float], target: str = ""
         return ok, "" if ok else f"stopped {err:.3f} m from the goal", {"position_error_m": round(err, 4),
                                                                           "waypoints": len(path), "passes": attempt + 1}
 
-    return robot.run("navigate", target, body, budget)
+    res = robot.run("navigate", target, body, budget)
+    res.info.update({"path_m": round(planning[1], 3), "plan_s": round(planning[0], 4)})  # the trip: planned length, time
+    return res

@@ -70,6 +70,8 @@ class Robot:
         self.gripper_cmd = 1.0
         self.head_target = (self.joint("head_pan_joint"), self.joint("head_tilt_joint"))
         self.torso_target = self.joint("torso_lift_joint")
+        self.trace_every = 0  # control steps between the base positions kept in `trace` (0: none kept)
+        self.trace: list[tuple[float, float]] = []
 
     # ---------------------------------------------------------------- state
     def qpos(self) -> np.ndarray:
@@ -122,6 +124,8 @@ class Robot:
             else:
                 self.env.step(action)
             self.steps += 1
+            if self.trace_every and self.steps % self.trace_every == 0:
+                self.trace.append(self.base_pose()[:2])
             if self.on_step is not None:
                 self.on_step()
 
