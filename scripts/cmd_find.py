@@ -25,10 +25,11 @@ def register(add) -> None:
     p.add_argument("--video", default=None, help="write an MP4 of the follow camera here")
     p.add_argument("--video-every", type=int, default=4, help="a video frame every N control steps (default 4)")
     p.add_argument("--json", default=None, help="write the result here (default: print it on stdout)")
-    from scripts.options import add_enroll_arg, add_kitchen_args, add_prior_arg
+    from scripts.options import add_enroll_arg, add_kitchen_args, add_prior_arg, add_scene_arg
 
     add_prior_arg(p)
     add_kitchen_args(p)
+    add_scene_arg(p)
     add_enroll_arg(p)
     p.set_defaults(func=run)
 
@@ -45,18 +46,22 @@ def run(args: argparse.Namespace) -> int:
     if (args.query is None) == (args.query_flag is None):
         raise InputError("give the query once: `hideseek find keys` or `hideseek find --query keys`")
     text = args.query if args.query is not None else args.query_flag
-    check_query(text, args.layout_seed)
+    scene = args.scene
+    check_query(text, args.layout_seed, scene)
     query = str(parse_query(text))  # "find the keys" -> "keys"
     with checking("--policy"):
         policy = check_policy_names([split_policy(args.policy)[0]])[0]
         half_life = policy_half_life(args.policy)[1]
-    habit = habit_from_args(args.habit, args.layout_seed)
-    check_memory(args.memory, args.layout_seed)
+    habit = habit_from_args(args.habit, args.layout_seed, scene)
+    check_memory(args.memory, args.layout_seed, scene=scene)
     placement = parse_pairs(args.place, "--place")
-    check_placement(placement, args.layout_seed)
+    check_placement(placement, args.layout_seed, scene=scene)
     backend = backend_from_args(args)
     world = world_from_args(args)
+    if args.enroll and scene != "kitchen":
+        raise InputError("--enroll photographs a kitchen's objects; it is not made for --scene home yet")
     check_enroll(args.enroll, world, args.relevancy, backend)
+    warn_unseeable(placement, args.layout_seed, world, scene)
 
     from policies.evaluation.closed_loop import make_kitchen, run_episode
     from policies.robot.agent import AgentConfig
@@ -67,8 +72,8 @@ def run(args: argparse.Namespace) -> int:
 
         with stage(f"enrolling the kitchen's objects ({args.enroll} views each)"):
             enrolled = enroll_backend(backend, exemplars_for(args.layout_seed, world, args.enroll, args.memory))
-    with stage(f"building kitchen layout {args.layout_seed}"):
-        env = make_kitchen(args.layout_seed, args.width, args.height, world)
+    with stage(f"building {scene} layout {args.layout_seed}"):
+        env = make_kitchen(args.layout_seed, args.width, args.height, world, scene=scene)
     try:
         result = run_episode(env, args.memory, policy, query, args.seed, args.layout_seed, habit, backend,
                              video=args.video, video_every=args.video_every, placement=placement, log=say,
@@ -88,3 +93,23 @@ def run(args: argparse.Namespace) -> int:
 
     report_beside(args.json or args.video, result)
     return 0 if result["found"] else 1
+
+
+def warn_unseeable(placement: dict, layout_seed: int, world, scene: str = "kitchen") -> list:
+    """Before the search: a --place that puts an object where the visibility model (tasks.visibility)
+    says the head camera cannot, or may not, see it is named with why (a search there may end
+    "not found" with the object in the place searched). Returns what it warned of."""
+    if not placement:
+        return []
+    from scripts.common import warn
+    from tasks.habit_check import unseeable_placement
+    from tasks.objects import OBJECT_NAMES
+    from tasks.scenes import scene_receptacles
+    from tasks.world import kitchen_things
+
+    recs = scene_receptacles(scene, layout_seed)
+    shapes = kitchen_things(layout_seed, OBJECT_NAMES, recs, world).shapes  # the world's instances, as the env draws them
+    found = unseeable_placement(placement, recs, shapes)
+    for u in found:
+        warn(f"--place {u.object}={u.receptacle}: {u.message()}; the search may not find it there")
+    return found

@@ -67,6 +67,47 @@ def unseeable_clusters(habit: Habit, receptacles, names, law=None, shapes=None) 
     return out
 
 
+@dataclass(frozen=True)
+class UnseeablePlace:
+    """An object an explicit placement puts where the head camera may not see it: the sightline from
+    its worst spot, and the share of spots (front to back of the interior) from which it is unseeable."""
+
+    object: str
+    receptacle: str
+    sightline: Sightline
+    share: float  # 1.0: unseeable wherever in the receptacle it lies
+
+    def message(self) -> str:
+        where = "wherever it lies in it" if self.share >= 1.0 else f"from {self.share:.0%} of the spots it may take, the back ones"
+        verb = "cannot be seen" if self.share >= 1.0 else "may not be seen"
+        return f"{self.object} in {self.receptacle} {verb} {where}: {self.sightline.reason}"
+
+    def to_json(self) -> dict:
+        return {"object": self.object, "receptacle": self.receptacle, "unseeable_share": round(self.share, 3),
+                **self.sightline.to_json()}
+
+
+def unseeable_placement(placement: dict, receptacles, shapes=None, spots: int = 5) -> list[UnseeablePlace]:
+    """The objects an explicit placement (object -> receptacle id, as `find --place` gives it) puts
+    where the visibility model (tasks.visibility) says the head camera may not see them. An object
+    placed in a receptacle lies anywhere its footprint fits, so `spots` spots from the front to the
+    back of the interior are asked: all unseeable, it cannot be found there; some, it may not be."""
+    by_id = {r.id: r for r in receptacles}
+    out = []
+    for name, where in placement.items():
+        rid = where if isinstance(where, str) else where.get("receptacle")
+        rec = by_id.get(rid)
+        if rec is None:
+            continue
+        height, radius, _ = shape_of(name, shapes)
+        room = max(0.0, float(rec.box.half_extents[0]) - radius)  # how far from the centre its centre may lie
+        lines = [best_sightline(rec, height, radius, (x, 0.0)) for x in np.linspace(room, -room, spots)]
+        bad = [s for s in lines if not s.seeable]
+        if bad:
+            out.append(UnseeablePlace(name, rid, bad[-1], len(bad) / len(lines)))
+    return out
+
+
 @dataclass
 class HabitCheck:
     layout_seed: int

@@ -133,6 +133,44 @@ def test_place_unknown_receptacle_or_object(capsys, tmp_path):
     _refused(capsys, tmp_path, ["find", "keys", "--place", "unicorn=drawer_0"], "--place", "unicorn")
 
 
+def test_place_where_the_camera_cannot_see_is_said_before_the_search(capsys, monkeypatch):
+    """Keys forced onto layout 0's wall shelf: a warning names the place and why, before any kitchen
+    is built (here the build is stopped); a drawer draws none. In a home too, by its own ids."""
+    import policies.evaluation.closed_loop as closed_loop
+
+    class Built(Exception):
+        pass
+
+    def stop(*a, **kw):
+        raise Built
+
+    monkeypatch.setattr(closed_loop, "make_kitchen", stop)
+    main(["find", "keys", "--place", "keys=shelf_0", "--relevancy", "groundtruth"])
+    err = capsys.readouterr().err
+    assert "crashed (Built)" in err and err.index("warning") < err.index("building kitchen layout 0"), err
+    assert "--place keys=shelf_0: keys in shelf_0 may not be seen" in err and "highest eye" in err, err
+    main(["find", "keys", "--place", "keys=drawer_2", "--relevancy", "groundtruth"])
+    err = capsys.readouterr().err
+    assert "warning" not in err and "crashed (Built)" in err, err
+    main(["find", "keys", "--scene", "home", "--layout-seed", "100", "--place", "keys=kitchen_drawer_0",
+          "--relevancy", "groundtruth"])
+    err = capsys.readouterr().err
+    assert "warning" not in err and "building home layout 100" in err and "crashed (Built)" in err, err
+
+
+def test_unseeable_placement_everywhere_or_at_the_back():
+    from tasks.habit_check import unseeable_placement
+    from tasks.scenes import scene_receptacles
+
+    recs = scene_receptacles("kitchen", 0)
+    (keys,) = unseeable_placement({"keys": "shelf_0"}, recs)
+    assert 0 < keys.share < 1 and not keys.sightline.seeable and keys.to_json()["seeable"] is False
+    assert unseeable_placement({"mug": "shelf_0", "keys": "drawer_2"}, recs) == []
+    assert "may not be seen from 60% of the spots" in keys.message(), keys.message()
+    everywhere = type(keys)("keys", "shelf_0", keys.sightline, 1.0)
+    assert "cannot be seen wherever it lies in it" in everywhere.message()
+
+
 def test_explore_leaves_no_empty_memory(capsys, tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "open_clip", None)
     _refused(capsys, tmp_path, ["explore", "--memory", str(tmp_path / "new.sqlite"), "--relevancy", "clip"],
@@ -348,7 +386,7 @@ def test_a_refusal_is_one_line_and_exit_2(capsys, tmp_path):
 
 def test_verify_and_loop_flags_of_one_backend_or_physics_are_checked(capsys, tmp_path):
     _refused(capsys, tmp_path, ["bench", "verify", "--relevancy", "groundtruth", "--calibrate", "x.pt"],
-             "--calibrate", "learned backend only")
+             "--calibrate", "learned and pretrained backends only")
     _refused(capsys, tmp_path, ["bench", "verify", "--weights", str(tmp_path / "none.pt")], "--weights", "no weights file")
     _refused(capsys, tmp_path, ["bench", "loop", "--solver-iterations", "0"], "--solver-iterations", "at least 1")
 
