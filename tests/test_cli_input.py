@@ -465,6 +465,12 @@ def test_bench_open_does_not_resume_another_worlds_trials(capsys, tmp_path):
                                 "--json", str(tmp_path / "open.json")], "another world")
 
 
+def test_bench_open_does_not_resume_another_scenes_trials(capsys, tmp_path):
+    (tmp_path / "open.jsonl").write_text(json.dumps({"layout_seed": 100, "joint": "drawer_0"}) + "\n")  # a kitchen's
+    _refused(capsys, tmp_path, ["bench", "open", "--layouts", "100", "--scene", "home",
+                                "--json", str(tmp_path / "open.json")], "made in a kitchen, not a home")
+
+
 @pytest.mark.parametrize("argv, words", [
     (["bench", "sim", "--world", "new"], ["go with --worlds"]),
     (["bench", "sim", "--layouts", "3-4"], ["go with --worlds"]),

@@ -89,3 +89,43 @@ def test_bench_findable_refuses_bad_input_in_one_line(capsys, tmp_path, argv, wo
     assert code == 2 and len(err.splitlines()) == 1 and err.startswith("hideseek: error:"), err
     assert all(w in err for w in words), err
     assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("argv,words", [
+    (["--instances", "heldout"], ["--instances needs --world new"]),
+    (["--clutter", "9", "--world", "new"], ["clutter"]),
+    (["--scene", "flat"], ["--scene", "invalid choice"]),
+])
+def test_bench_findable_takes_the_world_and_scene_flags(capsys, tmp_path, argv, words):
+    test_bench_findable_refuses_bad_input_in_one_line(capsys, tmp_path, argv, words)
+
+
+def test_bench_findable_resumes_only_rows_of_the_same_world_and_scene(capsys, tmp_path):
+    import json
+
+    from scripts.cli import main
+
+    (tmp_path / "f.jsonl").write_text(json.dumps({"layout_seed": 100, "index": 0, "sample": 0}) + "\n")  # a classic kitchen's
+    for argv, made in ((["--scene", "home"], "kitchen, world classic"), (["--world", "new"], "kitchen, world classic")):
+        code = main(["bench", "findable", "--workers", "1", "--layouts", "100", "--json", str(tmp_path / "f.json"), *argv])
+        err = capsys.readouterr().err.strip().splitlines()[-1]
+        assert code == 2 and "another scene or world" in err and made in err, err
+    assert not (tmp_path / "f.json").exists()
+
+
+def test_a_homes_pairs_are_its_habits_in_its_rooms_and_a_new_world_its_instances_shapes():
+    from policies.evaluation.closed_loop import load_habit
+    from tasks.objects import OBJECT_NAMES
+    from tasks.scenes import scene_receptacles
+    from tasks.world import World, kitchen_things
+
+    habit = load_habit(None, "home")
+    recs = scene_receptacles("home", 100)
+    pairs = habit_pairs(habit, recs, 100, list(habit.clusters))
+    rooms = {r.id: r.room for r in recs}
+    assert len({rooms[p.receptacle] for p in pairs}) >= 3  # places in several rooms, not only the kitchen
+    world = World("new", "heldout", "heldout")
+    shapes = kitchen_things(100, OBJECT_NAMES, recs, world).shapes
+    new = habit_pairs(habit, recs, 100, list(habit.clusters), shapes)
+    assert new and {p.object for p in new} <= set(habit.clusters)
+    assert [p.rows for p in new] != [p.rows for p in pairs]  # other shapes, other sightlines

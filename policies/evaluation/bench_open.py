@@ -1,5 +1,7 @@
 """The skills benchmark (`hideseek bench open`): open and close every articulated receptacle of
-several kitchens with the robot's skills, from wherever the previous trial left the robot.
+several kitchens (or homes: `scene`) with the robot's skills, from wherever the previous trial left
+the robot. In a home a receptacle in another room is walked to first (`policies.robot.sweep.trip_to`,
+the trip in the trial's record), as a sweep does; the opening's own approach does the rest.
 
 Each trial is appended to a JSONL file as it finishes, so a long run can be read (or resumed)
 while it goes; the summary has the rates per receptacle kind, objects displaced, and times.
@@ -14,6 +16,7 @@ import numpy as np
 
 from memory.jsonfiles import dumps, read_jsonl
 from policies.robot.skills.articulate import close_receptacle, open_receptacle
+from policies.robot.sweep import trip_to
 from tasks.world import CLASSIC, World
 
 
@@ -21,35 +24,43 @@ def _trial(robot, rec) -> dict:
     u = robot.u
     before = {n: g["receptacle"] for n, g in u.ground_truth().items()}
     inside = [n for n, r in before.items() if r is not None and u.receptacle(r).joint == rec.joint]
+    trip = trip_to(robot, [rec])  # a home: the walk from another room (None in a kitchen, or the same room)
     opened = open_receptacle(robot, rec)
     closed = close_receptacle(robot, rec)
     after = {n: g["receptacle"] for n, g in u.ground_truth().items()}
     moved = [n for n in before if after[n] != before[n]]
-    return {"receptacle": rec.id, "joint": rec.joint, "kind": rec.kind, "open": opened.to_json(),
-            "close": closed.to_json(), "objects_inside": inside, "objects_displaced": moved}
+    out = {"receptacle": rec.id, "joint": rec.joint, "kind": rec.kind, "open": opened.to_json(),
+           "close": closed.to_json(), "objects_inside": inside, "objects_displaced": moved}
+    return {**out, "room": rec.room, "trip": trip.to_json() if trip else None} if rec.room else out
 
 
-def finished_trials(jsonl: Path | None, world: World) -> list[dict]:
-    """The trials a `jsonl` already holds, to resume; a ValueError if they were made in another world."""
+def finished_trials(jsonl: Path | None, world: World, scene: str = "kitchen") -> list[dict]:
+    """The trials a `jsonl` already holds, to resume; a ValueError if they were made in another world
+    or scene."""
     done = read_jsonl(jsonl) if jsonl is not None and jsonl.exists() else []
     other = next((t.get("world") for t in done if t.get("world", CLASSIC.to_dict()) != world.to_dict()), None)
     if other is not None:
         raise ValueError(f"{jsonl} holds trials of another world ({World.of(other).label()}): "
                          "give another --json, or the same world")
+    elsewhere = next((t.get("scene", "kitchen") for t in done if t.get("scene", "kitchen") != scene), None)
+    if elsewhere is not None:
+        raise ValueError(f"{jsonl} holds trials made in a {elsewhere}, not a {scene}: give another --json, "
+                         f"or --scene {elsewhere}")
     return done
 
 
 def bench_open(seeds: Sequence[int], jsonl: Path | None = None, progress: Callable[[str], None] | None = None,
-               world: World | None = None) -> dict:
-    """Run the trials over layout seeds in `world` (default classic) and summarise them; a `jsonl`
-    of finished trials is resumed, when they were made in the same world."""
+               world: World | None = None, scene: str = "kitchen") -> dict:
+    """Run the trials over layout seeds in `world` (default classic) and `scene` (kitchens, or homes)
+    and summarise them; a `jsonl` of finished trials is resumed, when they were made in the same
+    world and scene."""
     from policies.robot.skills.robot import CONTROL_MODE, Robot
     from tasks.make import make_env
 
     world = world or CLASSIC
-    done = finished_trials(jsonl, world)
+    done = finished_trials(jsonl, world, scene)
     have = {(t["layout_seed"], t["joint"]) for t in done}
-    env = make_env(int(seeds[0]), obs_mode="state", control_mode=CONTROL_MODE, world=world)
+    env = make_env(int(seeds[0]), scene, obs_mode="state", control_mode=CONTROL_MODE, world=world)
     t0 = time.perf_counter()
     for seed in seeds:
         env.reset(seed=int(seed), options={"layout_seed": int(seed)})
@@ -64,6 +75,8 @@ def bench_open(seeds: Sequence[int], jsonl: Path | None = None, progress: Callab
             t = _trial(robot, rec)
             t["layout_seed"] = int(seed)
             t["world"] = world.to_dict()
+            if scene != "kitchen":
+                t["scene"] = scene
             done.append(t)
             if jsonl is not None:
                 with jsonl.open("a") as f:
@@ -74,6 +87,18 @@ def bench_open(seeds: Sequence[int], jsonl: Path | None = None, progress: Callab
                          f"({t['open']['sim_seconds']:.1f}+{t['close']['sim_seconds']:.1f} sim s)")
     env.close()
     return summarise(done, wall_s=time.perf_counter() - t0)
+
+
+def _trips(trials: list[dict]) -> dict:
+    """A home's walks between rooms before the trials: how many, how many arrived, their planned
+    length and planning time (the navigate skill's `path_m`, `plan_s`)."""
+    trips = [t["trip"] for t in trials if t.get("trip")]
+    path = [k["info"].get("path_m", 0.0) for k in trips]
+    plan = [k["info"].get("plan_s", 0.0) for k in trips]
+    return {"trips": len(trips), "arrived": sum(bool(k["success"]) for k in trips),
+            "path_m_median": float(np.median(path)) if path else None,
+            "plan_s_median": float(np.median(plan)) if plan else None, "plan_s_max": float(max(plan)) if plan else None,
+            "sim_s_median": float(np.median([k["sim_seconds"] for k in trips])) if trips else None}
 
 
 def summarise(trials: list[dict], wall_s: float | None = None) -> dict:
@@ -105,6 +130,7 @@ def summarise(trials: list[dict], wall_s: float | None = None) -> dict:
         "open_wall_s_p90": float(np.percentile(wall, 90)) if wall else None,
         "layout_seeds": sorted({t["layout_seed"] for t in trials}),
         "world": trials[0].get("world", CLASSIC.to_dict()) if trials else None,
+        **({"scene": trials[0]["scene"], "trips": _trips(trials)} if trials and trials[0].get("scene") else {}),
         "failure_reasons": dict(sorted(failures.items(), key=lambda kv: -kv[1])),
         "wall_s": wall_s,
     }

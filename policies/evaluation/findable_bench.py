@@ -9,6 +9,9 @@ its second look, *right* when that detection is in the receptacle the object is 
 record says why (rejected by the second look: point out of view, occluded, low score; not seen;
 could not open). Each backend runs the same placements.
 
+Kitchens by default; homes with `scene` "home" (tasks/scenes.py), in the classic world or the new
+one (`world`: catalogue instances, styles, clutter; each pair's object of its instance's shape).
+
 Work goes through `policies.evaluation.runner.make_executor` (in process, or Ray workers that keep
 their kitchen); every finished pair is appended to a JSONL file, so a run resumes where it stopped.
 """
@@ -23,7 +26,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from policies.evaluation.stats import bootstrap_mean
-from tasks.habits import Cluster, Habit, effective_law, object_shape
+from tasks.habits import Cluster, Habit, effective_law, shape_of
 from tasks.visibility import best_sightline
 
 PAIR_SEED = 7_000_000  # pair k of layout L, sample s: 7e6 + 10000 L + 10 k + s
@@ -52,16 +55,18 @@ class Pair:
         return PAIR_SEED + 10000 * self.layout_seed + 10 * self.index + sample
 
 
-def habit_pairs(habit: Habit, receptacles: Sequence, layout_seed: int, names: Sequence[str]) -> list[Pair]:
+def habit_pairs(habit: Habit, receptacles: Sequence, layout_seed: int, names: Sequence[str],
+                shapes=None) -> list[Pair]:
     """Every cluster of the layout's law (one pair per cluster; a receptacle named by two clusters of
-    one object is two pairs), objects in `names` order."""
-    law = effective_law(habit, receptacles, names)
+    one object is two pairs), objects in `names` order; `shapes`: the world's instances' (tasks.world:
+    what fits where and what shows), default the classic objects'."""
+    law = effective_law(habit, receptacles, names, shapes)
     by_id = {r.id: r for r in receptacles}
     out: list[Pair] = []
     for name in names:
         cl = law.clusters[name]
         tot = sum(c.weight for c in cl)
-        height, radius, _ = object_shape(name)
+        height, radius, _ = shape_of(name, shapes)
         for c in cl:
             if c.weight > 0 and np.isfinite(c.std):
                 s = best_sightline(by_id[c.receptacle], height, radius, c.mean[:2])
@@ -91,12 +96,14 @@ def _why(result: dict) -> str:
 class FindableWorker:
     """Keeps one built kitchen and the backends; runs one pair's searches under each backend."""
 
-    def __init__(self, habit: dict | None, backends: Sequence[str], stops: int = 1) -> None:
+    def __init__(self, habit: dict | None, backends: Sequence[str], stops: int = 1, world: dict | None = None,
+                 scene: str = "kitchen") -> None:
         from perception.relevancy import backend_from_options
 
         self.habit = Habit.from_dict(habit) if habit else None
         self.backends = {name: backend_from_options(name) for name in backends}
         self.stops = stops
+        self.world, self.scene = world, scene
         self.env, self.layout = None, None
 
     def pid(self) -> int:
@@ -109,17 +116,17 @@ class FindableWorker:
             self.env.close()
 
     def pair(self, pair: dict, sample: int) -> list[dict]:
-        from policies.evaluation.closed_loop import make_kitchen, run_episode
+        from policies.evaluation.closed_loop import load_habit, make_kitchen, run_episode
         from policies.robot.agent import AgentConfig
-        from tasks.habits import DEFAULT_HABIT
 
         p = Pair(**{**pair, "mean": tuple(pair["mean"])})
         if self.layout != p.layout_seed:
             if self.env is not None:
                 self.env.close()
                 self.env = None  # not alive while make_kitchen collects and freezes
-            self.env, self.layout = make_kitchen(p.layout_seed), p.layout_seed
-        habit = p.habit(self.habit or DEFAULT_HABIT)
+            self.env = make_kitchen(p.layout_seed, world=self.world, scene=self.scene)
+            self.layout = p.layout_seed
+        habit = p.habit(self.habit or load_habit(None, self.scene))
         out = []
         for name, backend in self.backends.items():
             t0 = time.perf_counter()
@@ -136,23 +143,33 @@ class FindableWorker:
                         # half its range is looked into, articulate.can_look_in)
                         "open_success": opens[0]["success"] if opens else None,
                         "open_joint": opens[0]["info"].get("joint") if opens else None,
-                        "sim_seconds": r["sim_seconds"], "wall_seconds": round(time.perf_counter() - t0, 2)})
+                        "sim_seconds": r["sim_seconds"], "wall_seconds": round(time.perf_counter() - t0, 2),
+                        **self._where()})
         return out
+
+    def _where(self) -> dict:
+        """What a row records of its world and scene: nothing for the classic kitchen (as before)."""
+        out = {} if self.world is None else {"world": self.world}
+        return {**out, "scene": self.scene} if self.scene != "kitchen" else out
 
 
 def bench_findable(pairs: Sequence[Pair], backends: Sequence[str], jsonl: Path | None, *, samples: int = 1,
                    habit: dict | None = None, stops: int = 1, workers: int | None = 1, address: str | None = None,
-                   progress: Callable[[dict], None] | None = None) -> dict:
-    """Run every pair's `samples` placements under each backend (resuming from `jsonl`); the summary."""
+                   progress: Callable[[dict], None] | None = None, world: dict | None = None,
+                   scene: str = "kitchen") -> dict:
+    """Run every pair's `samples` placements under each backend (resuming from `jsonl`, when its rows
+    were made in the same world and scene); the summary. `world`: a tasks.world.World's dict (None:
+    classic); `scene`: kitchen or home."""
     from memory.jsonfiles import read_jsonl
     from policies.evaluation.runner import make_executor
 
-    done = read_jsonl(jsonl) if jsonl is not None else []
+    done = read_jsonl(jsonl) if jsonl is not None and jsonl.exists() else []
+    check_rows(done, jsonl, world, scene)
     have = {(r["layout_seed"], r["index"], r["sample"]) for r in done}
     todo = [(p, s) for p in pairs for s in range(samples) if (p.layout_seed, p.index, s) not in have]
     t0 = time.perf_counter()
     if todo:
-        ex = make_executor(FindableWorker, (habit, list(backends), stops), workers, address)
+        ex = make_executor(FindableWorker, (habit, list(backends), stops, world, scene), workers, address)
         try:
             for _, rows in ex.run([("pair", (asdict(p), s)) for p, s in todo]):
                 done.extend(rows)
@@ -164,7 +181,21 @@ def bench_findable(pairs: Sequence[Pair], backends: Sequence[str], jsonl: Path |
                         progress(r)
         finally:
             ex.close()
-    return summarise(done, backends, wall_s=time.perf_counter() - t0)
+    res = summarise(done, backends, wall_s=time.perf_counter() - t0)
+    if world is not None:
+        res["world"] = world
+    if scene != "kitchen":
+        res["scene"] = scene
+    return res
+
+
+def check_rows(rows: Sequence[dict], jsonl, world: dict | None, scene: str) -> None:
+    """A ValueError when rows to resume from were made in another world or scene than asked."""
+    for r in rows:
+        if r.get("world") != world or r.get("scene", "kitchen") != scene:
+            made = f"{r.get('scene', 'kitchen')}, world {r.get('world') or 'classic'}"
+            raise ValueError(f"{jsonl} holds pairs made in another scene or world ({made}): give another --json, "
+                             "or the same --scene and world flags")
 
 
 def _rates(rows: Sequence[dict]) -> dict:
@@ -232,4 +263,4 @@ def pair_line(r: dict) -> str:
             + (f": {r['reason']}" if r["reason"] else "") + f" ({r['sim_seconds']:.0f} sim s, {r['wall_seconds']:.0f} s)")
 
 
-__all__ = ["Pair", "habit_pairs", "FindableWorker", "bench_findable", "summarise", "markdown", "pair_line"]
+__all__ = ["Pair", "habit_pairs", "FindableWorker", "bench_findable", "check_rows", "summarise", "markdown", "pair_line"]
