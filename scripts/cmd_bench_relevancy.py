@@ -54,11 +54,14 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--axes: the generalisation axes are the new world's; add --world new")
     if args.axes and (args.instances is not None or args.styles is not None):
         raise InputError("--axes chooses the instance and style splits itself (one axis each); drop --instances/--styles")
-    if args.anchor_temperature is not None and (args.anchor_temperature < 0 or args.relevancy != "learned"):
-        raise InputError("--anchor-temperature: a temperature of at least 0, with --relevancy learned")
+    from perception.relevancy import WEIGHTED_BACKENDS
+
+    weighted = args.relevancy in WEIGHTED_BACKENDS
+    if args.anchor_temperature is not None and (args.anchor_temperature < 0 or not weighted):
+        raise InputError("--anchor-temperature: a temperature of at least 0, with --relevancy learned or pretrained")
     input_size = _size(args.input_size) if args.input_size is not None else None
-    if input_size is not None and args.relevancy != "learned":
-        raise InputError("--input-size: only with --relevancy learned")
+    if input_size is not None and not weighted:
+        raise InputError("--input-size: only with --relevancy learned or pretrained")
     if args.weights is not None:
         from pathlib import Path
 

@@ -66,8 +66,10 @@ def run(args: argparse.Namespace) -> int:
     seeds = layouts_from_args(args)
     world = world_from_args(args)
     check_relevancy(args.relevancy)
-    if (args.weights or args.calibrate) and args.relevancy != "learned":
-        raise InputError("--weights and --calibrate apply to the learned backend only")
+    from perception.relevancy import WEIGHTED_BACKENDS
+
+    if (args.weights or args.calibrate) and args.relevancy not in WEIGHTED_BACKENDS:
+        raise InputError(f"--weights and --calibrate apply to the {' and '.join(WEIGHTED_BACKENDS)} backends only")
     if args.weights is not None and not Path(args.weights).is_file():
         raise InputError(f"--weights: no weights file at {args.weights}")
     if args.calibrate:  # made now: a bad path must not cost the run

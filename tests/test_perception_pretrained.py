@@ -54,9 +54,13 @@ def test_network_shapes_and_what_it_stores(net):
     assert net.config["backbone_sha256"] and net.config["arch"] == "pretrained"
 
 
-def test_random_init_control_draws_the_backbone_afresh_and_trains_it(net):
+def test_random_init_control_draws_the_backbone_afresh(net):
     torch.manual_seed(1)
-    ctl = PretrainedRelevancyNet(decoder=16, embed=8, pretrained=False)
+    frozen = PretrainedRelevancyNet(decoder=16, embed=8, pretrained=False)
+    assert not frozen.finetune and not any(p.requires_grad for p in frozen.backbone.parameters())
+    assert any(k.startswith("backbone.") for k in frozen.stored_state())  # random features: stored
+    assert len(frozen.trainable_groups(0.1)) == 1
+    ctl = PretrainedRelevancyNet(decoder=16, embed=8, pretrained=False, finetune=True)
     assert ctl.finetune and all(p.requires_grad for p in ctl.backbone.parameters())
     a = dict(net.backbone.named_parameters())
     b = dict(ctl.backbone.named_parameters())

@@ -37,6 +37,9 @@ _BUILTIN: dict[str, str] = {
 # What `--relevancy` flags default to: the learned model trained on the kitchen's own views
 # (perception/relevancy/learned.py, shipped weights). `groundtruth` remains the oracle.
 DEFAULT_BACKEND = "learned"
+# The backends that read a trained weights file (LearnedRelevancy and its subclasses): what --weights,
+# --input-size and --calibrate apply to.
+WEIGHTED_BACKENDS = ("learned", "pretrained")
 GROUP = "hideseek.relevancy"  # the entry-point group installed packages register backends in
 _REGISTRY: dict[str, Callable[..., "RelevancyBackend"]] = {}
 

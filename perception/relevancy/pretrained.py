@@ -51,7 +51,7 @@ FINE = (f"{_P}Concat_12", 4, 64)
 # training would not change but the detector's head was fitted to): strides 8 and 16.
 MATCH = ((f"{_P}Concat_27", 8, 128), (f"{_P}Concat_42", 16, 256))
 MULTIPLE = 32  # the backbone's coarsest stride: inputs are padded to a multiple of it
-INPUT_SIZE = (320, 256)  # (w, h) default network input: a 320x240 view padded by 16 rows
+INPUT_SIZE = (320, 240)  # (w, h) default network input: a 320x240 view as it is (padded to 320x256 inside)
 
 
 def _cbr(cin: int, cout: int) -> nn.Sequential:
@@ -86,7 +86,8 @@ class PretrainedRelevancyNet(PhraseSpace):
 
     decoder: the decoder's channels; embed: the embedding's; coco: feed the COCO class maps too;
     finetune: train the backbone's parameters (else frozen, run without gradients, and not stored);
-    pretrained: False draws the backbone's parameters afresh (the control; implies finetune);
+    pretrained: False draws the backbone's parameters afresh (the control: frozen, random features;
+    with finetune, the architecture trained from scratch);
     backbone_sha256: the converted file the network was built from (checked on load).
     """
 
@@ -100,7 +101,6 @@ class PretrainedRelevancyNet(PhraseSpace):
             raise ValueError(f"these weights were trained on the backbone file with SHA-256 {backbone_sha256[:12]}, "
                              f"but {backbone_path or BACKBONE_PATH} has {sha[:12]}: rebuild it with "
                              "`hideseek assets backbone`")
-        finetune = finetune or not pretrained
         self.config = dict(arch="pretrained", decoder=decoder, embed=embed, coco=coco, finetune=finetune,
                            pretrained=pretrained, backbone_sha256=sha)
         self.taps = [name for name, _, _ in PYRAMID] + ([n for n, _, _ in COCO] if coco else []) + [FINE[0]]
@@ -121,6 +121,12 @@ class PretrainedRelevancyNet(PhraseSpace):
     @property
     def finetune(self) -> bool:
         return bool(self.config["finetune"])
+
+    @property
+    def stores_backbone(self) -> bool:
+        """Whether the weights file holds the backbone: when trained, or drawn at random (else it is
+        the shipped conversion)."""
+        return self.finetune or not self.config["pretrained"]
 
     def backbone_input(self, x: torch.Tensor) -> torch.Tensor:
         """ImageNet-normalised images (what the training and the backend hand every network) back to
@@ -167,12 +173,12 @@ class PretrainedRelevancyNet(PhraseSpace):
         return torch.cat(levels, 1)[..., :h, :w].permute(0, 2, 3, 1)
 
     def stored_state(self) -> dict[str, torch.Tensor]:
-        """The decoder and the text side; the backbone too when it was trained."""
-        return {k: v for k, v in self.state_dict().items() if self.finetune or not k.startswith("backbone.")}
+        """The decoder and the text side; the backbone too when it is not the shipped conversion."""
+        return {k: v for k, v in self.state_dict().items() if self.stores_backbone or not k.startswith("backbone.")}
 
     def load_stored_state(self, state: dict[str, torch.Tensor]) -> None:
         missing, unexpected = self.load_state_dict(state, strict=False)
-        expected_missing = [] if self.finetune else [k for k in self.state_dict() if k.startswith("backbone.")]
+        expected_missing = [] if self.stores_backbone else [k for k in self.state_dict() if k.startswith("backbone.")]
         if unexpected or sorted(missing) != sorted(expected_missing):
             raise ValueError(f"weights do not fit the pretrained network: missing {sorted(set(missing) - set(expected_missing))[:5]}, "
                              f"unexpected {unexpected[:5]}")

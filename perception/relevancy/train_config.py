@@ -44,7 +44,6 @@ class TrainConfig:
         return {"arch": self.arch, **self.model}
 
 
-
 ARCHS = ("scratch", "pretrained")
 
 
@@ -87,8 +86,8 @@ def add_arguments(p) -> None:
     p.add_argument("--finetune", action="store_true",
                    help="--arch pretrained: train the backbone too (default: frozen, only the decoder and phrase side learn)")
     p.add_argument("--random-init", action="store_true",
-                   help="--arch pretrained: the backbone's weights drawn afresh (the control of what pretraining adds; "
-                        "implies --finetune)")
+                   help="--arch pretrained: the backbone's weights drawn afresh (the control of what pretraining adds: "
+                        "frozen random features, or with --finetune the architecture trained from scratch)")
     p.add_argument("--backbone-lr", type=float, default=d.backbone_lr,
                    help="a trained backbone's learning rate relative to --lr (default %(default)s)")
     p.add_argument("--plot", default=None, help="loss curve PNG (default: next to --out as <name>.loss.png)")

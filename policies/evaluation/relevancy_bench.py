@@ -480,12 +480,12 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
     classic); `axes`: the pixel metrics once per generalisation axis of the new world (AXES, with the
     world's clutter) instead of once in `world`. `progress(seeds, what)` may wrap the seeds of each pass
     (the command line draws a bar with it)."""
-    from perception.relevancy import get_backend
+    from perception.relevancy import WEIGHTED_BACKENDS, get_backend
     from tasks.make import make_env
     from tasks.world import World
 
     kw: dict[str, Any] = {}
-    if backend == "learned":
+    if backend in WEIGHTED_BACKENDS:
         # crops=False: the pixel metrics and localisation never take the second look, so a calibrated
         # file needs no HIDESEEK_CROP_WEIGHTS here
         kw = {"weights": weights, "threads": threads, "crops": False}
