@@ -43,7 +43,8 @@ def register(add) -> None:
                         "docs/closed_loop.md, Moved objects)")
     p.add_argument("--width", type=int, default=None, help="head camera width (default 320)")
     p.add_argument("--height", type=int, default=None, help="head camera height (default 240)")
-    from scripts.options import add_enroll_arg, add_executor_args, add_prior_arg, add_world_args, deprecated
+    from scripts.options import (add_enroll_arg, add_executor_args, add_prior_arg, add_scene_arg, add_world_args,
+                                 deprecated)
 
     deprecated(p, "--query", "--objects", dest="_old_query")
     deprecated(p, "--first-seed", "--seed", type=int)
@@ -51,7 +52,8 @@ def register(add) -> None:
     add_prior_arg(p, default=None)
     add_world_args(p, instances="heldout", styles="heldout")
     add_enroll_arg(p)
-    p.set_defaults(enroll=None)  # a suite's own unless given
+    add_scene_arg(p)
+    p.set_defaults(enroll=None, scene=None)  # a suite's own unless given
     add_executor_args(p)
     p.add_argument("--run-dir", default=None, help="where memories and episodes.jsonl live (default: beside --json)")
     p.add_argument("--json", default=None, help="summary JSON (default <run-dir>/summary.json)")
@@ -77,7 +79,7 @@ def suite_from_args(args: argparse.Namespace):
     fields = {"layouts": args.layouts, "objects": args.objects, "episodes": args.episodes, "policies": args.policies,
               "train_days": args.train_days, "first_seed": args.seed, "max_searches": args.max_searches,
               "habit": args.habit, "relevancy": args.relevancy, "noise": args.noise, "prior": args.prior,
-              "enroll": args.enroll}
+              "enroll": args.enroll, "scene": args.scene}
     given = {k: v for k, v in fields.items() if v is not None}
     if args.width is not None or args.height is not None:
         given["camera"] = (args.width or 320, args.height or 240)
@@ -115,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
 
     check_enroll(suite.enroll, World.of(suite.world), suite.relevancy, backend)
     if suite.habit is not None:
-        habit_from_args(suite.habit, list(suite.layouts))  # every kitchen of the suite has its receptacles
+        habit_from_args(suite.habit, list(suite.layouts), suite.scene)  # every kitchen of the suite has its receptacles
     workers, address = executor_from_args(args)
     if args.run_dir:
         run_dir = Path(args.run_dir)

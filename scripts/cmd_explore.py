@@ -13,9 +13,10 @@ def register(add) -> None:
     p.add_argument("--receptacles", default=None,
                    help="partial sweep: comma-separated receptacle ids (default: every receptacle)")
     p.add_argument("--json", default=None, help="write the per-day summary here (default: print it on stdout)")
-    from scripts.options import add_kitchen_args, deprecated
+    from scripts.options import add_kitchen_args, add_scene_arg, deprecated
 
     add_kitchen_args(p)
+    add_scene_arg(p)
     deprecated(p, "--first-seed", "--seed", type=int)
     p.set_defaults(func=run)
 
@@ -29,9 +30,10 @@ def run(args: argparse.Namespace) -> int:
                                  receptacles_from_args, world_from_args)
 
     check_at_least(args.days, "--days")
-    recs = receptacles_from_args(args.receptacles, args.layout_seed)
-    habit = habit_from_args(args.habit, args.layout_seed)
-    check_memory(args.memory, args.layout_seed, must_exist=False)
+    scene = args.scene
+    recs = receptacles_from_args(args.receptacles, args.layout_seed, scene=scene)
+    habit = habit_from_args(args.habit, args.layout_seed, scene)
+    check_memory(args.memory, args.layout_seed, must_exist=False, scene=scene)
     backend = backend_from_args(args)
     world = world_from_args(args)
 
@@ -39,12 +41,12 @@ def run(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     created = not Path(args.memory).exists()
-    with stage(f"building kitchen layout {args.layout_seed}"):
-        env = make_kitchen(args.layout_seed, args.width, args.height, world)
+    with stage(f"building {scene} layout {args.layout_seed}"):
+        env = make_kitchen(args.layout_seed, args.width, args.height, world, scene=scene)
     days: list = []
-    out = {"memory": args.memory, "layout_seed": args.layout_seed}
+    out = {"memory": args.memory, "layout_seed": args.layout_seed, **({"scene": scene} if scene != "kitchen" else {})}
     try:
-        store = open_memory(args.memory, args.layout_seed)
+        store = open_memory(args.memory, args.layout_seed, scene=scene)
         try:
             out["sightings_before"] = store.count()
             with progress(None, "days", total=args.days, unit="day") as b:  # the days as they finish, with an ETA

@@ -299,7 +299,7 @@ def run_episode(env, memory: str | Path | None, policy: str, query: str, seed: i
     finally:
         if store is not None:
             store.close()
-    result.update({"seed": seed, "layout_seed": layout_seed})
+    result.update({"seed": seed, "layout_seed": layout_seed, **({"scene": u.SCENE} if u.SCENE != "kitchen" else {})})
     target = parse_query(query).target
     if target in u.instances:  # the new world: which instance was looked for, in which style
         result.update({"instance": u.instances[target].id, "style": u.style.index if u.style else None})

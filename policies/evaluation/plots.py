@@ -141,10 +141,85 @@ def suite_plot(path: str | Path, summary: dict) -> Path:
     return save_figure(fig, path)
 
 
+def _home_search(ax, layout, recs: dict, order: Sequence[str], path: Sequence, truth: str | None,
+                 fontsize: float = 5) -> None:
+    """One search drawn on a home's plan (tasks.snapshot.draw_plan): the base's path (blue, a dot
+    where it started), the receptacles searched numbered in order (red), the one that held the object
+    (gold star)."""
+    from tasks.snapshot import draw_plan
+
+    draw_plan(ax, layout, list(recs.values()), labels=False, fontsize=fontsize)
+    xy = np.asarray(path, float).reshape(-1, 2)
+    if len(xy):
+        ax.plot(xy[:, 0], xy[:, 1], "-", color="tab:blue", lw=1.1, alpha=0.8, zorder=4)
+        ax.scatter(xy[:1, 0], xy[:1, 1], s=18, color="tab:blue", zorder=5)
+    for k, rid in enumerate(order):
+        if rid in recs:
+            c = np.asarray(recs[rid].box.center)[:2]
+            ax.scatter([c[0]], [c[1]], s=60, color="tab:red", zorder=6)
+            ax.text(c[0], c[1], str(k + 1), color="white", fontsize=fontsize, ha="center", va="center", zorder=7)
+    if truth in recs:
+        c = np.asarray(recs[truth].box.center)[:2]
+        ax.scatter([c[0]], [c[1]], marker="*", s=110, color="gold", edgecolor="k", lw=0.5, zorder=8)
+    lo, hi = layout.bounds()[:2, :2]
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def home_paths_plot(path: str | Path, layout_seed: int, episodes: Sequence[dict]) -> Path:
+    """A home suite's searches in one home (`eval closed-loop` records of `layout_seed` with their
+    `path`): one panel per (object, policy) on the home's plan, the path the robot drove, the
+    receptacles it searched in order, the one that held the object."""
+    from tasks.scenes import scene_layout, scene_receptacles
+
+    plt = _plt()
+    layout = scene_layout("home", int(layout_seed))
+    recs = {r.id: r for r in scene_receptacles("home", int(layout_seed))}
+    objects = list(dict.fromkeys(e["query"] for e in episodes))
+    policies = list(dict.fromkeys(e["policy"] for e in episodes))
+    lo, hi = layout.bounds()[:2, :2]
+    aspect = float((hi - lo)[1] / (hi - lo)[0])
+    w = 2.2
+    fig, axes = plt.subplots(len(objects), len(policies), figsize=(w * len(policies), w * aspect * len(objects) + 0.4),
+                             dpi=90, squeeze=False)
+    by = {(e["query"], e["policy"]): e for e in episodes}
+    for i, q in enumerate(objects):
+        for j, pol in enumerate(policies):
+            ax = axes[i, j]
+            e = by.get((q, pol))
+            if e is None or e.get("skipped"):
+                ax.axis("off")
+                continue
+            _home_search(ax, layout, recs, e.get("order") or [], e.get("path") or [], e.get("truth"))
+            mark = "found" if e.get("correct") else "not found"
+            ax.set_title(f"{q} · {pol}: {mark}, {e.get('sim_s', 0):.0f} s", fontsize=7)
+    fig.suptitle(f"home {layout_seed}: the robot's path per search (blue), searched in order (red), truth (star)",
+                 fontsize=8)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
 def search_map_plot(path: str | Path, result: dict, title: str = "") -> Path:
     """An episode from above: the kitchen's units and receptacles with their ids (the ones the CLI
     takes), the receptacles searched numbered in order and joined, where the object really was (star)
-    and where it was detected (cross), both in the memory frame (every receptacle closed)."""
+    and where it was detected (cross), both in the memory frame (every receptacle closed). A home's
+    (`scene` "home"): its plan, rooms and doorways, with the path the robot drove."""
+    if result.get("scene") == "home":
+        from tasks.scenes import scene_layout, scene_receptacles
+
+        plt = _plt()
+        layout = scene_layout("home", int(result["layout_seed"]))
+        recs = {r.id: r for r in scene_receptacles("home", int(result["layout_seed"]))}
+        lo, hi = layout.bounds()[:2, :2]
+        fig, ax = plt.subplots(figsize=(8.0, 8.0 * float((hi - lo)[1] / (hi - lo)[0])), dpi=100)
+        _home_search(ax, layout, recs, [s["chosen"] for s in result.get("steps", [])], result.get("path") or [],
+                     (result.get("truth") or {}).get("receptacle"), fontsize=7)
+        ax.set_title(title or f"home {result['layout_seed']}: path and search order ({result.get('policy')})",
+                     fontsize=10)
+        return save_figure(fig, path)
     from tasks.layout import generate_layout
     from tasks.receptacles import layout_receptacles
 

@@ -164,7 +164,7 @@ def episode_section(res: dict, heading: str | None = None) -> str:
         parts += ["<h3>Belief before each search</h3>",
                   img(plot_png(lambda p: belief_plot(p, res)), "belief per step")]
         if res.get("layout_seed") is not None:
-            parts += ["<h3>The kitchen from above: search order</h3>",
+            parts += [f"<h3>The {'home' if res.get('scene') == 'home' else 'kitchen'} from above: search order</h3>",
                       img(plot_png(lambda p: search_map_plot(p, res)), "search order")]
         rows = [{"step": k + 1, "chosen": s["chosen"], "belief": s["belief"].get(s["chosen"]),
                  "opened": s.get("opened"), "views": s.get("views"), "found": s.get("found"),
@@ -228,7 +228,23 @@ def closed_loop_sections(run: dict, plot: Path | None = None) -> str:
                                            "receptacle", "opened", "searched", "skill_failures", "sim_s", "wall_s")},
                  "order": " → ".join(e.get("order") or [])} for e in eps]
         parts += ["<h2>Episodes</h2>", table(rows)]
+    if (run.get("suite") or {}).get("scene") == "home":
+        parts += home_sections(eps)
     return "\n".join(parts)
+
+
+def home_sections(episodes: Sequence[dict]) -> list[str]:
+    """A home suite's searches on each home's plan: per home (and episode seed), a panel per object
+    and policy with the path the robot drove (policies.evaluation.plots.home_paths_plot)."""
+    from policies.evaluation.plots import home_paths_plot
+
+    parts = ["<h2>The homes from above: the robot's path per search</h2>"]
+    keys = sorted({(e["layout"], e["seed"]) for e in episodes if e.get("path") is not None})
+    for lay, seed in keys:
+        mine = [e for e in episodes if e["layout"] == lay and e["seed"] == seed and e.get("day") in (None, 1)]
+        parts += [f"<h3>Home {_esc(lay)}, episode seed {_esc(seed)}</h3>",
+                  img(plot_png(lambda p, m=mine, lay=lay: home_paths_plot(p, lay, m)), f"home {lay} paths")]
+    return parts
 
 
 def search_sections(run: dict) -> str:

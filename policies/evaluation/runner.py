@@ -93,7 +93,7 @@ class KitchenWorker:
 
         if self.env is None:
             w, h = self.suite.camera
-            self.env = make_kitchen(layout, w, h, world=self.suite.world)
+            self.env = make_kitchen(layout, w, h, world=self.suite.world, scene=self.suite.scene)
             self.backend = backend_from_options(self.suite.relevancy, self.suite.noise, seed=0)
         if self.suite.enroll and self.enrolled_in != layout:  # this household's own objects, shown once
             from policies.robot.enrollment import enroll_backend, photograph_kitchen
@@ -115,7 +115,8 @@ class KitchenWorker:
         from policies.evaluation.closed_loop import load_habit
         from tasks.habits import Habit
 
-        return Habit.from_dict(self.habit_json) if self.habit_json is not None else load_habit(self.suite.habit)
+        return Habit.from_dict(self.habit_json) if self.habit_json is not None else load_habit(self.suite.habit,
+                                                                                                self.suite.scene)
 
     def _day_habit(self, layout: int, day: int):
         """The habit of memory day `day` in `layout` under the suite's scenario."""
@@ -135,7 +136,7 @@ class KitchenWorker:
 
         env = self._kitchen(layout)
         path = self._fresh(f"train-{layout}.sqlite")
-        store = open_memory(path, layout)
+        store = open_memory(path, layout, scene=self.suite.scene)
         try:
             first = TRAIN_SEED_OFFSET + 1000 * layout + self.suite.first_seed
             if not self.suite.scenario.dynamic:
@@ -161,7 +162,7 @@ class KitchenWorker:
         for k in range(self.suite.scenario.days):
             t = self.suite.train_days + k
             rs = day_seed(layout, seed, t)
-            store = open_memory(self._fresh("sweep.sqlite"), layout)
+            store = open_memory(self._fresh("sweep.sqlite"), layout, scene=self.suite.scene)
             try:
                 day = explore(env, store, self._day_habit(layout, t), 1, layout, self._backend(rs), first_seed=rs,
                               first_day=t + SWEEP_AT)[0]
@@ -205,7 +206,7 @@ class KitchenWorker:
                                day=t)
             out.append({**rec, "day": k + 1, "memory_day": t})
             if days:
-                store = open_memory(path, layout)
+                store = open_memory(path, layout, scene=self.suite.scene)
                 try:
                     store.add_observations([Observation(r["label"], tuple(r["xyz"]), r["receptacle_id"], r["score"],
                                                         r["time"], r["episode"], r["view_id"])
@@ -220,6 +221,7 @@ class KitchenWorker:
         from perception import parse_query
         from policies.evaluation.closed_loop import run_episode
         from tasks.habits import PlacementError
+        from tasks.home import room_of
 
         env = self._kitchen(layout)
         key = {"layout": layout, "object": parse_query(query).target, "query": query, "seed": seed,
@@ -242,7 +244,10 @@ class KitchenWorker:
                 "correct": bool(res["found"] and res["correct"]), "receptacle": res["receptacle"],
                 "opened": res["opened"], "searched": res["searched"], "skill_failures": res["skill_failures"],
                 "sim_s": res["sim_seconds"], "wall_s": res["wall_seconds"], "reason": res["reason"],
-                **({"enrolled": self.enrolled} if self.suite.enroll else {})}
+                **({"enrolled": self.enrolled} if self.suite.enroll else {}),
+                # a home: the room of the truth and of each search, and the base's path (x, y every second)
+                **({"truth_room": room_of(truth) if truth else None, "rooms": [room_of(s["chosen"]) for s in res["steps"]],
+                    "path": res["path"]} if self.suite.scene != "kitchen" else {})}
 
 
 # ------------------------------------------------------------------------------------ executors
@@ -421,7 +426,7 @@ def run_suite(suite: Suite, run_dir: str | Path, workers: int | None = 1, addres
         return [rows[k] for k in _suite_keys(suite) if k in rows]
     from policies.evaluation.closed_loop import load_habit
 
-    habit = load_habit(suite.habit)
+    habit = load_habit(suite.habit, suite.scene)
     if dynamic:  # a move with nowhere to go fails here, before any simulator starts
         for lay in need:
             for t in range(suite.train_days + suite.scenario.days):

@@ -25,7 +25,9 @@ last two a task is a sequence of `days` episodes, one a day after training, on o
 keeps learning from each day's search and sweep. `pairs`: the paired differences to report
 (default `PAIRS`, those the policies allow). `world`: the world the kitchens are built in
 (tasks/world.py: {"name": "new", "instances": "heldout", "styles": "heldout", "clutter": 2});
-default the classic world.
+default the classic world. `scene`: "kitchen" (the default) or "home" (tasks/scenes.py: the home of
+each layout seed, its habit the home's default unless `habit` names a file); a home's records keep
+the robot's path per search (its report draws it on the home's plan).
 """
 from __future__ import annotations
 
@@ -255,6 +257,7 @@ class Suite:
     pairs: list[list[str]] | None = None
     world: dict = field(default_factory=lambda: {"name": "classic"})  # tasks.world.World's fields
     enroll: int = 0  # photographs of each of a kitchen's objects shown to the robot first (0: none)
+    scene: str = "kitchen"  # or "home" (tasks/scenes.py)
     name: str = "custom"
 
     def __post_init__(self) -> None:
@@ -269,6 +272,14 @@ class Suite:
         if len(set(self.policies)) != len(self.policies):
             raise ValueError(f"a policy is named twice in {', '.join(self.policies)}")
         self.scenario = Scenario.of(self.scenario)
+        from tasks.scenes import check_scene
+
+        check_scene(self.scene)
+        if self.scene != "kitchen" and self.scenario.dynamic:
+            raise ValueError(f"a {self.scenario.kind} scenario moves objects between a kitchen's receptacles; "
+                             f"it is not made for the {self.scene} scene yet (use the static scenario)")
+        if self.scene != "kitchen" and self.enroll:
+            raise ValueError(f"enroll photographs a kitchen's objects; it is not made for the {self.scene} scene yet")
         self.world = World.of(self.world).to_dict()
         if self.pairs is not None:
             self.pairs = [[str(a), str(b)] for a, b in self.pairs]

@@ -127,6 +127,10 @@ def estimate_table(summary: dict, suite, cores: Sequence[int] = (1, 2, 64)) -> s
            f"training day and {', '.join(f'{p} {v:.1f} s' for p, v in mean_ep.items())} per episode"
            + (f"; {', '.join(unmeasured)}, not in that run, at the slowest of those" if unmeasured else "") + ":\n\n"
            "| cores | training | episodes | total |\n|---|---|---|---|\n")
+    measured = (summary.get("suite") or {}).get("scene", "kitchen")
+    if measured != getattr(suite, "scene", "kitchen"):  # a home's days and searches cost more than a kitchen's
+        out = (f"**These costs were measured in a {measured}, the suite runs in a {suite.scene}**: give a summary "
+               f"of the suite's own scene (a run on a few of its layouts) for its estimate.\n\n") + out
     for c in cores:
         t_train = math.ceil(n_lay / min(c, n_lay)) * suite.train_days * per_day
         t_eps = ep_s / c

@@ -1,0 +1,84 @@
+"""The shipped home suite (hideseek-home) and what a home's suite adds: its field, the refusals, the
+report's plans with the robot's path per search, the estimate's warning on kitchen costs. No simulator."""
+from __future__ import annotations
+
+import pytest
+
+from policies.evaluation.suite import Suite
+
+
+def test_the_shipped_home_suite():
+    s = Suite.load("hideseek-home")
+    assert s.scene == "home" and s.layouts == list(range(100, 116)) and len(s.objects) >= 3
+    assert s.train_days == 3 and s.relevancy == "groundtruth" and s.episodes == 1
+    baselines = Suite.load("hideseek-baselines")
+    assert set(baselines.policies) <= set(s.policies) and "oracle" in s.policies and "random" in s.policies
+    assert ("bayes", "random") in s.pair_list() and ("bayes", "oracle") in s.pair_list()
+    assert Suite.load("hideseek-baselines").scene == "kitchen"  # the kitchen stays the default
+
+
+def test_a_home_suite_refuses_what_is_made_for_kitchens_only():
+    with pytest.raises(ValueError, match="not made for the home scene"):
+        Suite(layouts="100", objects="keys", scene="home", scenario="moved")
+    with pytest.raises(ValueError, match="unknown scene"):
+        Suite(layouts="100", objects="keys", scene="flat")
+
+
+def test_an_old_run_folder_without_a_scene_resumes_as_a_kitchen(tmp_path):
+    import json
+
+    from policies.evaluation.runner import check_run_dir
+
+    suite = Suite(layouts="100", objects="keys", relevancy="groundtruth")
+    cfg = {k: v for k, v in suite.to_json().items() if k != "scene"}  # written before suites had a scene
+    (tmp_path / "config.json").write_text(json.dumps(cfg))
+    check_run_dir(tmp_path, suite, weights={})
+    with pytest.raises(ValueError, match="scene"):
+        check_run_dir(tmp_path, Suite(layouts="100", objects="keys", relevancy="groundtruth", scene="home"), weights={})
+
+
+def _records():
+    from tasks.scenes import scene_receptacles
+
+    ids = [r.id for r in scene_receptacles("home", 100)]
+    out = []
+    for q in ("keys", "phone"):
+        for k, pol in enumerate(("random", "bayes")):
+            out.append({"layout": 100, "object": q, "query": q, "seed": 0, "policy": pol, "truth": ids[3],
+                        "order": ids[k:k + 3], "found": True, "correct": k == 1, "opened": 2, "searched": 3,
+                        "sim_s": 60.0 + k, "wall_s": 1.0, "path": [[-1.0, -1.5], [-0.5, -1.2], [-3.5, 0.5]]})
+    return out
+
+
+def test_the_report_of_a_home_suite_draws_each_homes_paths(tmp_path):
+    from policies.evaluation.plots import home_paths_plot
+    from policies.evaluation.report import closed_loop_sections
+
+    png = home_paths_plot(tmp_path / "p.png", 100, _records())
+    assert png.stat().st_size > 5000
+    html = closed_loop_sections({"suite": {"name": "hideseek-home", "scene": "home"}, "episodes": _records()})
+    assert "the robot&#x27;s path per search" in html or "the robot's path per search" in html
+    assert html.count("data:image/png;base64") == 1  # one home, one episode seed
+    kitchen = closed_loop_sections({"suite": {"name": "x"}, "episodes": _records()})
+    assert "path per search" not in kitchen
+
+
+def test_a_home_finds_map_is_the_homes_plan(tmp_path):
+    from policies.evaluation.plots import search_map_plot
+
+    r = _records()[1]
+    res = {"scene": "home", "layout_seed": 100, "policy": "bayes", "path": r["path"],
+           "steps": [{"chosen": c} for c in r["order"]], "truth": {"receptacle": r["truth"], "position": [0, 0, 0]}}
+    assert search_map_plot(tmp_path / "m.png", res).stat().st_size > 5000
+
+
+def test_the_estimate_says_when_its_costs_come_from_another_scene():
+    from policies.evaluation.tables import estimate_table
+
+    summary = {"suite": {"scene": "kitchen"}, "training": {"100": [{"wall_seconds": 100.0}]},
+               "episodes": [{"policy": "bayes", "wall_s": 10.0}]}
+    home = Suite.load("hideseek-home")
+    text = estimate_table(summary, home)
+    assert "measured in a kitchen" in text and "| 2 |" in text and "| 64 |" in text
+    same = estimate_table({**summary, "suite": {"scene": "home"}}, home)
+    assert "measured in a kitchen" not in same
