@@ -168,3 +168,32 @@ def test_enrolled_object_is_found_by_its_exemplars(net):
     assert rel[obj].mean() > 2 * rel[~obj].mean()
     b.enroll(None)
     assert b.enrolled == {} and not b._protos
+
+
+def test_fusion_pixels_label_the_output_grid_and_weights_carry_the_fit(net, tmp_path):
+    """`train fusion`'s samples: one logit, similarity and label per output cell and enrolled object;
+    the weights copy with the fitted fusion enrols without being handed one."""
+    from perception.relevancy.pretrained import fusion_pixels, with_fusion
+
+    path = save_weights(tmp_path / "p.pt", net, _fake_text(["keys", "mug"]))
+    b = PretrainedRelevancy(weights=path, input_size=(128, 96), crops=None)
+    ex_rgb, ex_mask = _scene(seed=1)
+    s = ExemplarSet()
+    s.add("keys", [Exemplar(ex_rgb, ex_mask, "test")])
+    s.add("mug", [Exemplar(ex_rgb[::-1].copy(), ex_mask[::-1].copy(), "test")])
+    b.enroll(s, fusion=Fusion())
+    rgb, obj = _scene(seed=2)
+    label = obj.astype(np.int32)  # class 1: keys; no mug in the view
+    logit, sim, pos = fusion_pixels(b, rgb, label, ["other", "keys", "mug"], ["keys", "mug"])
+    assert logit.shape == sim.shape == pos.shape == (2 * 24 * 32,)
+    assert pos[:768].sum() == pytest.approx(obj.sum() / 16, rel=0.3) and not pos[768:].any()
+    with pytest.raises(ValueError, match="not enrolled"):
+        b.category_and_similarity(rgb, ["wallet"])
+    out = with_fusion(path, tmp_path / "f.pt", Fusion(0.5, 3.0, -1.0), {"kitchens": [1000]})
+    b2 = PretrainedRelevancy(weights=out, input_size=(128, 96), crops=None, exemplars=s)
+    assert b2.fusion == Fusion(0.5, 3.0, -1.0) and set(b2.enrolled) == {"keys", "mug"}
+    with pytest.raises(ValueError, match="not a pretrained"):
+        from perception.relevancy.learned import RelevancyNet
+
+        with_fusion(save_weights(tmp_path / "s.pt", RelevancyNet(widths=(8, 8, 16, 16, 16), decoder=8, embed=8,
+                                                                 depth=(1, 1, 1, 1)), {}), tmp_path / "x.pt", Fusion(), {})

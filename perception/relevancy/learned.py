@@ -460,14 +460,18 @@ class LearnedRelevancy:
         H, W = rgb.shape[:2]
         if not phrases:
             return check_output(np.zeros((0, H, W), np.float32), rgb, phrases)
-        x = torch.from_numpy(np.ascontiguousarray(rgb, dtype=np.uint8))[None]
-        x = normalise_images(x)
+        logits = self.image_logits(self.network_input(rgb), phrases)
+        rel = torch.sigmoid(F.interpolate(logits, size=(H, W), mode="bilinear", align_corners=False))[0]
+        return check_output(rel.numpy(), rgb, phrases)
+
+    def network_input(self, rgb: np.ndarray) -> torch.Tensor:
+        """(1, 3, h, w) the view (H, W, 3) uint8 normalised and resized to `input_size`."""
+        H, W = rgb.shape[:2]
+        x = normalise_images(torch.from_numpy(np.ascontiguousarray(rgb, dtype=np.uint8))[None])
         w, h = self.input_size
         if (H, W) != (h, w):  # antialiasing matters only when shrinking
             x = F.interpolate(x, size=(h, w), mode="bilinear", align_corners=False, antialias=h < H or w < W)
-        logits = self.image_logits(x.contiguous(memory_format=torch.channels_last), phrases)
-        rel = torch.sigmoid(F.interpolate(logits, size=(H, W), mode="bilinear", align_corners=False))[0]
-        return check_output(rel.numpy(), rgb, phrases)
+        return x.contiguous(memory_format=torch.channels_last)
 
     def image_logits(self, x: torch.Tensor, phrases: Sequence[str]) -> torch.Tensor:
         """(1, Q, h, w) logits of each phrase on a normalised, resized image (1, 3, H, W)."""

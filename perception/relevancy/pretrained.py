@@ -243,28 +243,75 @@ class PretrainedRelevancy(LearnedRelevancy):
             self._protos[label] = torch.cat([prototypes(f[None], m[None]) for f, m in zip(feats, masks)])
         self.enrolled = exemplars.summary()
 
-    def image_logits(self, x: torch.Tensor, phrases: Sequence[str]) -> torch.Tensor:
-        """The category's logits, and for a phrase naming an enrolled object the fusion of its logit
-        with the pixels' similarity to that object's exemplars."""
+    def _scores(self, x: torch.Tensor, phrases: Sequence[str]) -> tuple[torch.Tensor, list[torch.Tensor | None]]:
+        """(1, Q, h, w) category logits of a normalised image and, per phrase naming an enrolled
+        object, (1, h, w) its pixels' similarity to that object's exemplars (None for the others)."""
         f = self.model.features(x)
         size = tuple(x.shape[-2:])
         logits = self.model.logits_of(self.model.decode(f, size), self.text_embeddings(phrases))
+        sims: list[torch.Tensor | None] = [None] * len(phrases)
         if not self._protos:
-            return logits
+            return logits, sims
         from perception.relevancy import phrases as P
 
         aliases = {lab: [*P.TRAIN.get(lab, ()), *P.HELDOUT.get(lab, ())] for lab in self._protos}
         labels = phrase_labels(phrases, list(self._protos), aliases)
         if not any(labels):
-            return logits
+            return logits, sims
         match = self.model.match_features(f, size)
         for q, lab in enumerate(labels):
             if lab is not None:
                 sim = similarity(match, self._protos[lab])[:, None]
-                sim = F.interpolate(sim, size=logits.shape[-2:], mode="bilinear", align_corners=False)[:, 0]
+                sims[q] = F.interpolate(sim, size=logits.shape[-2:], mode="bilinear", align_corners=False)[:, 0]
+        return logits, sims
+
+    def image_logits(self, x: torch.Tensor, phrases: Sequence[str]) -> torch.Tensor:
+        """The category's logits, and for a phrase naming an enrolled object the fusion of its logit
+        with the pixels' similarity to that object's exemplars."""
+        logits, sims = self._scores(x, phrases)
+        for q, sim in enumerate(sims):
+            if sim is not None:
                 logits[:, q] = self.fusion.logits(logits[:, q], sim)
         return logits
 
+    @torch.inference_mode()
+    def category_and_similarity(self, rgb: np.ndarray, labels: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+        """(Q, h, w) category logits and (Q, h, w) exemplar similarities of the enrolled `labels` on
+        a view, at the network's output grid (what `hideseek train fusion` fits the fusion on)."""
+        missing = [lab for lab in labels if lab not in self._protos]
+        if missing:
+            raise ValueError(f"not enrolled: {', '.join(missing)}")
+        logits, sims = self._scores(self.network_input(rgb), list(labels))
+        return logits[0].numpy(), torch.stack([s[0] for s in sims]).numpy()
+
+
+def fusion_pixels(backend: PretrainedRelevancy, rgb: np.ndarray, label: np.ndarray, class_names: Sequence[str],
+                  labels: Sequence[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Flat per-pixel (category logit, exemplar similarity, is the object) of each enrolled label on
+    one view with its class-index map `label` (H, W): the samples `fit_fusion` fits on. A pixel of
+    the output grid is the object when the object covers at least half of it."""
+    import cv2
+
+    logits, sims = backend.category_and_similarity(rgb, labels)
+    h, w = logits.shape[1:]  # the grid of the view resized to the input size (its padding cut off)
+    label = np.asarray(label)
+    pos = []
+    for lab in labels:
+        m = (label == class_names.index(lab)) if lab in class_names else np.zeros(label.shape, bool)
+        pos.append(cv2.resize(m.astype(np.float32), (w, h), interpolation=cv2.INTER_AREA) >= 0.5)
+    return logits.ravel(), sims.ravel(), np.stack(pos).ravel()
+
+
+def with_fusion(path: str | Path, out: str | Path, fusion: Fusion, fitted: dict) -> Path:
+    """Copy the weights file `path` to `out` with `fusion` (and how it was fitted) in its metadata."""
+    blob = torch.load(path, map_location="cpu", weights_only=False)
+    if blob.get("format") != FORMAT or blob.get("config", {}).get("arch") != "pretrained":
+        raise ValueError(f"{path} is not a pretrained relevancy weights file")
+    blob["meta"] = {**blob.get("meta", {}), "fusion": {"params": fusion.to_json(), "fitted": fitted}}
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    torch.save(blob, out)
+    return Path(out)
+
 
 __all__ = ["PretrainedRelevancyNet", "PretrainedRelevancy", "BACKBONE_PATH", "WEIGHTS_PATH", "FORMAT",
-           "load_backbone", "reinitialise"]
+           "load_backbone", "reinitialise", "fusion_pixels", "with_fusion"]
