@@ -105,3 +105,27 @@ def test_eval_table_draws_the_profile_and_refuses_other_json(tmp_path, capsys):
     bad.write_text("{}")
     assert main(["eval", "table", "--loop", str(bad)]) == 2
     assert "is not `bench loop --json` output" in capsys.readouterr().err
+
+
+def test_a_home_over_its_kitchen_per_day_and_per_search():
+    def runs(day_wall, day_sim, recs, searches):
+        return {"runs": [{"run": "training day 0", "wall_s": day_wall, "sim_s": day_sim, "receptacles": recs}]
+                + [{"run": f"search {p}", "policy": p, "wall_s": w, "sim_s": s} for p, (w, s) in searches.items()]}
+
+    home = runs(40.0, 800.0, 24, {"bayes": (3.0, 40.0), "random": (20.0, 600.0)})
+    kitchen = runs(25.0, 500.0, 13, {"bayes": (1.0, 10.0), "random": (2.0, 30.0)})
+    r = loop_profile.home_over_kitchen(home, kitchen)
+    assert r["day_wall"] == 1.6 and r["day_sim"] == 1.6 and r["day_receptacles"] == [24.0, 13.0]
+    assert r["search_wall"] == {"bayes": 3.0, "random": 10.0} and r["search_sim"] == {"bayes": 4.0, "random": 20.0}
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--against-kitchen"], ["add --scene home"]),
+    (["--scene", "home", "--against-kitchen", "--habit", "h.json"], ["leave out --habit"]),
+])
+def test_bench_loop_against_the_kitchen_is_a_homes(capsys, argv, words):
+    from scripts.cli import main
+
+    assert main(["bench", "loop", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert all(w in err for w in words) and len(err.splitlines()) == 1, err

@@ -200,25 +200,48 @@ def _row(name: str, before: tuple, after: tuple, steps: int, sim_s: float, bare:
             "perception_per_view_s": round(per_view, 3), **extra}
 
 
+def home_over_kitchen(home: dict, kitchen: dict) -> dict:
+    """Wall-time ratios of a home's `profile_loop` over its kitchen's (the same layout seed, one
+    process): per training day (their means) and per search of each policy; what a day and a search
+    cost in a home against the kitchen alone."""
+    def by(res, prefix):
+        rows = [r for r in res["runs"] if r["run"].startswith(prefix)]
+        return rows
+
+    def mean(rows, key):
+        return sum(r[key] for r in rows) / len(rows) if rows else None
+
+    hd, kd = by(home, "training day"), by(kitchen, "training day")
+    out = {"day_wall": None if not hd or not kd else round(mean(hd, "wall_s") / mean(kd, "wall_s"), 2),
+           "day_sim": None if not hd or not kd else round(mean(hd, "sim_s") / mean(kd, "sim_s"), 2),
+           "day_receptacles": [mean(hd, "receptacles"), mean(kd, "receptacles")], "search_wall": {}, "search_sim": {}}
+    for r in by(home, "search "):
+        k = next((x for x in by(kitchen, "search ") if x["run"] == r["run"]), None)
+        if k and k["wall_s"] > 0:
+            out["search_wall"][r["policy"]] = round(r["wall_s"] / k["wall_s"], 2)
+            out["search_sim"][r["policy"]] = round(r["sim_s"] / k["sim_s"], 2) if k["sim_s"] else None
+    return out
+
+
 def profile_loop(layout_seed: int, policies: Sequence[str], query: str, *, days: int = 1, seed: int = 0,
                  habit=None, backend=None, width: int = 320, height: int = 240, world=None,
-                 solver_iterations: int | None = None, log: Callable[[str], None] | None = None) -> dict:
-    """Training days on `layout_seed` into a fresh memory, then one search for `query` by each of
+                 solver_iterations: int | None = None, log: Callable[[str], None] | None = None,
+                 scene: str = "kitchen") -> dict:
+    """Training days on `layout_seed` (a kitchen, or the home of that seed: `scene`) into a fresh memory, then one search for `query` by each of
     `policies` on a copy of it (the same placement for every policy, from `seed`), every run timed
     by part (`PARTS`) beside its floor. `solver_iterations`: PhysX's position iterations instead of
     the task's (a what-if of the physics' cost; it changes what the skills do). Returns the JSON of
     `hideseek bench loop`."""
     from perception.relevancy import backend_from_options
-    from policies.evaluation.closed_loop import explore, make_kitchen, meta_path, open_memory, run_episode
-    from tasks.habits import DEFAULT_HABIT
+    from policies.evaluation.closed_loop import explore, load_habit, make_kitchen, meta_path, open_memory, run_episode
 
     log = log or (lambda s: None)
-    habit = habit or DEFAULT_HABIT
+    habit = habit or load_habit(None, scene)
     backend = backend or backend_from_options("groundtruth")
     tmp = Path(tempfile.mkdtemp(prefix="hideseek-profile-"))
     t0 = time.perf_counter()
     sim = {"scene_config": {"solver_position_iterations": int(solver_iterations)}} if solver_iterations else None
-    env = make_kitchen(layout_seed, width, height, world, sim)
+    env = make_kitchen(layout_seed, width, height, world, sim, scene=scene)
     iterations = env.unwrapped.sim_config.scene_config.solver_position_iterations  # what the kitchen ran with
     try:
         env.reset(seed=seed, options={"layout_seed": layout_seed})
@@ -229,7 +252,7 @@ def profile_loop(layout_seed: int, policies: Sequence[str], query: str, *, days:
         methods, functions = _targets(env, backend)
         memory = tmp / "memory.sqlite"
         with timed(ledger, methods, functions):
-            store = open_memory(memory, layout_seed)
+            store = open_memory(memory, layout_seed, scene=scene)
             try:
                 for d in range(days):
                     before, steps0 = ledger.snapshot(), ledger.calls["env"]
@@ -254,7 +277,7 @@ def profile_loop(layout_seed: int, policies: Sequence[str], query: str, *, days:
     finally:
         env.close()
         shutil.rmtree(tmp, ignore_errors=True)
-    return {"layout_seed": layout_seed, "query": query, "seed": seed, "days": days, "policies": list(policies),
+    return {"layout_seed": layout_seed, **({"scene": scene} if scene != "kitchen" else {}), "query": query, "seed": seed, "days": days, "policies": list(policies),
             "relevancy": getattr(backend, "name", ""), "camera": [width, height],
             "world": (world.to_dict() if hasattr(world, "to_dict") else world) or {"name": "classic"},
             "bare": {"step_ms": round(1000 * bare["step_s"], 2), "render_ms": round(1000 * bare["render_s"], 1)},
