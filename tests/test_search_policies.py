@@ -71,3 +71,13 @@ def test_plan_next_and_order_law_agree(name):
         assert np.all(drawn[:, -1] == 3)
         # Plackett-Luce by hand for (b, c, a, d): 0.5 * 0.4/0.5 * 0.1/0.1 * 1
         assert law[(1, 2, 0, 3)] == pytest.approx(0.4)
+
+
+def test_the_cost_aware_oracle_is_bayes_told_the_truth():
+    truth = {"a": 0.1, "b": 0.5, "c": 0.4, "d": 0.0}
+    cost = make_policy("oracle-cost", PLACES, truth=truth)
+    bayes = make_policy("bayes", PLACES)
+    assert cost.plan(BELIEF, (0, 0, 0))[0].tolist() == bayes.plan(truth, (0, 0, 0))[0].tolist()
+    assert cost.next({"a": 1.0, "b": 0.0, "c": 0.0, "d": 0.0}, (0, 0, 0)) == bayes.next(truth, (0, 0, 0))  # ignores the belief
+    with pytest.raises(ValueError, match="true distribution"):
+        make_policy("oracle-cost", PLACES)

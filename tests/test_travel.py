@@ -113,3 +113,18 @@ def test_home_travel_only_in_a_home_and_one_per_scene(travels):
 def test_a_find_result_keeps_its_path():
     r = FindResult("keys", "keys", "bayes", True, "", path=[[0.0, 1.0], [0.5, 1.2]])
     assert r.to_json()["path"] == [[0.0, 1.0], [0.5, 1.2]]
+
+
+def test_expected_search_time_and_the_orders_in_a_home():
+    from policies.evaluation.home_orders import OrderCosts, check_orders
+
+    c = OrderCosts.__new__(OrderCosts)  # a toy: three places in a row, 10 s apart, 1 s to open
+    c.between = np.array([[0.0, 10.0, 20.0], [10.0, 0.0, 10.0], [20.0, 10.0, 0.0]])
+    c.opening = np.ones(3)
+    p, start = np.array([0.2, 0.3, 0.5]), np.array([0.0, 10.0, 20.0])
+    assert c.expected([0, 1, 2], p, start) == pytest.approx(0.2 * 1 + 0.3 * 12 + 0.5 * 23)
+    res = check_orders([100, 101], ["keys", "phone"], starts=2)
+    assert res["searches"] == res["with_best"] == 8
+    for r in res["rows"]:
+        assert r["best_s"] <= min(r["oracle_s"], r["p_over_c_s"]) + 0.01
+    assert res["p_over_c_over_best"]["mean"] <= res["oracle_over_best"]["mean"]

@@ -35,7 +35,7 @@ import numpy as np
 
 from memory.belief import Belief, as_belief
 
-POLICY_NAMES = ("random", "gmm-sample", "gmm-map", "bayes", "last-seen", "counts", "semantic", "oracle")
+POLICY_NAMES = ("random", "gmm-sample", "gmm-map", "bayes", "last-seen", "counts", "semantic", "oracle", "oracle-cost")
 GROUP = "hideseek.policies"  # the entry-point group installed packages register policies in
 RngLike = np.random.Generator | int | None
 
@@ -329,9 +329,26 @@ class OraclePolicy(GMMMapPolicy):
         return self.truth
 
 
+class OracleCostPolicy(BayesPolicy):
+    """Knows the true distribution and searches by its p*q/c (c: travel + opening from where the robot
+    stands): what `bayes` would do with the truth for its belief. In a kitchen the travel term is small
+    beside the opening and it orders much as `oracle` does; in a home, where a walk to another room costs tens of seconds, most-probable-
+    first is no longer the cheapest order in expectation (policies/evaluation/home_orders.py)."""
+
+    name = "oracle-cost"
+    needs_truth = True
+
+    def __init__(self, places: Any, truth: Belief | Mapping[str, float], **kw: Any) -> None:
+        super().__init__(places, **kw)
+        self.truth = as_belief(truth)
+
+    def _belief(self, belief: Any) -> Belief:
+        return self.truth
+
+
 POLICIES: dict[str, type[SearchPolicy]] = {
     c.name: c for c in (RandomPolicy, GMMSamplePolicy, GMMMapPolicy, BayesPolicy, LastSeenPolicy, CountsPolicy,
-                        SemanticPolicy, OraclePolicy)}
+                        SemanticPolicy, OraclePolicy, OracleCostPolicy)}
 
 
 def policy_class(spec: str) -> type[SearchPolicy]:
