@@ -485,3 +485,22 @@ def test_bench_verify_names_the_objects_it_can_never_accept():
 
     assert never_accepted({"wallet": 1.0, "apple": 0.86, "potato": 1.2, "fork": 0.999}) == ["potato", "wallet"]
     assert never_accepted({"apple": 0.5}) == []
+
+
+def test_enrollment_flags_are_checked_before_any_kitchen(capsys, tmp_path):
+    mem = str(tmp_path / "k.sqlite")
+    _refused(capsys, tmp_path, ["enroll", "--memory", mem], "--world new")
+    _refused(capsys, tmp_path, ["enroll", "--memory", mem, "--world", "new", "--views", "0"], "--views")
+    _refused(capsys, tmp_path, ["enroll", "--memory", mem, "--world", "new", "--objects", "keys,unicorn"],
+             "--objects", "unicorn")
+    _refused(capsys, tmp_path, ["enroll", "--memory", mem, "--object", "keys", "--image", "a.png"], "--mask")
+    _refused(capsys, tmp_path, ["enroll", "--memory", mem, "--object", "keys", "--image", "a.png", "--mask", "b.png"],
+             "--image")
+    _refused(capsys, tmp_path, ["find", "find the keys", "--enroll", "2"], "--enroll", "--world new")
+    _refused(capsys, tmp_path, ["find", "find the keys", "--enroll", "-1", "--world", "new"], "--enroll", "at least 0")
+    _refused(capsys, tmp_path, ["find", "find the keys", "--enroll", "2", "--world", "new", "--relevancy", "groundtruth"],
+             "--enroll", "pretrained")
+    _refused(capsys, tmp_path, ["train", "fusion", "--weights", str(tmp_path / "no.pt"), "--data", str(tmp_path / "no.h5"),
+                                "--out", str(tmp_path / "o.pt")], "--data")
+    _refused(capsys, tmp_path, ["train", "fusion", "--weights", "w.pt", "--data", "d.h5", "--out", "o.pt",
+                                "--kitchens", "0"], "--kitchens")
