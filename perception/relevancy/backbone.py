@@ -35,6 +35,8 @@ FEATURES = {4: _P + "Concat_12", 8: _P + "Concat_27", 16: _P + "Concat_42", 32: 
 FEATURE_CHANNELS = {4: 64, 8: 128, 16: 256, 32: 512}
 PAN = {8: _P + "Add_107", 16: _P + "Add_128", 32: _P + "Add_149"}
 PAN_CHANNELS = 128
+COCO = {8: _P + "Sigmoid_154", 16: _P + "Sigmoid_165", 32: _P + "Sigmoid_176"}  # the 80 class maps per level
+COCO_CHANNELS = 80
 STRIDE = 32  # an input side must be a multiple of this
 
 
@@ -72,7 +74,10 @@ def build(tarball: str | Path, out: str | Path = WEIGHTS_PATH) -> Path:
 
 
 def load_backbone(outputs: Sequence[str] | None = None, path: str | Path = WEIGHTS_PATH) -> GraphModule:
-    """The converted NanoDet computing `outputs` (default: the four `FEATURES`), float32 parameters."""
+    """The converted NanoDet computing `outputs` (default: the four `FEATURES`), float32 parameters;
+    a missing file says how to rebuild it."""
+    if not Path(path).is_file():
+        raise FileNotFoundError(f"no converted backbone at {path}: rebuild it with `hideseek assets backbone`")
     return load(path, list(outputs) if outputs is not None else list(FEATURES.values()))
 
 

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from perception.relevancy import backbone as B
 from perception.relevancy import register
 from perception.relevancy.learned import _MEAN, _STD, FORMAT, LearnedRelevancy, PhraseSpace, normalise_images
 from perception.relevancy.matching import Fusion, phrase_labels, prototypes, similarity
@@ -37,20 +38,17 @@ if TYPE_CHECKING:
     from perception.exemplars import ExemplarSet
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
-BACKBONE_PATH = WEIGHTS_DIR / "nanodet.safetensors"
 WEIGHTS_PATH = WEIGHTS_DIR / "pretrained.pt"
 WEIGHTS_ENV = "HIDESEEK_PRETRAINED_WEIGHTS"
-PRETRAINED_CROPS_PATH = WEIGHTS_DIR / "pretrained_crops.pt"  # its second look's crop classifier
-# NanoDet's tensors the decoder reads (NCHW): name, stride, channels. `pyramid`: its PAN outputs;
-# `coco`: its class maps (sigmoid); `fine`: the backbone's last stride-4 features.
-_P = "PartitionedCall/onnx_tf_prefix_"
-PYRAMID = ((f"{_P}Add_149", 32, 128), (f"{_P}Add_128", 16, 128), (f"{_P}Add_107", 8, 128))
-COCO = ((f"{_P}Sigmoid_176", 32, 80), (f"{_P}Sigmoid_165", 16, 80), (f"{_P}Sigmoid_154", 8, 80))
-FINE = (f"{_P}Concat_12", 4, 64)
+# NanoDet's tensors the decoder reads (perception/relevancy/backbone.py, NCHW): (name, stride,
+# channels). `PYRAMID`: its PAN outputs, coarsest first; `COCO`: its class maps (sigmoid) at the
+# same strides; `FINE`: the backbone's stride-4 features.
+PYRAMID = tuple((B.PAN[s], s, B.PAN_CHANNELS) for s in (32, 16, 8))
+COCO = tuple((B.COCO[s], s, B.COCO_CHANNELS) for s in (32, 16, 8))
+FINE = (B.FEATURES[4], 4, B.FEATURE_CHANNELS[4])
 # The backbone's own features the exemplars are matched in (not the pyramid, which the decoder's
 # training would not change but the detector's head was fitted to): strides 8 and 16.
-MATCH = ((f"{_P}Concat_27", 8, 128), (f"{_P}Concat_42", 16, 256))
-MULTIPLE = 32  # the backbone's coarsest stride: inputs are padded to a multiple of it
+MATCH = tuple((B.FEATURES[s], s, B.FEATURE_CHANNELS[s]) for s in (8, 16))
 INPUT_SIZE = (320, 240)  # (w, h) default network input: a 320x240 view as it is (padded to 320x256 inside)
 
 
@@ -58,15 +56,11 @@ def _cbr(cin: int, cout: int) -> nn.Sequential:
     return nn.Sequential(nn.Conv2d(cin, cout, 3, 1, 1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
 
 
-def load_backbone(path: str | Path = BACKBONE_PATH):
-    """The converted NanoDet graph (perception.tfjs GraphModule, float32) and the file's SHA-256."""
+def load_backbone(outputs: Sequence[str], path: str | Path = B.WEIGHTS_PATH):
+    """The converted NanoDet computing `outputs` (float32) and the file's SHA-256."""
     from perception.relevancy import file_sha256
-    from perception.tfjs import load
 
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no converted backbone at {path}: rebuild it with `hideseek assets backbone`")
-    return load(path), file_sha256(path)
+    return B.load_backbone(outputs, path), file_sha256(path)
 
 
 def reinitialise(module: nn.Module) -> None:
@@ -96,15 +90,14 @@ class PretrainedRelevancyNet(PhraseSpace):
     def __init__(self, decoder: int = 64, embed: int = 64, coco: bool = True, finetune: bool = False,
                  pretrained: bool = True, backbone_sha256: str | None = None, backbone_path: str | Path | None = None):
         super().__init__()
-        graph, sha = load_backbone(backbone_path or BACKBONE_PATH)
+        self.taps = [name for name, _, _ in PYRAMID] + ([n for n, _, _ in COCO] if coco else []) + [FINE[0]]
+        self.backbone, sha = load_backbone(self.taps + [n for n, _, _ in MATCH], backbone_path or B.WEIGHTS_PATH)
         if backbone_sha256 and backbone_sha256 != sha:
             raise ValueError(f"these weights were trained on the backbone file with SHA-256 {backbone_sha256[:12]}, "
-                             f"but {backbone_path or BACKBONE_PATH} has {sha[:12]}: rebuild it with "
+                             f"but {backbone_path or B.WEIGHTS_PATH} has {sha[:12]}: rebuild it with "
                              "`hideseek assets backbone`")
         self.config = dict(arch="pretrained", decoder=decoder, embed=embed, coco=coco, finetune=finetune,
                            pretrained=pretrained, backbone_sha256=sha)
-        self.taps = [name for name, _, _ in PYRAMID] + ([n for n, _, _ in COCO] if coco else []) + [FINE[0]]
-        self.backbone = graph.select(self.taps + [n for n, _, _ in MATCH])
         if not pretrained:
             reinitialise(self.backbone)
         self.backbone.requires_grad_(finetune)
@@ -133,7 +126,7 @@ class PretrainedRelevancyNet(PhraseSpace):
         NanoDet's input, RGB in [0, 1], zero-padded right and below to a multiple of 32."""
         x = x * self._std + self._mean
         H, W = x.shape[-2:]
-        return F.pad(x, (0, -W % MULTIPLE, 0, -H % MULTIPLE))
+        return F.pad(x, (0, -W % B.STRIDE, 0, -H % B.STRIDE))
 
     def features(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
         """The backbone's tapped tensors (NCHW) for normalised images x (B, 3, H, W)."""
@@ -313,5 +306,5 @@ def with_fusion(path: str | Path, out: str | Path, fusion: Fusion, fitted: dict)
     return Path(out)
 
 
-__all__ = ["PretrainedRelevancyNet", "PretrainedRelevancy", "BACKBONE_PATH", "WEIGHTS_PATH", "FORMAT",
+__all__ = ["PretrainedRelevancyNet", "PretrainedRelevancy", "WEIGHTS_PATH", "FORMAT",
            "load_backbone", "reinitialise", "fusion_pixels", "with_fusion"]
