@@ -136,3 +136,20 @@ def test_axes_table_has_a_row_per_run_and_refuses_other_json():
     assert "| – | – |" in rows[2] and "| 26 | 0.123 |" in rows[4]  # runs before every category was scored: –
     with pytest.raises(ValueError, match="no 'axes'"):
         axes_table([("c.json", {"layout_seeds": [0, 1]})])
+
+
+def test_paired_simulated_seconds_and_their_ratio():
+    from policies.evaluation.stats import bootstrap_ratio, paired
+
+    rows = []
+    for lay in range(4):
+        for obj in ("keys", "mug"):
+            for pol, t in (("bayes", 20.0 + lay), ("random", 60.0 + 3 * lay)):
+                rows.append({"layout": lay, "object": obj, "query": obj, "seed": 0, "policy": pol, "found": True,
+                             "correct": True, "opened": 1, "searched": 1, "sim_s": t, "wall_s": 1.0})
+    d = paired(rows, "bayes", "random")
+    assert d["mean_sim_s"]["mean"] == pytest.approx(np.mean([(20 + k) - (60 + 3 * k) for k in range(4)]))
+    r = d["sim_s_ratio"]
+    assert r["mean"] == pytest.approx(sum(20 + k for k in range(4)) / sum(60 + 3 * k for k in range(4)))
+    assert r["ci95"][0] <= r["mean"] <= r["ci95"][1] and r["n"] == 8
+    assert bootstrap_ratio([], [], [])["mean"] is None and bootstrap_ratio([1.0], [0.0], [0])["mean"] is None

@@ -61,16 +61,41 @@ def episode_key(r: dict) -> tuple:
     return (r["layout"], r["object"], r["seed"]) + ((r["day"],) if r.get("day") is not None else ())
 
 
-def paired(rows: Sequence[dict], a: str, b: str, metrics: Iterable[str] = ("mean_opened", "success_rate"),
-           seed: int = 0) -> dict:
+def bootstrap_ratio(num: Sequence[float], den: Sequence[float], clusters: Sequence, n_boot: int = N_BOOT,
+                    seed: int = 0) -> dict:
+    """{mean, ci95, n} of sum(num) / sum(den) over paired values (a policy's simulated seconds over
+    another's on the same episodes), the interval from resampling whole clusters (layouts) with
+    replacement, as `bootstrap_mean`. Empty, or a zero denominator: mean None."""
+    a, b = np.asarray(num, float), np.asarray(den, float)
+    if a.size == 0 or b.sum() <= 0:
+        return {"mean": None, "ci95": [None, None], "n": int(a.size)}
+    keys, idx = np.unique(np.asarray([str(c) for c in clusters]), return_inverse=True)
+    rng = np.random.default_rng(seed)
+    if len(keys) > 1:
+        sa, sb = np.bincount(idx, weights=a, minlength=len(keys)), np.bincount(idx, weights=b, minlength=len(keys))
+        pick = rng.integers(0, len(keys), size=(n_boot, len(keys)))
+        num_b, den_b = sa[pick].sum(axis=1), sb[pick].sum(axis=1)
+    else:
+        pick = rng.integers(0, a.size, size=(n_boot, a.size))
+        num_b, den_b = a[pick].sum(axis=1), b[pick].sum(axis=1)
+    ok = den_b > 0
+    lo, hi = np.percentile(num_b[ok] / den_b[ok], [2.5, 97.5])
+    return {"mean": float(a.sum() / b.sum()), "ci95": [float(lo), float(hi)], "n": int(a.size)}
+
+
+def paired(rows: Sequence[dict], a: str, b: str,
+           metrics: Iterable[str] = ("mean_opened", "success_rate", "mean_sim_s"), seed: int = 0) -> dict:
     """a − b on the episodes both policies ran (matched by layout, object, seed, day), per metric
-    {mean, ci95, n} with the layout-clustered bootstrap."""
+    {mean, ci95, n} with the layout-clustered bootstrap; and `sim_s_ratio`, a's simulated seconds over
+    b's on those episodes (sum over sum, the same bootstrap)."""
     by = {p: {episode_key(r): r for r in rows if r["policy"] == p} for p in (a, b)}
     common = sorted(set(by[a]) & set(by[b]), key=str)
     out = {}
     for m in metrics:
         f = METRICS[m]
         out[m] = bootstrap_mean([f(by[a][k]) - f(by[b][k]) for k in common], [k[0] for k in common], seed=seed)
+    out["sim_s_ratio"] = bootstrap_ratio([float(by[a][k]["sim_s"]) for k in common],
+                                         [float(by[b][k]["sim_s"]) for k in common], [k[0] for k in common], seed=seed)
     out["episodes"] = len(common)
     return out
 

@@ -35,9 +35,12 @@ def suite_tables(summary: dict, source: str = "") -> str:
                     f"| {_ci(s['mean_wall_s'], 1)} | {s['skill_failures']} |")
     out = head + "\n".join(rows) + "\n"
     if summary.get("paired"):
-        out += "\nPaired differences (same episodes):\n\n| a − b | episodes | opened | success |\n|---|---|---|---|\n"
+        sim = all("mean_sim_s" in d for d in summary["paired"].values())  # summaries from before keep their table
+        out += ("\nPaired differences (same episodes):\n\n| a − b | episodes | opened | success |"
+                + (" sim s | sim s a / b |\n|---|---|---|---|---|---|\n" if sim else "\n|---|---|---|---|\n"))
         for k, d in summary["paired"].items():
-            out += f"| {k} | {d['episodes']} | {_ci(d['mean_opened'])} | {_ci(d['success_rate'], 1, True)} |\n"
+            out += f"| {k} | {d['episodes']} | {_ci(d['mean_opened'])} | {_ci(d['success_rate'], 1, True)} |"
+            out += (f" {_ci(d['mean_sim_s'], 0)} | {_ci(d['sim_s_ratio'])} |\n" if sim else "\n")
     eff = summary.get("efficiency") or efficiency(summary.get("episodes", []), list(summary["policies"]))
     if eff.get("policies"):
         out += (f"\nSuccess within a budget of simulated time (horizon {eff['horizon_s']:.0f} s, the longest search), "
