@@ -128,3 +128,17 @@ def test_expected_search_time_and_the_orders_in_a_home():
     for r in res["rows"]:
         assert r["best_s"] <= min(r["oracle_s"], r["p_over_c_s"]) + 0.01
     assert res["p_over_c_over_best"]["mean"] <= res["oracle_over_best"]["mean"]
+
+
+def test_a_days_rooms_in_the_order_its_sweep_went():
+    from policies.evaluation.closed_loop import DayResult, rooms_in_order
+
+    layout, recs = scene_layout("home", 100), scene_receptacles("home", 100)
+    tour = greedy_order(stops(recs), (0.0, 0.0), FloorTravel(scene_floorplan("home", 100), recs, layout))
+    order = [g[0].joint or g[0].id for g in tour]
+    assert rooms_in_order(recs, order) == ["kitchen", "bathroom", "living_room"]
+    assert rooms_in_order(scene_receptacles("kitchen", 100), ["drawer_0", "countertop_0"]) == []
+    day = DayResult(0, 1, order, 3, {}, {}, 0, 1.0, 1.0)
+    assert "rooms" not in day.to_json()  # a kitchen's day, as before
+    day.rooms = ["kitchen", "bathroom"]
+    assert day.to_json()["rooms"] == ["kitchen", "bathroom"]

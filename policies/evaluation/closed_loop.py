@@ -162,10 +162,13 @@ class DayResult:
     skipped: bool = False  # its placement could not be made: no sweep, nothing recorded
     evidence: dict[str, float] = field(default_factory=dict)  # label -> the sighting's evidence (its score in memory)
     revisited: list[str] = field(default_factory=list)  # stops reopened for a doubtful sighting's zoomed look
+    rooms: list[str] = field(default_factory=list)  # a home: the rooms the sweep went through, in order
 
     def to_json(self) -> dict:
         d = dict(self.__dict__)
         d["sim_seconds"], d["wall_seconds"] = round(self.sim_seconds, 2), round(self.wall_seconds, 2)
+        if not self.rooms:  # a kitchen's day, as before
+            d.pop("rooms")
         return d
 
 
@@ -240,13 +243,25 @@ def explore(env, store: ObservationStore | None, habit: Habit, days: int, layout
                                                              if s is not None}, truth,
                         sum(not s.success for s in res.skills + again), robot.steps * robot.dt, time.perf_counter() - t0,
                         evidence={k: round(s.evidence, 4) for k, s in found.items() if s is not None},
-                        revisited=revisited)
+                        revisited=revisited, rooms=rooms_in_order(u.receptacles, res.order))
         log(f"  saw {len(day.sightings)} objects: " + ", ".join(f"{k} in {v}" for k, v in day.sightings.items())
             + f" ({day.wall_seconds:.0f} s wall, {day.skill_failures} skill failures"
             + (f", {len(revisited)} stops revisited" if revisited else "") + ")")
         out.append(day)
         if on_day:
             on_day(day)
+    return out
+
+
+def rooms_in_order(receptacles: Sequence, order: Sequence[str]) -> list[str]:
+    """The rooms a sweep's stops (`order`: joints or receptacle ids) went through, each run once
+    (a home's; a kitchen's receptacles name no room: [])."""
+    room = {r.id: r.room for r in receptacles} | {r.joint: r.room for r in receptacles if r.joint}
+    out: list[str] = []
+    for stop in order:
+        k = room.get(stop)
+        if k and (not out or out[-1] != k):
+            out.append(k)
     return out
 
 
