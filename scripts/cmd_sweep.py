@@ -7,9 +7,10 @@ from pathlib import Path
 
 def register(add) -> None:
     p = add(None, "sweep", "visit every receptacle: look closed, open it with the gripper, look inside, close it")
-    from scripts.options import add_kitchen_episode_args
+    from scripts.options import add_kitchen_episode_args, add_scene_arg
 
     add_kitchen_episode_args(p)
+    add_scene_arg(p)
     p.add_argument("--receptacles", default=None, help="comma-separated receptacle ids (default: all)")
     p.add_argument("--video", default=None, help="third-person MP4 with the head view inset")
     p.add_argument("--json", default=None, help="skill results and view list as JSON (default: print it on stdout)")
@@ -23,15 +24,21 @@ def run(args: argparse.Namespace) -> int:
 
     layout, seed = kitchen_and_episode(args)
     check_at_least(args.video_every, "--video-every")
-    ids = receptacles_from_args(args.receptacles, layout)  # from the layout, before the simulator
+    scene = args.scene
+    ids = receptacles_from_args(args.receptacles, layout, scene=scene)  # from the layout, before the simulator
 
     from policies.evaluation.video import Recorder
     from policies.robot.skills.robot import CONTROL_MODE, Robot
     from policies.robot.sweep import sweep
     from tasks.make import make_env
 
-    with stage(f"building kitchen layout {layout}"):
-        env = make_env(layout, control_mode=CONTROL_MODE, render_mode="rgb_array" if args.video else None)
+    kw = {}
+    if scene == "home":  # a sweep of every room runs past a search's horizon (truncation only flags it)
+        from tasks.home_env import HOME_SWEEP_EPISODE_STEPS
+
+        kw["max_episode_steps"] = HOME_SWEEP_EPISODE_STEPS
+    with stage(f"building {scene} layout {layout}"):
+        env = make_env(layout, scene, control_mode=CONTROL_MODE, render_mode="rgb_array" if args.video else None, **kw)
         env.reset(seed=seed)
     rec = Recorder(env, every=args.video_every) if args.video else None
     robot = Robot(env, on_step=rec.on_step if rec else None)
@@ -48,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
         bar.refresh()
     if rec:
         rec.write(Path(args.video))
-    out = {"layout_seed": layout, "seed": seed, "order": res.order, "wall_seconds": round(res.wall_seconds, 2),
+    out = {"layout_seed": layout, "seed": seed, **({"scene": scene} if scene != "kitchen" else {}), "order": res.order, "wall_seconds": round(res.wall_seconds, 2),
            "sim_seconds": round(res.sim_seconds, 2), "skills": [s.to_json() for s in res.skills],
            "views": [{"receptacle": v.receptacle, "opened": v.opened, "joint_position": v.joint_position,
                       "sim_time": round(v.sim_time, 2)} for v in res.views],
