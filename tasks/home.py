@@ -21,6 +21,7 @@ from this one record.
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -535,9 +536,13 @@ def wall_strips(home: HomeLayout) -> list[tuple[str, Rect]]:
 
 # ------------------------------------------------------------------------------------ receptacles
 def _kitchen_name(rec: Receptacle) -> Receptacle:
-    """A kitchen receptacle as the home names it: `kitchen_` before its id, its joint and its unit."""
+    """A kitchen receptacle as the home names it: `kitchen_` before its id, its joint and its unit. A
+    surface keeps the kind its kitchen id names ("countertop_0": like a "countertop"), which the
+    language prior describes it by (perception.text.receptacle_kind reads a kitchen surface's kind
+    from its id, and the home's id no longer ends in it)."""
+    like = rec.like or ("" if rec.articulated else re.sub(r"_\d+$", "", rec.id))
     return replace(rec, id=f"kitchen_{rec.id}", unit_id=f"kitchen_{rec.unit_id}",
-                   joint=f"kitchen_{rec.joint}" if rec.joint else None, room="kitchen")
+                   joint=f"kitchen_{rec.joint}" if rec.joint else None, room="kitchen", like=like)
 
 
 def home_receptacles(home: HomeLayout) -> list[Receptacle]:

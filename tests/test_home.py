@@ -148,3 +148,13 @@ def test_a_receptacle_no_room_explains_is_still_refused():
         effective_law(DEFAULT_HABIT, recs)
     with pytest.raises(ValueError, match="entry_console_0"):  # and a home's habit in a kitchen
         effective_law(DEFAULT_HOME_HABIT, layout_receptacles(generate_layout(0)))
+
+
+def test_every_receptacle_of_a_home_has_a_kind_the_language_prior_describes(homes):
+    from perception.text import RECEPTACLE_DESCRIPTIONS, receptacle_kind
+
+    for seed, h in homes.items():
+        kinds = {r.id: receptacle_kind(r.box) for r in home_receptacles(h)}  # a ValueError names one without
+        assert set(kinds.values()) <= set(RECEPTACLE_DESCRIPTIONS)
+        for r in layout_receptacles(generate_layout(seed)):  # the kitchen's as the kitchen scene describes them
+            assert kinds["kitchen_" + r.id] == receptacle_kind(r.box), (seed, r.id)
