@@ -115,6 +115,21 @@ def test_prototypes_and_similarity():
     assert torch.allclose(prototypes(feats, tiny), p, atol=1e-6)
 
 
+def test_contrast_discounts_what_looks_like_the_photographs_background():
+    from perception.relevancy.matching import contrast
+
+    feats = torch.zeros(1, 1, 3, 3)
+    feats[0, 0, 0] = torch.tensor([1.0, 0.0, 0.0])  # the object
+    feats[0, 0, 1] = torch.tensor([0.7, 0.7, 0.0])  # half object, half the studio's grey
+    feats[0, 0, 2] = torch.tensor([0.0, 1.0, 0.0])  # the grey itself
+    obj, grey = torch.tensor([[0.8, 0.6, 0.0]]), torch.tensor([[0.0, 1.0, 0.0]])
+    obj = obj / obj.norm()
+    plain = similarity(feats, obj)[0, 0]
+    assert plain[1] > plain[0]  # alone, the mixed cell wins
+    c = contrast(feats, obj, grey)[0, 0]
+    assert c[0] > c[1] > c[2]
+
+
 def test_fusion_learns_to_trust_the_score_that_predicts():
     rng = np.random.default_rng(0)
     y = rng.random(20000) < 0.05
@@ -161,7 +176,7 @@ def test_enrolled_object_is_found_by_its_exemplars(net):
     s.add("keys", [Exemplar(ex_rgb, ex_mask, "test")])
     with pytest.raises(ValueError, match="fusion"):
         b.enroll(s)
-    b.enroll(s, fusion=Fusion(a=0.0, b=20.0, c=-15.0))
+    b.enroll(s, fusion=Fusion(a=0.0, b=20.0, c=0.0))
     assert b.enrolled == {"keys": {"views": 1, "sources": ["test"]}}
     rgb, obj = _scene(seed=2)
     rel = b.relevancy(rgb, ["keys"])[0]

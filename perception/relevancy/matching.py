@@ -1,9 +1,13 @@
 """Matching a household's enrolled objects in a backbone's feature space.
 
-An exemplar (perception/exemplars.py) becomes a prototype: the mean of the backbone's L2-normalised
-features over its mask, the mask area-pooled to the feature grid so that cells the object only
-touches count less. A view's pixel then scores the largest cosine similarity to any prototype of
-the object (one per exemplar, so each side shown stays its own). The category score knows the
+An exemplar (perception/exemplars.py) becomes two prototypes: the mean of the backbone's
+L2-normalised features over its mask (the mask area-pooled to the feature grid, so that cells the
+object only touches count less) and the mean over the rest of the photograph, its background. A
+view's pixel then scores its largest cosine similarity to any of the object's prototypes (one per
+exemplar, so each side shown stays its own) less its largest similarity to their backgrounds
+(`contrast`). The backbone's cells see far beyond a small object, so an object's prototype is
+partly its photograph's plain surface: alone, the similarity ranks a kitchen's plain surfaces above
+the object (pixel AP 0.0004 on 60 training views, chance 0.0004); less the background's, 0.068. The category score knows the
 category, the similarity the very instance; `Fusion` combines them per pixel as a logistic
 regression on (category logit, similarity), fitted on training kitchens (`fit_fusion`), so that
 neither has to be trusted alone. Pure torch/numpy.
@@ -38,6 +42,11 @@ def similarity(feats: torch.Tensor, protos: torch.Tensor) -> torch.Tensor:
     """(B, h, w) the largest cosine similarity of each cell's features (B, h, w, C) to the unit
     prototypes (P, C)."""
     return torch.einsum("bhwc,pc->bhwp", F.normalize(feats, dim=-1), protos).amax(-1)
+
+
+def contrast(feats: torch.Tensor, protos: torch.Tensor, background: torch.Tensor) -> torch.Tensor:
+    """(B, h, w) `similarity` to the object's prototypes less that to their photographs' backgrounds."""
+    return similarity(feats, protos) - similarity(feats, background)
 
 
 @dataclass(frozen=True)
@@ -94,4 +103,4 @@ def phrase_labels(phrases: Sequence[str], enrolled: Sequence[str], aliases: dict
     return [table.get(p.strip().lower()) for p in phrases]
 
 
-__all__ = ["prototypes", "similarity", "Fusion", "fit_fusion", "phrase_labels", "MIN_COVER"]
+__all__ = ["prototypes", "similarity", "contrast", "Fusion", "fit_fusion", "phrase_labels", "MIN_COVER"]

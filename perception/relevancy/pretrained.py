@@ -32,7 +32,7 @@ import numpy as np
 from perception.relevancy import backbone as B
 from perception.relevancy import register
 from perception.relevancy.learned import _MEAN, _STD, FORMAT, LearnedRelevancy, PhraseSpace, normalise_images
-from perception.relevancy.matching import Fusion, phrase_labels, prototypes, similarity
+from perception.relevancy.matching import Fusion, contrast, phrase_labels, prototypes
 
 if TYPE_CHECKING:
     from perception.exemplars import ExemplarSet
@@ -204,7 +204,8 @@ class PretrainedRelevancy(LearnedRelevancy):
         # how an enrolled object's category logit and exemplar similarity combine (`hideseek train
         # fusion` fits it on training kitchens and writes it into the weights' metadata)
         self.fusion = Fusion(**self.meta["fusion"]["params"]) if self.meta.get("fusion") else None
-        self._protos: dict[str, torch.Tensor] = {}
+        self._protos: dict[str, torch.Tensor] = {}  # label -> (P, C) its exemplars' prototypes
+        self._backgrounds: dict[str, torch.Tensor] = {}  # label -> (P, C) their photographs' backgrounds
         self.enrolled: dict[str, dict] = {}
         if exemplars is not None:
             self.enroll(exemplars)
@@ -218,7 +219,7 @@ class PretrainedRelevancy(LearnedRelevancy):
         """Teach the household's own objects: each label's exemplars become prototypes in the
         backbone's feature space (replacing any enrolled before; None: forget them). `fusion`
         overrides the weights' own (fitting one needs prototypes without it)."""
-        self._protos, self.enrolled = {}, {}
+        self._protos, self._backgrounds, self.enrolled = {}, {}, {}
         if fusion is not None:
             self.fusion = fusion
         if exemplars is None or not len(exemplars):
@@ -234,11 +235,12 @@ class PretrainedRelevancy(LearnedRelevancy):
                 feats.append(self.model.match_features(self.model.features(x), size)[0])
                 masks.append(torch.from_numpy(np.asarray(e.mask, bool)))
             self._protos[label] = torch.cat([prototypes(f[None], m[None]) for f, m in zip(feats, masks)])
+            self._backgrounds[label] = torch.cat([prototypes(f[None], ~m[None]) for f, m in zip(feats, masks)])
         self.enrolled = exemplars.summary()
 
     def _scores(self, x: torch.Tensor, phrases: Sequence[str]) -> tuple[torch.Tensor, list[torch.Tensor | None]]:
         """(1, Q, h, w) category logits of a normalised image and, per phrase naming an enrolled
-        object, (1, h, w) its pixels' similarity to that object's exemplars (None for the others)."""
+        object, (1, h, w) its pixels' contrast to that object's exemplars (matching.contrast) (None for the others)."""
         f = self.model.features(x)
         size = tuple(x.shape[-2:])
         logits = self.model.logits_of(self.model.decode(f, size), self.text_embeddings(phrases))
@@ -254,7 +256,7 @@ class PretrainedRelevancy(LearnedRelevancy):
         match = self.model.match_features(f, size)
         for q, lab in enumerate(labels):
             if lab is not None:
-                sim = similarity(match, self._protos[lab])[:, None]
+                sim = contrast(match, self._protos[lab], self._backgrounds[lab])[:, None]
                 sims[q] = F.interpolate(sim, size=logits.shape[-2:], mode="bilinear", align_corners=False)[:, 0]
         return logits, sims
 
