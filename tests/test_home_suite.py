@@ -82,3 +82,24 @@ def test_the_estimate_says_when_its_costs_come_from_another_scene():
     assert "measured in a kitchen" in text and "| 2 |" in text and "| 64 |" in text
     same = estimate_table({**summary, "suite": {"scene": "home"}}, home)
     assert "measured in a kitchen" not in same
+
+
+def test_bench_open_in_a_home_sums_up_its_trips_and_a_kitchens_summary_is_as_before():
+    from policies.evaluation.bench_open import summarise
+
+    def trial(rid, room, trip, ok=True):
+        skill = lambda s: {"success": s, "reason": "" if s else "x; no base pose", "sim_seconds": 10.0, "wall_seconds": 1.0}  # noqa: E731
+        t = {"receptacle": rid, "joint": rid, "kind": "drawer", "open": skill(True), "close": skill(ok),
+             "objects_inside": [], "objects_displaced": [], "layout_seed": 100}
+        if room:
+            t.update(room=room, scene="home", trip=trip)
+        return t
+
+    trip = {"success": True, "sim_seconds": 12.0, "info": {"path_m": 5.0, "plan_s": 0.004}}
+    home = summarise([trial("kitchen_drawer_0", "kitchen", None), trial("bedroom_dresser_drawer_0", "bedroom", trip),
+                      trial("bedroom_dresser_drawer_1", "bedroom", None, ok=False)])
+    assert home["scene"] == "home" and home["close_success_rate"] == 2 / 3
+    assert home["trips"] == {"trips": 1, "arrived": 1, "path_m_median": 5.0, "plan_s_median": 0.004,
+                             "plan_s_max": 0.004, "sim_s_median": 12.0}
+    kitchen = summarise([trial("drawer_0", "", None)])
+    assert "scene" not in kitchen and "trips" not in kitchen
