@@ -14,9 +14,10 @@ def register(add) -> None:
     p.add_argument("--json", default=None, help="write the summary here (default: print it on stdout)")
     p.add_argument("--receptacles", default=None, help="partial sweep: comma-separated ids (default: all)")
     p.add_argument("--no-trajectory", action="store_true", help="skip ManiSkill's RecordEpisode trajectory")
-    from scripts.options import add_executor_args, add_kitchen_args, deprecated
+    from scripts.options import add_executor_args, add_kitchen_args, add_scene_arg, deprecated
 
     add_kitchen_args(p)
+    add_scene_arg(p)
     add_executor_args(p)
     deprecated(p, "--first-seed", "--seed", type=int)
     p.set_defaults(func=run)
@@ -32,8 +33,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--episodes must be at least 1, got {args.episodes}")
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise InputError(f"--out {args.out} is a file; give a folder")
-    recs = receptacles_from_args(args.receptacles, args.layout_seed)
-    habit = habit_from_args(args.habit, args.layout_seed)
+    recs = receptacles_from_args(args.receptacles, args.layout_seed, scene=args.scene)
+    habit = habit_from_args(args.habit, args.layout_seed, scene=args.scene)
     workers, address = executor_from_args(args)
     world = world_from_args(args)
     from policies.datasets.episodes import generate, run_config
@@ -41,7 +42,8 @@ def run(args: argparse.Namespace) -> int:
 
     with checking("--out"):
         check_parts(Path(args.out) / "parts", run_config(args.episodes, args.layout_seed, habit, args.seed, recs,
-                                                         args.width, args.height, not args.no_trajectory, world))
+                                                         args.width, args.height, not args.no_trajectory, world,
+                                                         args.scene))
 
     with progress(None, "episodes", total=args.episodes, unit="ep") as bar:
         def tick(done: int, total: int) -> None:
@@ -51,7 +53,8 @@ def run(args: argparse.Namespace) -> int:
         try:
             res = generate(args.out, args.episodes, args.layout_seed, habit, first_seed=args.seed,
                            receptacles=recs, width=args.width, height=args.height, trajectory=not args.no_trajectory,
-                           log=say, workers=workers, address=address, on_episode=tick, world=world)
+                           log=say, workers=workers, address=address, on_episode=tick, world=world,
+                           scene=args.scene)
         except KeyboardInterrupt:  # finished episodes stay in <out>/parts: the same command resumes
             parts = Path(args.out) / "parts"
             done = len(list(parts.glob("ep_*/done.json"))) if parts.exists() else 0

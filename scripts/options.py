@@ -229,7 +229,7 @@ def receptacles_from_args(text: str | None, layout_seed: int, flag: str = "--rec
     from tasks.scenes import scene_receptacles
 
     with checking():
-        check_ids(ids, scene_receptacles(scene, layout_seed), flag)
+        check_ids(ids, scene_receptacles(scene, layout_seed), flag, scene)
     return ids
 
 
@@ -389,7 +389,7 @@ def check_placement(placement: dict, layout_seed: int, flag: str = "--place", sc
     if bad:
         raise InputError(f"{flag}: unknown object {bad[0]!r}; the objects are {', '.join(OBJECT_NAMES)}")
     with checking():
-        check_ids(placement.values(), scene_receptacles(scene, layout_seed), flag)
+        check_ids(placement.values(), scene_receptacles(scene, layout_seed), flag, scene)
 
 
 def check_memory(path: str | None, layout_seed: int, must_exist: bool = True, scene: str = "kitchen") -> None:

@@ -260,15 +260,15 @@ def boxes_at(receptacles: list[Receptacle], joints: dict[str, float]) -> list:
     return [r.box_at(r.joint_in(joints)) for r in receptacles]
 
 
-def check_ids(ids, receptacles: list[Receptacle], what: str = "receptacle") -> list[str]:
+def check_ids(ids, receptacles: list[Receptacle], what: str = "receptacle", scene: str = "kitchen") -> list[str]:
     """`ids` (a list) if each names one of `receptacles`, else a ValueError naming the unknown ones
-    (`what` says where they came from, e.g. a flag) and listing the kitchen's: checked from the
-    layout alone, before any simulator starts."""
+    (`what` says where they came from, e.g. a flag) and listing the kitchen's (or home's): checked
+    from the layout alone, before any simulator starts."""
     ids = list(ids)
     known = [r.id for r in receptacles]
     bad = [i for i in ids if i not in known]
     if bad:
-        raise ValueError(f"{what}: this kitchen has no {', '.join(bad)}; it has {', '.join(known)}")
+        raise ValueError(f"{what}: this {scene} has no {', '.join(bad)}; it has {', '.join(known)}")
     return ids
 
 

@@ -504,3 +504,21 @@ def test_enrollment_flags_are_checked_before_any_kitchen(capsys, tmp_path):
                                 "--out", str(tmp_path / "o.pt")], "--data")
     _refused(capsys, tmp_path, ["train", "fusion", "--weights", "w.pt", "--data", "d.h5", "--out", "o.pt",
                                 "--kitchens", "0"], "--kitchens")
+
+
+def test_dataset_episodes_takes_a_home(capsys, tmp_path):
+    """--scene home: the home's receptacle ids (named by room), and a kitchen's cut-short parts are not
+    resumed as a home's."""
+    _refused(capsys, tmp_path, ["dataset", "episodes", "--scene", "home", "--layout-seed", "100",
+                                "--receptacles", "drawer_0", "--out", str(tmp_path / "h")],
+             "--receptacles: this home has no drawer_0", "living_room_")
+    from policies.datasets.episodes import run_config
+    from scripts.options import habit_from_args
+
+    eps = tmp_path / "eps"
+    (eps / "parts").mkdir(parents=True)
+    kitchen = run_config(1, 100, habit_from_args(None, 100), 0, None, 320, 240, False)
+    (eps / "parts" / "config.json").write_text(json.dumps(kitchen))
+    assert "scene" not in kitchen  # a kitchen's runs are as before
+    _refused(capsys, tmp_path, ["dataset", "episodes", "--scene", "home", "--layout-seed", "100", "--workers", "1",
+                                "--no-trajectory", "--out", str(eps)], "--out", "other settings")

@@ -74,3 +74,22 @@ def test_views_record_the_extra_asset_folders(tmp_path, monkeypatch):
     monkeypatch.setenv(ASSETS_ENV, str(tmp_path / "more"))
     assert run_config(2, 3, 1000, 320, 240, 0, new)["asset_folders"] == [str((tmp_path / "more").resolve())]
     assert "asset_folders" not in run_config(2, 3, 1000, 320, 240, 0, CLASSIC)
+
+
+def test_views_label_a_homes_furniture_by_its_kind():
+    """A home's entities carry their room: the kitchen's are labelled as in a kitchen, the other
+    rooms' pieces by the kind they are (a sofa or a bed is no kind the labels have); names as
+    tasks/furniture.py and tasks/home_env.py set them (a unit's index is there when a room has two)."""
+    from policies.datasets.views import furniture_class
+
+    cases = {"kitchen_cabinet_1_door_link": "cabinet", "kitchen_drawers_0_body": "drawer",
+             "kitchen_drawer_3_link": "drawer", "kitchen_fridge_body": "fridge", "kitchen_countertop_0": "countertop",
+             "living_room_tv_cabinet_0_body": "cabinet", "living_room_tv_cabinet_1_door_link": "cabinet",
+             "living_room_tv_cabinet_top_0": "table", "living_room_coffee_table_0": "table",
+             "living_room_shelf_0": "shelf", "living_room_sofa_0": None, "bedroom_bed_0": None,
+             "bathroom_vanity_body": "cabinet", "bathroom_vanity_door_link": "cabinet",
+             "bathroom_vanity_top_0": "countertop", "bedroom_nightstand_drawer_0_link": "drawer",
+             "bedroom_nightstand_body": "drawer", "bedroom_wardrobe_door_link": "cabinet",
+             "entry_console_0": "table", "hallway_console_drawer_1_link": "drawer", "study_desk_0": "table",
+             "study_desk_drawer_0_link": "drawer", "walls": "wall", "wallet": None, "floor": "floor", "cabinet_0_body": "cabinet"}
+    assert {n: furniture_class(n) for n in cases} == cases

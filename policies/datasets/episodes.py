@@ -30,10 +30,10 @@ class EpisodesWorker:
     episode's own trajectory files, so no file system need be shared with the caller."""
 
     def __init__(self, layout_seed: int, habit: dict, receptacles: Sequence[str] | None, width: int, height: int,
-                 trajectory: bool, world: dict | None = None) -> None:
+                 trajectory: bool, world: dict | None = None, scene: str = "kitchen") -> None:
         from tasks.habits import Habit
 
-        self.world = world
+        self.world, self.scene = world, scene
         self.layout_seed, self.habit, self.receptacles = layout_seed, Habit.from_dict(habit), receptacles
         self.width, self.height, self.trajectory = width, height, trajectory
         self.base = None
@@ -47,7 +47,7 @@ class EpisodesWorker:
         from tasks.habits import PlacementError
 
         if self.base is None:
-            self.base = make_kitchen(self.layout_seed, self.width, self.height, self.world)
+            self.base = make_kitchen(self.layout_seed, self.width, self.height, self.world, scene=self.scene)
         env, d = self.base, self.tmp / f"ep_{e}"
         shutil.rmtree(d, ignore_errors=True)
         if self.trajectory:
@@ -81,21 +81,24 @@ class EpisodesWorker:
 
 
 def run_config(episodes: int, layout_seed: int, habit, first_seed: int, receptacles, width: int, height: int,
-               trajectory: bool, world: World = CLASSIC) -> dict:
+               trajectory: bool, world: World = CLASSIC, scene: str = "kitchen") -> dict:
     """The settings a cut-short run in `<out>/parts` must share to be resumed (`schema.check_parts`);
-    the classic world's runs have no "world" key, as before it existed."""
+    the classic world's runs have no "world" key and a kitchen's no "scene" key, as before they existed."""
     cfg = {"episodes": episodes, "layout_seed": layout_seed, "habit": habit.to_dict(), "first_seed": first_seed,
            "receptacles": list(receptacles) if receptacles else None, "width": width, "height": height,
            "trajectory": trajectory}
-    return cfg if world.classic else {**cfg, "world": world.to_dict()}
+    if not world.classic:
+        cfg["world"] = world.to_dict()
+    return cfg if scene == "kitchen" else {**cfg, "scene": scene}
 
 
 def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_seed: int = 0,
              receptacles: Sequence[str] | None = None, width: int = 320, height: int = 240,
              trajectory: bool = True, log: Callable[[str], None] | None = None, workers: int = 1,
              address: str | None = None, on_episode: Callable[[int, int], None] | None = None,
-             world: World = CLASSIC) -> dict:
-    """Sweep `episodes` episodes (reset seeds first_seed..) of `world` and write out/views.h5 (+ trajectory).
+             world: World = CLASSIC, scene: str = "kitchen") -> dict:
+    """Sweep `episodes` episodes (reset seeds first_seed..) of `world` and write out/views.h5 (+ trajectory);
+    `scene` "home": the home of layout_seed, every room swept (tasks.scenes).
 
     Each episode is one task of the benchmark's executor (`workers`, `address`); finished episodes
     are kept in out/parts/ until all are done (the same command resumes), then merged: views in
@@ -110,7 +113,8 @@ def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_s
     log = log or (lambda s: None)
     out, t0 = Path(out), time.perf_counter()
     parts = out / "parts"
-    start_parts(parts, run_config(episodes, layout_seed, habit, first_seed, receptacles, width, height, trajectory, world))
+    start_parts(parts, run_config(episodes, layout_seed, habit, first_seed, receptacles, width, height, trajectory, world,
+                                  scene))
     names = class_names()
     todo = [e for e in range(episodes) if not (parts / f"ep_{e}" / "done.json").exists()]
     log(f"{episodes - len(todo)} episodes already in {parts}; {len(todo)} to run")
@@ -119,7 +123,7 @@ def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_s
     tick(finished, episodes)
     if todo:
         ex = make_executor(EpisodesWorker, (layout_seed, habit.to_dict(), receptacles, width, height, trajectory,
-                                            world.to_dict()), workers, address)
+                                            world.to_dict(), scene), workers, address)
         try:
             for _, r in ex.run(("episode", (e, first_seed + e)) for e in todo):
                 d = parts / f"ep_{r['e']}"
@@ -147,10 +151,11 @@ def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_s
     # a skipped episode has no trajectory: views are renumbered to the merged trajectory's traj_<k>
     n = merge_views([d / "views.h5" for d in eps], out / "views.h5", width, height, names, OBJECT_NAMES,
                     "hideseek dataset episodes", renumber_episodes=True, layout_seed=layout_seed,
-                    habit=habit.to_dict(), episodes=episodes, trajectory="trajectory.h5" if trajectory else "")
+                    habit=habit.to_dict(), episodes=episodes, trajectory="trajectory.h5" if trajectory else "",
+                    **({"scene": scene} if scene != "kitchen" else {}))
     if trajectory:
         merge_trajectory_files(out / "trajectory.h5", [d / "trajectory.h5" for d in eps])
     shutil.rmtree(parts)
-    return {"out": str(out), "views": n, "episodes": episodes, "skipped": skipped, "views_file": str(out / "views.h5"),
+    return {"out": str(out), **({"scene": scene} if scene != "kitchen" else {}), "views": n, "episodes": episodes, "skipped": skipped, "views_file": str(out / "views.h5"),
             "trajectory": str(out / "trajectory.h5") if trajectory else None, "schema": SCHEMA,
             "wall_s": round(time.perf_counter() - t0, 1)}

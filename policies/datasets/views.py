@@ -40,8 +40,17 @@ def class_names() -> list[str]:
 
 
 def furniture_class(name: str) -> str | None:
-    """Which furniture kind a segmentation entity name belongs to (None: not furniture)."""
+    """Which furniture kind a segmentation entity name belongs to (None: not furniture). A home's
+    names carry their room (tasks/home.py): the kitchen's are the kitchen's own names after
+    "kitchen_", the other rooms' are their pieces'."""
+    from tasks.home import room_of
+
     n = name.lower()
+    room = room_of(n)
+    if room is not None:
+        n = n[len(room) + 1:]
+        if room != "kitchen":
+            return _room_piece_class(room, n)
     if re.match(r"cabinet_\d+_(body|door_link)", n):
         return "cabinet"
     if re.match(r"drawers?_\d+_(body|link)", n):
@@ -51,8 +60,30 @@ def furniture_class(name: str) -> str | None:
     for k in ("countertop", "shelf", "table", "floor"):
         if n.startswith(k):
             return k
-    if n.startswith("wall"):
+    if re.fullmatch(r"walls?(?:_.*)?", n):  # not "wallet"
         return "wall"
+    return None
+
+
+def _room_piece_class(room: str, n: str) -> str | None:
+    """The furniture kind of a piece's entity in a home's room other than the kitchen (`n` without
+    the room): drawers and their bodies are drawers, doors and cabinet bodies cabinets, a unit's top
+    what tasks.home describes it as (a table, the vanity's a countertop), a surface piece its body
+    when that is a kind the labels have (a table, a shelf; a sofa or a bed is none)."""
+    from tasks.home import FURNITURE as PIECES, TOP_LIKE
+
+    if re.fullmatch(r".+_drawer_\d+_link", n):
+        return "drawer"
+    if m := re.fullmatch(r"(.+?)_top_\d+", n):
+        like = TOP_LIKE.get(m[1], "table")
+        return like if like in FURNITURE else None
+    pieces = PIECES.get(room, ())
+    if m := re.fullmatch(r"(.+?)(?:_\d+)?_(?:body|door_link)", n):
+        unit = next((p.unit for p in pieces if p.name == m[1] and p.unit), "")
+        return {"cabinet": "cabinet", "drawers": "drawer"}.get(unit)
+    if m := re.fullmatch(r"(.+?)_\d+", n):
+        body = next((p.surface for p in pieces if p.name == m[1] and p.surface), "")
+        return body if body in FURNITURE else None
     return None
 
 
