@@ -11,10 +11,12 @@ from perception.relevancy import DEFAULT_BACKEND
 def register(add) -> None:
     p = add(None, "perceive", "look into the receptacles a query names, fuse relevancy, locate the object; "
                               "write heatmap overlays, the fused cloud (PLY), a top-down plot and a JSON detection")
-    from scripts.options import add_kitchen_episode_args, add_relevancy_args
+    from scripts.options import add_kitchen_episode_args, add_relevancy_args, add_scene_arg
 
     add_kitchen_episode_args(p)
-    p.add_argument("--query", required=True, help='e.g. "apple", "apple in fridge", "fork in the open cabinet"')
+    add_scene_arg(p)
+    p.add_argument("--query", required=True, help='e.g. "apple", "apple in fridge", "fork in the open cabinet" '
+                                                 '(a home: also a room or a piece, "keys in the nightstand")')
     add_relevancy_args(p, DEFAULT_BACKEND)
     p.add_argument("--backend-arg", action="append", default=[], metavar="KEY=VALUE",
                    help="constructor argument for the backend (value parsed as JSON if it can be); repeatable")
@@ -41,9 +43,10 @@ def run(args: argparse.Namespace) -> int:
 
     # everything that can be wrong with the request fails before the simulator starts
     layout, seed = kitchen_and_episode(args)
-    check_query(args.query, layout)
+    scene = args.scene
+    check_query(args.query, layout, scene)
     place = parse_pairs(args.place, "--place")
-    check_placement(place, layout)
+    check_placement(place, layout, scene=scene)
     check_relevancy(args.relevancy)
     options = parse_pairs(args.backend_arg, "--backend-arg", as_json=True)
     with checking("--backend-arg"):
@@ -53,8 +56,8 @@ def run(args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out else new_run_dir("perceive")
     args.out = str(out)  # where a crash's partial results are
-    with stage(f"building kitchen layout {layout}"):
-        env = make_env(layout, camera_width=args.width, camera_height=args.height,
+    with stage(f"building {scene} layout {layout}"):
+        env = make_env(layout, scene, camera_width=args.width, camera_height=args.height,
                        obs_mode="rgb+depth+segmentation")
     try:
         env.reset(seed=seed, options={"placement": place} if place else None)
@@ -71,7 +74,9 @@ def run(args: argparse.Namespace) -> int:
         truth = record["ground_truth"]
         topdown_plot(out / "topdown.png", loc.grid, query.target, detection=loc.detections[query.target],
                      truth=truth["position"], boxes=loc.boxes,
-                     title=f"{query.text!r}: relevancy of {query.target!r} (layout {layout})")
+                     title=f"{query.text!r}: relevancy of {query.target!r} ({'layout' if scene == 'kitchen' else scene} {layout})")
+        if scene != "kitchen":
+            record["scene"] = scene
         record["files"] = {"overlays": images, "cloud": "cloud.ply", "topdown": "topdown.png",
                            "detection": "detection.json"}
         write_json(record, out / "detection.json")

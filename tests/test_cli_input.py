@@ -522,3 +522,13 @@ def test_dataset_episodes_takes_a_home(capsys, tmp_path):
     assert "scene" not in kitchen  # a kitchen's runs are as before
     _refused(capsys, tmp_path, ["dataset", "episodes", "--scene", "home", "--layout-seed", "100", "--workers", "1",
                                 "--no-trajectory", "--out", str(eps)], "--out", "other settings")
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["perceive", "--scene", "home", "--layout-seed", "100", "--query", "keys in the garage"],
+     ["reference 'garage' names no receptacle or room of this home", "living_room"]),
+    (["perceive", "--scene", "home", "--layout-seed", "100", "--query", "keys", "--place", "keys=drawer_0"],
+     ["--place: this home has no drawer_0"]),
+])
+def test_perceive_checks_a_homes_query_and_places(capsys, tmp_path, argv, words):
+    _refused(capsys, tmp_path, argv, *words)

@@ -15,9 +15,8 @@ import numpy as np
 from perception import Query, parse_query
 from perception.localize import Detection
 from perception.pipeline import Located, locate
-from perception.query import receptacles_for
 from perception.relevancy import RelevancyBackend
-from policies.robot.agent import check_target
+from policies.robot.agent import check_target, referenced_receptacles
 from tasks.habits import PlacementError, fits
 from tasks.layout import generate_layout
 from tasks.objects import OBJECT_NAMES
@@ -58,13 +57,13 @@ def score(det: Detection, truth: dict) -> dict:
 
 def perceive(env, text: str, backend: RelevancyBackend, open_minus_closed: bool = False,
              threshold: float = 0.5) -> tuple[Query, list[ReceptacleViews], Located, dict]:
-    """Answer one query in the env's current kitchen: view the receptacles its reference names
+    """Answer one query in the env's current kitchen or home: view the receptacles its reference names
     (opened, unless the query says closed or the relation is not "in"), fuse and localise.
     Returns the query, the observations, the result and a JSON-ready record."""
     query = parse_query(text)
     check_target(query)
     u = env.unwrapped
-    rids = receptacles_for(query.reference, [r.id for r in u.receptacles])
+    rids = referenced_receptacles(query.reference, u.receptacles) if query.reference else [r.id for r in u.receptacles]
     open_it = query.reference_state != "closed" and query.relation in (None, "in")
     observed = [observe_receptacle(env, rid, opened=open_it, with_closed=open_minus_closed and open_it)
                 for rid in rids]
