@@ -6,9 +6,10 @@ import argparse
 
 def register(add) -> None:
     p = add("bench", "sim", "gym.make, reset and step times with and without the head camera")
-    from scripts.options import add_layouts_arg, add_world_args, deprecated
+    from scripts.options import add_layouts_arg, add_scene_arg, add_world_args, deprecated
 
-    p.add_argument("--layout-seed", type=int, default=0, help="the kitchen: one layout seed")
+    p.add_argument("--layout-seed", type=int, default=0, help="the kitchen (or home): one layout seed")
+    add_scene_arg(p)
     deprecated(p, "--seed", "--layout-seed", type=int, note="it was the kitchen here; bench sim has no episode seed")
     p.add_argument("--steps", type=int, default=30, help="timed steps per configuration")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
@@ -31,7 +32,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.worlds and (any(v is not None for v in (args.world, args.instances, args.styles, args.clutter))
                             or args.layouts != args._layouts_default):
         raise InputError("--layouts and the world flags go with --worlds here (bench sim alone times one "
-                         "classic kitchen, --layout-seed)")
+                         "classic kitchen or home, --layout-seed)")
+    if args.worlds and args.scene != "kitchen":
+        raise InputError("--worlds compares the worlds' kitchens: leave out --scene home")
     if args.worlds:
         layouts = layouts_from_args(args)
         if args.world == "classic":
@@ -41,7 +44,8 @@ def run(args: argparse.Namespace) -> int:
             res = bench_worlds(layouts, {"classic": {"name": "classic"}, "new": new.to_dict()})
         write_json(res, args.json)
         return 0
-    with stage(f"bench sim: make, reset and {args.steps} steps per camera configuration, layout {args.layout_seed}"):
-        res = bench_sim(args.layout_seed, args.steps)
+    with stage(f"bench sim: make, reset and {args.steps} steps per camera configuration, {args.scene} "
+               f"layout {args.layout_seed}"):
+        res = bench_sim(args.layout_seed, args.steps, scene=args.scene)
     write_json(res, args.json)
     return 0

@@ -13,16 +13,17 @@ CONFIGS = [
 ]
 
 
-def bench_sim(layout_seed: int = 0, steps: int = 30, resets: int = 3) -> dict:
+def bench_sim(layout_seed: int = 0, steps: int = 30, resets: int = 3, scene: str = "kitchen") -> dict:
     """Times one process's gym.make, resets after the first, and steps, per camera configuration;
-    then what keeping a built kitchen between episodes saves (`bench_reuse`, run first: it needs a
-    fresh process)."""
+    then what keeping a built kitchen (`scene` "home": home) between episodes saves (`bench_reuse`,
+    run first: it needs a fresh process)."""
     from tasks.make import make_env
 
-    out: dict = {"layout_seed": layout_seed, "steps": steps, "actor_reuse": bench_reuse(), "configs": {}}
+    out: dict = {"layout_seed": layout_seed, **({"scene": scene} if scene != "kitchen" else {}), "steps": steps,
+                 "actor_reuse": bench_reuse(scene=scene), "configs": {}}
     for name, obs_mode, w, h in CONFIGS:
         t = time.perf_counter()
-        env = make_env(layout_seed, obs_mode=obs_mode, camera_width=w, camera_height=h)
+        env = make_env(layout_seed, scene, obs_mode=obs_mode, camera_width=w, camera_height=h)
         make_s = time.perf_counter() - t
         t = time.perf_counter()
         env.reset(seed=0)
@@ -51,15 +52,15 @@ def bench_sim(layout_seed: int = 0, steps: int = 30, resets: int = 3) -> dict:
     return out
 
 
-def bench_reuse(layout_seed: int = 100, repeats: int = 3) -> dict:
-    """What a worker that keeps its kitchen saves per episode: a fresh process's first kitchen (make,
-    reset, first head-camera render: shader compilation) against the fresh scene every later episode
-    resets to (a seeded reset, one render)."""
+def bench_reuse(layout_seed: int = 100, repeats: int = 3, scene: str = "kitchen") -> dict:
+    """What a worker that keeps its kitchen (or home) saves per episode: a fresh process's first
+    scene (make, reset, first head-camera render: shader compilation) against the fresh scene every
+    later episode resets to (a seeded reset, one render)."""
     from tasks.camera import capture_view
     from tasks.make import make_env
 
     t = time.perf_counter()
-    env = make_env(layout_seed, control_mode="pd_joint_pos", camera_width=320, camera_height=240,
+    env = make_env(layout_seed, scene, control_mode="pd_joint_pos", camera_width=320, camera_height=240,
                    render_mode="rgb_array")
     env.reset(seed=0)
     capture_view(env)

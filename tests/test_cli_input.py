@@ -475,6 +475,7 @@ def test_bench_open_does_not_resume_another_scenes_trials(capsys, tmp_path):
     (["bench", "sim", "--world", "new"], ["go with --worlds"]),
     (["bench", "sim", "--layouts", "3-4"], ["go with --worlds"]),
     (["bench", "sim", "--worlds", "--world", "classic"], ["leave out --world classic"]),
+    (["bench", "sim", "--worlds", "--scene", "home"], ["leave out --scene home"]),
 ])
 def test_bench_sim_world_flags(capsys, tmp_path, argv, words):
     _refused(capsys, tmp_path, argv, *words)
