@@ -74,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
         truth = record["ground_truth"]
         topdown_plot(out / "topdown.png", loc.grid, query.target, detection=loc.detections[query.target],
                      truth=truth["position"], boxes=loc.boxes,
-                     title=f"{query.text!r}: relevancy of {query.target!r} ({'layout' if scene == 'kitchen' else scene} {layout})")
+                     title=f"{query.text!r}: relevancy of {query.target!r} "
+                           f"({'layout' if scene == 'kitchen' else scene} {layout})")
         if scene != "kitchen":
             record["scene"] = scene
         record["files"] = {"overlays": images, "cloud": "cloud.ply", "topdown": "topdown.png",

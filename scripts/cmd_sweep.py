@@ -55,7 +55,8 @@ def run(args: argparse.Namespace) -> int:
         bar.refresh()
     if rec:
         rec.write(Path(args.video))
-    out = {"layout_seed": layout, "seed": seed, **({"scene": scene} if scene != "kitchen" else {}), "order": res.order, "wall_seconds": round(res.wall_seconds, 2),
+    out = {"layout_seed": layout, "seed": seed, **({"scene": scene} if scene != "kitchen" else {}),
+           "order": res.order, "wall_seconds": round(res.wall_seconds, 2),
            "sim_seconds": round(res.sim_seconds, 2), "skills": [s.to_json() for s in res.skills],
            "views": [{"receptacle": v.receptacle, "opened": v.opened, "joint_position": v.joint_position,
                       "sim_time": round(v.sim_time, 2)} for v in res.views],

@@ -7,8 +7,8 @@ view's pixel then scores its largest cosine similarity to any of the object's pr
 exemplar, so each side shown stays its own) less its largest similarity to their backgrounds
 (`contrast`). The backbone's cells see far beyond a small object, so an object's prototype is
 partly its photograph's plain surface: alone, the similarity ranks a kitchen's plain surfaces above
-the object (pixel AP 0.0004 on 60 training views, chance 0.0004); less the background's, 0.068. The category score knows the
-category, the similarity the very instance; `Fusion` combines them per pixel as a logistic
+the object (pixel AP 0.0004 on 60 training views, chance 0.0004); less the background's, 0.068.
+The category score knows the category, the similarity the very instance; `Fusion` combines them per pixel as a logistic
 regression on (category logit, similarity), fitted on training kitchens (`fit_fusion`), so that
 neither has to be trusted alone. Pure torch/numpy.
 """

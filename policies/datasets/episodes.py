@@ -156,6 +156,7 @@ def generate(out: str | Path, episodes: int, layout_seed: int, habit, *, first_s
     if trajectory:
         merge_trajectory_files(out / "trajectory.h5", [d / "trajectory.h5" for d in eps])
     shutil.rmtree(parts)
-    return {"out": str(out), **({"scene": scene} if scene != "kitchen" else {}), "views": n, "episodes": episodes, "skipped": skipped, "views_file": str(out / "views.h5"),
+    return {"out": str(out), **({"scene": scene} if scene != "kitchen" else {}), "views": n, "episodes": episodes,
+            "skipped": skipped, "views_file": str(out / "views.h5"),
             "trajectory": str(out / "trajectory.h5") if trajectory else None, "schema": SCHEMA,
             "wall_s": round(time.perf_counter() - t0, 1)}
