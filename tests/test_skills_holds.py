@@ -3,8 +3,8 @@ points of a door's faces that the robot pushes. Pure geometry, no simulator."""
 import numpy as np
 import pytest
 
-from policies.robot.skills.articulate import (PUSH_DEPTH, PUSH_LEAD, PUSH_STANDOFF, _push_lead, door_thickness,
-                                              handle_hold, push_holds)
+from policies.robot.skills.articulate import (EDGE_INSET, PUSH_DEPTH, PUSH_LEAD, PUSH_STANDOFF, _push_lead,
+                                              door_thickness, edge_hold, handle_hold, push_holds)
 from tasks.layout import generate_layout
 from tasks.receptacles import layout_receptacles
 
@@ -43,6 +43,27 @@ def test_push_points_sit_off_the_right_face(seed):
                     along = np.linalg.norm((h.point(q) - hinge)[:2] - off * n[:2])
                     assert 0.12 < along < width  # on the door, between hinge and free edge
                     assert np.allclose(h.pose(q, back=0.1)[:3, 3], h.point(q) + 0.1 * h.normal(q))
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_the_edge_hold_wraps_the_free_edge(seed):
+    """The edge grasp: the gripper origin in the panel's middle, EDGE_INSET in from the free edge at
+    the handle's height; the hand comes in along the door from beyond its edge and the fingers
+    close across the panel (along the face's normal), whatever the angle."""
+    for rec in _doors(seed):
+        h = edge_hold(rec)
+        assert h.grip and h.edge
+        hinge = rec.hinge_world
+        for q in (0.0, 0.6, 1.5):
+            n = rec.front_normal(q)
+            p = h.point(q) - hinge
+            assert float(p[:2] @ n[:2]) == pytest.approx(-door_thickness(rec) / 2, abs=1e-9)
+            along = h.normal(q)
+            assert abs(float(along @ n)) < 1e-9 and np.linalg.norm(along) == pytest.approx(1.0)
+            assert float(p[:2] @ along[:2]) == pytest.approx(rec.door_width - EDGE_INSET, abs=1e-9)
+            assert p[2] == pytest.approx(rec.handle_world(q)[2] - hinge[2])
+            rot = h.pose(q)[:3, :3]
+            assert np.allclose(rot[:, 0], -along) and abs(float(rot[:, 1] @ n)) == pytest.approx(1.0)
 
 
 @pytest.mark.parametrize("seed", [0, 3, 22])

@@ -67,13 +67,20 @@ class Hold:
     side: float = 1.0
     grip: bool = True
     name: str = "handle"
+    edge: bool = False  # the door's free edge, grasped across the panel (`edge_hold`)
 
     def point(self, q: float) -> np.ndarray:
         """World position of the gripper origin at joint position `q`."""
         return self.rec.moving_point_world(self.local, q)
 
     def normal(self, q: float) -> np.ndarray:
-        """Outward normal of the face the hand works on (the hand approaches along its negative)."""
+        """Outward normal of the face the hand works on (the hand approaches along its negative); for
+        the free edge, the door's direction from hinge to edge."""
+        if self.edge:
+            hinge = np.asarray(self.rec.hinge_local, float)
+            free = np.sign(self.rec.handle_local[1] - hinge[1])
+            d = self.rec.moving_point_world(hinge + [0.0, free, 0.0], q) - self.rec.moving_point_world(hinge, q)
+            return d / np.linalg.norm(d)
         return self.side * self.rec.front_normal(q)
 
     def pose(self, q: float, back: float = 0.0) -> np.ndarray:
@@ -112,6 +119,24 @@ def push_holds(rec, side: float) -> list[Hold]:
             out.append(Hold(rec, np.array([x, hinge[1] + free * r, z]), side, grip=False,
                             name=f"push {'outer' if side > 0 else 'inner'} face at {r:.2f} m"))
     return out
+
+
+EDGE_INSET = 0.02  # m in from a door's free edge to the gripper origin: the fingertips wrap the
+# edge, clear of the handle bar (6 cm in from the edge and HANDLE_OFFSET off the face)
+EDGE_RELEASE = 0.5  # rad: an edge grasp closes a door this far, no farther (nearer closed, the
+# palm beyond the edge meets the unit beside it); the handle or the outer face does the rest
+
+
+def edge_hold(rec) -> Hold:
+    """The free edge of a door, grasped across its panel at the handle's height. The fallback where
+    neither the handle nor a face can be reached: a door swung past 80 degrees beside a wall or a
+    tall unit on its hinge side has both its outer face and its handle turned to that side, while
+    its edge points into the room."""
+    hinge = np.asarray(rec.hinge_local, float)
+    free = np.sign(rec.handle_local[1] - hinge[1])
+    x = rec.front_x - door_thickness(rec) / 2
+    return Hold(rec, np.array([x, hinge[1] + free * (rec.door_width - EDGE_INSET), float(rec.handle_local[2])]),
+                name="door edge", edge=True)
 
 
 @dataclass
@@ -529,15 +554,18 @@ def actuate(robot: Robot, rec, q_goal: float, skill: str, tol: float, retries: i
     def plan(q0: float, tried: list, push_first: bool) -> ReachPlan | None:
         """The handle first; a revolute door is pushed where no grasp reaches (its outer face to
         close it; its inner face to swing it wider once it is ajar enough for the hand to get
-        behind). `push_first`: try the pushes before the handle (grasps keep failing)."""
-        holds = [handle_hold(rec)]
+        behind), and grasped by its free edge where neither reaches (closing: only to
+        EDGE_RELEASE). `push_first`: try the pushes before the handle (grasps keep failing)."""
+        holds = [(handle_hold(rec), q_goal)]
         if rec.joint_type == "revolute":
             closing = q_goal < q0
             if closing or q0 >= PUSH_OPEN_FROM:
-                pushes = push_holds(rec, 1.0 if closing else -1.0)
+                pushes = [(h, q_goal) for h in push_holds(rec, 1.0 if closing else -1.0)]
                 holds = pushes + holds if push_first else holds + pushes
-        for h in holds:
-            p = plan_reach(robot, rec, q0, q_goal, exclude=tried, hold=h)
+                if not closing or q0 > EDGE_RELEASE + 0.1:
+                    holds.append((edge_hold(rec), max(q_goal, EDGE_RELEASE) if closing else q_goal))
+        for h, q1 in holds:
+            p = plan_reach(robot, rec, q0, q1, exclude=tried, hold=h)
             if p is not None:
                 return p
         return None
@@ -565,7 +593,7 @@ def actuate(robot: Robot, rec, q_goal: float, skill: str, tol: float, retries: i
                 continue
             why = _act(robot, hold, p, q_goal, tol)
             if why:
-                reasons.append(why if hold.grip else f"{hold.name}: {why}")
+                reasons.append(why if hold.name == "handle" else f"{hold.name}: {why}")
                 grasp_failures += int(hold.grip)
         ok = done()
         return ok, "" if ok else "; ".join(reasons) or "did not reach the goal", {
