@@ -1,4 +1,4 @@
-"""`hideseek bench localize`: localisation accuracy and fusion time over many kitchens."""
+"""`hideseek bench localize`: localisation accuracy and fusion time over many kitchens (or homes)."""
 from __future__ import annotations
 
 import argparse
@@ -7,9 +7,9 @@ from perception.relevancy import DEFAULT_BACKEND
 
 
 def register(add) -> None:
-    from scripts.options import add_layouts_arg, add_relevancy_args, deprecated
+    from scripts.options import add_layouts_arg, add_relevancy_args, add_scene_arg, deprecated
 
-    p = add("bench", "localize", "locate objects hidden in random receptacles of some kitchens "
+    p = add("bench", "localize", "locate objects hidden in random receptacles of some kitchens (or homes) "
                                  "(views with the receptacle open); JSON: median error, receptacle accuracy, timings")
     add_layouts_arg(p, "0-19", old_count="--seeds", old_first="--first-seed")
     p.add_argument("--objects-per-layout", type=int, default=3, help="objects hidden per kitchen")
@@ -21,6 +21,7 @@ def register(add) -> None:
     p.add_argument("--threshold", type=float, default=0.5)
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
+    add_scene_arg(p)
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
     p.set_defaults(func=run)
 
@@ -40,8 +41,8 @@ def run(args: argparse.Namespace) -> int:
 
     from tasks.make import make_env
 
-    with stage(f"building kitchen layout {seeds[0]}"):
-        env = make_env(seeds[0], camera_width=args.width, camera_height=args.height,
+    with stage(f"building {args.scene} layout {seeds[0]}"):
+        env = make_env(seeds[0], args.scene, camera_width=args.width, camera_height=args.height,
                        obs_mode="rgb+depth+segmentation")
     cases: list[dict] = []
 
@@ -52,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
             f"{case['detected_receptacle'] or 'not found':15s} {err}")
 
     try:
-        res = bench_localize(env, progress(seeds, "kitchens", unit="kitchen"),
+        res = bench_localize(env, progress(seeds, f"{args.scene}s", unit=args.scene),
                              lambda s: backend_from_options(args.relevancy, args.noise, s, options),
                              objects_per_seed=args.objects_per_layout, open_minus_closed=args.open_minus_closed,
                              threshold=args.threshold, log=log)
@@ -62,6 +63,6 @@ def run(args: argparse.Namespace) -> int:
     finally:
         env.close()
     res = {"relevancy": args.relevancy, "noise": args.noise if args.relevancy != "groundtruth" else (args.noise or "none"),
-           "image": [args.height, args.width], **res}
+           "image": [args.height, args.width], **({"scene": args.scene} if args.scene != "kitchen" else {}), **res}
     write_json(res, args.json)
     return 0

@@ -1,4 +1,4 @@
-"""`hideseek bench relevancy`: the learned relevancy model on held-out kitchens (AP, IoU, localisation, probes)."""
+"""`hideseek bench relevancy`: the learned relevancy model on held-out kitchens or homes (AP, IoU, localisation, probes)."""
 from __future__ import annotations
 
 import argparse
@@ -6,8 +6,8 @@ import argparse
 
 def register(add) -> None:
     p = add("bench", "relevancy", "pixel AP/IoU per object, held-out phrasings, localisation vs groundtruth, "
-                                  "speed and the seed paper's robustness probes, on held-out kitchens")
-    from scripts.options import add_layouts_arg, add_relevancy_args, deprecated
+                                  "speed and the seed paper's robustness probes, on held-out kitchens (or homes)")
+    from scripts.options import add_layouts_arg, add_relevancy_args, add_scene_arg, deprecated
 
     add_layouts_arg(p, "0-9", help="held-out kitchens, one range below 1000 (training used 1000+)",
                     old_count="--scenes", old_first="--first-seed")
@@ -26,6 +26,7 @@ def register(add) -> None:
     from scripts.options import add_world_args
 
     add_world_args(p, instances="heldout", styles="heldout")
+    add_scene_arg(p)
     p.add_argument("--axes", action="store_true",
                    help="new world: the pixel metrics once per generalisation axis (held-out layouts with train "
                         "instances and styles; held-out instances; held-out styles; all held out), each with a "
@@ -71,9 +72,11 @@ def run(args: argparse.Namespace) -> int:
         res = bench_relevancy(scenes=scenes, first_seed=first, views=args.views, objects=args.objects_per_layout,
                               backend=args.relevancy, weights=args.weights, threshold=args.threshold,
                               anchor_temperature=args.anchor_temperature, input_size=input_size,
-                              probe_dir=args.probe_dir, world=world, axes=args.axes, progress=lambda s, what: progress(s, what, unit="kitchen"))
+                              probe_dir=args.probe_dir, world=world, axes=args.axes, scene=args.scene,
+                              progress=lambda s, what: progress(s, what, unit=args.scene))
     except KeyboardInterrupt:
-        write_partial({"relevancy": args.relevancy, "layouts": layouts, "world": world.to_dict()}, args.json)
+        write_partial({"relevancy": args.relevancy, "layouts": layouts, "world": world.to_dict(), "scene": args.scene},
+                      args.json)
         raise
     write_json(res, args.json)
     return 0

@@ -16,9 +16,10 @@ def register(add) -> None:
                                "and how the shipped ones do")
     add_layouts_arg(p, "0-39", help="kitchens (tune on 0-99 or 1000+; the shipped thresholds used the default)")
     add_relevancy_args(p, DEFAULT_BACKEND)
-    from scripts.options import add_world_args
+    from scripts.options import add_scene_arg, add_world_args
 
     add_world_args(p)  # thresholds are chosen on training kitchens: train instances and styles
+    add_scene_arg(p)
     p.add_argument("--max-false", type=float, default=0.005,
                    help="each object's pair of thresholds (detection, verification) is the one accepting the most "
                         "right candidates with at most this many false accepts per absent (receptacle opened, "
@@ -84,15 +85,16 @@ def run(args: argparse.Namespace) -> int:
 
     from tasks.make import make_env
 
-    env = make_env(seeds[0], obs_mode="rgb+depth+segmentation", camera_width=args.width, camera_height=args.height,
-                   world=world)
+    env = make_env(seeds[0], args.scene, obs_mode="rgb+depth+segmentation", camera_width=args.width,
+                   camera_height=args.height, world=world)
     try:
         res = bench_verify(env, seeds, backend, max_false=args.max_false, threshold=threshold,
-                           progress=lambda s: progress(list(s), "kitchens", unit="kitchen"),
+                           progress=lambda s: progress(list(s), f"{args.scene}s", unit=args.scene),
                            loop=loop, max_wrong=args.max_wrong, top=args.clusters)
     finally:
         env.close()
     res = {**res, "camera": [args.width, args.height], "world": world.to_dict(),
+           **({"scene": args.scene} if args.scene != "kitchen" else {}),
            "never_accepted": never_accepted(res["chosen_thresholds"])}
     if res["never_accepted"]:
         from scripts.common import warn

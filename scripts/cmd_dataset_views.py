@@ -1,12 +1,13 @@
-"""`hideseek dataset views`: rendered head-camera views of many kitchens for the learned relevancy model."""
+"""`hideseek dataset views`: rendered head-camera views of many kitchens (or homes) for the learned relevancy model."""
 from __future__ import annotations
 
 import argparse
 
 
 def register(add) -> None:
-    p = add("dataset", "views", "render labelled RGB-D views of random kitchens (HDF5; schema in policies/datasets/schema.py)")
-    from scripts.options import add_executor_args, add_layouts_arg, add_world_args
+    p = add("dataset", "views", "render labelled RGB-D views of random kitchens or homes (HDF5; schema in "
+                                "policies/datasets/schema.py)")
+    from scripts.options import add_executor_args, add_layouts_arg, add_scene_arg, add_world_args
 
     add_layouts_arg(p, "1000-1069", help="kitchens, one range (training uses 1000+, evaluation 0..: keep them "
                                          "disjoint)", old_count="--scenes", old_first="--first-seed")
@@ -15,6 +16,7 @@ def register(add) -> None:
     p.add_argument("--height", type=int, default=240)
     p.add_argument("--seed", type=int, default=0, help="seed of habits, open states and camera poses")
     add_world_args(p)
+    add_scene_arg(p)
     add_executor_args(p)
     p.add_argument("--out", required=True, help="output folder (writes views.h5) or .h5 path")
     p.add_argument("--json", default=None, help="write the summary here (default: print it on stdout)")
@@ -37,10 +39,10 @@ def run(args: argparse.Namespace) -> int:
     world = world_from_args(args)
     with checking("--out"):
         check_parts(output_paths(args.out)[1], run_config(scenes, args.views, first, args.width, args.height, args.seed,
-                                                          world))
+                                                          world, args.scene))
     try:
-        path = generate(args.out, scenes, args.views, first_seed=first, width=args.width,
-                        height=args.height, seed=args.seed, workers=workers, address=address, world=world)
+        path = generate(args.out, scenes, args.views, first_seed=first, width=args.width, height=args.height,
+                        seed=args.seed, workers=workers, address=address, world=world, scene=args.scene)
     except KeyboardInterrupt:  # finished kitchens stay in <file>.parts: the same command resumes
         parts = output_paths(args.out)[1]
         write_partial({"out": args.out, "layouts": [first, first + scenes - 1], "parts": str(parts),
@@ -51,8 +53,8 @@ def run(args: argparse.Namespace) -> int:
 
     with h5py.File(path, "r") as f:
         n, skipped = len(f["rgb"]), json.loads(f.attrs["skipped_layout_seeds"])
-    say(f"wrote {n} views of layout seeds {first}..{first + scenes - 1} to {path}"
+    say(f"wrote {n} views of {args.scene} layout seeds {first}..{first + scenes - 1} to {path}"
         + (f" (skipped layouts {skipped}: no random habit could be placed)" if skipped else ""))
-    write_json({"out": str(path), "views": n, "layouts": [first, first + scenes - 1], "skipped_layouts": skipped,
+    write_json({"out": str(path), **({"scene": args.scene} if args.scene != "kitchen" else {}), "views": n, "layouts": [first, first + scenes - 1], "skipped_layouts": skipped,
                 "seed": args.seed, "image": [args.height, args.width]}, args.json)
     return 0

@@ -5,12 +5,13 @@ import argparse
 
 
 def register(add) -> None:
-    p = add(None, "enroll", "teach the robot the kitchen's own objects: photographs of each on a neutral table "
+    p = add(None, "enroll", "teach the robot the household's own objects: photographs of each on a neutral table "
                             "(or your own images with masks), kept beside the memory for `find --enroll` and the "
                             "pretrained backend")
     p.add_argument("--memory", required=True, help="the memory file the exemplars belong to: they go in "
                                                    "<memory stem>.enroll/ beside it")
-    p.add_argument("--layout-seed", type=int, default=0, help="the kitchen whose objects are photographed (default 0)")
+    p.add_argument("--layout-seed", type=int, default=0, help="the kitchen (or home: the same objects) whose objects are "
+                                                             "photographed (default 0)")
     p.add_argument("--views", type=int, default=8, help="photographs of each object (default %(default)s)")
     p.add_argument("--objects", default=None, help="comma-separated objects to photograph (default: all of them)")
     p.add_argument("--object", default=None, help="with --image/--mask: the name of the object your own images show")

@@ -58,8 +58,6 @@ def run(args: argparse.Namespace) -> int:
     check_placement(placement, args.layout_seed, scene=scene)
     backend = backend_from_args(args)
     world = world_from_args(args)
-    if args.enroll and scene != "kitchen":
-        raise InputError("--enroll photographs a kitchen's objects; it is not made for --scene home yet")
     check_enroll(args.enroll, world, args.relevancy, backend)
     warn_unseeable(placement, args.layout_seed, world, scene)
 
@@ -70,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     if args.enroll:
         from policies.robot.enrollment import enroll_backend, exemplars_for
 
-        with stage(f"enrolling the kitchen's objects ({args.enroll} views each)"):
+        with stage(f"enrolling the {scene}'s objects ({args.enroll} views each)"):
             enrolled = enroll_backend(backend, exemplars_for(args.layout_seed, world, args.enroll, args.memory))
     with stage(f"building {scene} layout {args.layout_seed}"):
         env = make_kitchen(args.layout_seed, args.width, args.height, world, scene=scene)

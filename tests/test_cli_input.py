@@ -419,6 +419,23 @@ def test_demo_takes_a_request_like_find(capsys, tmp_path):
         _refused(capsys, tmp_path, argv, "unknown object 'unicorn'")
 
 
+def test_the_demo_sweeps_where_the_habit_keeps_the_object():
+    """The demo's default sweep: a kitchen's keys in their four drawers, in the layout's order (what
+    `make demo` always swept); a home's, the places of the home habit this home has; and a home's ids
+    in --receptacles."""
+    from scripts.cmd_demo import habit_places
+    from scripts.options import habit_from_args
+    from tasks.scenes import scene_receptacles
+
+    kitchen = habit_from_args(None, 0)
+    assert habit_places(kitchen, "keys in a drawer", 0, "kitchen") == ["drawer_0", "drawer_1", "drawer_2", "drawer_3"]
+    home = habit_from_args(None, 100, "home")
+    places = habit_places(home, "keys", 100, "home")
+    ids = [r.id for r in scene_receptacles("home", 100)]
+    assert places and set(places) <= set(ids) and places == [i for i in ids if i in places]
+    assert set(places) <= set(home.distribution("keys"))  # rooms home 100 lacks are not swept
+
+
 def test_closed_loop_into_another_suites_run_dir(capsys, tmp_path):
     """A run folder that holds another suite is refused up front (one line), not mid-run."""
     from policies.evaluation.runner import prepare_run_dir
@@ -523,6 +540,21 @@ def test_dataset_episodes_takes_a_home(capsys, tmp_path):
     assert "scene" not in kitchen  # a kitchen's runs are as before
     _refused(capsys, tmp_path, ["dataset", "episodes", "--scene", "home", "--layout-seed", "100", "--workers", "1",
                                 "--no-trajectory", "--out", str(eps)], "--out", "other settings")
+
+
+def test_dataset_views_takes_a_home(capsys, tmp_path):
+    """--scene home: a kitchen's cut-short parts are not resumed as a home's, and a kitchen's settings
+    are as before (no "scene" key)."""
+    from policies.datasets.views import output_paths, run_config
+    from tasks.world import CLASSIC
+
+    kitchen = run_config(2, 3, 1000, 320, 240, 0, CLASSIC)
+    assert "scene" not in kitchen and run_config(2, 3, 1000, 320, 240, 0, CLASSIC, "home")["scene"] == "home"
+    parts = output_paths(tmp_path / "v")[1]
+    parts.mkdir(parents=True)
+    (parts / "config.json").write_text(json.dumps(kitchen))
+    _refused(capsys, tmp_path, ["dataset", "views", "--scene", "home", "--layouts", "1000-1001", "--views", "3",
+                                "--workers", "1", "--out", str(tmp_path / "v")], "--out", "other settings")
 
 
 @pytest.mark.parametrize("argv, words", [

@@ -58,3 +58,20 @@ def test_a_trip_to_another_room_goes_through_the_doorway(home_env):
     assert u.layout.room_at(robot.base_pose()[:2]).name == rec.room
     assert res.info["plan_s"] >= 0 and abs(res.info["path_m"] - metres) < 0.3 * metres + 0.3
     assert trip_to(robot, [rec]) is None  # already in its room: the opening's own approach does
+
+
+def test_a_homes_views_for_the_dataset(home_env):
+    """`dataset views --scene home`: a random habit over the home's receptacles (named by room),
+    and views whose labels show the objects they were aimed at."""
+    import numpy as np
+
+    from policies.datasets.views import class_names, scene_views
+
+    names = class_names()
+    views = list(scene_views(home_env, 2, 4, np.random.default_rng(3), names))
+    u = home_env.unwrapped
+    assert len(views) == 4 and all(v.rgb.shape == (120, 160, 3) and v.layout_seed == 2 for v in views)
+    placed = {g["receptacle"] for g in u.ground_truth().values()}
+    assert placed <= {r.id for r in u.receptacles} and all(p.startswith(("kitchen_", "bedroom_")) for p in placed)
+    assert any(((v.label >= 1) & (v.label <= 13)).sum() > 0 for v in views)  # some object in view
+    home_env.reset(seed=0)

@@ -24,6 +24,22 @@ def test_a_home_suite_refuses_what_is_made_for_kitchens_only():
         Suite(layouts="100", objects="keys", scene="flat")
 
 
+def test_a_home_enrolls_the_objects_of_its_kitchen():
+    """A home's objects are its layout seed's instances, as its kitchen's are: the photographs
+    `--enroll` shows are of the very things searched for in every room."""
+    from policies.robot.enrollment import enrolled_instances
+    from tasks.catalogue import QUERY_CATEGORIES
+    from tasks.home import generate_home, home_receptacles
+    from tasks.world import World, kitchen_things
+
+    world = World.of({"name": "new", "instances": "heldout", "styles": "heldout", "clutter": 2})
+    s = Suite(layouts="100", objects="keys,mug", scene="home", enroll=8, world=world.to_dict(), relevancy="pretrained")
+    assert s.enroll == 8 and s.scene == "home"
+    for seed in (100, 103):
+        home = kitchen_things(seed, list(QUERY_CATEGORIES), home_receptacles(generate_home(seed)), world)
+        assert {k: v.id for k, v in home.instances.items()} == {k: v.id for k, v in enrolled_instances(seed, world).items()}
+
+
 def test_an_old_run_folder_without_a_scene_resumes_as_a_kitchen(tmp_path):
     import json
 

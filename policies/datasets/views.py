@@ -142,17 +142,17 @@ def _yaw_to(xy_from, xy_to) -> float:
 
 def scene_views(env, layout_seed: int, views: int, rng: np.random.Generator, names: list[str],
                 p_open: float = 0.6) -> Iterator[ViewSample]:
-    """Rebuild the kitchen for `layout_seed` with a random habit and yield `views` views of it."""
+    """Rebuild the kitchen (or home: the env's scene) for `layout_seed` with a random habit and yield
+    `views` views of it."""
     from policies.robot.sweep import HIGH_TORSO
     from tasks.camera import capture_view
     from tasks.habits import PlacementError
-    from tasks.layout import generate_layout
-    from tasks.receptacles import layout_receptacles
+    from tasks.scenes import scene_receptacles
     from tasks.staging import aim_head, set_joints
     from tasks.world import kitchen_things
 
     u = env.unwrapped
-    receptacles = layout_receptacles(generate_layout(layout_seed))  # the layout's, before it is built
+    receptacles = scene_receptacles(u.SCENE, layout_seed)  # the layout's, before it is built
     shapes = kitchen_things(layout_seed, u.object_names, receptacles, u.world).shapes
     for attempt in range(5):
         try:  # layout and random habit in one reset: the default habit may not fit a cramped layout
@@ -192,13 +192,14 @@ def scene_views(env, layout_seed: int, views: int, rng: np.random.Generator, nam
 
 
 class ViewsWorker:
-    """Renders the views of one kitchen a task, keeping its environment between kitchens (the
-    `hideseek dataset views` work, in process or as a Ray actor). A kitchen's random draws come
-    from (seed, layout seed) alone, so a file is the same for any number of workers."""
+    """Renders the views of one kitchen (or home: `scene`) a task, keeping its environment between
+    them (the `hideseek dataset views` work, in process or as a Ray actor). A layout's random draws
+    come from (seed, layout seed) alone, so a file is the same for any number of workers."""
 
-    def __init__(self, width: int, height: int, seed: int, views_per_scene: int, world: dict | None = None) -> None:
+    def __init__(self, width: int, height: int, seed: int, views_per_scene: int, world: dict | None = None,
+                 scene: str = "kitchen") -> None:
         self.width, self.height, self.seed, self.views = width, height, seed, views_per_scene
-        self.world = world
+        self.world, self.scene = world, scene
         self.env = None
 
     def scene(self, layout_seed: int) -> dict:
@@ -206,13 +207,13 @@ class ViewsWorker:
         from tasks.make import make_env
 
         if self.env is None:
-            self.env = make_env(layout_seed, camera_width=self.width, camera_height=self.height,
+            self.env = make_env(layout_seed, self.scene, camera_width=self.width, camera_height=self.height,
                                 obs_mode="rgb+depth+segmentation", world=self.world)
         rng = np.random.default_rng([self.seed, layout_seed])
         try:
             return {"layout_seed": layout_seed, "samples": list(scene_views(self.env, layout_seed, self.views, rng,
                                                                             class_names()))}
-        except PlacementError as e:  # one cramped kitchen must not end a long run
+        except PlacementError as e:  # one cramped layout must not end a long run
             return {"layout_seed": layout_seed, "skipped": str(e)}
 
 
@@ -225,11 +226,11 @@ def output_paths(out: str | Path) -> tuple[Path, Path]:
 
 
 def run_config(scenes: int, views_per_scene: int, first_seed: int, width: int, height: int, seed: int,
-               world: World = CLASSIC) -> dict:
+               world: World = CLASSIC, scene: str = "kitchen") -> dict:
     """The settings a cut-short run must share to be resumed (`schema.check_parts`); the classic
-    world's runs have no "world" key, as before it existed."""
+    world's runs have no "world" key and a kitchen's no "scene" key, as before they existed."""
     cfg = {"scenes": scenes, "views": views_per_scene, "first_seed": first_seed, "width": width,
-           "height": height, "seed": seed}
+           "height": height, "seed": seed, **({"scene": scene} if scene != "kitchen" else {})}
     if world.classic:
         return cfg
     from tasks.catalogue import user_folders
@@ -240,11 +241,12 @@ def run_config(scenes: int, views_per_scene: int, first_seed: int, width: int, h
 
 def generate(out: str | Path, scenes: int, views_per_scene: int = 20, first_seed: int = TRAIN_FIRST_SEED,
              width: int = 320, height: int = 240, seed: int = 0, progress: bool = True, workers: int = 1,
-             address: str | None = None, world: World = CLASSIC) -> Path:
+             address: str | None = None, world: World = CLASSIC, scene: str = "kitchen") -> Path:
     """Write `scenes` x `views_per_scene` views of layouts first_seed.. of `world` to `out` (a folder or
-    .h5 path; the file's `world` attribute names it).
+    .h5 path; the file's `world` attribute names it), in kitchens or homes (`scene`: the file's
+    `scene` attribute, a home's only).
 
-    Each kitchen is one task of the benchmark's executor (`workers`, `address`: see
+    Each layout is one task of the benchmark's executor (`workers`, `address`: see
     policies/evaluation/runner.py); finished kitchens are kept in `<file>.parts/` until all are
     done, so the same command resumes a run cut short."""
     import shutil
@@ -256,14 +258,14 @@ def generate(out: str | Path, scenes: int, views_per_scene: int = 20, first_seed
     from tasks.objects import OBJECT_NAMES
 
     path, parts = output_paths(out)
-    cfg = run_config(scenes, views_per_scene, first_seed, width, height, seed, world)
+    cfg = run_config(scenes, views_per_scene, first_seed, width, height, seed, world, scene)
     start_parts(parts, cfg)
     names, seeds = class_names(), list(range(first_seed, first_seed + scenes))
     done = lambda s: (parts / f"{s}.h5").exists() or (parts / f"{s}.skipped").exists()  # noqa: E731
     todo = [s for s in seeds if not done(s)]
-    bar = tqdm(total=len(seeds), initial=len(seeds) - len(todo), desc="kitchens", unit="kitchen", disable=not progress)
+    bar = tqdm(total=len(seeds), initial=len(seeds) - len(todo), desc=f"{scene}s", unit=scene, disable=not progress)
     if todo:
-        ex = make_executor(ViewsWorker, (width, height, seed, views_per_scene, world.to_dict()), workers, address)
+        ex = make_executor(ViewsWorker, (width, height, seed, views_per_scene, world.to_dict(), scene), workers, address)
         try:
             for _, res in ex.run(("scene", (s,)) for s in todo):
                 s = res["layout_seed"]
@@ -281,6 +283,6 @@ def generate(out: str | Path, scenes: int, views_per_scene: int = 20, first_seed
     merge_views([parts / f"{s}.h5" for s in seeds if s not in skipped], path, width, height, names, OBJECT_NAMES,
                 "hideseek dataset views", layout_seeds=[s for s in seeds if s not in skipped],
                 skipped_layout_seeds=skipped, world=world.to_dict(),
-                **{k: cfg[k] for k in ("asset_folders",) if k in cfg})
+                **{k: cfg[k] for k in ("asset_folders", "scene") if k in cfg})
     shutil.rmtree(parts)
     return path

@@ -23,7 +23,8 @@ EPISODE_FIELDS = ("found", "reason", "receptacle", "truth", "opened", "searched"
 def run_demo(out: Path, query: str, policies: Sequence[str], days: int, layout_seed: int, seed: int, habit, backend,
              receptacles: list[str] | None = None, prior: str = "uniform", width: int = 320, height: int = 240,
              world=None, video_every: int | None = 5, log: Callable[[str], None] = print,
-             stage: Callable[[str], object] | None = None, days_bar: Callable[[int], object] | None = None) -> dict:
+             stage: Callable[[str], object] | None = None, days_bar: Callable[[int], object] | None = None,
+             scene: str = "kitchen") -> dict:
     """Run the demo into `out` and return its summary (also written as summary.json, with
     explore.json, find_<policy>.json and the plots). `video_every=None` writes no video. On
     Ctrl-C the summary so far is written with "interrupted": true before re-raising. `stage(desc)`
@@ -36,21 +37,22 @@ def run_demo(out: Path, query: str, policies: Sequence[str], days: int, layout_s
     target = parse_query(query).target
     out.mkdir(parents=True, exist_ok=True)
     memory = out / "memory.sqlite"
-    with (stage or (lambda d: nullcontext()))(f"building kitchen layout {layout_seed}"):
-        env = make_kitchen(layout_seed, width, height, world)
+    with (stage or (lambda d: nullcontext()))(f"building {scene} layout {layout_seed}"):
+        env = make_kitchen(layout_seed, width, height, world, scene=scene)
     summary: dict = {"out": str(out), "query": query, "seed": seed, "layout_seed": layout_seed,
+                     **({"scene": scene} if scene != "kitchen" else {}),
                      "habit": {target: habit.distribution(target)} if target in habit.clusters else None,
                      "relevancy": backend.name, "prior": prior, "world": env.unwrapped.world.to_dict(), "episodes": {}}
     try:
         say(f"{days} days of habits: the robot sweeps {', '.join(receptacles) if receptacles else 'every receptacle'} each day")
-        store = open_memory(memory, layout_seed)
+        store = open_memory(memory, layout_seed, scene=scene)
         try:
             with (days_bar or (lambda n: nullcontext(None)))(days) as bar:
                 done = explore(env, store, habit, days, layout_seed, backend, receptacles=receptacles, log=say,
                                on_day=lambda d: bar.update(1) if bar is not None else None)
             u = env.unwrapped
             gmm_png = gmm_topdown_plot(out / "gmm_topdown.png", store, [target] + [x for x in store.labels() if x != target],
-                                       [r.box for r in u.receptacles], u.layout.room,
+                                       [r.box for r in u.receptacles], floor_extent(u.layout),
                                        title=f"location GMMs from memory after {days} days (top-down)")
             summary["memory"] = {"file": str(memory), "sightings": store.count(),
                                  f"sightings_of_{target}": len(store.positions(target)[0])}
@@ -83,6 +85,17 @@ def run_demo(out: Path, query: str, policies: Sequence[str], days: int, layout_s
     report_beside(out / "summary.json", summary,
                   episodes={pol: json.loads((out / f"find_{file_name(pol)}.json").read_text()) for pol in summary["episodes"]})
     return summary
+
+
+def floor_extent(layout) -> tuple[float, float, float, float]:
+    """(x0, x1, y0, y1) of a kitchen's room (centred on the origin) or a home's rooms."""
+    from tasks.home import HomeLayout
+
+    if isinstance(layout, HomeLayout):
+        e = layout.extent()
+        return e.x0, e.x1, e.y0, e.y1
+    lx, ly = layout.room
+    return -lx / 2, lx / 2, -ly / 2, ly / 2
 
 
 def demo_lines(summary: dict, out: Path) -> str:

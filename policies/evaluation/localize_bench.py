@@ -18,9 +18,9 @@ from perception.pipeline import Located, locate
 from perception.relevancy import RelevancyBackend
 from policies.robot.agent import check_target, referenced_receptacles
 from tasks.habits import PlacementError, fits
-from tasks.layout import generate_layout
 from tasks.objects import OBJECT_NAMES
-from tasks.receptacles import boxes_at, layout_receptacles
+from tasks.receptacles import boxes_at
+from tasks.scenes import scene_receptacles
 from tasks.staging import ReceptacleViews, observe_receptacle
 
 
@@ -104,10 +104,11 @@ def sample_cases(receptacles: Sequence, rng: np.random.Generator, n: int) -> dic
 
 
 def place_cases(env, seed: int, n: int, tries: int = 20) -> dict[str, str]:
-    """Reset the env to layout `seed` with n objects in random receptacles (resampled when the
-    habit's other objects then find no room); returns object -> receptacle id."""
+    """Reset the env to layout `seed` (of its scene: a kitchen or a home) with n objects in random
+    receptacles (resampled when the habit's other objects then find no room); returns object ->
+    receptacle id."""
     rng = np.random.default_rng(seed)
-    recs = layout_receptacles(generate_layout(seed))
+    recs = scene_receptacles(env.unwrapped.SCENE, seed)
     for _ in range(tries):
         placement = sample_cases(recs, rng, n)
         try:

@@ -50,20 +50,21 @@ def _outline(box) -> np.ndarray:
     return corners @ R.T + np.asarray(box.center)[:2]
 
 
-def gmm_topdown_plot(path: str | Path, store, labels: Sequence[str], boxes: Sequence, room: tuple[float, float],
-                     title: str = "") -> Path:
+def gmm_topdown_plot(path: str | Path, store, labels: Sequence[str], boxes: Sequence,
+                     extent: tuple[float, float, float, float], title: str = "") -> Path:
     """The location GMM of each label from above: density contours (marginal over height), the
-    sightings as dots, the receptacle outlines with their ids."""
+    sightings as dots, the receptacle outlines with their ids; `extent` (x0, x1, y0, y1): the floor
+    drawn (a kitchen's room, a home's rooms)."""
     from memory.gmm import LocationGMM
 
     plt = _plt()
-    lx, ly = room
+    x0, x1, y0, y1 = extent
     fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=110)
     for b in boxes:
         o = _outline(b)
         ax.plot(o[:, 0], o[:, 1], color="0.5", lw=0.8)
         ax.text(float(b.center[0]), float(b.center[1]), str(b.id), fontsize=6, color="0.35", ha="center", va="center")
-    xs, ys = np.meshgrid(np.linspace(-lx / 2, lx / 2, 160), np.linspace(-ly / 2, ly / 2, 160))
+    xs, ys = np.meshgrid(np.linspace(x0, x1, 160), np.linspace(y0, y1, 160))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, lab in enumerate(labels):
         xyz, _, rids = store.positions(lab)
@@ -80,8 +81,8 @@ def gmm_topdown_plot(path: str | Path, store, labels: Sequence[str], boxes: Sequ
             dens += w * np.exp(-0.5 * np.einsum("...i,ij,...j->...", d, inv, d)) / (2 * np.pi * np.sqrt(np.linalg.det(S)))
         if dens.max() > 0:
             ax.contour(xs, ys, dens, levels=np.linspace(0.1, 0.9, 5) * dens.max(), colors=[c], linewidths=0.8)
-    ax.set_xlim(-lx / 2, lx / 2)
-    ax.set_ylim(-ly / 2, ly / 2)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")

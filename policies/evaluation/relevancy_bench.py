@@ -224,7 +224,8 @@ AXES: dict[str, tuple[str, str]] = {"layouts": ("train", "train"), "instances": 
 
 
 def axes_metrics(backend, seeds: Sequence[int], views: int, clutter: int, threshold: float = 0.5,
-                 width: int = 320, height: int = 240, wrap: Callable = lambda s, what: s) -> dict:
+                 width: int = 320, height: int = 240, wrap: Callable = lambda s, what: s,
+                 scene: str = "kitchen") -> dict:
     """`pixel_metrics` on held-out layouts `seeds` in each of the new world's AXES (instance split,
     style split; the same clutter), with the recolour probe on the `layouts` axis (train instances and
     styles: colour is then the only thing changed)."""
@@ -234,8 +235,8 @@ def axes_metrics(backend, seeds: Sequence[int], views: int, clutter: int, thresh
     out = {}
     for axis, (instances, styles) in AXES.items():
         world = World("new", instances, styles, clutter)
-        env = make_env(seeds[0], camera_width=width, camera_height=height, obs_mode="rgb+depth+segmentation",
-                       world=world)
+        env = make_env(seeds[0], scene, camera_width=width, camera_height=height,
+                       obs_mode="rgb+depth+segmentation", world=world)
         try:
             res = pixel_metrics(backend, env, wrap(seeds, f"axis {axis}"), views, threshold, recolour=axis == "layouts")
         finally:
@@ -475,9 +476,10 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
                     probe_dir: str | None = None, width: int = 320, height: int = 240, threads: int = 1,
                     anchor_temperature: float | None = None, input_size: tuple[int, int] | None = None,
                     world=None, axes: bool = False,
-                    progress: Callable[[Sequence[int], str], Sequence[int]] | None = None) -> dict:
+                    progress: Callable[[Sequence[int], str], Sequence[int]] | None = None,
+                    scene: str = "kitchen") -> dict:
     """The whole bench on layouts first_seed..first_seed+scenes-1 of `world` (a tasks.world.World; None:
-    classic); `axes`: the pixel metrics once per generalisation axis of the new world (AXES, with the
+    classic), kitchens or homes (`scene`); `axes`: the pixel metrics once per generalisation axis of the new world (AXES, with the
     world's clutter) instead of once in `world`. `progress(seeds, what)` may wrap the seeds of each pass
     (the command line draws a bar with it)."""
     from perception.relevancy import WEIGHTED_BACKENDS, get_backend
@@ -499,17 +501,18 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
     world = World.of(world)
     if axes and world.classic:
         raise ValueError("the generalisation axes are the new world's: pass a new world")
-    env = make_env(seeds[0], camera_width=width, camera_height=height, obs_mode="rgb+depth+segmentation", world=world)
+    env = make_env(seeds[0], scene, camera_width=width, camera_height=height, obs_mode="rgb+depth+segmentation",
+                   world=world)
     env.reset(seed=seeds[0])
     out: dict[str, Any] = {"backend": backend, "weights": weights, "layout_seeds": [seeds[0], seeds[-1]],
-                           "world": world.to_dict(),
+                           "world": world.to_dict(), **({"scene": scene} if scene != "kitchen" else {}),
                            "train_layout_seeds": getattr(b, "meta", {}).get("train_layout_seeds"),
                            "image": [height, width], "threshold": threshold,
                            "anchor_temperature": getattr(b, "anchor_temperature", None),
                            "input_size": list(getattr(b, "input_size", ())) or None}
     wrap = progress or (lambda s, what: s)
     if axes:
-        out["axes"] = axes_metrics(b, seeds, views, world.clutter, threshold, width, height, wrap)
+        out["axes"] = axes_metrics(b, seeds, views, world.clutter, threshold, width, height, wrap, scene)
     else:
         out.update(pixel_metrics(b, env, wrap(seeds, "pixel metrics"), views, threshold))
     out["localization"] = localization(b, env, wrap(seeds, "localisation"), objects, threshold)

@@ -256,7 +256,7 @@ class Suite:
     scenario: Scenario = field(default_factory=Scenario)
     pairs: list[list[str]] | None = None
     world: dict = field(default_factory=lambda: {"name": "classic"})  # tasks.world.World's fields
-    enroll: int = 0  # photographs of each of a kitchen's objects shown to the robot first (0: none)
+    enroll: int = 0  # photographs of each of the household's objects shown to the robot first (0: none)
     scene: str = "kitchen"  # or "home" (tasks/scenes.py)
     name: str = "custom"
 
@@ -278,8 +278,6 @@ class Suite:
         if self.scene != "kitchen" and self.scenario.dynamic:
             raise ValueError(f"a {self.scenario.kind} scenario moves objects between a kitchen's receptacles; "
                              f"it is not made for the {self.scene} scene yet (use the static scenario)")
-        if self.scene != "kitchen" and self.enroll:
-            raise ValueError(f"enroll photographs a kitchen's objects; it is not made for the {self.scene} scene yet")
         self.world = World.of(self.world).to_dict()
         if self.pairs is not None:
             self.pairs = [[str(a), str(b)] for a, b in self.pairs]
