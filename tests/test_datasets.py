@@ -93,3 +93,13 @@ def test_views_label_a_homes_furniture_by_its_kind():
              "entry_console_0": "table", "hallway_console_drawer_1_link": "drawer", "study_desk_0": "table",
              "study_desk_drawer_0_link": "drawer", "walls": "wall", "wallet": None, "floor": "floor", "cabinet_0_body": "cabinet"}
     assert {n: furniture_class(n) for n in cases} == cases
+
+
+def test_a_views_worker_of_either_scene_keeps_its_task():
+    """The executor calls ViewsWorker.scene(layout_seed) by name: the scene it renders in is another
+    attribute, so a home's worker still has its task."""
+    from policies.datasets.views import ViewsWorker
+
+    for scene in ("kitchen", "home"):
+        w = ViewsWorker(32, 24, 0, 1, None, scene)
+        assert callable(w.scene) and w.scene_kind == scene and w.env is None

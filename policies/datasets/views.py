@@ -199,7 +199,7 @@ class ViewsWorker:
     def __init__(self, width: int, height: int, seed: int, views_per_scene: int, world: dict | None = None,
                  scene: str = "kitchen") -> None:
         self.width, self.height, self.seed, self.views = width, height, seed, views_per_scene
-        self.world, self.scene = world, scene
+        self.world, self.scene_kind = world, scene  # not `scene`: that is the task method
         self.env = None
 
     def scene(self, layout_seed: int) -> dict:
@@ -207,7 +207,7 @@ class ViewsWorker:
         from tasks.make import make_env
 
         if self.env is None:
-            self.env = make_env(layout_seed, self.scene, camera_width=self.width, camera_height=self.height,
+            self.env = make_env(layout_seed, self.scene_kind, camera_width=self.width, camera_height=self.height,
                                 obs_mode="rgb+depth+segmentation", world=self.world)
         rng = np.random.default_rng([self.seed, layout_seed])
         try:
