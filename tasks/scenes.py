@@ -62,10 +62,16 @@ def scene_floorplan(scene: str, layout_seed: int):
     return FloorPlan.from_home(layout) if scene == "home" else FloorPlan.from_layout(layout)
 
 
+def kitchen_receptacle(scene: str, kitchen_id: str) -> str:
+    """The id a kitchen receptacle has in `scene`: its own in a kitchen, `kitchen_` before it in a home
+    (tasks.home.home_receptacles names the home's kitchen so)."""
+    return kitchen_id if check_scene(scene) == "kitchen" else f"kitchen_{kitchen_id}"
+
+
 def scene_name(scene: str) -> str:
     """How a message names one layout of the scene: "kitchen" or "home"."""
     return check_scene(scene)
 
 
 __all__ = ["SCENES", "DEFAULT_SCENE", "GYM_IDS", "check_scene", "gym_id", "scene_layout", "scene_receptacles",
-           "scene_floorplan", "scene_name"]
+           "scene_floorplan", "scene_name", "kitchen_receptacle"]

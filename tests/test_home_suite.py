@@ -119,3 +119,14 @@ def test_bench_open_in_a_home_sums_up_its_trips_and_a_kitchens_summary_is_as_bef
                              "plan_s_max": 0.004, "sim_s_median": 12.0}
     kitchen = summarise([trial("drawer_0", "", None)])
     assert "scene" not in kitchen and "trips" not in kitchen
+
+
+def test_a_kitchen_receptacle_in_a_home_is_named_by_its_room():
+    from tasks.scenes import kitchen_receptacle, scene_receptacles
+
+    assert kitchen_receptacle("kitchen", "fridge_shelf_0") == "fridge_shelf_0"
+    home = {r.id for r in scene_receptacles("home", 100)}
+    for kid in ("fridge_shelf_0", "table_0", "drawer_0"):
+        assert kitchen_receptacle("home", kid) in home
+    with pytest.raises(ValueError, match="unknown scene"):
+        kitchen_receptacle("flat", "table_0")

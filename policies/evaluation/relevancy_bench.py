@@ -349,10 +349,14 @@ def _pair_probe(name: str, view, a: str, b: str, backend, threshold: float, png,
 
 
 def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float = 0.5) -> list[dict]:
-    """The seed paper's robustness probes on held-out kitchen `seed`; each a dict with `passed`."""
+    """The seed paper's robustness probes on held-out kitchen `seed` (in a home, its kitchen); each a
+    dict with `passed`."""
     from tasks.habits import shape_of
+    from tasks.scenes import kitchen_receptacle
 
     u = env.unwrapped
+    fridge, table = kitchen_receptacle(u.SCENE, "fridge_shelf_0"), kitchen_receptacle(u.SCENE, "table_0")
+    in_kitchen = lambda r: r.room in ("", "kitchen")  # noqa: E731  (a home's TV cabinet is no kitchen's)
     out_dir = Path(out_dir) if out_dir else None
     res: list[dict] = []
 
@@ -362,10 +366,10 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
     def reset(placement):
         env.reset(seed=seed, options={"layout_seed": seed, "placement": placement})
 
-    cabs = [r.id for r in u.receptacles if r.kind == "cabinet"] if u.layout_seed == seed else None
+    cabs = [r.id for r in u.receptacles if r.kind == "cabinet" and in_kitchen(r)] if u.layout_seed == seed else None
     if cabs is None:
         env.reset(seed=seed, options={"layout_seed": seed})
-        cabs = [r.id for r in u.receptacles if r.kind == "cabinet"]
+        cabs = [r.id for r in u.receptacles if r.kind == "cabinet" and in_kitchen(r)]
     cab_a, cab_b = cabs[0], cabs[-1]
 
     # 1. potato in a bowl in a cabinet: does "bowl" light the bowl or the potato?
@@ -380,11 +384,10 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
                            'than on the potato in it; "potato" the other way round'))
 
     # 2. lettuce against tomato in the fridge
-    reset({"lettuce": {"receptacle": "fridge_shelf_0", "local": [0.0, -0.13]},
-           "tomato": {"receptacle": "fridge_shelf_0", "local": [0.0, 0.13]}})
-    open_only(env, "fridge_shelf_0")
-    tgt = u.receptacle("fridge_shelf_0").box.center
-    v = views_towards(env, "fridge_shelf_0", tgt, laterals=(0.0,), distance=1.1)[0]
+    reset({"lettuce": {"receptacle": fridge, "local": [0.0, -0.13]}, "tomato": {"receptacle": fridge, "local": [0.0, 0.13]}})
+    open_only(env, fridge)
+    tgt = u.receptacle(fridge).box.center
+    v = views_towards(env, fridge, tgt, laterals=(0.0,), distance=1.1)[0]
     res.append(_pair_probe("lettuce_vs_tomato_in_fridge", v, "lettuce", "tomato", backend, threshold, png,
                            "each phrase clears the threshold on its own object and is higher there than on the other"))
 
@@ -392,7 +395,7 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
     from perception.query import parse_query
 
     q = parse_query("bread above cabinet")
-    top = next(r.id for r in u.receptacles if r.id.startswith("countertop"))
+    top = next(r.id for r in u.receptacles if r.id.startswith(kitchen_receptacle(u.SCENE, "countertop")))
     cab_box = u.receptacle(cab_a).box
     reset({"bread": {"receptacle": top, "local": _local_xy(u, top, cab_box.center[:2])}})
     joints = open_only(env, top)
@@ -427,13 +430,13 @@ def probes(backend, env, seed: int, out_dir: str | Path | None, threshold: float
     res.append(r)
 
     # 5. "tomato in cabinet" when the tomato is on the table
-    reset({"tomato": "table_0"})
+    reset({"tomato": table})
     joints = open_only(env, cab_a)
     views = views_towards(env, cab_a, u.receptacle(cab_a).box.center)
     det, rels = _locate(backend, views, "tomato", boxes_at(u.receptacles, joints), threshold)
     in_cab = bool(det.found and det.receptacle == cab_a)
     peak = max(float(rr.max()) for rr in rels)
-    r = {"name": "tomato_in_cabinet_absent", "query": f"tomato in cabinet (tomato on table_0, {cab_a} open)",
+    r = {"name": "tomato_in_cabinet_absent", "query": f"tomato in cabinet (tomato on {table}, {cab_a} open)",
          "found": det.found, "receptacle": det.receptacle, "peak_relevancy": peak, "passed": not in_cab,
          "note": f"no confident tomato detection inside {cab_a}"}
     r["image"] = _save_probe(png(r["name"]), views[len(views) // 2], [rels[len(views) // 2][0]], ["tomato"])
