@@ -105,6 +105,38 @@ def test_training_learns_synthetic_objects_and_the_background(tmp_path):
     assert total == b["windows"] and b["confusion"]["mug"]["mug"] >= 0.9 * b["per_class"]["mug"]["n"]
 
 
+def test_the_crop_classifier_on_the_backbone_learns_and_round_trips(tmp_path):
+    """arch pretrained: a head on the frozen NanoDet features of 96 px windows learns the planted
+    objects on held-out layouts; the file holds the head alone (the backbone is the shipped
+    conversion, checked by its hash) and the classifier reads its windows at its own size."""
+    from perception.relevancy.crops import BACKBONE_INPUT_PX, BackboneCropNet
+    from perception.relevancy.train_crops import CropTrainConfig, evaluate, train
+
+    _scenes(tmp_path / "v.h5", 40, 0)
+    cfg = CropTrainConfig(epochs=30, batch=32, lr=3e-3, val_every=5, threads=1, arch="pretrained")
+    res = train(tmp_path / "v.h5", tmp_path / "c.pt", cfg)
+    assert res["val_windows"] > 0 and res["val_accuracy"] > 0.85, res
+    model, _ = load_weights(tmp_path / "c.pt")
+    assert isinstance(model, BackboneCropNet) and model.input_px == BACKBONE_INPUT_PX
+    blob = torch.load(tmp_path / "c.pt", weights_only=False)
+    assert all(k.startswith("head.") for k in blob["state_dict"]) and blob["input_px"] == BACKBONE_INPUT_PX
+    assert (tmp_path / "c.pt").stat().st_size < 1_000_000
+    clf = CropClassifier(tmp_path / "c.pt")
+    rgb = np.full((64, 80, 3), 130, np.uint8)
+    depth = np.full((64, 80), 1.5, np.float32)
+    rgb[30:36, 37:43], depth[30:36, 37:43] = (40, 80, 210), 1.45
+    at_mug = np.array([0.0, (33 - 32) / 60 * 1.45, 1.45])
+    assert clf.probability(_view(rgb, depth), at_mug, "mug") > clf.probability(_view(rgb, depth), at_mug, "apple")
+    _scenes(tmp_path / "new.h5", 6, 7)
+    assert evaluate(model, [tmp_path / "new.h5"])["accuracy"] > 0.8
+    blob["config"]["backbone_sha256"] = "0" * 64
+    torch.save(blob, tmp_path / "other.pt")
+    with pytest.raises(ValueError, match="SHA-256"):
+        load_weights(tmp_path / "other.pt")
+    with pytest.raises(ValueError, match="arch"):
+        CropTrainConfig(arch="vit")
+
+
 def test_recoloured_windows_change_the_objects_colour_only(tmp_path):
     """`recolour`: the windows are cut where they were, with the objects' pixels in another colour
     and the background and depth as they were; at chance 0 they are the plain ones, bit for bit."""

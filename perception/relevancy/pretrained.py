@@ -212,7 +212,11 @@ class PretrainedRelevancy(LearnedRelevancy):
 
     @staticmethod
     def _default_crops():
-        return None  # TODO crop classifier on the backbone
+        """The second look's classifier on the same backbone (crops.BackboneCropNet): the shipped
+        head, or $HIDESEEK_CROP_WEIGHTS; None (no crop classifier) when neither is there."""
+        from perception.relevancy.crops import BACKBONE_WEIGHTS_PATH, default_classifier
+
+        return default_classifier(BACKBONE_WEIGHTS_PATH)
 
     @torch.inference_mode()
     def enroll(self, exemplars: "ExemplarSet | None", fusion: Fusion | None = None) -> None:

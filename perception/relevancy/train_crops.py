@@ -9,13 +9,18 @@ least `clear_m` from every object (half of them within 15 cm of one: the near mi
 (`train.recolour_objects`), so that a colour alone does not name it. A share of
 the kitchens (`val_every`-th layout) is held out to report per-class accuracy. Deterministic for a
 seed on one thread count.
+
+`arch` "pretrained" trains a `BackboneCropNet`: the windows are cut at its input size, the frozen
+backbone's features of each (and of its mirror image: the one augmentation that survives
+precomputing them) are computed once, and only the head is trained on them. `every` keeps every
+N-th view of the files (the backbone's features cost about 20 ms a window on one core).
 """
 from __future__ import annotations
 
 import json
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Sequence
 
@@ -24,7 +29,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from perception.relevancy.crops import NONE, CropNet, half_window_px, save_weights, window_at
+from perception.relevancy.crops import (BACKBONE_INPUT_PX, INPUT_PX, NONE, BackboneCropNet, CropNet, half_window_px,
+                                        save_weights, window_at)
 from perception.views_file import open_views
 
 
@@ -44,9 +50,17 @@ class CropTrainConfig:
     val_every: int = 10  # layouts whose seed % val_every == 0 are held out for validation (0: none)
     seed: int = 0
     threads: int | None = None
+    arch: str = "scratch"  # or "pretrained": a head on the frozen NanoDet backbone (BackboneCropNet)
+    every: int = 1  # every N-th view of the files
+
+    @property
+    def input_px(self) -> int:
+        return BACKBONE_INPUT_PX if self.arch == "pretrained" else INPUT_PX
 
     def __post_init__(self) -> None:
-        for k in ("epochs", "batch", "per_object", "min_pixels"):
+        if self.arch not in ("scratch", "pretrained"):
+            raise ValueError(f"arch is scratch or pretrained, got {self.arch!r}")
+        for k in ("epochs", "batch", "per_object", "min_pixels", "every"):
             if getattr(self, k) < 1:
                 raise ValueError(f"{k} must be at least 1, got {getattr(self, k)}")
         if self.lr <= 0 or self.negatives < 0 or self.jitter_m < 0 or self.clear_m <= 0:
@@ -57,8 +71,8 @@ class CropTrainConfig:
 
 def sample_windows(rgb: np.ndarray, depth: np.ndarray, label: np.ndarray, K: np.ndarray, objects: dict[int, int],
                    cfg: CropTrainConfig, rng: np.random.Generator) -> tuple[list[np.ndarray], list[int]]:
-    """Windows of one view and their class indices: `objects` maps a view label to a class index;
-    NONE is the last class (len(objects))."""
+    """Windows of one view (`cfg.input_px` a side) and their class indices: `objects` maps a view
+    label to a class index; NONE is the last class (len(objects))."""
     none = len(objects)
     valid = depth > 0
     obj = np.isin(label, list(objects))
@@ -68,7 +82,7 @@ def sample_windows(rgb: np.ndarray, depth: np.ndarray, label: np.ndarray, K: np.
     def add(v: int, u: int, z: float, cls: int, jitter: bool) -> None:
         du, dv = (rng.normal(0.0, cfg.jitter_m * fx / z, 2) if jitter else (0.0, 0.0))
         half = half_window_px(K, z) * rng.uniform(0.87, 1.15)
-        out.append(window_at(rgb, depth, (u + du, v + dv), half, z).astype(np.float16))
+        out.append(window_at(rgb, depth, (u + du, v + dv), half, z, cfg.input_px).astype(np.float16))
         ys.append(cls)
 
     for lab, cls in objects.items():
@@ -105,10 +119,12 @@ def extract(paths: Sequence[str | Path], cfg: CropTrainConfig, progress=None) ->
                 raise ValueError(f"{path}: object names {objs} differ from {classes[:-1]}")
             objects = {names.index(o): i for i, o in enumerate(objs)}
             n = f["rgb"].shape[0]
-            chunks = range(0, n, 200)
+            step = 200 * cfg.every
+            chunks = range(0, n, step)
             for s in (progress(chunks, desc=path.name) if progress else chunks):
-                rgb, depth, label = f["rgb"][s:s + 200], f["depth"][s:s + 200], f["label"][s:s + 200]
-                K, seeds = f["K"][s:s + 200], f["layout_seed"][s:s + 200]
+                pick = slice(s, s + step, cfg.every)
+                rgb, depth, label = f["rgb"][pick], f["depth"][pick], f["label"][pick]
+                K, seeds = f["K"][pick], f["layout_seed"][pick]
                 train = (seeds % cfg.val_every != 0) if cfg.val_every else np.ones(len(seeds), bool)
                 if cfg.recolour > 0 and train.any():  # the same shapes in other colours (not the validation views)
                     from perception.relevancy.train import recolour_objects
@@ -166,10 +182,11 @@ def confusion(p: np.ndarray, y: np.ndarray, classes: Sequence[str]) -> dict[str,
     return {classes[i]: {classes[j]: int(m[i, j]) for j in np.flatnonzero(m[i])} for i in range(len(classes)) if m[i].any()}
 
 
-def evaluate(model: CropNet, data: Sequence[str | Path], cfg: CropTrainConfig | None = None, progress=None) -> dict:
-    """The classifier on every window of views files it did not train on (cut as for training, seed
-    `cfg.seed`): accuracy, per-class accuracy and the confusion table."""
-    cfg = cfg or CropTrainConfig()
+def evaluate(model: "CropNet | BackboneCropNet", data: Sequence[str | Path], cfg: CropTrainConfig | None = None,
+             progress=None) -> dict:
+    """The classifier on every window of views files it did not train on (cut as for training, at
+    its input size, seed `cfg.seed`): accuracy, per-class accuracy and the confusion table."""
+    cfg = replace(cfg or CropTrainConfig(), arch=model.config.get("arch", "scratch"))
     d = extract(list(data), cfg, progress)
     if list(d["classes"]) != list(model.classes):
         raise ValueError(f"the views' classes {d['classes']} differ from the classifier's {list(model.classes)}")
@@ -193,8 +210,18 @@ def train(data: str | Path | Sequence[str | Path], out: str | Path, cfg: CropTra
     t_extract = time.perf_counter() - t0
     torch.manual_seed(cfg.seed)
     g = torch.Generator().manual_seed(cfg.seed)
-    model = CropNet(d["classes"])
-    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    if cfg.arch == "pretrained":  # the frozen backbone's features once (and the mirror images'); the head learns
+        model = BackboneCropNet(d["classes"])
+        net, trainable = model.head, model.head.parameters()
+        ftr = torch.cat([_features(model, xtr, flip, progress) for flip in (False, True)])
+        ytr = torch.cat([ytr, ytr])
+        batch_of = lambda idx: ftr[idx]  # noqa: E731
+    else:
+        model = CropNet(d["classes"])
+        net, trainable = model, model.parameters()
+        batch_of = lambda idx: _augment(xtr[idx].float().permute(0, 3, 1, 2), g)  # noqa: E731
+    t_features = time.perf_counter() - t0 - t_extract
+    opt = torch.optim.AdamW(trainable, lr=cfg.lr, weight_decay=cfg.weight_decay)
     steps = cfg.epochs * math.ceil(len(ytr) / cfg.batch)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr, total_steps=steps, pct_start=0.1)
     losses = []
@@ -204,8 +231,7 @@ def train(data: str | Path | Sequence[str | Path], out: str | Path, cfg: CropTra
         order = torch.randperm(len(ytr), generator=g)
         for i in range(0, len(order), cfg.batch):
             idx = order[i:i + cfg.batch]
-            x = _augment(xtr[idx].float().permute(0, 3, 1, 2), g)
-            loss = F.cross_entropy(model(x), ytr[idx], label_smoothing=cfg.label_smoothing)
+            loss = F.cross_entropy(net(batch_of(idx)), ytr[idx], label_smoothing=cfg.label_smoothing)
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -213,7 +239,8 @@ def train(data: str | Path | Sequence[str | Path], out: str | Path, cfg: CropTra
             losses.append(loss.item())
     summary = {"windows": int(len(d["y"])), "train_windows": int(len(ytr)), "val_windows": int(val.sum()),
                "classes": d["classes"], "steps": steps, "final_loss": float(np.mean(losses[-50:])),
-               "extract_minutes": round(t_extract / 60, 2), "minutes": round((time.perf_counter() - t0) / 60, 2),
+               "extract_minutes": round(t_extract / 60, 2), "features_minutes": round(t_features / 60, 2),
+               "minutes": round((time.perf_counter() - t0) / 60, 2),
                "config": asdict(cfg), "data": [str(p) for p in paths]}
     if val.any():
         p = predict(model, d["x"][val])
@@ -227,6 +254,17 @@ def train(data: str | Path | Sequence[str | Path], out: str | Path, cfg: CropTra
         plot_losses(losses, plot, ylabel="loss (cross entropy)")
     summary["out"] = str(out)
     return summary
+
+
+@torch.inference_mode()
+def _features(model: BackboneCropNet, x: torch.Tensor, flip: bool, progress=None, batch: int = 256) -> torch.Tensor:
+    """The head's input for (N, S, S, 4) float16 windows (mirrored left-right with `flip`)."""
+    chunks = range(0, len(x), batch)
+    out = []
+    for i in (progress(chunks, desc="backbone features" + (" (mirrored)" if flip else "")) if progress else chunks):
+        w = x[i:i + batch].float().permute(0, 3, 1, 2)
+        out.append(model.features(w.flip(3) if flip else w))
+    return torch.cat(out)
 
 
 def add_arguments(p) -> None:
@@ -247,11 +285,16 @@ def add_arguments(p) -> None:
                    help=f"hold out layouts with seed %% N == 0 for validation (default {d.val_every}; 0: none)")
     p.add_argument("--seed", type=int, default=d.seed)
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
+    p.add_argument("--arch", choices=("scratch", "pretrained"), default=d.arch,
+                   help="scratch (the default: a small network of its own) or pretrained (a head on the pretrained "
+                        "backend's frozen NanoDet backbone, windows read at 96 px)")
+    p.add_argument("--every", type=int, default=d.every, help=f"every N-th view of the files (default {d.every})")
 
 
 def config_from_args(a) -> CropTrainConfig:
     return CropTrainConfig(epochs=a.epochs, batch=a.batch, lr=a.lr, per_object=a.per_object, negatives=a.negatives,
-                           jitter_m=a.jitter, recolour=a.recolour, val_every=a.val_every, seed=a.seed, threads=a.threads)
+                           jitter_m=a.jitter, recolour=a.recolour, val_every=a.val_every, seed=a.seed, threads=a.threads,
+                           arch=a.arch, every=a.every)
 
 
 __all__ = ["CropTrainConfig", "confusion", "evaluate", "extract", "sample_windows", "train", "predict",
