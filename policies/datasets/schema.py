@@ -24,7 +24,8 @@ Schema "hideseek-views-v2" (attribute `schema`; N views of H x W pixels, one row
 attrs: schema, source (the command that wrote it), class_names (JSON list: "other", the 13 objects,
        the catalogue's other categories (the new world's distractors), then furniture kinds), object_names (JSON), width, height, segmentation_labels (JSON
        {layout_seed: {id: name}}: segmentation ids differ between kitchens), and the producer's own
-       (views: layout_seeds, skipped_layout_seeds; episodes: layout_seed, habit, episodes, trajectory).
+       (views: layout_seeds, skipped_layout_seeds; episodes: layout_seed, habit, episodes, trajectory; both:
+       scene "home" where the views are of homes).
 Images are stored one chunk per view, gzip level 4 with shuffle (about 60 kB a 320x240 view).
 """
 from __future__ import annotations
