@@ -551,11 +551,12 @@ def actuate(robot: Robot, rec, q_goal: float, skill: str, tol: float, retries: i
         q = _joint_q(robot, rec)
         return q >= q_goal - tol if opening else q <= q_goal + tol
 
-    def plan(q0: float, tried: list, push_first: bool) -> ReachPlan | None:
+    def plan(q0: float, tried: list, push_first: bool, spent: set[str]) -> ReachPlan | None:
         """The handle first; a revolute door is pushed where no grasp reaches (its outer face to
         close it; its inner face to swing it wider once it is ajar enough for the hand to get
         behind), and grasped by its free edge where neither reaches (closing: only to
-        EDGE_RELEASE). `push_first`: try the pushes before the handle (grasps keep failing)."""
+        EDGE_RELEASE). `push_first`: try the pushes before the handle (grasps keep failing);
+        `spent`: pushes that failed twice, tried last (after the edge)."""
         holds = [(handle_hold(rec), q_goal)]
         if rec.joint_type == "revolute":
             closing = q_goal < q0
@@ -564,6 +565,7 @@ def actuate(robot: Robot, rec, q_goal: float, skill: str, tol: float, retries: i
                 holds = pushes + holds if push_first else holds + pushes
                 if not closing or q0 > EDGE_RELEASE + 0.1:
                     holds.append((edge_hold(rec), max(q_goal, EDGE_RELEASE) if closing else q_goal))
+                holds = [h for h in holds if h[0].name not in spent] + [h for h in holds if h[0].name in spent]
         for h, q1 in holds:
             p = plan_reach(robot, rec, q0, q1, exclude=tried, hold=h)
             if p is not None:
@@ -575,12 +577,13 @@ def actuate(robot: Robot, rec, q_goal: float, skill: str, tol: float, retries: i
         reasons: list[str] = []
         holds: list[str] = []  # what each attempt held: "handle" or "push ... face at r m"
         grasp_failures = 0
+        push_failures: dict[str, int] = {}  # by push
         for attempt in range(1, retries + 1):
             if done():
                 return True, "", {"attempts": attempt - 1 or 1, "joint": _joint_q(robot, rec), "failures": reasons,
                                   "holds": holds}
             q0 = _joint_q(robot, rec)
-            p = plan(q0, tried, push_first=grasp_failures >= 2)
+            p = plan(q0, tried, push_first=grasp_failures >= 2, spent={n for n, k in push_failures.items() if k >= 2})
             if p is None:
                 reasons.append("no base pose reaches the handle's path" + (" nor a push's" if rec.joint_type == "revolute" else ""))
                 break
@@ -595,6 +598,8 @@ def actuate(robot: Robot, rec, q_goal: float, skill: str, tol: float, retries: i
             if why:
                 reasons.append(why if hold.name == "handle" else f"{hold.name}: {why}")
                 grasp_failures += int(hold.grip)
+                if not hold.grip:
+                    push_failures[hold.name] = push_failures.get(hold.name, 0) + 1
         ok = done()
         return ok, "" if ok else "; ".join(reasons) or "did not reach the goal", {
             "attempts": len(tried) or 1, "joint": round(_joint_q(robot, rec), 4), "failures": reasons, "holds": holds}
