@@ -197,3 +197,19 @@ def test_shipped_classifier_is_small_and_knows_every_object():
     assert WEIGHTS_PATH.stat().st_size < 2_000_000
     clf = CropClassifier(WEIGHTS_PATH)
     assert set(clf.classes) == {*OBJECT_NAMES, NONE} and clf.classes[-1] == NONE
+
+
+def test_the_pretrained_backends_second_look_is_the_shipped_backbone_head(monkeypatch):
+    """The pretrained backend's default crop classifier reads the same backbone: the shipped head
+    (recipe stage crops-p1), under 1 MB, over every object; $HIDESEEK_CROP_WEIGHTS still wins."""
+    from perception.relevancy.crops import BACKBONE_WEIGHTS_PATH, WEIGHTS_ENV, BackboneCropNet
+    from perception.relevancy.pretrained import PretrainedRelevancy
+    from tasks.objects import OBJECT_NAMES
+
+    monkeypatch.delenv(WEIGHTS_ENV, raising=False)
+    assert BACKBONE_WEIGHTS_PATH.stat().st_size < 1_000_000
+    clf = PretrainedRelevancy._default_crops()
+    assert isinstance(clf.model, BackboneCropNet) and clf.weights == BACKBONE_WEIGHTS_PATH
+    assert set(clf.classes) == {*OBJECT_NAMES, NONE} and clf.classes[-1] == NONE
+    monkeypatch.setenv(WEIGHTS_ENV, str(WEIGHTS_PATH))
+    assert isinstance(PretrainedRelevancy._default_crops().model, CropNet)
