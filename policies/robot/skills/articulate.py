@@ -9,7 +9,8 @@ follows the handle's path in closed loop: each step aims at the handle's pose fo
 *measured* joint position plus a small increment, so the hand moves with the part rather than
 against it. It releases, backs off along the handle's normal and tucks the arm. A slipped grasp
 or an unreachable path is retried from another base pose, a bounded number of times; a door can
-also be pushed by a point of its face (`Hold`, `push_holds`) where no grasp reaches.
+also be pushed by a point of its face (`Hold`, `push_holds`) where no grasp reaches, and grasped by
+its free edge (`edge_hold`) where neither the handle nor a face can be reached.
 """
 from __future__ import annotations
 
@@ -78,8 +79,7 @@ class Hold:
         the free edge, the door's direction from hinge to edge."""
         if self.edge:
             hinge = np.asarray(self.rec.hinge_local, float)
-            free = np.sign(self.rec.handle_local[1] - hinge[1])
-            d = self.rec.moving_point_world(hinge + [0.0, free, 0.0], q) - self.rec.moving_point_world(hinge, q)
+            d = self.rec.moving_point_world(hinge + [0.0, free_side(self.rec), 0.0], q) - self.rec.moving_point_world(hinge, q)
             return d / np.linalg.norm(d)
         return self.side * self.rec.front_normal(q)
 
@@ -92,6 +92,11 @@ class Hold:
 
 PUSH_STANDOFF = 0.06  # m from the face to the gripper origin when the fingertips touch it
 PUSH_HEIGHT = 1.0  # m above the floor: where a door is pushed (a fridge's handle is at 1.05)
+
+
+def free_side(rec) -> float:
+    """+1 or -1: the side of a door's hinge, along the unit's y, where its free edge (and handle) lies."""
+    return float(np.sign(rec.handle_local[1] - np.asarray(rec.hinge_local, float)[1]))
 
 
 def handle_hold(rec) -> Hold:
@@ -110,7 +115,7 @@ def push_holds(rec, side: float) -> list[Hold]:
     the outer face (side +1) to close it, the inner face (side -1) to swing an ajar door wider."""
     hinge = np.asarray(rec.hinge_local, float)
     width = rec.door_width
-    free = np.sign(rec.handle_local[1] - hinge[1])
+    free = free_side(rec)
     x = rec.front_x + PUSH_STANDOFF if side > 0 else rec.front_x - door_thickness(rec) - PUSH_STANDOFF
     z = min(PUSH_HEIGHT, float(rec.handle_local[2]))
     out = []
@@ -133,7 +138,7 @@ def edge_hold(rec) -> Hold:
     tall unit on its hinge side has both its outer face and its handle turned to that side, while
     its edge points into the room."""
     hinge = np.asarray(rec.hinge_local, float)
-    free = np.sign(rec.handle_local[1] - hinge[1])
+    free = free_side(rec)
     x = rec.front_x - door_thickness(rec) / 2
     return Hold(rec, np.array([x, hinge[1] + free * (rec.door_width - EDGE_INSET), float(rec.handle_local[2])]),
                 name="door edge", edge=True)
@@ -575,7 +580,7 @@ def actuate(robot: Robot, rec, q_goal: float, skill: str, tol: float, retries: i
     def body():
         tried: list = []
         reasons: list[str] = []
-        holds: list[str] = []  # what each attempt held: "handle" or "push ... face at r m"
+        holds: list[str] = []  # what each attempt held: "handle", "push ... face at r m" or "door edge"
         grasp_failures = 0
         push_failures: dict[str, int] = {}  # by push
         for attempt in range(1, retries + 1):
