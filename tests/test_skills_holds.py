@@ -127,3 +127,14 @@ def test_a_door_stuck_past_half_its_range_is_looked_into():
     assert not can_look_in(door, stuck(lo + 0.3 * (hi - lo)))
     assert not can_look_in(door, SkillResult("open", door.id, False, reason="budget"))  # no joint known
     assert can_look_in(door, SkillResult("open", door.id, True))
+
+
+def test_a_holds_kind_is_its_face_whatever_the_point():
+    """Holds that failed twice (or knocked the part back) are set aside by kind: every push of one
+    face reaches in the same way, so a push at another radius is no fresh try."""
+    from policies.robot.skills.articulate import _kind
+
+    rec = _doors(0)[0]
+    assert _kind(handle_hold(rec)) == "handle" and _kind(edge_hold(rec)) == "door edge"
+    assert {_kind(h) for h in push_holds(rec, 1.0)} == {"push outer face"}
+    assert {_kind(h) for h in push_holds(rec, -1.0)} == {"push inner face"}

@@ -42,6 +42,10 @@ TUCK_TORSO = 0.3
 DOOR_OPEN_MARGIN = 0.15  # rad past "open enough" that a door is swung to, not to its stop: from
 # a door wide open against its stop, neither a grasp nor a push of the outer face reaches to close it
 PUSH_OPEN_FROM = 0.35  # rad: a door this far ajar can be pushed wider from inside
+STALL = 0.05  # rad (m for a drawer): an attempt that moved the part less than this towards the goal did
+# not help; a kind of hold that failed or did so twice, or knocked the part back once, is tried after
+# the others (on home 104's kitchen_cabinet_1 inner-face pushes twice met the door on their way and
+# shut it, from 0.93 and 1.02 rad, and the handle's partial paths reopened it, until the attempts ran out)
 PUSH_LEAD = 0.08  # rad: how far ahead of the door's measured angle a push aims, at least ...
 PUSH_DEPTH = 0.04  # m: ... this far past the face at the pushed point. 0.08 rad is 2.4-2.6 cm at
 # 0.30-0.33 m from the hinge: the closed fingertips then stopped short of the face and the door
@@ -561,7 +565,7 @@ def actuate(robot: Robot, rec, q_goal: float, skill: str, tol: float, retries: i
         close it; its inner face to swing it wider once it is ajar enough for the hand to get
         behind), and grasped by its free edge where neither reaches (closing: only to
         EDGE_RELEASE). `push_first`: try the pushes before the handle (grasps keep failing);
-        `spent`: pushes that failed twice, tried last (after the edge)."""
+        `spent`: kinds of hold (`_kind`) that failed or stalled twice, tried last."""
         holds = [(handle_hold(rec), q_goal)]
         if rec.joint_type == "revolute":
             closing = q_goal < q0
@@ -570,7 +574,7 @@ def actuate(robot: Robot, rec, q_goal: float, skill: str, tol: float, retries: i
                 holds = pushes + holds if push_first else holds + pushes
                 if not closing or q0 > EDGE_RELEASE + 0.1:
                     holds.append((edge_hold(rec), max(q_goal, EDGE_RELEASE) if closing else q_goal))
-                holds = [h for h in holds if h[0].name not in spent] + [h for h in holds if h[0].name in spent]
+                holds = [h for h in holds if _kind(h[0]) not in spent] + [h for h in holds if _kind(h[0]) in spent]
         for h, q1 in holds:
             p = plan_reach(robot, rec, q0, q1, exclude=tried, hold=h)
             if p is not None:
@@ -582,13 +586,13 @@ def actuate(robot: Robot, rec, q_goal: float, skill: str, tol: float, retries: i
         reasons: list[str] = []
         holds: list[str] = []  # what each attempt held: "handle", "push ... face at r m" or "door edge"
         grasp_failures = 0
-        push_failures: dict[str, int] = {}  # by push
+        missed: dict[str, int] = {}  # by kind of hold: attempts that failed, or moved the part less than STALL
         for attempt in range(1, retries + 1):
             if done():
                 return True, "", {"attempts": attempt - 1 or 1, "joint": _joint_q(robot, rec), "failures": reasons,
                                   "holds": holds}
             q0 = _joint_q(robot, rec)
-            p = plan(q0, tried, push_first=grasp_failures >= 2, spent={n for n, k in push_failures.items() if k >= 2})
+            p = plan(q0, tried, push_first=grasp_failures >= 2, spent={n for n, k in missed.items() if k >= 2})
             if p is None:
                 reasons.append("no base pose reaches the handle's path" + (" nor a push's" if rec.joint_type == "revolute" else ""))
                 break
@@ -603,8 +607,9 @@ def actuate(robot: Robot, rec, q_goal: float, skill: str, tol: float, retries: i
             if why:
                 reasons.append(why if hold.name == "handle" else f"{hold.name}: {why}")
                 grasp_failures += int(hold.grip)
-                if not hold.grip:
-                    push_failures[hold.name] = push_failures.get(hold.name, 0) + 1
+            moved = (_joint_q(robot, rec) - q0) * (1.0 if opening else -1.0)  # towards the goal
+            if why or (not done() and moved < STALL):  # a setback (the arm knocked the part back) counts twice
+                missed[_kind(hold)] = missed.get(_kind(hold), 0) + (2 if moved < -STALL else 1)
         ok = done()
         return ok, "" if ok else "; ".join(reasons) or "did not reach the goal", {
             "attempts": len(tried) or 1, "joint": round(_joint_q(robot, rec), 4), "failures": reasons, "holds": holds}
@@ -622,6 +627,12 @@ def open_enough(rec, view_distance: float = 1.0) -> float:
     if rec.joint_type == "revolute":
         q = min(q, float(np.arctan(2 * view_distance / rec.door_width)) + np.radians(3))
     return q
+
+
+def _kind(hold: Hold) -> str:
+    """What a hold is, whatever its point: "handle", "push outer face", "push inner face", "door edge"
+    (pushes of one face at other points reach in the same way, and meet a door the same way)."""
+    return hold.name.split(" at ")[0]
 
 
 def _rebase(robot: Robot, qpos: np.ndarray) -> np.ndarray:
