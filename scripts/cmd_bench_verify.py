@@ -39,9 +39,10 @@ def register(add) -> None:
     p.add_argument("--width", type=int, default=320, help="head camera width: the loop's (default %(default)s)")
     p.add_argument("--height", type=int, default=240, help="head camera height (default %(default)s)")
     p.add_argument("--weights", default=None,
-                   help="learned weights file (default: $HIDESEEK_LEARNED_WEIGHTS, else the shipped one)")
+                   help="weights file of the learned or pretrained backend (default: $HIDESEEK_LEARNED_WEIGHTS or "
+                        "$HIDESEEK_PRETRAINED_WEIGHTS, else the shipped one)")
     p.add_argument("--calibrate", default=None, metavar="OUT",
-                   help="learned only: write a copy of the weights with the thresholds chosen here; the loop "
+                   help="learned and pretrained only: write a copy of the weights with the thresholds chosen here; the loop "
                         "uses them wherever those weights are loaded (with the same crop classifier)")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
     p.set_defaults(func=run)
