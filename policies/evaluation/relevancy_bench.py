@@ -485,7 +485,7 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
     classic), kitchens or homes (`scene`); `axes`: the pixel metrics once per generalisation axis of the new world (AXES, with the
     world's clutter) instead of once in `world`. `progress(seeds, what)` may wrap the seeds of each pass
     (the command line draws a bar with it)."""
-    from perception.relevancy import WEIGHTED_BACKENDS, get_backend
+    from perception.relevancy import WEIGHTED_BACKENDS, get_backend, weights_used
     from tasks.make import make_env
     from tasks.world import World
 
@@ -507,7 +507,8 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
     env = make_env(seeds[0], scene, camera_width=width, camera_height=height, obs_mode="rgb+depth+segmentation",
                    world=world)
     env.reset(seed=seeds[0])
-    out: dict[str, Any] = {"backend": backend, "weights": weights, "layout_seeds": [seeds[0], seeds[-1]],
+    out: dict[str, Any] = {"backend": backend, "weights": weights, "weights_used": weights_used(b),
+                           "layout_seeds": [seeds[0], seeds[-1]],
                            "world": world.to_dict(), **({"scene": scene} if scene != "kitchen" else {}),
                            "train_layout_seeds": getattr(b, "meta", {}).get("train_layout_seeds"),
                            "image": [height, width], "threshold": threshold,
