@@ -74,7 +74,10 @@ docs-results: venv
 	  echo "## The new world: held-out instances and styles, clutter 2 (not shipped weights: s12-cal with crops-w3, see perception.md)"; echo; \
 	  $(VENV)/bin/hideseek eval table --backends $(WORLD)/suite_groundtruth_85.json $(WORLD)/suite_learned_w3.json \
 	    --ap $(WORLD)/axes_100-115_s12.json; echo; \
-	  $(VENV)/bin/hideseek eval table $(WORLD)/suite_groundtruth_85.json $(WORLD)/suite_learned_w3.json; } > docs/results.md
+	  $(VENV)/bin/hideseek eval table $(WORLD)/suite_groundtruth_85.json $(WORLD)/suite_learned_w3.json; echo; \
+	  echo "## The new world with the pretrained backend, bayes (not shipped weights: p1-cal, see perception.md)"; echo; \
+	  $(VENV)/bin/hideseek eval table --backends $(WORLD)/suite_groundtruth_85.json $(WORLD)/suite_pretrained_bayes.json \
+	    --ap $(WORLD)/axes_100-115_pretrained.json; } > docs/results.md
 	@echo "wrote docs/results.md"
 
 docs-throughput: venv
