@@ -77,6 +77,9 @@ docs-results: venv
 	  $(VENV)/bin/hideseek eval table $(WORLD)/suite_groundtruth_85.json $(WORLD)/suite_learned_w3.json; echo; \
 	  echo "## The new world with the pretrained backend, bayes (not shipped weights: p1-cal, see perception.md)"; echo; \
 	  $(VENV)/bin/hideseek eval table --backends $(WORLD)/suite_groundtruth_85.json $(WORLD)/suite_pretrained_bayes.json \
+	    --ap $(WORLD)/axes_100-115_pretrained.json; echo; \
+	  echo "## The same, the kitchen's objects enrolled (8 photographs each; p1-cal-fusion)"; echo; \
+	  $(VENV)/bin/hideseek eval table --backends $(WORLD)/suite_groundtruth_85.json $(WORLD)/suite_pretrained_enroll8_bayes.json \
 	    --ap $(WORLD)/axes_100-115_pretrained.json; } > docs/results.md
 	@echo "wrote docs/results.md"
 
