@@ -32,6 +32,11 @@ def register(add) -> None:
                         "instances and styles; held-out instances; held-out styles; all held out), each with a "
                         "95%% interval over layouts, and the recolour probe (the objects in other plausible colours)")
     p.add_argument("--threshold", type=float, default=0.5, help="relevancy threshold for IoU and detections")
+    p.add_argument("--threads", type=int, default=1,
+                   help="learned and pretrained: torch threads of the backend (default %(default)s: the loop's, "
+                        "one a worker)")
+    p.add_argument("--speed-only", action="store_true",
+                   help="only the time per view (on a quiet machine: nothing else running), no kitchens")
     p.add_argument("--probe-dir", default=None, help="write the probes' images here (e.g. docs/relevancy_probes)")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
     p.set_defaults(func=run)
@@ -50,6 +55,7 @@ def run(args: argparse.Namespace) -> int:
     check_at_least(args.views, "--views")
     check_at_least(args.objects_per_layout, "--objects-per-layout")
     check_relevancy(args.relevancy)
+    check_at_least(args.threads, "--threads")
     world = world_from_args(args)
     if args.axes and world.classic:
         raise InputError("--axes: the generalisation axes are the new world's; add --world new")
@@ -73,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
                               backend=args.relevancy, weights=args.weights, threshold=args.threshold,
                               anchor_temperature=args.anchor_temperature, input_size=input_size,
                               probe_dir=args.probe_dir, world=world, axes=args.axes, scene=args.scene,
+                              threads=args.threads, speed_only=args.speed_only,
                               progress=lambda s, what: progress(s, what, unit=args.scene))
     except KeyboardInterrupt:
         write_partial({"relevancy": args.relevancy, "layouts": layouts, "world": world.to_dict(), "scene": args.scene},

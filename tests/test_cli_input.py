@@ -220,6 +220,23 @@ def test_bench_relevancy_bad_input_size(capsys, tmp_path, argv, words):
     _refused(capsys, tmp_path, ["bench", "relevancy", *argv, "--json", str(tmp_path / "r.json")], "--input-size", words)
 
 
+def test_bench_relevancy_threads_at_least_one(capsys, tmp_path):
+    _refused(capsys, tmp_path, ["bench", "relevancy", "--threads", "0", "--json", str(tmp_path / "r.json")],
+             "--threads must be at least 1")
+
+
+def test_bench_relevancy_speed_only_times_views_without_a_world(tmp_path, monkeypatch):
+    import policies.evaluation.relevancy_bench as rb
+
+    monkeypatch.setattr(rb, "speed", lambda b: {"ms_per_view": 1.0, "backend_seen": b.name})
+    monkeypatch.setattr("tasks.make.make_env", lambda *a, **k: pytest.fail("--speed-only built a world"))
+    out = tmp_path / "r.json"
+    assert main(["bench", "relevancy", "--speed-only", "--threads", "2", "--json", str(out)]) == 0
+    res = json.loads(out.read_text())
+    assert res["speed_only"] and res["backend_seen"] == "learned" and res["ms_per_view"] == 1.0
+    assert res["weights_used"]["relevancy"]["sha256"]
+
+
 @pytest.mark.parametrize("weights,words", [
     (["one.pt"], "at least two"),
     (["missing_a.pt", "missing_b.pt"], "not found"),

@@ -478,13 +478,14 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
                     backend: str = "learned", weights: str | None = None, threshold: float = 0.5,
                     probe_dir: str | None = None, width: int = 320, height: int = 240, threads: int = 1,
                     anchor_temperature: float | None = None, input_size: tuple[int, int] | None = None,
-                    world=None, axes: bool = False,
+                    world=None, axes: bool = False, speed_only: bool = False,
                     progress: Callable[[Sequence[int], str], Sequence[int]] | None = None,
                     scene: str = "kitchen") -> dict:
     """The whole bench on layouts first_seed..first_seed+scenes-1 of `world` (a tasks.world.World; None:
     classic), kitchens or homes (`scene`); `axes`: the pixel metrics once per generalisation axis of the new world (AXES, with the
     world's clutter) instead of once in `world`. `progress(seeds, what)` may wrap the seeds of each pass
-    (the command line draws a bar with it)."""
+    (the command line draws a bar with it). `speed_only`: the time per view alone, without the world
+    (for a quiet machine; `threads` torch threads)."""
     from perception.relevancy import WEIGHTED_BACKENDS, get_backend, weights_used
     from tasks.make import make_env
     from tasks.world import World
@@ -499,6 +500,9 @@ def bench_relevancy(scenes: int = 10, first_seed: int = 0, views: int = 12, obje
         if input_size is not None:
             kw["input_size"] = tuple(input_size)
     b = get_backend(backend, **kw)
+    if speed_only:
+        return {"backend": backend, "weights": weights, "weights_used": weights_used(b), "speed_only": True,
+                "input_size": list(getattr(b, "input_size", ())) or None, **speed(b)}
     seeds = list(range(first_seed, first_seed + scenes))
     t0 = time.time()
     world = World.of(world)
