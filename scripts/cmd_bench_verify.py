@@ -16,10 +16,11 @@ def register(add) -> None:
                                "and how the shipped ones do")
     add_layouts_arg(p, "0-39", help="kitchens (tune on 0-99 or 1000+; the shipped thresholds used the default)")
     add_relevancy_args(p, DEFAULT_BACKEND)
-    from scripts.options import add_scene_arg, add_world_args
+    from scripts.options import add_enroll_arg, add_scene_arg, add_world_args
 
     add_world_args(p)  # thresholds are chosen on training kitchens: train instances and styles
     add_scene_arg(p)
+    add_enroll_arg(p)  # thresholds for enrolled searches are chosen on the enrolled (fused) scores
     p.add_argument("--max-false", type=float, default=0.005,
                    help="each object's pair of thresholds (detection, verification) is the one accepting the most "
                         "right candidates with at most this many false accepts per absent (receptacle opened, "
@@ -43,7 +44,8 @@ def register(add) -> None:
                         "$HIDESEEK_PRETRAINED_WEIGHTS, else the shipped one)")
     p.add_argument("--calibrate", default=None, metavar="OUT",
                    help="learned and pretrained only: write a copy of the weights with the thresholds chosen here; the loop "
-                        "uses them wherever those weights are loaded (with the same crop classifier)")
+                        "uses them wherever those weights are loaded (with the same crop classifier); with --enroll, "
+                        "as the thresholds of enrolled objects (those chosen without enrollment are kept for the rest)")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
     p.set_defaults(func=run)
 
@@ -53,7 +55,8 @@ def run(args: argparse.Namespace) -> int:
     from policies.evaluation.verify_bench import bench_verify
     from policies.evaluation.tables import load_summary
     from scripts.common import progress, write_json
-    from scripts.options import InputError, check_relevancy, checking, layouts_from_args, world_from_args
+    from scripts.options import (InputError, check_enroll, check_relevancy, checking, layouts_from_args,
+                                 world_from_args)
 
     if not 0 <= args.max_false < 1:
         raise InputError(f"--max-false must lie in [0, 1), got {args.max_false}")
@@ -68,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
     seeds = layouts_from_args(args)
     world = world_from_args(args)
     check_relevancy(args.relevancy)
+    check_enroll(args.enroll, world, args.relevancy)  # before the weights load: what the options alone refuse
     from perception.relevancy import WEIGHTED_BACKENDS
 
     if (args.weights or args.calibrate) and args.relevancy not in WEIGHTED_BACKENDS:
@@ -79,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
             Path(args.calibrate).parent.mkdir(parents=True, exist_ok=True)
     with checking():
         backend = backend_from_options(args.relevancy, args.noise, 0, {"weights": args.weights} if args.weights else {})
+    check_enroll(args.enroll, world, args.relevancy, backend)
     from perception.verify import detection_thresholds
     from tasks.objects import OBJECT_NAMES
 
@@ -91,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         res = bench_verify(env, seeds, backend, max_false=args.max_false, threshold=threshold,
                            progress=lambda s: progress(list(s), f"{args.scene}s", unit=args.scene),
-                           loop=loop, max_wrong=args.max_wrong, top=args.clusters)
+                           loop=loop, max_wrong=args.max_wrong, top=args.clusters, enroll=args.enroll)
     finally:
         env.close()
     res = {**res, "camera": [args.width, args.height], "world": world.to_dict(),
@@ -120,8 +125,9 @@ def calibrate(backend, res: dict, seeds: list[int], args: argparse.Namespace) ->
 
     crops = getattr(getattr(backend, "crops", None), "weights", None)
     chosen_by = {"command": "bench verify", "layouts": seeds, "world": res["world"], "max_false": args.max_false,
+                 "enroll": args.enroll,
                  "loop": list(args.loop), "max_wrong": args.max_wrong if args.loop else None,
                  "crops": None if crops is None else {"path": str(crops), "sha256": file_sha256(crops)}}
     out = calibrate_weights(backend.weights, args.calibrate, res["chosen_thresholds"],
-                            res["chosen_detection_thresholds"], chosen_by)
+                            res["chosen_detection_thresholds"], chosen_by, enrolled=bool(args.enroll))
     return str(out)

@@ -220,6 +220,11 @@ def test_bench_relevancy_bad_input_size(capsys, tmp_path, argv, words):
     _refused(capsys, tmp_path, ["bench", "relevancy", *argv, "--json", str(tmp_path / "r.json")], "--input-size", words)
 
 
+def test_bench_verify_enroll_needs_the_new_world(capsys, tmp_path):
+    _refused(capsys, tmp_path, ["bench", "verify", "--enroll", "4", "--relevancy", "pretrained",
+                                "--json", str(tmp_path / "v.json")], "--enroll", "--world new")
+
+
 def test_bench_relevancy_threads_at_least_one(capsys, tmp_path):
     _refused(capsys, tmp_path, ["bench", "relevancy", "--threads", "0", "--json", str(tmp_path / "r.json")],
              "--threads must be at least 1")

@@ -212,3 +212,35 @@ def test_fusion_pixels_label_the_output_grid_and_weights_carry_the_fit(net, tmp_
 
         with_fusion(save_weights(tmp_path / "s.pt", RelevancyNet(widths=(8, 8, 16, 16, 16), decoder=8, embed=8,
                                                                  depth=(1, 1, 1, 1)), {}), tmp_path / "x.pt", Fusion(), {})
+
+
+def test_enrolled_objects_take_the_thresholds_chosen_with_enrollment(net, tmp_path):
+    """`bench verify --enroll N --calibrate` writes thresholds for enrolled searches beside the
+    category ones: an enrolled object takes its enrolled pair, every other object its category pair
+    (the weights', else perception.verify's table), and forgetting the exemplars restores them."""
+    from perception.relevancy.learned import calibrate_weights
+    from perception.relevancy.pretrained import with_fusion
+    from perception.verify import detection_threshold, verify_threshold
+
+    path = with_fusion(save_weights(tmp_path / "p.pt", net, _fake_text(["keys", "mug"])), tmp_path / "f.pt",
+                       Fusion(), {})
+    cat = calibrate_weights(path, tmp_path / "c.pt", {"keys": 0.6, "mug": 0.5}, {"keys": 0.3, "mug": 0.2},
+                            {"crops": None})
+    both = calibrate_weights(cat, tmp_path / "e.pt", {"keys": 0.9}, {"keys": 0.15}, {"crops": None, "enroll": 8},
+                             enrolled=True)
+    assert load_weights(both)[2]["thresholds"]["verification"] == {"keys": 0.6, "mug": 0.5}
+    b = PretrainedRelevancy(weights=both, input_size=(128, 96), crops=None)
+    assert verify_threshold(b, "keys") == 0.6 and detection_threshold(b, "keys") == 0.3
+    ex_rgb, ex_mask = _scene(seed=1)
+    s = ExemplarSet()
+    s.add("keys", [Exemplar(ex_rgb, ex_mask, "test")])
+    b.enroll(s)
+    assert verify_threshold(b, "keys") == 0.9 and detection_threshold(b, "keys") == 0.15
+    assert verify_threshold(b, "mug") == 0.5 and detection_threshold(b, "mug") == 0.2  # not enrolled
+    assert verify_threshold(b, "apple") == verify_threshold("pretrained", "apple")  # in neither: the table
+    b.enroll(None)
+    assert verify_threshold(b, "keys") == 0.6
+    with pytest.raises(ValueError, match="crop classifier"):  # chosen with no crop classifier, loaded with one
+        PretrainedRelevancy(weights=calibrate_weights(path, tmp_path / "x.pt", {"keys": 0.9}, {"keys": 0.1},
+                                                      {"crops": {"path": "c.pt", "sha256": "0" * 64}}, enrolled=True),
+                            input_size=(128, 96), crops=None)

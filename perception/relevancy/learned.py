@@ -300,14 +300,17 @@ def load_weights(path: str | Path | None = None, default: str | Path | None = No
 
 
 def calibrate_weights(path: str | Path, out: str | Path, verification: dict[str, float],
-                      detection: dict[str, float], chosen_by: dict[str, Any]) -> Path:
+                      detection: dict[str, float], chosen_by: dict[str, Any], enrolled: bool = False) -> Path:
     """Copy the weights file `path` to `out` with the thresholds `bench verify` chose for it in its
-    metadata (`chosen_by`: how, recorded beside them); the network and the phrase cache are unchanged."""
+    metadata (`chosen_by`: how, recorded beside them); the network and the phrase cache are unchanged.
+    `enrolled`: chosen on enrolled searches, they go to `thresholds_enrolled` (what the pretrained
+    backend applies to an enrolled object), and those chosen without enrollment stay."""
     blob = torch.load(path, map_location="cpu", weights_only=False)
     if blob.get("format") != FORMAT:
         raise ValueError(f"{path} is not a learned relevancy weights file")
-    blob["meta"] = {**blob.get("meta", {}), "thresholds": {"verification": dict(verification),
-                                                           "detection": dict(detection), "chosen_by": chosen_by}}
+    key = "thresholds_enrolled" if enrolled else "thresholds"
+    blob["meta"] = {**blob.get("meta", {}), key: {"verification": dict(verification),
+                                                  "detection": dict(detection), "chosen_by": chosen_by}}
     torch.save(blob, out)
     return Path(out)
 
@@ -406,7 +409,7 @@ class LearnedRelevancy:
         self.crops = crops
         self.weights = None if model is not None else weights_path(weights, self.default_weights, self.weights_env)
         if model is None:  # self.weights is what `bench verify --calibrate` copies
-            model, cache, meta = load_weights(self.weights)
+            model, cache, meta = load_weights(self.weights, env=self.weights_env)  # its variable in errors
             # older weights: the phrase lists they were trained with
             vocabulary = vocabulary or meta.get("vocabulary") or trained_vocabulary()
         else:

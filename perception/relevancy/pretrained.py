@@ -207,6 +207,14 @@ class PretrainedRelevancy(LearnedRelevancy):
         self._protos: dict[str, torch.Tensor] = {}  # label -> (P, C) its exemplars' prototypes
         self._backgrounds: dict[str, torch.Tensor] = {}  # label -> (P, C) their photographs' backgrounds
         self.enrolled: dict[str, dict] = {}
+        # thresholds `bench verify --enroll N --calibrate` chose on enrolled searches: an enrolled
+        # object's fused score is not on its category score's scale
+        self._category_thresholds = self.thresholds
+        self._enrolled_thresholds = self.meta.get("thresholds_enrolled")
+        if self._enrolled_thresholds and kwargs.get("crops") is not False:
+            from perception.relevancy.learned import _check_calibrated_crops
+
+            _check_calibrated_crops(self.weights, self._enrolled_thresholds, self.crops)
         if exemplars is not None:
             self.enroll(exemplars)
 
@@ -224,6 +232,7 @@ class PretrainedRelevancy(LearnedRelevancy):
         backbone's feature space (replacing any enrolled before; None: forget them). `fusion`
         overrides the weights' own (fitting one needs prototypes without it)."""
         self._protos, self._backgrounds, self.enrolled = {}, {}, {}
+        self.thresholds = self._category_thresholds
         if fusion is not None:
             self.fusion = fusion
         if exemplars is None or not len(exemplars):
@@ -241,6 +250,27 @@ class PretrainedRelevancy(LearnedRelevancy):
             self._protos[label] = torch.cat([prototypes(f[None], m[None]) for f, m in zip(feats, masks)])
             self._backgrounds[label] = torch.cat([prototypes(f[None], ~m[None]) for f, m in zip(feats, masks)])
         self.enrolled = exemplars.summary()
+        self.thresholds = self._thresholds_enrolled(list(self.enrolled))
+
+    def _thresholds_enrolled(self, labels: Sequence[str]) -> dict | None:
+        """The per-object thresholds while `labels` are enrolled: the enrolled ones for those (when
+        the weights carry them), the category ones (the weights', else perception.verify's table)
+        for every other object."""
+        if not self._enrolled_thresholds:
+            return self._category_thresholds
+        from perception.relevancy.phrases import OBJECTS
+        from perception.verify import detection_threshold, verify_threshold
+
+        base = {"verification": lambda lab: verify_threshold(self.name, lab),
+                "detection": lambda lab: detection_threshold(self.name, lab)}
+        out: dict = {}
+        for what, table_of in base.items():
+            own = (self._category_thresholds or {}).get(what) or {}
+            enrolled = self._enrolled_thresholds.get(what) or {}
+            out[what] = {lab: float(enrolled[lab] if lab in labels and lab in enrolled else
+                                    own[lab] if lab in own else table_of(lab))
+                         for lab in {*OBJECTS, *own, *enrolled}}
+        return out
 
     def _scores(self, x: torch.Tensor, phrases: Sequence[str]) -> tuple[torch.Tensor, list[torch.Tensor | None]]:
         """(1, Q, h, w) category logits of a normalised image and, per phrase naming an enrolled

@@ -253,16 +253,23 @@ def raise_for_loop(thresholds: dict[str, float], cases: Sequence[dict], episodes
 
 def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.005, threshold: float = 0.5,
                  progress: Callable | None = None, loop: Sequence[dict] = (), max_wrong: float = 0.02,
-                 top: int = 3) -> dict:
+                 top: int = 3, enroll: int = 0) -> dict:
     """Candidates over `seeds`, and the operating points of the fused score alone, the crop and
     the new look; the chosen threshold is the new look's (the one the agent applies to a find),
-    raised by the `loop` runs' stops (`raise_for_loop`) when any are given."""
+    raised by the `loop` runs' stops (`raise_for_loop`) when any are given. `enroll` > 0: each
+    kitchen's objects are enrolled first (that many photographs each, as `--enroll` does in the
+    loop), so the thresholds are chosen on the scores an enrolled search sees."""
     t0 = time.perf_counter()
     cases_loop, episodes = loop_candidates(loop, backend.name, env.unwrapped.world.to_dict(),  # bad runs fail first
                                            weights_used(backend))
     cases: list[dict] = []
     per_label: Counter = Counter()
+    enrolled: dict[str, dict] = {}
     for seed in (progress(seeds) if progress else seeds):
+        if enroll:
+            from policies.robot.enrollment import enroll_backend, photograph_kitchen
+
+            enrolled[str(seed)] = enroll_backend(backend, photograph_kitchen(seed, env.unwrapped.world, enroll))
         c, a = candidates(env, backend, seed, threshold, top)
         cases, per_label = cases + c, per_label + a
     absent = sum(per_label.values())
@@ -294,12 +301,18 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.005, t
         t = np.array([chosen_thresholds[lab] for lab in labels], float)
         at = look_scores(cases, [chosen_detection[lab] for lab in labels])
         loop_choice["staged"] = accepting(at, right, t, absent)  # the raised thresholds on the staged candidates
+    # the backend's own thresholds (its enrolled ones while enrolled)
     shipped = np.array([verify_threshold(backend, lab) for lab in labels], float)
     shipped_look = look_scores(cases, [detection_threshold(backend, lab) for lab in labels])
+    if enroll:  # the last kitchen's objects would stay enrolled
+        from policies.robot.enrollment import enroll_backend
+
+        enroll_backend(backend, None)
     return {"relevancy": backend.name, "seeds": [int(s) for s in seeds], "candidates": len(cases),
             "right": int(right.sum()), "wrong": int((~right).sum()), "absent_pairs": absent,
             "max_false_per_absent_pair": max_false,
             "detection_threshold": threshold, "clusters": top,
+            "enroll": int(enroll), **({"enrolled": enrolled} if enroll else {}),
             "without_second_look": {"precision": float(right.mean()) if len(right) else None},
             "chosen": chosen, "chosen_threshold": None if chosen["look"] is None else chosen["look"]["threshold"],
             "per_object": per_object, "evidence_rule": EVIDENCE_RULE, "per_evidence_rule": by_rule,
