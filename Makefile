@@ -80,6 +80,9 @@ docs-results: venv
 	    --ap $(WORLD)/axes_100-115_pretrained.json; echo; \
 	  echo "## The same, the kitchen's objects enrolled (8 photographs each; p1-cal-fusion)"; echo; \
 	  $(VENV)/bin/hideseek eval table --backends $(WORLD)/suite_groundtruth_85.json $(WORLD)/suite_pretrained_enroll8_bayes.json \
+	    --ap $(WORLD)/axes_100-115_pretrained.json; echo; \
+	  echo "## The same, enrolled, with thresholds chosen with enrollment (p1-cal-fusion-enroll)"; echo; \
+	  $(VENV)/bin/hideseek eval table --backends $(WORLD)/suite_groundtruth_85.json $(WORLD)/suite_pretrained_enroll8cal_bayes.json \
 	    --ap $(WORLD)/axes_100-115_pretrained.json; } > docs/results.md
 	@echo "wrote docs/results.md"
 
