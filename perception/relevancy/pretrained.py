@@ -250,9 +250,9 @@ class PretrainedRelevancy(LearnedRelevancy):
             self._protos[label] = torch.cat([prototypes(f[None], m[None]) for f, m in zip(feats, masks)])
             self._backgrounds[label] = torch.cat([prototypes(f[None], ~m[None]) for f, m in zip(feats, masks)])
         self.enrolled = exemplars.summary()
-        self.thresholds = self._thresholds_enrolled(list(self.enrolled))
+        self.thresholds = self.thresholds_enrolled(list(self.enrolled))
 
-    def _thresholds_enrolled(self, labels: Sequence[str]) -> dict | None:
+    def thresholds_enrolled(self, labels: Sequence[str]) -> dict | None:
         """The per-object thresholds while `labels` are enrolled: the enrolled ones for those (when
         the weights carry them), the category ones (the weights', else perception.verify's table)
         for every other object."""

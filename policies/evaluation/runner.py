@@ -500,7 +500,8 @@ def summary(suite: Suite, records: list[dict], run_dir: Path, wall_s: float, wor
 
     backend = backend_from_options(suite.relevancy, suite.noise, seed=0)  # as the workers build it
     out = {"suite": suite.to_json(), **report(records, suite.policies, suite.pair_list()), "training": trained,
-           "training_sightings": training_sightings(trained, backend), "weights": weights_used(backend)}
+           "training_sightings": training_sightings(trained, backend, enrolled_labels(records)),
+           "weights": weights_used(backend)}
     if suite.scenario.dynamic:
         out["by_day"] = by_day(records, suite)
         out["changes"] = habit_changes(suite)
@@ -508,11 +509,20 @@ def summary(suite: Suite, records: list[dict], run_dir: Path, wall_s: float, wor
             "success": "found in the receptacle that holds the target (a find elsewhere is wrong_found)"}
 
 
-def training_sightings(trained: dict, backend) -> dict:
+def enrolled_labels(records: list[dict]) -> list[str]:
+    """The objects the episodes' backend had enrolled (none when the suite enrolls nothing)."""
+    return sorted({lab for r in records for lab in (r.get("enrolled") or {})})
+
+
+def training_sightings(trained: dict, backend, enrolled: list[str] | None = None) -> dict:
     """False sightings over the training days (closed_loop.sighting_errors), with the memory's
-    min_score: the verification threshold of the suite's backend (learned weights may carry their own)."""
+    min_score: the verification threshold of the suite's backend (learned weights may carry their own;
+    with `enrolled` objects, those the workers' enrolled backend applied to them)."""
     from perception.verify import verify_threshold
     from policies.evaluation.closed_loop import sighting_errors
+
+    if enrolled and hasattr(backend, "thresholds_enrolled"):  # this backend is the summary's own
+        backend.thresholds = backend.thresholds_enrolled(enrolled)
 
     days = [d for t in trained.values() for d in t if not d.get("skipped")]  # trained.json: a layout's days
     return sighting_errors(days, lambda label: verify_threshold(backend, label))
