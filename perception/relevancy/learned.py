@@ -422,8 +422,9 @@ class LearnedRelevancy:
         # {"verification": {object: t}, "detection": {object: t}} when `bench verify --calibrate` chose
         # them for these weights (perception.verify prefers them to its table for "learned")
         self.thresholds = meta.get("thresholds")
-        if self.thresholds and not pixels_only:
-            _check_calibrated_crops(self.weights, self.thresholds, crops)
+        for chosen in (self.thresholds, meta.get("thresholds_enrolled")):  # the pretrained backend's second pair
+            if chosen and not pixels_only:
+                _check_calibrated_crops(self.weights, chosen, crops)
         self.text = TextEncoder(cache)
         self.input_size = tuple(input_size or self.default_input_size)
         if threads is not None:

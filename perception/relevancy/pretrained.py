@@ -211,10 +211,6 @@ class PretrainedRelevancy(LearnedRelevancy):
         # object's fused score is not on its category score's scale
         self._category_thresholds = self.thresholds
         self._enrolled_thresholds = self.meta.get("thresholds_enrolled")
-        if self._enrolled_thresholds and kwargs.get("crops") is not False:
-            from perception.relevancy.learned import _check_calibrated_crops
-
-            _check_calibrated_crops(self.weights, self._enrolled_thresholds, self.crops)
         if exemplars is not None:
             self.enroll(exemplars)
 
@@ -261,14 +257,12 @@ class PretrainedRelevancy(LearnedRelevancy):
         from perception.relevancy.phrases import OBJECTS
         from perception.verify import detection_threshold, verify_threshold
 
-        base = {"verification": lambda lab: verify_threshold(self.name, lab),
-                "detection": lambda lab: detection_threshold(self.name, lab)}
         out: dict = {}
-        for what, table_of in base.items():
+        for what, table in (("verification", verify_threshold), ("detection", detection_threshold)):
             own = (self._category_thresholds or {}).get(what) or {}
             enrolled = self._enrolled_thresholds.get(what) or {}
             out[what] = {lab: float(enrolled[lab] if lab in labels and lab in enrolled else
-                                    own[lab] if lab in own else table_of(lab))
+                                    own[lab] if lab in own else table(self.name, lab))
                          for lab in {*OBJECTS, *own, *enrolled}}
         return out
 

@@ -35,6 +35,7 @@ from perception.relevancy import file_sha256, weights_used
 from perception.verify import (EVIDENCE_RULE, EVIDENCE_RULES, MIN_VERIFY_THRESHOLD, best_view, detection_threshold,
                                evidence, second_look, verify_threshold)
 from policies.evaluation.localize_bench import boxes_as_observed
+from policies.robot.enrollment import enroll_backend, photograph_kitchen
 from policies.robot.sightings import look_closely
 from tasks.staging import aim_head, observe_receptacle, set_open
 
@@ -267,8 +268,6 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.005, t
     enrolled: dict[str, dict] = {}
     for seed in (progress(seeds) if progress else seeds):
         if enroll:
-            from policies.robot.enrollment import enroll_backend, photograph_kitchen
-
             enrolled[str(seed)] = enroll_backend(backend, photograph_kitchen(seed, env.unwrapped.world, enroll))
         c, a = candidates(env, backend, seed, threshold, top)
         cases, per_label = cases + c, per_label + a
@@ -305,8 +304,6 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.005, t
     shipped = np.array([verify_threshold(backend, lab) for lab in labels], float)
     shipped_look = look_scores(cases, [detection_threshold(backend, lab) for lab in labels])
     if enroll:  # the last kitchen's objects would stay enrolled
-        from policies.robot.enrollment import enroll_backend
-
         enroll_backend(backend, None)
     return {"relevancy": backend.name, "seeds": [int(s) for s in seeds], "candidates": len(cases),
             "right": int(right.sum()), "wrong": int((~right).sum()), "absent_pairs": absent,
