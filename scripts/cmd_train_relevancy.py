@@ -118,8 +118,9 @@ def run_crops(args: argparse.Namespace) -> int:
 
 
 def run_fusion(args: argparse.Namespace) -> int:
-    """Fusion on the chosen kitchens' views: per view, every query object's category logits and
-    exemplar similarities (its own kitchen's instances enrolled), one logistic regression over all."""
+    """Fusion on the chosen kitchens' views: per view, every query object's category logits,
+    exemplar similarities and colour evidence (its own kitchen's instances enrolled), one logistic
+    regression over all."""
     import json
     import time
 
@@ -141,7 +142,7 @@ def run_fusion(args: argparse.Namespace) -> int:
     with checking("--weights"):
         backend = PretrainedRelevancy(weights=args.weights, crops=False)
     t0 = time.time()
-    xs: list[list[np.ndarray]] = [[], [], []]
+    xs: list[list[np.ndarray]] = [[], [], [], []]
     used: list[int] = []
     for path in args.data:
         with open_views(path) as f:

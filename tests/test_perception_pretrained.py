@@ -10,7 +10,8 @@ torch = pytest.importorskip("torch")
 from perception.exemplars import Exemplar, ExemplarSet, beside  # noqa: E402
 from perception.relevancy import available, get_backend  # noqa: E402
 from perception.relevancy.learned import load_weights, save_weights  # noqa: E402
-from perception.relevancy.matching import Fusion, fit_fusion, phrase_labels, prototypes, similarity  # noqa: E402
+from perception.relevancy.matching import (HUE_BINS, SAT_BINS, Fusion, colour_evidence, colour_model,  # noqa: E402
+                                           fit_fusion, phrase_labels, prototypes, similarity)
 from perception.relevancy.pretrained import PretrainedRelevancy, PretrainedRelevancyNet  # noqa: E402
 
 
@@ -135,12 +136,38 @@ def test_fusion_learns_to_trust_the_score_that_predicts():
     y = rng.random(20000) < 0.05
     cat = rng.standard_normal(20000)  # uninformative
     sim = np.where(y, 0.8, 0.3) + 0.05 * rng.standard_normal(20000)
-    fusion, summary = fit_fusion(cat, sim, y)
-    assert fusion.b > 5 * abs(fusion.a)
+    colour = rng.random(20000)  # uninformative
+    fusion, summary = fit_fusion(cat, sim, colour, y)
+    assert fusion.b > 5 * abs(fusion.a) and fusion.b > 5 * abs(fusion.d)
     assert summary["ap_similarity"] > 0.9 and summary["ap_category"] < 0.2 and summary["ap_fused"] > 0.9
+    assert summary["ap_colour"] < 0.2
     with pytest.raises(ValueError):
-        fit_fusion(cat, sim, np.zeros_like(y))
-    assert Fusion().to_json() == {"a": 1.0, "b": 0.0, "c": 0.0}
+        fit_fusion(cat, sim, colour, np.zeros_like(y))
+    assert Fusion().to_json() == {"a": 1.0, "b": 0.0, "c": 0.0, "d": 0.0}
+    # a fusion fitted before the colour term (no `d` in the weights' metadata) ignores the colour
+    old = Fusion(**{"a": 2.0, "b": 1.0, "c": 0.5})
+    t = torch.ones(1, 2, 2)
+    assert torch.equal(old.logits(t, t, 100 * t), old.logits(t, t))
+
+
+def test_colour_evidence_finds_the_exemplars_colour_rare_in_the_view():
+    """Histogram backprojection: the pixels of the enrolled object's colour score above the view's
+    other colours, most of all above a colour the view is full of even when the object has some."""
+    ex = np.zeros((40, 40, 3), np.uint8)
+    ex[:] = (200, 40, 40)  # a red object ...
+    ex[30:] = (128, 128, 128)  # ... on a grey table, its mask the red part
+    mask = np.zeros((40, 40), bool)
+    mask[:30] = True
+    model = colour_model([ex], [mask])
+    assert model.shape == (HUE_BINS, SAT_BINS) and model.sum() == pytest.approx(1.0)
+    view = np.zeros((60, 80, 3), np.uint8)
+    view[:] = (40, 160, 40)  # a green kitchen
+    view[20:30, 30:40] = (200, 40, 40)  # the red object
+    ev = colour_evidence(view, model)
+    assert ev.shape == (60, 80) and ev.min() >= 0
+    assert ev[25, 35] > 1.0 and ev[5, 5] == pytest.approx(0.0, abs=1e-6)
+    with pytest.raises(ValueError, match="masked pixels"):
+        colour_model([ex], [np.zeros_like(mask)])
 
 
 def test_phrase_labels_name_enrolled_objects_by_label_or_phrasing():
@@ -199,8 +226,9 @@ def test_fusion_pixels_label_the_output_grid_and_weights_carry_the_fit(net, tmp_
     b.enroll(s, fusion=Fusion())
     rgb, obj = _scene(seed=2)
     label = obj.astype(np.int32)  # class 1: keys; no mug in the view
-    logit, sim, pos = fusion_pixels(b, rgb, label, ["other", "keys", "mug"], ["keys", "mug"])
-    assert logit.shape == sim.shape == pos.shape == (2 * 24 * 32,)
+    logit, sim, colour, pos = fusion_pixels(b, rgb, label, ["other", "keys", "mug"], ["keys", "mug"])
+    assert logit.shape == sim.shape == colour.shape == pos.shape == (2 * 24 * 32,)
+    assert np.isfinite(colour).all() and colour.min() >= 0
     assert pos[:768].sum() == pytest.approx(obj.sum() / 16, rel=0.3) and not pos[768:].any()
     with pytest.raises(ValueError, match="not enrolled"):
         b.category_and_similarity(rgb, ["wallet"])

@@ -12,9 +12,9 @@ whose SHA-256 the file records.
 
 `PretrainedRelevancy` is `LearnedRelevancy` with this network, its own weights
 (`weights/pretrained.pt`, $HIDESEEK_PRETRAINED_WEIGHTS) and, with enrolled exemplars
-(perception/exemplars.py), a second score per pixel: how much it looks like the household's own
-object in the backbone's feature space (perception/relevancy/matching.py), fused with the
-category's logit.
+(perception/exemplars.py), two more scores per pixel: how much it looks like the household's own
+object in the backbone's feature space, and how much its colour is the object's
+(perception/relevancy/matching.py), fused with the category's logit.
 """
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ import numpy as np
 from perception.relevancy import backbone as B
 from perception.relevancy import register
 from perception.relevancy.learned import _MEAN, _STD, FORMAT, LearnedRelevancy, PhraseSpace, normalise_images
-from perception.relevancy.matching import Fusion, contrast, phrase_labels, prototypes
+from perception.relevancy.matching import Fusion, colour_evidence, colour_model, contrast, phrase_labels, prototypes
 
 if TYPE_CHECKING:
     from perception.exemplars import ExemplarSet
@@ -206,6 +206,7 @@ class PretrainedRelevancy(LearnedRelevancy):
         self.fusion = Fusion(**self.meta["fusion"]["params"]) if self.meta.get("fusion") else None
         self._protos: dict[str, torch.Tensor] = {}  # label -> (P, C) its exemplars' prototypes
         self._backgrounds: dict[str, torch.Tensor] = {}  # label -> (P, C) their photographs' backgrounds
+        self._colours: dict[str, np.ndarray] = {}  # label -> its exemplars' hue-saturation histogram
         self.enrolled: dict[str, dict] = {}
         # thresholds `bench verify --enroll N --calibrate` chose on enrolled searches: an enrolled
         # object's fused score is not on its category score's scale
@@ -227,7 +228,7 @@ class PretrainedRelevancy(LearnedRelevancy):
         """Teach the household's own objects: each label's exemplars become prototypes in the
         backbone's feature space (replacing any enrolled before; None: forget them). `fusion`
         overrides the weights' own (fitting one needs prototypes without it)."""
-        self._protos, self._backgrounds, self.enrolled = {}, {}, {}
+        self._protos, self._backgrounds, self._colours, self.enrolled = {}, {}, {}, {}
         self.thresholds = self._category_thresholds
         if fusion is not None:
             self.fusion = fusion
@@ -245,6 +246,7 @@ class PretrainedRelevancy(LearnedRelevancy):
                 masks.append(torch.from_numpy(np.asarray(e.mask, bool)))
             self._protos[label] = torch.cat([prototypes(f[None], m[None]) for f, m in zip(feats, masks)])
             self._backgrounds[label] = torch.cat([prototypes(f[None], ~m[None]) for f, m in zip(feats, masks)])
+            self._colours[label] = colour_model([e.rgb for e in exs], [e.mask for e in exs])
         self.enrolled = exemplars.summary()
         self.thresholds = self.thresholds_enrolled(list(self.enrolled))
 
@@ -266,63 +268,74 @@ class PretrainedRelevancy(LearnedRelevancy):
                          for lab in {*OBJECTS, *own, *enrolled}}
         return out
 
-    def _scores(self, x: torch.Tensor, phrases: Sequence[str]) -> tuple[torch.Tensor, list[torch.Tensor | None]]:
+    def _scores(self, x: torch.Tensor, phrases: Sequence[str]
+                ) -> tuple[torch.Tensor, list[tuple[torch.Tensor, torch.Tensor] | None]]:
         """(1, Q, h, w) category logits of a normalised image and, per phrase naming an enrolled
-        object, (1, h, w) its pixels' contrast to that object's exemplars (matching.contrast) (None for the others)."""
+        object, its pixels' (1, h, w) contrast to that object's exemplars (matching.contrast) and
+        (1, h, w) colour evidence (matching.colour_evidence) (None for the other phrases)."""
         f = self.model.features(x)
         size = tuple(x.shape[-2:])
         logits = self.model.logits_of(self.model.decode(f, size), self.text_embeddings(phrases))
-        sims: list[torch.Tensor | None] = [None] * len(phrases)
+        enrolled: list[tuple[torch.Tensor, torch.Tensor] | None] = [None] * len(phrases)
         if not self._protos:
-            return logits, sims
+            return logits, enrolled
         from perception.relevancy import phrases as P
 
         aliases = {lab: [*P.TRAIN.get(lab, ()), *P.HELDOUT.get(lab, ())] for lab in self._protos}
         labels = phrase_labels(phrases, list(self._protos), aliases)
         if not any(labels):
-            return logits, sims
+            return logits, enrolled
         match = self.model.match_features(f, size)
+        grid = logits.shape[-2:]
+        rgb = ((x[0] * self.model._std[0] + self.model._mean[0]) * 255.0).round().clamp(0, 255)
+        rgb = rgb.to(torch.uint8).permute(1, 2, 0).numpy()  # the network's input image, as colours
         for q, lab in enumerate(labels):
             if lab is not None:
                 sim = contrast(match, self._protos[lab], self._backgrounds[lab])[:, None]
-                sims[q] = F.interpolate(sim, size=logits.shape[-2:], mode="bilinear", align_corners=False)[:, 0]
-        return logits, sims
+                sim = F.interpolate(sim, size=grid, mode="bilinear", align_corners=False)[:, 0]
+                colour = torch.from_numpy(colour_evidence(rgb, self._colours[lab]))[None, None]
+                colour = F.adaptive_avg_pool2d(colour, grid)[:, 0] if colour.shape[-2:] != grid else colour[:, 0]
+                enrolled[q] = (sim, colour)
+        return logits, enrolled
 
     def image_logits(self, x: torch.Tensor, phrases: Sequence[str]) -> torch.Tensor:
         """The category's logits, and for a phrase naming an enrolled object the fusion of its logit
-        with the pixels' similarity to that object's exemplars."""
-        logits, sims = self._scores(x, phrases)
-        for q, sim in enumerate(sims):
-            if sim is not None:
-                logits[:, q] = self.fusion.logits(logits[:, q], sim)
+        with the pixels' similarity to that object's exemplars and their colour evidence."""
+        logits, enrolled = self._scores(x, phrases)
+        for q, e in enumerate(enrolled):
+            if e is not None:
+                logits[:, q] = self.fusion.logits(logits[:, q], *e)
         return logits
 
     @torch.inference_mode()
-    def category_and_similarity(self, rgb: np.ndarray, labels: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
-        """(Q, h, w) category logits and (Q, h, w) exemplar similarities of the enrolled `labels` on
-        a view, at the network's output grid (what `hideseek train fusion` fits the fusion on)."""
+    def category_and_similarity(self, rgb: np.ndarray, labels: Sequence[str]
+                                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(Q, h, w) category logits, exemplar similarities and colour evidence of the enrolled
+        `labels` on a view, at the network's output grid (what `hideseek train fusion` fits the
+        fusion on)."""
         missing = [lab for lab in labels if lab not in self._protos]
         if missing:
             raise ValueError(f"not enrolled: {', '.join(missing)}")
-        logits, sims = self._scores(self.network_input(rgb), list(labels))
-        return logits[0].numpy(), torch.stack([s[0] for s in sims]).numpy()
+        logits, enrolled = self._scores(self.network_input(rgb), list(labels))
+        return (logits[0].numpy(), torch.stack([e[0][0] for e in enrolled]).numpy(),
+                torch.stack([e[1][0] for e in enrolled]).numpy())
 
 
 def fusion_pixels(backend: PretrainedRelevancy, rgb: np.ndarray, label: np.ndarray, class_names: Sequence[str],
-                  labels: Sequence[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Flat per-pixel (category logit, exemplar similarity, is the object) of each enrolled label on
+                  labels: Sequence[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Flat per-pixel (category logit, exemplar similarity, colour evidence, is the object) of each enrolled label on
     one view with its class-index map `label` (H, W): the samples `fit_fusion` fits on. A pixel of
     the output grid is the object when the object covers at least half of it."""
     import cv2
 
-    logits, sims = backend.category_and_similarity(rgb, labels)
+    logits, sims, colours = backend.category_and_similarity(rgb, labels)
     h, w = logits.shape[1:]  # the grid of the view resized to the input size (its padding cut off)
     label = np.asarray(label)
     pos = []
     for lab in labels:
         m = (label == class_names.index(lab)) if lab in class_names else np.zeros(label.shape, bool)
         pos.append(cv2.resize(m.astype(np.float32), (w, h), interpolation=cv2.INTER_AREA) >= 0.5)
-    return logits.ravel(), sims.ravel(), np.stack(pos).ravel()
+    return logits.ravel(), sims.ravel(), colours.ravel(), np.stack(pos).ravel()
 
 
 def with_fusion(path: str | Path, out: str | Path, fusion: Fusion, fitted: dict) -> Path:
