@@ -64,6 +64,14 @@ MIN_VERIFY_THRESHOLD = 0.5  # evidence below this says the pixels are more likel
 LOOK_MAGNIFICATION = 2.0
 
 
+# How a candidate's evidence is made of its fused score and its second look (`evidence`): "relevancy",
+# the lower of the fused score and the look's margin; "classifier", the crop classifier's P(label)
+# on the look; "geometric", the geometric mean of the look's margin and the classifier's P(label).
+# Backends without a crop classifier always use "relevancy".
+EVIDENCE_RULES = ("relevancy", "classifier", "geometric")
+EVIDENCE_RULE = "classifier"  # bench verify on layouts 0-39: recall 0.96 at 0.11% false accepts (relevancy: 0.86 at 0.56%)
+
+
 @dataclass(frozen=True)
 class SecondLook:
     """What the second look saw of `label` near the detected point."""
@@ -77,12 +85,13 @@ class SecondLook:
     classifier: float | None = None  # the backend's crop classifier: P(label) at the point (None: it has none)
     in_view: bool = True  # the point projects into the image in front of the camera (False: out of view)
     source: str = ""  # which view was looked at: "zoomed" (a new head angle), "first view" (a crop of it)
+    rule: str = EVIDENCE_RULE  # how `evidence` combines it with the fused score: the backend's for the label
 
     def to_json(self) -> dict:
         return {"label": self.label, "score": round(self.score, 4), "visible": self.visible,
                 "pixels": self.pixels, "winner": self.winner, "peak": round(self.peak, 4),
                 "classifier": None if self.classifier is None else round(self.classifier, 4),
-                "in_view": self.in_view, "source": self.source}
+                "in_view": self.in_view, "source": self.source, "rule": self.rule}
 
 
 def rejection(look: SecondLook | dict | None, value: float, threshold: float) -> str:
@@ -139,12 +148,12 @@ def second_look(view: View, point: Sequence[float], label: str, labels: Sequence
     labels = list(dict.fromkeys([label, *labels]))
     (uv,), (z,) = project(point[None], view.K, view.world_from_camera)
     if not (z > 0 and 0 <= uv[0] < view.width and 0 <= uv[1] < view.height):
-        return SecondLook(label, 0.0, False, 0, None, in_view=False)
+        return SecondLook(label, 0.0, False, 0, None, in_view=False, rule=evidence_rule(backend, label))
     crop = crop_view(view, uv, zoom)
     pts, idx = crop.points_world()
     near = idx[np.linalg.norm(pts - point, axis=1) <= radius]
     if near.size == 0:  # occluded from here, or the point floats in front of what the view sees
-        return SecondLook(label, 0.0, False, 0, None)
+        return SecondLook(label, 0.0, False, 0, None, rule=evidence_rule(backend, label))
     rel = backend.relevancy(crop.rgb, labels, view=crop).reshape(len(labels), -1)[:, near]
     r = np.clip(rel.astype(np.float64), 1e-6, 1.0 - 1e-6)
     lg = logit(r)
@@ -153,20 +162,16 @@ def second_look(view: View, point: Sequence[float], label: str, labels: Sequence
     best = np.sort(margin)[-min(top, margin.size):]
     crops = getattr(backend, "crops", None)  # the window is metric: the view itself, not the crop
     return SecondLook(label, float(best.mean()), True, int(near.size), labels[int(rel.sum(1).argmax())],
-                      float(rel[0].max()), None if crops is None else crops.probability(view, point, label))
+                      float(rel[0].max()), None if crops is None else crops.probability(view, point, label),
+                      rule=evidence_rule(backend, label))
 
 
-# How a candidate's evidence is made of its fused score and its second look (`evidence`): "relevancy",
-# the lower of the fused score and the look's margin; "classifier", the crop classifier's P(label)
-# on the look; "geometric", the geometric mean of the look's margin and the classifier's P(label).
-# Backends without a crop classifier always use "relevancy".
-EVIDENCE_RULES = ("relevancy", "classifier", "geometric")
-EVIDENCE_RULE = "classifier"  # bench verify on layouts 0-39: recall 0.96 at 0.11% false accepts (relevancy: 0.86 at 0.56%)
-
-
-def evidence(score: float, look: SecondLook | dict | None, rule: str = EVIDENCE_RULE) -> float:
+def evidence(score: float, look: SecondLook | dict | None, rule: str | None = None) -> float:
     """What a candidate is worth: its fused `score` and second `look` (a SecondLook or its JSON)
-    combined by `rule` (EVIDENCE_RULES); without a look, the fused score."""
+    combined by `rule` (EVIDENCE_RULES; None: the look's own, which its backend chose for the label,
+    else EVIDENCE_RULE); without a look, the fused score."""
+    if rule is None:
+        rule = (look.get("rule") if isinstance(look, dict) else getattr(look, "rule", None)) or EVIDENCE_RULE
     if rule not in EVIDENCE_RULES:
         raise ValueError(f"unknown evidence rule {rule!r}; use one of {', '.join(EVIDENCE_RULES)}")
     if look is None:
@@ -193,6 +198,17 @@ def _per_object(table: dict, default: float, backend, label: str, what: str) -> 
     return float(t)
 
 
+def evidence_rule(backend, label: str) -> str:
+    """The evidence rule `label`'s thresholds under this backend were chosen for: the backend's own
+    thresholds may name one per object (`evidence_rule`, written by `bench verify --calibrate`: the
+    pretrained backend's enrolled objects), else EVIDENCE_RULE."""
+    own = None if isinstance(backend, str) else (getattr(backend, "thresholds", None) or {}).get("evidence_rule")
+    rule = (own or {}).get(label, EVIDENCE_RULE)
+    if rule not in EVIDENCE_RULES:
+        raise ValueError(f"unknown evidence rule {rule!r} for {label!r}; use one of {', '.join(EVIDENCE_RULES)}")
+    return rule
+
+
 def verify_threshold(backend, label: str) -> float:
     """The second-look threshold chosen for `label` under this backend (or the backend of this name)."""
     return _per_object(VERIFY_THRESHOLDS, DEFAULT_VERIFY_THRESHOLD, backend, label, "verification")
@@ -215,5 +231,5 @@ def best_view(views: Sequence[View], point: Sequence[float]) -> View | None:
 
 
 __all__ = ["LOOK_MAGNIFICATION", "SecondLook", "rejection", "evidence", "EVIDENCE_RULES", "EVIDENCE_RULE", "crop_view", "projects_into",
-           "second_look", "best_view", "verify_threshold", "VERIFY_THRESHOLDS", "MIN_VERIFY_THRESHOLD",
+           "second_look", "best_view", "evidence_rule", "verify_threshold", "VERIFY_THRESHOLDS", "MIN_VERIFY_THRESHOLD",
            "DETECTION_THRESHOLDS", "detection_threshold", "detection_thresholds"]

@@ -46,6 +46,10 @@ def register(add) -> None:
                    help="learned and pretrained only: write a copy of the weights with the thresholds chosen here; the loop "
                         "uses them wherever those weights are loaded (with the same crop classifier); with --enroll, "
                         "as the thresholds of enrolled objects (those chosen without enrollment are kept for the rest)")
+    p.add_argument("--from-run", default=None, metavar="RUN_JSON",
+                   help="choose again from the candidates a saved `bench verify --json` run recorded, without the "
+                        "simulator (its kitchens, world, enrollment, detection threshold and clusters; with the "
+                        "current choice rules and --max-false, --loop, --calibrate): the run must have used these weights")
     p.add_argument("--json", default=None, help="write the JSON here (default: print it on stdout)")
     p.set_defaults(func=run)
 
@@ -53,6 +57,7 @@ def register(add) -> None:
 def run(args: argparse.Namespace) -> int:
     from perception.relevancy import backend_from_options
     from policies.evaluation.verify_bench import bench_verify
+    from memory.jsonfiles import load_json
     from policies.evaluation.tables import load_summary
     from scripts.common import progress, write_json
     from scripts.options import (InputError, check_enroll, check_relevancy, checking, layouts_from_args,
@@ -68,8 +73,23 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--max-wrong must lie in [0, 1), got {args.max_wrong}")
     with checking("--loop"):
         loop = [load_summary(f) for f in args.loop]
-    seeds = layouts_from_args(args)
-    world = world_from_args(args)
+    saved = None
+    if args.from_run:
+        with checking("--from-run"):
+            saved = load_json(args.from_run, "bench verify run")
+            if "per_case" not in saved:
+                raise InputError(f"--from-run {args.from_run}: not a `bench verify --json` run (no per_case)")
+            if saved.get("relevancy") != args.relevancy:
+                raise InputError(f"--from-run: the run used relevancy {saved.get('relevancy')!r}, not {args.relevancy!r}")
+        from tasks.world import World
+
+        args.layouts, args.world, args.instances, args.styles, args.clutter = None, None, None, None, None
+        args.enroll, args.threshold, args.clusters = int(saved.get("enroll", 0)), saved["detection_threshold"], saved["clusters"]
+        world = World.of(saved.get("world"))
+        seeds = [int(s) for s in saved["seeds"]]
+    else:
+        seeds = layouts_from_args(args)
+        world = world_from_args(args)
     check_relevancy(args.relevancy)
     check_enroll(args.enroll, world, args.relevancy)  # before the weights load: what the options alone refuse
     from perception.relevancy import WEIGHTED_BACKENDS
@@ -89,17 +109,20 @@ def run(args: argparse.Namespace) -> int:
 
     threshold = min(detection_thresholds(backend, OBJECT_NAMES).values()) if args.threshold is None else args.threshold
 
-    from tasks.make import make_env
+    if saved is not None:
+        res = rechoose(saved, backend, world, args, loop)
+    else:
+        from tasks.make import make_env
 
-    env = make_env(seeds[0], args.scene, obs_mode="rgb+depth+segmentation", camera_width=args.width,
-                   camera_height=args.height, world=world)
-    try:
-        res = bench_verify(env, seeds, backend, max_false=args.max_false, threshold=threshold,
-                           progress=lambda s: progress(list(s), f"{args.scene}s", unit=args.scene),
-                           loop=loop, max_wrong=args.max_wrong, top=args.clusters, enroll=args.enroll)
-    finally:
-        env.close()
-    res = {**res, "camera": [args.width, args.height], "world": world.to_dict(),
+        env = make_env(seeds[0], args.scene, obs_mode="rgb+depth+segmentation", camera_width=args.width,
+                       camera_height=args.height, world=world)
+        try:
+            res = bench_verify(env, seeds, backend, max_false=args.max_false, threshold=threshold,
+                               progress=lambda s: progress(list(s), f"{args.scene}s", unit=args.scene),
+                               loop=loop, max_wrong=args.max_wrong, top=args.clusters, enroll=args.enroll)
+        finally:
+            env.close()
+    res = {**res, "camera": res.get("camera", [args.width, args.height]), "world": world.to_dict(),
            **({"scene": args.scene} if args.scene != "kitchen" else {}),
            "never_accepted": never_accepted(res["chosen_thresholds"])}
     if res["never_accepted"]:
@@ -111,6 +134,33 @@ def run(args: argparse.Namespace) -> int:
         res["calibrated"] = calibrate(backend, res, seeds, args)
     write_json(res, args.json)
     return 0
+
+
+def rechoose(saved: dict, backend, world, args: argparse.Namespace, loop: list[dict]) -> dict:
+    """`choose_thresholds` again on a saved run's candidates (`--from-run`): the run's record of its
+    weights must be these weights' (a run that predates that record is taken with a warning)."""
+    from perception.relevancy import weights_used
+    from policies.evaluation.verify_bench import cases_of, choose_thresholds, loop_candidates
+    from scripts.common import warn
+    from scripts.options import InputError, checking
+
+    here = weights_used(backend)
+    ran = saved.get("weights")
+    if ran is None:
+        warn(f"--from-run {args.from_run}: the run records no weights; its candidates are taken as those of "
+             f"{(here.get('relevancy') or {}).get('path')}")
+    elif ran != here:
+        raise InputError(f"--from-run: the run used weights {ran}, not {here}: its looks are another model's")
+    with checking("--from-run"):
+        cases, absent = cases_of(saved)
+    from_loop = loop_candidates(loop, backend.name, world.to_dict(), here) if loop else None
+    if args.enroll:  # the backend's own thresholds are judged as an enrolled search applies them
+        backend.thresholds = backend.thresholds_enrolled(sorted({c["label"] for c in cases}))
+    out = choose_thresholds(cases, absent, backend, args.threshold, args.max_false, from_loop, args.max_wrong,
+                            bool(args.enroll))
+    keep = ("seeds", "clusters", "enroll", "enrolled", "camera", "views_taken_by")
+    return {"relevancy": backend.name, **{k: saved[k] for k in keep if k in saved}, **out, "weights": here,
+            "chosen_from_run": str(args.from_run)}
 
 
 def never_accepted(thresholds: dict[str, float]) -> list[str]:
@@ -129,5 +179,6 @@ def calibrate(backend, res: dict, seeds: list[int], args: argparse.Namespace) ->
                  "loop": list(args.loop), "max_wrong": args.max_wrong if args.loop else None,
                  "crops": None if crops is None else {"path": str(crops), "sha256": file_sha256(crops)}}
     out = calibrate_weights(backend.weights, args.calibrate, res["chosen_thresholds"],
-                            res["chosen_detection_thresholds"], chosen_by, enrolled=bool(args.enroll))
+                            res["chosen_detection_thresholds"], chosen_by, enrolled=bool(args.enroll),
+                            evidence_rule=res["evidence_rule"] if args.enroll else None)
     return str(out)

@@ -225,6 +225,18 @@ def test_bench_verify_enroll_needs_the_new_world(capsys, tmp_path):
                                 "--json", str(tmp_path / "v.json")], "--enroll", "--world new")
 
 
+def test_bench_verify_from_run_needs_a_verify_run_of_the_backend(capsys, tmp_path):
+    import json
+
+    (tmp_path / "s.json").write_text(json.dumps({"suite": {}, "policies": {}}))
+    _refused(capsys, tmp_path, ["bench", "verify", "--from-run", str(tmp_path / "s.json"), "--json",
+                                str(tmp_path / "v.json")], "--from-run", "not a `bench verify --json` run")
+    (tmp_path / "r.json").write_text(json.dumps({"relevancy": "learned", "per_case": []}))
+    _refused(capsys, tmp_path, ["bench", "verify", "--from-run", str(tmp_path / "r.json"), "--relevancy", "pretrained",
+                                "--json", str(tmp_path / "v.json")], "--from-run", "relevancy 'learned', not 'pretrained'")
+    _refused(capsys, tmp_path, ["bench", "verify", "--from-run", str(tmp_path / "none.json")], "--from-run")
+
+
 def test_bench_relevancy_threads_at_least_one(capsys, tmp_path):
     _refused(capsys, tmp_path, ["bench", "relevancy", "--threads", "0", "--json", str(tmp_path / "r.json")],
              "--threads must be at least 1")

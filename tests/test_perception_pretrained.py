@@ -248,14 +248,16 @@ def test_enrolled_objects_take_the_thresholds_chosen_with_enrollment(net, tmp_pa
     (the weights', else perception.verify's table), and forgetting the exemplars restores them."""
     from perception.relevancy.learned import calibrate_weights
     from perception.relevancy.pretrained import with_fusion
-    from perception.verify import detection_threshold, verify_threshold
+    from perception.verify import EVIDENCE_RULE, detection_threshold, evidence_rule, verify_threshold
 
     path = with_fusion(save_weights(tmp_path / "p.pt", net, _fake_text(["keys", "mug"])), tmp_path / "f.pt",
                        Fusion(), {})
     cat = calibrate_weights(path, tmp_path / "c.pt", {"keys": 0.6, "mug": 0.5}, {"keys": 0.3, "mug": 0.2},
                             {"crops": None})
     both = calibrate_weights(cat, tmp_path / "e.pt", {"keys": 0.9}, {"keys": 0.15}, {"crops": None, "enroll": 8},
-                             enrolled=True)
+                             enrolled=True, evidence_rule="geometric")
+    with pytest.raises(ValueError, match="enrolled thresholds only"):
+        calibrate_weights(cat, tmp_path / "r.pt", {"keys": 0.9}, {"keys": 0.15}, {}, evidence_rule="geometric")
     assert load_weights(both)[2]["thresholds"]["verification"] == {"keys": 0.6, "mug": 0.5}
     b = PretrainedRelevancy(weights=both, input_size=(128, 96), crops=None)
     assert verify_threshold(b, "keys") == 0.6 and detection_threshold(b, "keys") == 0.3
@@ -266,8 +268,9 @@ def test_enrolled_objects_take_the_thresholds_chosen_with_enrollment(net, tmp_pa
     assert verify_threshold(b, "keys") == 0.9 and detection_threshold(b, "keys") == 0.15
     assert verify_threshold(b, "mug") == 0.5 and detection_threshold(b, "mug") == 0.2  # not enrolled
     assert verify_threshold(b, "apple") == verify_threshold("pretrained", "apple")  # in neither: the table
+    assert evidence_rule(b, "keys") == "geometric" and evidence_rule(b, "mug") == EVIDENCE_RULE  # the pair's rule
     b.enroll(None)
-    assert verify_threshold(b, "keys") == 0.6
+    assert verify_threshold(b, "keys") == 0.6 and evidence_rule(b, "keys") == EVIDENCE_RULE
     with pytest.raises(ValueError, match="crop classifier"):  # chosen with no crop classifier, loaded with one
         PretrainedRelevancy(weights=calibrate_weights(path, tmp_path / "x.pt", {"keys": 0.9}, {"keys": 0.1},
                                                       {"crops": {"path": "c.pt", "sha256": "0" * 64}}, enrolled=True),

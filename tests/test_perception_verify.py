@@ -170,6 +170,64 @@ def test_bench_chooses_the_detection_threshold_with_the_verification_one():
     assert (keys["detection_threshold"], keys["threshold"], keys["wrong_accepted"]) == (0.2, pytest.approx(0.5), 0)
 
 
+def test_enrolled_thresholds_take_the_evidence_rule_that_accepts_the_most():
+    """With enrollment the bench chooses the evidence rule too (the one accepting the most right
+    candidates, EVIDENCE_RULE on a tie); without it the rule stays EVIDENCE_RULE. The choice is a pure
+    function of the saved candidates: `cases_of` gives them back."""
+    from collections import Counter
+
+    from perception.verify import EVIDENCE_RULE
+    from policies.evaluation.verify_bench import cases_of, choose_thresholds
+
+    def case(label, right, score, margin, p):
+        look = {"score": margin, "classifier": p}
+        k = {"score": score, "look": look, "crop": look}
+        return {"label": label, "right": right, "clusters": [k], **k}
+
+    # the classifier cannot tell these apart (0.9 right and wrong), the look's margin can
+    cases = [case("keys", True, 0.9, 0.9, 0.9), case("keys", True, 0.9, 0.85, 0.9), case("keys", False, 0.9, 0.1, 0.9),
+             case("mug", True, 0.9, 0.9, 0.9), case("mug", False, 0.9, 0.2, 0.9)]
+    absent = Counter(keys=50, mug=50)
+    backend = "test"
+    plain = choose_thresholds(cases, absent, backend, 0.1, max_false=0.0)
+    assert plain["evidence_rule"] == EVIDENCE_RULE and plain["per_object"]["recall"] == 0.0
+    enrolled = choose_thresholds(cases, absent, backend, 0.1, max_false=0.0, enrolled=True)
+    assert enrolled["evidence_rule"] in ("geometric", "relevancy") and enrolled["per_object"]["recall"] == 1.0
+    assert enrolled["per_evidence_rule"][enrolled["evidence_rule"]]["thresholds"] == enrolled["chosen_thresholds"]
+    again = choose_thresholds(*cases_of(enrolled), backend, 0.1, max_false=0.0, enrolled=True)
+    assert again["chosen_thresholds"] == enrolled["chosen_thresholds"] and again["evidence_rule"] == enrolled["evidence_rule"]
+    with pytest.raises(ValueError, match="not a `bench verify"):
+        cases_of({"candidates": 3})
+
+
+def test_a_look_carries_the_rule_its_backend_chose_for_the_label():
+    """`evidence` combines a look under the rule the look records (its backend's thresholds name
+    one per object), else EVIDENCE_RULE; an explicit rule still wins."""
+    from dataclasses import replace
+
+    from perception.verify import EVIDENCE_RULE, SecondLook, evidence, evidence_rule
+
+    look = SecondLook("keys", 0.81, True, 30, "keys", classifier=0.25)
+    assert look.rule == EVIDENCE_RULE and evidence(0.9, look) == pytest.approx(0.25)
+    geo = replace(look, rule="geometric")
+    assert evidence(0.9, geo) == pytest.approx(0.45) and evidence(0.9, geo.to_json()) == pytest.approx(0.45)
+    assert evidence(0.9, geo, "classifier") == pytest.approx(0.25)
+    assert evidence(0.9, {"score": 0.81, "classifier": 0.25}) == pytest.approx(0.25)  # a record from before the rule
+
+    class Calibrated:
+        name = "learned"
+        thresholds = {"verification": {"keys": 0.6}, "detection": {"keys": 0.2}, "evidence_rule": {"keys": "geometric"}}
+
+    assert evidence_rule(Calibrated(), "keys") == "geometric" and evidence_rule(Calibrated(), "mug") == EVIDENCE_RULE
+    assert evidence_rule("learned", "keys") == EVIDENCE_RULE
+    Calibrated.thresholds = {"evidence_rule": {"keys": "vote"}}
+    with pytest.raises(ValueError, match="unknown evidence rule"):
+        evidence_rule(Calibrated(), "keys")
+    b = LabelBackend()
+    v = _view()
+    assert second_look(v, APPLE, "apple", ["apple", "ball"], b).rule == EVIDENCE_RULE
+
+
 def _loop_run(episodes, relevancy="learned"):
     return {"suite": {"relevancy": relevancy}, "policies": {}, "episodes": episodes}
 

@@ -300,17 +300,24 @@ def load_weights(path: str | Path | None = None, default: str | Path | None = No
 
 
 def calibrate_weights(path: str | Path, out: str | Path, verification: dict[str, float],
-                      detection: dict[str, float], chosen_by: dict[str, Any], enrolled: bool = False) -> Path:
+                      detection: dict[str, float], chosen_by: dict[str, Any], enrolled: bool = False,
+                      evidence_rule: str | None = None) -> Path:
     """Copy the weights file `path` to `out` with the thresholds `bench verify` chose for it in its
     metadata (`chosen_by`: how, recorded beside them); the network and the phrase cache are unchanged.
     `enrolled`: chosen on enrolled searches, they go to `thresholds_enrolled` (what the pretrained
-    backend applies to an enrolled object), and those chosen without enrollment stay."""
+    backend applies to an enrolled object), with the `evidence_rule` they were chosen under, and
+    those chosen without enrollment stay."""
     blob = torch.load(path, map_location="cpu", weights_only=False)
     if blob.get("format") != FORMAT:
         raise ValueError(f"{path} is not a learned relevancy weights file")
     key = "thresholds_enrolled" if enrolled else "thresholds"
-    blob["meta"] = {**blob.get("meta", {}), key: {"verification": dict(verification),
-                                                  "detection": dict(detection), "chosen_by": chosen_by}}
+    chosen = {"verification": dict(verification), "detection": dict(detection), "chosen_by": chosen_by}
+    if evidence_rule is not None:
+        if not enrolled:
+            raise ValueError("an evidence rule is recorded with enrolled thresholds only (the category ones are "
+                             "perception.verify.EVIDENCE_RULE's)")
+        chosen["evidence_rule"] = evidence_rule
+    blob["meta"] = {**blob.get("meta", {}), key: chosen}
     torch.save(blob, out)
     return Path(out)
 

@@ -252,8 +252,8 @@ class PretrainedRelevancy(LearnedRelevancy):
 
     def thresholds_enrolled(self, labels: Sequence[str]) -> dict | None:
         """The per-object thresholds while `labels` are enrolled: the enrolled ones for those (when
-        the weights carry them), the category ones (the weights', else perception.verify's table)
-        for every other object."""
+        the weights carry them), with the evidence rule they were chosen for (`evidence_rule`), the
+        category ones (the weights', else perception.verify's table) for every other object."""
         if not self._enrolled_thresholds:
             return self._category_thresholds
         from perception.relevancy.phrases import OBJECTS
@@ -266,6 +266,9 @@ class PretrainedRelevancy(LearnedRelevancy):
             out[what] = {lab: float(enrolled[lab] if lab in labels and lab in enrolled else
                                     own[lab] if lab in own else table(self.name, lab))
                          for lab in {*OBJECTS, *own, *enrolled}}
+        rule = self._enrolled_thresholds.get("evidence_rule")
+        if rule:
+            out["evidence_rule"] = {lab: rule for lab in labels if lab in (self._enrolled_thresholds.get("verification") or {})}
         return out
 
     def _scores(self, x: torch.Tensor, phrases: Sequence[str]

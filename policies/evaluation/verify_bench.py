@@ -33,7 +33,7 @@ import numpy as np
 from perception.pipeline import locate
 from perception.relevancy import file_sha256, weights_used
 from perception.verify import (EVIDENCE_RULE, EVIDENCE_RULES, MIN_VERIFY_THRESHOLD, best_view, detection_threshold,
-                               evidence, second_look, verify_threshold)
+                               evidence, evidence_rule, second_look, verify_threshold)
 from policies.evaluation.localize_bench import boxes_as_observed
 from policies.robot.enrollment import enroll_backend, photograph_kitchen
 from policies.robot.sightings import look_closely
@@ -106,7 +106,7 @@ def choose(rows: list[dict], max_false: float) -> dict | None:
     return min(ok, key=lambda r: r["threshold"]) if ok else None
 
 
-def look_scores(cases: Sequence[dict], detection: float | Sequence[float], rule: str = EVIDENCE_RULE,
+def look_scores(cases: Sequence[dict], detection: float | Sequence[float], rule: str | None = EVIDENCE_RULE,
                 key: str = "look") -> np.ndarray:
     """Per candidate, the most evidence under `rule` of its clusters whose fused score reaches the
     detection threshold (`detection`: one, or one per candidate; 0 when none does): what the loop
@@ -223,8 +223,9 @@ def loop_candidates(runs: Sequence[dict], backend: str, world: dict | None = Non
 
 
 def loop_evidence(stop: dict) -> float:
-    """A loop stop's evidence under the current EVIDENCE_RULE, recomputed from its fused score and
-    second look (records of runs older than that record hold only an evidence of another rule)."""
+    """A loop stop's evidence under the rule its look records (else EVIDENCE_RULE), recomputed from
+    its fused score and second look (records of runs older than that record hold only an evidence
+    of another rule)."""
     if stop.get("second_look") is None or stop.get("score") is None:
         raise ValueError(f"a loop stop at {stop.get('receptacle')!r} has no fused score and second look: the run "
                          "predates them; rerun `hideseek eval closed-loop` on training layouts")
@@ -259,10 +260,10 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.005, t
     the new look; the chosen threshold is the new look's (the one the agent applies to a find),
     raised by the `loop` runs' stops (`raise_for_loop`) when any are given. `enroll` > 0: each
     kitchen's objects are enrolled first (that many photographs each, as `--enroll` does in the
-    loop), so the thresholds are chosen on the scores an enrolled search sees."""
+    loop), so the thresholds are chosen on the scores an enrolled search sees (`choose_thresholds`)."""
     t0 = time.perf_counter()
-    cases_loop, episodes = loop_candidates(loop, backend.name, env.unwrapped.world.to_dict(),  # bad runs fail first
-                                           weights_used(backend))
+    from_loop = loop_candidates(loop, backend.name, env.unwrapped.world.to_dict(),  # bad runs fail first
+                                weights_used(backend))
     cases: list[dict] = []
     per_label: Counter = Counter()
     enrolled: dict[str, dict] = {}
@@ -271,50 +272,79 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.005, t
             enrolled[str(seed)] = enroll_backend(backend, photograph_kitchen(seed, env.unwrapped.world, enroll))
         c, a = candidates(env, backend, seed, threshold, top)
         cases, per_label = cases + c, per_label + a
+    # the backend's own thresholds are judged as they stand: its enrolled ones while enrolled
+    out = choose_thresholds(cases, per_label, backend, threshold, max_false, from_loop if loop else None,
+                            max_wrong, bool(enroll))
+    if enroll:  # the last kitchen's objects would stay enrolled
+        enroll_backend(backend, None)
+    return {"relevancy": backend.name, "seeds": [int(s) for s in seeds], **out, "clusters": top,
+            "weights": weights_used(backend),
+            "enroll": int(enroll), **({"enrolled": enrolled} if enroll else {}),
+            "wall_s": round(time.perf_counter() - t0, 1),
+            "views_taken_by": "staging (tasks.staging: teleported robot and joints)"}
+
+
+def choose_thresholds(cases: Sequence[dict], per_label: Counter, backend, threshold: float, max_false: float,
+                      loop: tuple[list[dict], Counter] | None = None, max_wrong: float = 0.02,
+                      enrolled: bool = False) -> dict:
+    """What `bench verify` reports of its candidates (`cases`, with `per_label` absent pairs per
+    object): operating points, each evidence rule's per-object thresholds, the chosen ones (raised
+    by the `loop` candidates and episodes, `loop_candidates`, when given) and how the backend's
+    own do. Without enrollment the thresholds are EVIDENCE_RULE's (the learned backend's); with
+    (`enrolled`) the rule is the one accepting the most right candidates (EVIDENCE_RULE on a tie),
+    recorded beside them: an enrolled object's fused score and look are not the category's. Pure:
+    a saved run's cases give the same choice again (`cases_of`)."""
     absent = sum(per_label.values())
     right = np.array([c["right"] for c in cases], bool)
     grid = np.round(np.arange(0.0, 1.0001, 0.02), 3)
 
     detections = sorted({threshold, *(d for d in DETECTION_GRID if d >= threshold)})
-    look = look_scores(cases, threshold)
+    look = look_scores(cases, threshold, EVIDENCE_RULE)
     points = {"score": operating_points(np.array([c["score"] for c in cases]), right, grid, absent),
-              "crop": operating_points(look_scores(cases, threshold, key="crop"), right, grid, absent),
+              "crop": operating_points(look_scores(cases, threshold, EVIDENCE_RULE, key="crop"), right, grid, absent),
               "look": operating_points(look, right, grid, absent)}
     chosen = {k: choose(v, max_false) for k, v in points.items()}
-    per_object = choose_per_object(cases, per_label, grid, max_false, detections)
     # every evidence rule, each with its own per-object thresholds (the choice of EVIDENCE_RULE)
-    by_rule = {}
+    by_rule, full = {}, {}
     for rule in EVIDENCE_RULES:
-        r = choose_per_object(cases, per_label, grid, max_false, detections, rule)
+        r = full[rule] = choose_per_object(cases, per_label, grid, max_false, detections, rule)
         by_rule[rule] = {**{k: v for k, v in r.items() if k != "objects"},
                          "thresholds": {k: v["threshold"] for k, v in r["objects"].items()},
                          "detection_thresholds": {k: v["detection_threshold"] for k, v in r["objects"].items()},
                          "recall_per_object": {k: v["recall"] for k, v in r["objects"].items()}}
+    rule = EVIDENCE_RULE
+    if enrolled:
+        rule = max(EVIDENCE_RULES, key=lambda k: ((by_rule[k]["recall"] or 0.0), k == EVIDENCE_RULE))
+    per_object = full[rule]
     chosen_thresholds = {k: v["threshold"] for k, v in per_object["objects"].items()}
     chosen_detection = {k: v["detection_threshold"] for k, v in per_object["objects"].items()}
     labels = [c["label"] for c in cases]
     loop_choice = None
     if loop:
-        loop_choice = raise_for_loop(chosen_thresholds, cases_loop, episodes, grid, max_wrong)
+        loop_choice = raise_for_loop(chosen_thresholds, *loop, grid, max_wrong)
         chosen_thresholds = {k: v["threshold"] for k, v in loop_choice["objects"].items()}
         t = np.array([chosen_thresholds[lab] for lab in labels], float)
-        at = look_scores(cases, [chosen_detection[lab] for lab in labels])
+        at = look_scores(cases, [chosen_detection[lab] for lab in labels], rule)
         loop_choice["staged"] = accepting(at, right, t, absent)  # the raised thresholds on the staged candidates
-    # the backend's own thresholds (its enrolled ones while enrolled)
+    # the backend's own thresholds (its enrolled ones while enrolled), under its own rule per object
     shipped = np.array([verify_threshold(backend, lab) for lab in labels], float)
-    shipped_look = look_scores(cases, [detection_threshold(backend, lab) for lab in labels])
-    if enroll:  # the last kitchen's objects would stay enrolled
-        enroll_backend(backend, None)
-    return {"relevancy": backend.name, "seeds": [int(s) for s in seeds], "candidates": len(cases),
-            "right": int(right.sum()), "wrong": int((~right).sum()), "absent_pairs": absent,
-            "max_false_per_absent_pair": max_false,
-            "detection_threshold": threshold, "clusters": top,
-            "enroll": int(enroll), **({"enrolled": enrolled} if enroll else {}),
+    shipped_look = np.array([look_scores([c], detection_threshold(backend, c["label"]), evidence_rule(backend, c["label"]))[0]
+                             for c in cases])
+    return {"candidates": len(cases), "right": int(right.sum()), "wrong": int((~right).sum()), "absent_pairs": absent,
+            "max_false_per_absent_pair": max_false, "detection_threshold": threshold,
             "without_second_look": {"precision": float(right.mean()) if len(right) else None},
             "chosen": chosen, "chosen_threshold": None if chosen["look"] is None else chosen["look"]["threshold"],
-            "per_object": per_object, "evidence_rule": EVIDENCE_RULE, "per_evidence_rule": by_rule,
+            "per_object": per_object, "evidence_rule": rule, "per_evidence_rule": by_rule,
             "loop": loop_choice, "chosen_thresholds": chosen_thresholds,
             "chosen_detection_thresholds": chosen_detection,
-            "shipped_thresholds": accepting(shipped_look, right, shipped, absent),
-            "operating_points": points, "wall_s": round(time.perf_counter() - t0, 1),
-            "views_taken_by": "staging (tasks.staging: teleported robot and joints)", "per_case": cases}
+            "shipped_thresholds": accepting(shipped_look, right, shipped, absent), "operating_points": points,
+            "per_case": list(cases)}
+
+
+def cases_of(run: dict) -> tuple[list[dict], Counter]:
+    """A saved `bench verify` run's candidates and absent pairs per object (what `choose_thresholds`
+    takes), to choose again without the simulator."""
+    if "per_case" not in run or "per_object" not in run:
+        raise ValueError("not a `bench verify --json` run (no per_case and per_object)")
+    absent = Counter({lab: int(o["absent_pairs"]) for lab, o in run["per_object"]["objects"].items()})
+    return list(run["per_case"]), absent
