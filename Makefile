@@ -83,6 +83,9 @@ docs-results: venv
 	    --ap $(WORLD)/axes_100-115_pretrained.json; echo; \
 	  echo "## The same, enrolled, with thresholds chosen with enrollment (p1-cal-fusion-enroll)"; echo; \
 	  $(VENV)/bin/hideseek eval table --backends $(WORLD)/suite_groundtruth_85.json $(WORLD)/suite_pretrained_enroll8cal_bayes.json \
+	    --ap $(WORLD)/axes_100-115_pretrained.json; echo; \
+	  echo "## The same, enrolled, with the colour term and the evidence rule chosen with enrollment (p1-cal-fusion-enroll with colour)"; echo; \
+	  $(VENV)/bin/hideseek eval table --backends $(WORLD)/suite_groundtruth_85.json $(WORLD)/suite_pretrained_enroll8colour_bayes.json \
 	    --ap $(WORLD)/axes_100-115_pretrained.json; } > docs/results.md
 	@echo "wrote docs/results.md"
 

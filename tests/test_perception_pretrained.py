@@ -208,8 +208,13 @@ def test_enrolled_object_is_found_by_its_exemplars(net):
     rgb, obj = _scene(seed=2)
     rel = b.relevancy(rgb, ["keys"])[0]
     assert rel[obj].mean() > 2 * rel[~obj].mean()
+    b.enroll(s, fusion=Fusion(a=0.0, b=0.0, c=-3.0, d=4.0))  # colour alone: the red stripes, not the blue box
+    rel = b.relevancy(rgb, ["keys"])[0]
+    red = obj & (rgb[..., 0] > 200) & (rgb[..., 1] < 100)
+    box = (rgb[..., 2] > 180) & (rgb[..., 0] < 60)
+    assert rel[red].mean() > 0.5 > 0.1 > rel[box].mean()
     b.enroll(None)
-    assert b.enrolled == {} and not b._protos
+    assert b.enrolled == {} and not b._protos and not b._colours
 
 
 def test_fusion_pixels_label_the_output_grid_and_weights_carry_the_fit(net, tmp_path):
