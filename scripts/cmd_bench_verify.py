@@ -56,9 +56,9 @@ def register(add) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from perception.relevancy import backend_from_options
-    from policies.evaluation.verify_bench import bench_verify
     from memory.jsonfiles import load_json
     from policies.evaluation.tables import load_summary
+    from policies.evaluation.verify_bench import bench_verify
     from scripts.common import progress, write_json
     from scripts.options import (InputError, check_enroll, check_relevancy, checking, layouts_from_args,
                                  world_from_args)
@@ -83,7 +83,6 @@ def run(args: argparse.Namespace) -> int:
                 raise InputError(f"--from-run: the run used relevancy {saved.get('relevancy')!r}, not {args.relevancy!r}")
         from tasks.world import World
 
-        args.layouts, args.world, args.instances, args.styles, args.clutter = None, None, None, None, None
         args.enroll, args.threshold, args.clusters = int(saved.get("enroll", 0)), saved["detection_threshold"], saved["clusters"]
         world = World.of(saved.get("world"))
         seeds = [int(s) for s in saved["seeds"]]
