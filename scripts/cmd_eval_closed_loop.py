@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from perception.relevancy import backend_from_options
-    from policies.evaluation.runner import check_run_dir, partial_summary, run_suite, summary
+    from policies.evaluation.runner import add_wall_time, check_run_dir, partial_summary, run_suite, summary
     from scripts.common import say, write_json, write_partial
     from scripts.options import InputError, check_relevancy, checking, executor_from_args, habit_from_args
 
@@ -136,9 +136,10 @@ def run(args: argparse.Namespace) -> int:
         records = run_suite(suite, run_dir, workers=workers, address=address, log=say,
                             on_executor=lambda ex: used.update(workers=ex.workers))
     except KeyboardInterrupt:  # the finished episodes (kept in episodes.jsonl: the same command resumes)
-        write_partial(partial_summary(suite, run_dir, time.perf_counter() - t0, used["workers"]), path)
+        write_partial(partial_summary(suite, run_dir, add_wall_time(run_dir, time.perf_counter() - t0), used["workers"]), path)
         raise
-    out = summary(suite, records, run_dir, time.perf_counter() - t0, used["workers"])
+    # the run's wall time over every invocation of it (a resumed run: the earlier ones too)
+    out = summary(suite, records, run_dir, add_wall_time(run_dir, time.perf_counter() - t0), used["workers"])
     write_json(out, path)
     from policies.evaluation.plots import suite_plot
 

@@ -4,6 +4,7 @@ workers, and a worker killed mid-episode (kill -9) retried with nothing lost or 
 A stand-in worker replaces the kitchen (its records are a deterministic function of the task), so
 these tests exercise the executors and the run folder, not the robot.
 """
+import json
 import os
 import signal
 import sys
@@ -12,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from memory.jsonfiles import read_jsonl
-from policies.evaluation.runner import check_address, run_suite
+from policies.evaluation.runner import add_wall_time, check_address, run_suite
 from policies.evaluation.suite import Suite, parse_layouts, parse_objects
 
 ray = pytest.importorskip("ray")
@@ -94,6 +95,12 @@ def test_in_process_resumes_and_refuses_another_suite(tmp_path):
         run_suite(Suite(**{**SUITE, "train_days": 3}), tmp_path, workers=1, worker_cls=FakeWorker, progress=False)
     with pytest.raises(ValueError, match="differs in world"):
         run_suite(Suite(**{**SUITE, "world": {"name": "new"}}), tmp_path, workers=1, worker_cls=FakeWorker, progress=False)
+
+
+def test_a_resumed_run_reports_the_wall_time_of_every_invocation(tmp_path):
+    assert add_wall_time(tmp_path, 100.04) == pytest.approx(100.0)
+    assert add_wall_time(tmp_path, 0.3) == pytest.approx(100.3)  # the resume that found all done
+    assert json.loads((tmp_path / "wall.json").read_text()) == {"invocations_s": [100.0, 0.3], "wall_s": 100.3}
 
 
 def test_a_suite_names_its_world():

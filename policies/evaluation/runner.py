@@ -478,6 +478,16 @@ def run_suite(suite: Suite, run_dir: str | Path, workers: int | None = 1, addres
     return [rows[k] for k in _suite_keys(suite) if k in rows]
 
 
+def add_wall_time(run_dir: str | Path, wall_s: float) -> float:
+    """Add one invocation's wall seconds to the run folder's total (wall.json) and return the total:
+    a run resumed after a crash or a kill reports the time of all its invocations, not the last's."""
+    path = Path(run_dir) / "wall.json"
+    runs = json.loads(path.read_text())["invocations_s"] if path.exists() else []
+    runs.append(round(float(wall_s), 1))
+    path.write_text(json.dumps({"invocations_s": runs, "wall_s": round(sum(runs), 1)}, indent=1) + "\n")
+    return sum(runs)
+
+
 def _after_path(run_dir: Path, layout: int, seed: int) -> Path:
     return run_dir / "layouts" / str(layout) / f"after-{seed}.json"
 
