@@ -152,7 +152,7 @@ def rechoose(saved: dict, backend, world, args: argparse.Namespace, loop: list[d
         raise InputError(f"--from-run: the run used weights {ran}, not {here}: its looks are another model's")
     with checking("--from-run"):
         cases, absent = cases_of(saved)
-    from_loop = loop_candidates(loop, backend.name, world.to_dict(), here) if loop else None
+    from_loop = loop_candidates(loop, backend.name, world.to_dict(), here, args.enroll) if loop else None
     if args.enroll:  # the backend's own thresholds are judged as an enrolled search applies them
         backend.thresholds = backend.thresholds_enrolled(sorted({c["label"] for c in cases}))
     out = choose_thresholds(cases, absent, backend, args.threshold, args.max_false, from_loop, args.max_wrong,

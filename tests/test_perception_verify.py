@@ -271,6 +271,12 @@ def test_loop_candidates_refuse_held_out_kitchens_and_other_backends():
         loop_candidates([_loop_run([ep])], "learned")
     with pytest.raises(ValueError, match="relevancy 'groundtruth'"):
         loop_candidates([_loop_run([{**ep, "layout": 4}], "groundtruth")], "learned")
+    enrolled = {**_loop_run([{**ep, "layout": 4}]), "suite": {"relevancy": "learned", "enroll": 8}}
+    with pytest.raises(ValueError, match="enrolled 8 views per object, not 0"):  # an enrolled run for category thresholds
+        loop_candidates([enrolled], "learned")
+    with pytest.raises(ValueError, match="enrolled 0 views per object, not 8"):
+        loop_candidates([_loop_run([{**ep, "layout": 4}])], "learned", enroll=8)
+    assert loop_candidates([enrolled], "learned", enroll=8)[1] == {"keys": 1}
     new = {"name": "new", "instances": "train", "styles": "train", "clutter": 2}
     with pytest.raises(ValueError, match="world classic, not new"):  # a classic run for the new world's thresholds
         loop_candidates([_loop_run([{**ep, "layout": 4}])], "learned", new)

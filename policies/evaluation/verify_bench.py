@@ -173,13 +173,15 @@ def _same_network(ran: dict | None, here: dict | None) -> bool:
 
 
 def loop_candidates(runs: Sequence[dict], backend: str, world: dict | None = None,
-                    weights: dict | None = None) -> tuple[list[dict], Counter]:
+                    weights: dict | None = None, enroll: int = 0) -> tuple[list[dict], Counter]:
     """The stops the closed loop considered in `runs` (`eval closed-loop` JSON), each with its
     object, and the number of episodes per object. The runs must be on training kitchens of `world`
     (a World's dict; None: classic) and use the backend of this name: thresholds are chosen where
     nothing is reported, for the world they are used in. With `weights` (the backend's
     `weights_used`), they must also have used its network and its crop classifier: the stops'
-    evidence is those models' (a calibrated copy of the weights is the same network)."""
+    evidence is those models' (a calibrated copy of the weights is the same network). The runs must
+    have enrolled as many views per object as `enroll` (0: none): an enrolled search's scores are
+    another model's than a category search's."""
     from tasks.world import World
 
     want = World.of(world).to_dict()
@@ -192,6 +194,10 @@ def loop_candidates(runs: Sequence[dict], backend: str, world: dict | None = Non
         if relevancy != backend:
             raise ValueError(f"a loop run used relevancy {relevancy!r}, not {backend!r}: its candidates say nothing "
                              f"about {backend!r}'s second look")
+        ran_enroll = int(run.get("suite", {}).get("enroll") or 0)
+        if ran_enroll != enroll:
+            raise ValueError(f"a loop run enrolled {ran_enroll} views per object, not {enroll}: choose --enroll "
+                             f"{enroll}'s thresholds on loop runs made with --enroll {enroll}")
         if weights is not None:
             if "weights" not in run:
                 raise ValueError("a loop run records no weights (it predates that record): rerun it with "
@@ -263,7 +269,7 @@ def bench_verify(env, seeds: Sequence[int], backend, max_false: float = 0.005, t
     loop), so the thresholds are chosen on the scores an enrolled search sees (`choose_thresholds`)."""
     t0 = time.perf_counter()
     from_loop = loop_candidates(loop, backend.name, env.unwrapped.world.to_dict(),  # bad runs fail first
-                                weights_used(backend))
+                                weights_used(backend), enroll)
     cases: list[dict] = []
     per_label: Counter = Counter()
     enrolled: dict[str, dict] = {}
